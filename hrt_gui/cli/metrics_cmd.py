@@ -1,0 +1,68 @@
+"""``hrt metrics``: the velocity errors e_max and e_mean of a record (eq. 35)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from hrt_gui.cli.common import existing_file, finite_float, non_negative_float, positive_float
+from hrt_gui.io.csv_records import read_record_csv
+from hrt_gui.signals.filters import DEFAULT_VELOCITY_CUTOFF_HZ, velocity_from_position
+from hrt_gui.signals.metrics import DEFAULT_FORCE_THRESHOLD_N, velocity_errors
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``metrics`` sub-command."""
+    parser = subparsers.add_parser(
+        "metrics",
+        help="velocity tracking errors e_max / e_mean of a record (eq. 35)",
+        description="Velocity errors over the samples whose force exceeds the threshold. "
+        "Velocity is derived from position by a zero-phase Butterworth filter.",
+    )
+    parser.add_argument("--record", type=existing_file, required=True, help="record CSV")
+    parser.add_argument("--velocity", type=finite_float, required=True, help="target velocity, m/s")
+    parser.add_argument(
+        "--threshold",
+        type=non_negative_float,
+        default=DEFAULT_FORCE_THRESHOLD_N,
+        help="force threshold of the test window, N (default 1000)",
+    )
+    parser.add_argument(
+        "--cutoff",
+        type=positive_float,
+        default=DEFAULT_VELOCITY_CUTOFF_HZ,
+        help="velocity filter cut-off, Hz (default 500)",
+    )
+    parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    parser.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Compute and print the metrics."""
+    record = read_record_csv(args.record)
+    velocity = velocity_from_position(record.position_m, record.sample_rate_Hz, args.cutoff)
+    metrics = velocity_errors(
+        record.time_s, velocity, args.velocity, record.force_N, args.threshold, str(args.record)
+    )
+    if args.json:
+        print(
+            json.dumps(
+                {
+                    "record": str(args.record),
+                    "target_velocity_m_s": args.velocity,
+                    **metrics.as_dict(),
+                },
+                indent=2,
+            )
+        )
+        return 0
+    print(f"record          {args.record}")
+    print(f"target velocity {args.velocity:.4g} m/s")
+    print(f"e_max           {metrics.e_max_m_s:.4f} m/s")
+    print(f"e_mean          {metrics.e_mean_m_s:.4f} m/s")
+    print(
+        f"test window     {metrics.window_start_s * 1e3:.3f} ms"
+        f" to {metrics.window_end_s * 1e3:.3f} ms"
+    )
+    print(f"samples used    {metrics.n_samples}")
+    return 0

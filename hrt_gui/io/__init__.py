@@ -1,0 +1,1 @@
+"""File input and output: records, drives, models and projects (no Qt here)."""

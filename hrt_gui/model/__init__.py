@@ -1,0 +1,1 @@
+"""The paper's machine model: parameters, nonlinear and linearised models, inverses."""

@@ -1,0 +1,181 @@
+"""Measured or simulated test records and drive signals.
+
+A :class:`Record` holds one test as uniformly sampled channels in SI units: time (s),
+drive (V), position (m), force (N) and optionally velocity (m/s) and acceleration (m/s²).
+A :class:`DriveSignal` is the time-drive pair that is played to the machine.
+
+Sign convention (stated once, used everywhere): positive drive opens the valve towards
+positive velocity; position increases in the direction of the test motion; force is
+positive when the specimen resists that motion (tension in a tensile test). Records from
+controllers with other conventions are converted on import (see :mod:`hrt_gui.io`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from hrt_gui.errors import InputError
+
+FloatArray = NDArray[np.float64]
+
+#: Relative tolerance on the sample interval for a time axis to count as uniform.
+UNIFORM_TIME_RTOL = 1e-3
+
+
+def check_time_axis(time_s: FloatArray, source: str | None = None) -> float:
+    """Validate a time axis and return its sample interval.
+
+    Raises
+    ------
+    InputError
+        If the axis has fewer than two samples, is not finite, not increasing or not
+        uniformly sampled (within :data:`UNIFORM_TIME_RTOL`).
+    """
+    if time_s.ndim != 1 or time_s.size < 2:
+        raise InputError("needs at least two samples", source, "column 'time_s'")
+    if not np.all(np.isfinite(time_s)):
+        row = int(np.flatnonzero(~np.isfinite(time_s))[0])
+        raise InputError("time is not finite", source, f"sample {row}")
+    steps = np.diff(time_s)
+    if np.any(steps <= 0):
+        row = int(np.flatnonzero(steps <= 0)[0]) + 1
+        raise InputError("time does not increase", source, f"sample {row}")
+    dt = (time_s[-1] - time_s[0]) / (time_s.size - 1)
+    bad = np.abs(steps - dt) > UNIFORM_TIME_RTOL * dt
+    if np.any(bad):
+        row = int(np.flatnonzero(bad)[0]) + 1
+        raise InputError(
+            f"time is not uniformly sampled (step {steps[row - 1]:.6g} s, mean {dt:.6g} s)",
+            source,
+            f"sample {row}",
+        )
+    return float(dt)
+
+
+def _as_channel(name: str, values: object, n: int | None, source: str | None) -> FloatArray:
+    array = np.asarray(values, dtype=np.float64)
+    if array.ndim != 1:
+        raise InputError("must be one-dimensional", source, f"column '{name}'")
+    if n is not None and array.size != n:
+        raise InputError(f"has {array.size} samples, time has {n}", source, f"column '{name}'")
+    if not np.all(np.isfinite(array)):
+        row = int(np.flatnonzero(~np.isfinite(array))[0])
+        raise InputError("value is not finite", source, f"column '{name}', sample {row}")
+    return array
+
+
+@dataclass
+class Record:
+    """One test record, uniformly sampled, SI units.
+
+    Parameters
+    ----------
+    time_s, drive_V, position_m, force_N
+        Required channels of equal length.
+    velocity_m_s, acceleration_m_s2
+        Optional channels; ``None`` when not measured.
+    metadata
+        Free-form string pairs (machine, specimen, seed, software version, ...).
+    source
+        Where the record came from (a file path, "simulated"), used in messages.
+    """
+
+    time_s: FloatArray
+    drive_V: FloatArray
+    position_m: FloatArray
+    force_N: FloatArray
+    velocity_m_s: FloatArray | None = None
+    acceleration_m_s2: FloatArray | None = None
+    metadata: dict[str, str] = field(default_factory=dict)
+    source: str | None = None
+
+    def __post_init__(self) -> None:
+        self.time_s = _as_channel("time_s", self.time_s, None, self.source)
+        check_time_axis(self.time_s, self.source)
+        n = self.time_s.size
+        self.drive_V = _as_channel("drive_V", self.drive_V, n, self.source)
+        self.position_m = _as_channel("position_m", self.position_m, n, self.source)
+        self.force_N = _as_channel("force_N", self.force_N, n, self.source)
+        if self.velocity_m_s is not None:
+            self.velocity_m_s = _as_channel("velocity_m_s", self.velocity_m_s, n, self.source)
+        if self.acceleration_m_s2 is not None:
+            self.acceleration_m_s2 = _as_channel(
+                "acceleration_m_s2", self.acceleration_m_s2, n, self.source
+            )
+        self.metadata = {str(k): str(v) for k, v in self.metadata.items()}
+
+    @property
+    def n_samples(self) -> int:
+        """Number of samples."""
+        return int(self.time_s.size)
+
+    @property
+    def dt_s(self) -> float:
+        """Sample interval, s."""
+        return float((self.time_s[-1] - self.time_s[0]) / (self.time_s.size - 1))
+
+    @property
+    def sample_rate_Hz(self) -> float:
+        """Sample rate, Hz."""
+        return 1.0 / self.dt_s
+
+    def channels(self) -> dict[str, FloatArray]:
+        """All present channels by their CSV column name, time first."""
+        out = {
+            "time_s": self.time_s,
+            "drive_V": self.drive_V,
+            "position_m": self.position_m,
+            "force_N": self.force_N,
+        }
+        if self.velocity_m_s is not None:
+            out["velocity_m_s"] = self.velocity_m_s
+        if self.acceleration_m_s2 is not None:
+            out["acceleration_m_s2"] = self.acceleration_m_s2
+        return out
+
+    def drive(self) -> DriveSignal:
+        """The drive channel as a :class:`DriveSignal`."""
+        return DriveSignal(self.time_s.copy(), self.drive_V.copy(), dict(self.metadata))
+
+
+@dataclass
+class DriveSignal:
+    """A drive signal: uniformly sampled time (s) and drive voltage (V)."""
+
+    time_s: FloatArray
+    drive_V: FloatArray
+    metadata: dict[str, str] = field(default_factory=dict)
+    source: str | None = None
+
+    def __post_init__(self) -> None:
+        self.time_s = _as_channel("time_s", self.time_s, None, self.source)
+        check_time_axis(self.time_s, self.source)
+        self.drive_V = _as_channel("drive_V", self.drive_V, self.time_s.size, self.source)
+        self.metadata = {str(k): str(v) for k, v in self.metadata.items()}
+
+    @property
+    def n_samples(self) -> int:
+        """Number of samples."""
+        return int(self.time_s.size)
+
+    @property
+    def dt_s(self) -> float:
+        """Sample interval, s."""
+        return float((self.time_s[-1] - self.time_s[0]) / (self.time_s.size - 1))
+
+    @property
+    def sample_rate_Hz(self) -> float:
+        """Sample rate, Hz."""
+        return 1.0 / self.dt_s
+
+    @classmethod
+    def uniform(
+        cls, drive_V: FloatArray, sample_rate_Hz: float, metadata: dict[str, str] | None = None
+    ) -> DriveSignal:
+        """A drive starting at t = 0 with the given sample rate."""
+        drive_V = np.asarray(drive_V, dtype=np.float64)
+        time_s = np.arange(drive_V.size, dtype=np.float64) / float(sample_rate_Hz)
+        return cls(time_s, drive_V, dict(metadata or {}))

@@ -1,0 +1,1 @@
+"""Signal processing: velocity estimation, smoothing, test windows and error metrics."""

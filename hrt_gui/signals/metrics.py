@@ -1,0 +1,88 @@
+"""The test window and the velocity error metrics of eq. 35."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hrt_gui.errors import RecordContentError
+from hrt_gui.record import FloatArray
+
+DEFAULT_FORCE_THRESHOLD_N = 1000.0
+
+
+def loading_mask(force_N: FloatArray, threshold_N: float = DEFAULT_FORCE_THRESHOLD_N) -> FloatArray:
+    """Samples that belong to the test: measured force above the threshold (eq. 35)."""
+    return np.asarray(force_N) > threshold_N
+
+
+def loading_window(
+    time_s: FloatArray,
+    force_N: FloatArray,
+    threshold_N: float = DEFAULT_FORCE_THRESHOLD_N,
+    source: str | None = None,
+) -> tuple[float, float]:
+    """First and last instant (s) at which the force exceeds the threshold.
+
+    Raises
+    ------
+    RecordContentError
+        If the force never exceeds the threshold.
+    """
+    mask = loading_mask(force_N, threshold_N)
+    if not np.any(mask):
+        raise RecordContentError(
+            f"no force above the threshold of {threshold_N:g} N (peak {np.max(force_N):.4g} N)",
+            source,
+        )
+    index = np.flatnonzero(mask)
+    return float(time_s[index[0]]), float(time_s[index[-1]])
+
+
+@dataclass(frozen=True)
+class ErrorMetrics:
+    """Velocity tracking errors over the test window (eq. 35)."""
+
+    e_max_m_s: float
+    e_mean_m_s: float
+    n_samples: int
+    window_start_s: float
+    window_end_s: float
+
+    def as_dict(self) -> dict[str, float | int]:
+        """Plain dictionary for JSON output."""
+        return {
+            "e_max_m_s": self.e_max_m_s,
+            "e_mean_m_s": self.e_mean_m_s,
+            "n_samples": self.n_samples,
+            "window_start_s": self.window_start_s,
+            "window_end_s": self.window_end_s,
+        }
+
+
+def velocity_errors(
+    time_s: FloatArray,
+    velocity_m_s: FloatArray,
+    target_m_s: FloatArray | float,
+    force_N: FloatArray,
+    threshold_N: float = DEFAULT_FORCE_THRESHOLD_N,
+    source: str | None = None,
+) -> ErrorMetrics:
+    """e_max and e_mean of eq. 35 over the samples with ``force_N > threshold_N``.
+
+    ``e_max = max |U - U_target|`` and ``e_mean = (1/n) Σ |U - U_target|`` over the n
+    samples of the test window.
+    """
+    velocity = np.asarray(velocity_m_s, dtype=np.float64)
+    target = np.broadcast_to(np.asarray(target_m_s, dtype=np.float64), velocity.shape)
+    mask = loading_mask(force_N, threshold_N)
+    start, end = loading_window(time_s, force_N, threshold_N, source)
+    error = np.abs(velocity[mask] - target[mask])
+    return ErrorMetrics(
+        e_max_m_s=float(error.max()),
+        e_mean_m_s=float(error.mean()),
+        n_samples=int(mask.sum()),
+        window_start_s=start,
+        window_end_s=end,
+    )
