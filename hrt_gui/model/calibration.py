@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hrt_gui._jit import njit
 from hrt_gui.errors import InputError
 from hrt_gui.record import FloatArray
 
@@ -67,23 +68,26 @@ class CalibrationTable:
 
         Inside a deadband the midpoint of the flat segment is returned (the inverse is
         then not unique, and the midpoint is the drive that needs the least correction
-        either way).
+        either way). Just above (below) a deadband the segment starting at its upper
+        (lower) end is used, so the inverse jumps across the deadband.
         """
         u = np.asarray(velocity_m_s, dtype=np.float64)
-        d, v = self.drive_V, self.velocity_m_s
-        n = v.size
-        # Segment whose lower end is the last point with v <= u; the end segments are
-        # never flat (checked on construction), so they extrapolate linearly.
-        seg = np.clip(np.searchsorted(v, u, side="right") - 1, 0, n - 2)
-        rise = v[seg + 1] - v[seg]
-        safe = np.where(rise > 0, rise, 1.0)
-        out = np.where(rise > 0, d[seg] + (u - v[seg]) * (d[seg + 1] - d[seg]) / safe, d[seg])
-        # On a flat run (deadband) return its midpoint.
-        left = np.searchsorted(v, u, side="left")
-        right = np.searchsorted(v, u, side="right") - 1
-        flat = (right > left) & (left < n) & (right >= 0)
-        mid = 0.5 * (d[np.clip(left, 0, n - 1)] + d[np.clip(right, 0, n - 1)])
-        return np.where(flat, mid, out)
+        speeds, lower, upper, middle = self._inverse_knots()
+        flat = np.ascontiguousarray(u.reshape(-1))
+        out = np.empty_like(flat)
+        inverse_lookup(flat, speeds, lower, upper, middle, out)
+        return out.reshape(u.shape)
+
+    def _inverse_knots(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Distinct velocities with the lowest, highest and middle drive at each (cached)."""
+        cached = self.__dict__.get("_knots")
+        if cached is None:
+            speeds, first = np.unique(self.velocity_m_s, return_index=True)
+            last = np.append(first[1:] - 1, self.velocity_m_s.size - 1)
+            lower, upper = self.drive_V[first], self.drive_V[last]
+            cached = (speeds, lower, upper, 0.5 * (lower + upper))
+            object.__setattr__(self, "_knots", cached)
+        return cached
 
     def slope(self, drive_V: FloatArray | float) -> FloatArray:
         """Local gain d(velocity)/d(drive), (m/s)/V, of the segment containing each drive."""
@@ -96,6 +100,40 @@ class CalibrationTable:
     def to_dict(self) -> dict[str, list[float]]:
         """``{"drive_V": [...], "velocity_m_s": [...]}`` as in the model file."""
         return {"drive_V": self.drive_V.tolist(), "velocity_m_s": self.velocity_m_s.tolist()}
+
+
+@njit
+def inverse_lookup(
+    u: FloatArray,
+    speeds: FloatArray,
+    lower: FloatArray,
+    upper: FloatArray,
+    middle: FloatArray,
+    out: FloatArray,
+) -> None:
+    """Inverse table lookup over an array, one compiled pass (the ILC runs it per record).
+
+    Segment ``k`` runs from the upper drive of knot ``k`` to the lower drive of knot
+    ``k + 1`` (so a deadband is jumped across); an exact hit on a knot gives its middle
+    drive; beyond the ends the end segments continue. The segment search walks from the
+    previous sample's segment, O(1) per sample for a smooth signal. Knots from
+    :meth:`CalibrationTable._inverse_knots`. The loop is written out: a scalar helper
+    returning (drive, segment), unpacked into an array element, measured 25x slower with
+    numba 0.68.
+    """
+    m = speeds.size
+    k = 0
+    for i in range(u.size):
+        x = u[i]
+        while k > 0 and x < speeds[k]:
+            k -= 1
+        while k < m - 2 and x >= speeds[k + 1]:
+            k += 1
+        if x == speeds[k]:
+            out[i] = middle[k]
+        else:
+            slope = (lower[k + 1] - upper[k]) / (speeds[k + 1] - speeds[k])
+            out[i] = upper[k] + (x - speeds[k]) * slope
 
 
 def _extrapolate(x: FloatArray, xp: FloatArray, fp: FloatArray) -> FloatArray:
