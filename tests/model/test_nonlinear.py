@@ -29,20 +29,21 @@ def _test_inputs(n: int, drive_V: float, force_N: float) -> tuple[np.ndarray, np
 
 
 @pytest.mark.parametrize(
-    ("drive_V", "force_N", "start_m", "atol_u", "atol_p"),
+    ("drive_V", "stall_fraction", "start_m", "atol_u", "atol_p"),
     [
-        (2.5, 50e3, -0.19, 1e-6, 20.0),  # X > 0, a Figure-2-like impact
-        (-2.0, -90e3, 0.19, 1e-6, 20.0),  # X < 0, moving the other way
-        # Beyond stall (A(Ps − Pr) ≈ 115 kN): P1 rises above Ps, oil flows back into the
+        (2.5, 0.4, -0.19, 1e-6, 20.0),  # X > 0, a Figure-2-like impact
+        (-2.0, -0.75, 0.19, 1e-6, 20.0),  # X < 0, moving the other way
+        # Beyond stall (force > A(Ps − Pr)): P1 rises above Ps, oil flows back into the
         # supply through the sign-preserving root and the piston reverses. The laminar
         # blend's kinks cost the fixed-step integrator a little accuracy here.
-        (2.5, 140e3, -0.19, 1e-5, 500.0),
+        (2.5, 1.25, -0.19, 1e-5, 500.0),
     ],
 )
 def test_matches_radau_on_the_same_equations(
-    machine, drive_V, force_N, start_m, atol_u, atol_p
+    machine, drive_V, stall_fraction, start_m, atol_u, atol_p
 ) -> None:
     n = 701
+    force_N = stall_fraction * machine.area * machine.pressure_drop
     drive, force = _test_inputs(n, drive_V, force_N)
     response = simulate_nonlinear(machine, drive, force, TS, initial_position_m=start_m)
     # Reference: scipy's implicit Radau IIA (an independent, adaptive, stiff integrator)
@@ -59,7 +60,7 @@ def test_matches_radau_on_the_same_equations(
     assert reference.success
     assert np.sign(response.spool[-1]) == np.sign(drive_V)
     supply = machine.Ps0 - machine.d_acc * response.position_m  # eq. 31
-    if force_N > 115e3:
+    if stall_fraction > 1.0:
         assert np.max(response.P1_Pa - supply) > 5e5  # the reverse-flow branch was used
         assert np.min(response.velocity_m_s[430:480]) < 0
     np.testing.assert_allclose(response.velocity_m_s, reference.y[3], atol=atol_u)

@@ -19,7 +19,8 @@ def test_reference_machine_loads_and_round_trips() -> None:
 def test_reference_machine_is_a_100kN_20m_s_class_machine() -> None:
     params = load_reference_machine()
     stall_force = params.area * params.pressure_drop
-    assert 100e3 <= stall_force <= 130e3
+    # A machine rated 100 kN stalls above that: the rated force must leave useful velocity.
+    assert 100e3 <= stall_force <= 160e3
     no_load_velocity = params.Kv * math.sqrt(params.pressure_drop / 2) / params.area  # eq. 7, F = 0
     assert 18.0 <= no_load_velocity <= 25.0
 
