@@ -35,7 +35,9 @@ def _format(result: Result) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks")
-    parser.add_argument("filters", nargs="*", help="run only modules whose name contains one of these")
+    parser.add_argument(
+        "filters", nargs="*", help="run only modules whose name contains one of these"
+    )
     parser.add_argument("--json", type=Path, help="also write the results as JSON")
     args = parser.parse_args(argv)
     results: list[Result] = []
@@ -47,7 +49,9 @@ def main(argv: list[str] | None = None) -> int:
                 results.append(result)
                 print(_format(result), flush=True)
     if args.json:
-        args.json.write_text(json.dumps([r.__dict__ | {"ratio": r.ratio} for r in results], indent=2))
+        args.json.write_text(
+            json.dumps([r.__dict__ | {"ratio": r.ratio} for r in results], indent=2)
+        )
     return 0
 
 

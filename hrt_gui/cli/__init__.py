@@ -18,7 +18,15 @@ from hrt_gui import __version__
 from hrt_gui.errors import Cancelled, HrtError, InputError
 
 #: Sub-command modules, in the order ``hrt --help`` lists them.
-COMMAND_MODULES = ("hrt_gui.cli.metrics_cmd",)
+COMMAND_MODULES = (
+    "hrt_gui.cli.metrics_cmd",
+    "hrt_gui.cli.identify_cmd",
+    "hrt_gui.cli.import_cmd",
+    "hrt_gui.cli.drive_cmd",
+    "hrt_gui.cli.iterate_cmd",
+    "hrt_gui.cli.bench_cmd",
+    "hrt_gui.cli.simulate_cmd",
+)
 
 
 class _Parser(argparse.ArgumentParser):

@@ -1,29 +1,158 @@
-"""Entry point of the ``hrt-gui`` desktop application."""
+"""Entry point of the ``hrt-gui`` desktop application.
+
+``hrt-gui [PROJECT] [--demo] [--screenshot PATH [--panel NAME]]``. The first start (or
+``--demo``) opens the demo project on the virtual machine. ``--screenshot`` builds the
+demo, runs every panel's fit and an iteration, renders the main window (or one panel)
+offscreen into PATH and exits — the images of the user guide are made this way.
+"""
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import time
 from collections.abc import Sequence
+from pathlib import Path
+
+APP_NAME = "hrt-gui"
+ORGANISATION = "hrt_gui"
+PANEL_NAMES = ("parameters", "calibration", "shut-valve", "square-wave", "c1", "iteration")
+RESOURCES = Path(__file__).resolve().parents[2] / "resources"
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Start the application (``hrt-gui [--demo]``)."""
-    parser = argparse.ArgumentParser(prog="hrt-gui", description="hrt_gui desktop application")
+def build_parser() -> argparse.ArgumentParser:
+    """The command-line parser of ``hrt-gui``."""
+    parser = argparse.ArgumentParser(prog=APP_NAME, description="hrt_gui desktop application")
+    parser.add_argument("project", nargs="?", type=Path, help="project file (or record) to open")
     parser.add_argument(
         "--demo", action="store_true", help="open the demo project on the virtual machine"
     )
-    args = parser.parse_args(argv)
-    from PySide6.QtWidgets import QApplication, QLabel
-
-    app = QApplication.instance() or QApplication(sys.argv[:1])
-    app.setApplicationName("hrt-gui")
-    label = QLabel(
-        "hrt_gui: the panels arrive with the desktop-application issue."
-        + (" (demo)" if args.demo else "")
+    parser.add_argument(
+        "--screenshot", type=Path, metavar="PATH", help="render offscreen to PATH and exit"
     )
-    label.resize(640, 120)
-    label.show()
+    parser.add_argument("--panel", choices=PANEL_NAMES, help="with --screenshot: only this panel")
+    parser.add_argument(
+        "--no-recovery", action="store_true", help="do not offer to recover an autosave"
+    )
+    return parser
+
+
+def create_application(argv: Sequence[str] | None = None):
+    """The QApplication with names, icon, log, crash hook and theme set up."""
+    from PySide6.QtGui import QIcon
+    from PySide6.QtWidgets import QApplication
+
+    from hrt_gui.gui.crash import configure_logging, install_crash_hook
+    from hrt_gui.gui.theme import apply_theme
+
+    app = QApplication.instance() or QApplication([APP_NAME, *(argv or [])])
+    app.setApplicationName(APP_NAME)  # matches packaging/hrt-gui.desktop
+    app.setOrganizationName(ORGANISATION)
+    app.setApplicationDisplayName("hrt-gui")
+    app.setDesktopFileName(APP_NAME)
+    icon = RESOURCES / "hrt-gui.svg"
+    if icon.exists():
+        app.setWindowIcon(QIcon(str(icon)))
+    configure_logging()
+    install_crash_hook()
+    apply_theme(app)
+    return app
+
+
+def wait_for(runner, timeout_s: float = 300.0) -> None:
+    """Process events until a :class:`TaskRunner` is idle (screenshot mode only)."""
+    from PySide6.QtWidgets import QApplication
+
+    deadline = time.monotonic() + timeout_s
+    while runner.busy and time.monotonic() < deadline:
+        QApplication.processEvents()
+        time.sleep(0.01)
+    QApplication.processEvents()
+
+
+def prepare_showcase(window) -> None:
+    """Open the demo and run every step once so each panel shows fitted overlays."""
+    from hrt_gui.gui.demo import build_demo
+
+    window.ask_before_close = False
+    window.load_demo(build_demo())
+    for name in ("calibration", "shut-valve", "square-wave", "c1"):
+        panel = window.panels[name]
+        window.tabs.setCurrentWidget(panel)
+        panel.fit()
+        wait_for(panel.runner)
+    iteration = window.panels["iteration"]
+    window.tabs.setCurrentWidget(iteration)
+    iteration.make_initial_drive()
+    for _ in range(2):
+        iteration.run_on_virtual_machine()
+        wait_for(iteration.runner)
+        iteration.fit()
+        wait_for(iteration.runner)
+
+
+def take_screenshot(window, path: Path, panel: str | None) -> int:
+    """Render the window (or one panel) into ``path``."""
+    from PySide6.QtWidgets import QApplication
+
+    window.resize(1400, 860)
+    window.show()
+    prepare_showcase(window)
+    target = window
+    if panel == "parameters":
+        target = window.parameters_dock
+        window.tabs.setCurrentIndex(0)
+    elif panel is not None:
+        target = window.panels[panel]
+        window.tabs.setCurrentWidget(target)
+    for _ in range(5):
+        QApplication.processEvents()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    ok = target.grab().save(str(path))
+    window.close()
+    return 0 if ok else 1
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Start the application (see the module docstring for the options)."""
+    args = build_parser().parse_args(argv)
+    if args.screenshot is not None:
+        os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
+    app = create_application()
+    from PySide6.QtCore import QSettings
+
+    from hrt_gui.gui.main_window import MainWindow
+
+    if args.screenshot is not None:
+        # Reproducible images: neither the user's window layout nor recent files, and
+        # nothing written back to them.
+        import tempfile
+
+        QSettings.setDefaultFormat(QSettings.Format.IniFormat)
+        QSettings.setPath(
+            QSettings.Format.IniFormat,
+            QSettings.Scope.UserScope,
+            tempfile.mkdtemp(prefix="hrt-gui-screenshot-"),
+        )
+
+    window = MainWindow()
+    if args.screenshot is not None:
+        from hrt_gui.gui.crash import set_interactive
+
+        set_interactive(False)
+        return take_screenshot(window, args.screenshot, args.panel)
+    window.show()
+    settings = QSettings()
+    first_start = not settings.value("first_start_done", False, type=bool)
+    settings.setValue("first_start_done", True)
+    recovered = False if args.no_recovery else window.offer_recovery()
+    if args.project is not None:
+        window.open_path(args.project)
+    elif args.demo or (first_start and not recovered):
+        window.open_demo()
+    elif not recovered:
+        window.new_project()
     return app.exec()
 
 

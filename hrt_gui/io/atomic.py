@@ -35,6 +35,7 @@ def atomic_open(path: str | Path, *, overwrite: bool = True) -> Iterator[BinaryI
     if not directory.is_dir():
         raise InputError("folder does not exist", directory)
     fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+    _set_mode(tmp_name, path)
     try:
         with os.fdopen(fd, "wb") as handle:
             yield handle
@@ -67,8 +68,11 @@ def atomic_write_with(
     if not overwrite and path.exists():
         raise InputError("file exists (use --force to overwrite)", path)
     directory = path.parent if str(path.parent) else Path(".")
+    if not directory.is_dir():
+        raise InputError("folder does not exist", directory)
     fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
     os.close(fd)
+    _set_mode(tmp_name, path)
     try:
         writer(Path(tmp_name))
         with open(tmp_name, "rb+") as handle:
@@ -79,6 +83,30 @@ def atomic_write_with(
             os.unlink(tmp_name)
         raise
     _fsync_directory(directory)
+
+
+def _set_mode(tmp_name: str, path: Path) -> None:
+    # mkstemp creates 0600 files; a replaced file keeps its mode, a new one gets the
+    # mode an ordinary open() would give (0666 minus the umask), so a drive written here
+    # is as readable for the controller's account as one copied by hand.
+    try:
+        mode = path.stat().st_mode & 0o7777
+    except OSError:
+        mode = 0o666 & ~_umask()
+    with contextlib.suppress(OSError):
+        os.chmod(tmp_name, mode)
+
+
+def _umask() -> int:
+    # Linux reports the umask without changing it; os.umask() must set it to read it,
+    # which races with other threads creating files, so it is only the fallback.
+    with contextlib.suppress(OSError, ValueError):
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    umask = os.umask(0o022)
+    os.umask(umask)
+    return umask
 
 
 def _fsync_directory(directory: Path) -> None:

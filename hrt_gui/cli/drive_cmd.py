@@ -1,0 +1,68 @@
+"""``hrt drive``: the first run's drive from the model's calibration table."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from hrt_gui.cli.common import existing_file, finite_float, positive_float
+from hrt_gui.learning.initial import constant_drive, profile_drive, read_target_profile
+from hrt_gui.learning.output import write_checked_drive
+from hrt_gui.learning.settings import default_limits
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``drive`` sub-command with ``constant`` and ``profile``."""
+    parser = subparsers.add_parser(
+        "drive",
+        help="initial drive from the calibration table (the paper's first run)",
+        description="Make the drive for the first test: the steady-state calibration-table"
+        " voltage of the target velocity, starting at t = 0 (paper, Sections 2 and 5.2).",
+    )
+    kinds = parser.add_subparsers(dest="kind", metavar="KIND")
+    kinds.required = True
+    for kind in ("constant", "profile"):
+        sub = kinds.add_parser(
+            kind,
+            help="constant target velocity" if kind == "constant" else "time-varying target",
+        )
+        sub.add_argument("--model", type=existing_file, required=True, help="model JSON")
+        target = sub.add_mutually_exclusive_group(required=True)
+        target.add_argument("--velocity", type=finite_float, help="target velocity, m/s")
+        target.add_argument(
+            "--profile", type=existing_file, help="target CSV with columns time_s,velocity_m_s"
+        )
+        sub.add_argument("--duration", type=positive_float, help="drive length, s (constant)")
+        sub.add_argument("--rate", type=positive_float, required=True, help="sample rate, Hz")
+        sub.add_argument("--limit", type=positive_float, help="user drive limit, V")
+        sub.add_argument("-o", "--output", type=Path, required=True, help="drive file to write")
+        sub.add_argument("--force", action="store_true", help="overwrite an existing file")
+        sub.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Build, check and write the drive."""
+    from hrt_gui.errors import InputError
+    from hrt_gui.io.model_file import read_model
+
+    model = read_model(args.model)
+    if args.profile is not None:
+        time_s, velocity = read_target_profile(args.profile)
+        drive = profile_drive(model, time_s, velocity, args.rate)
+        what = f"profile {args.profile}"
+    else:
+        if args.duration is None:
+            raise InputError("--duration is required with --velocity", location="--duration")
+        drive = constant_drive(model, args.velocity, args.duration, args.rate)
+        what = f"constant {args.velocity:g} m/s"
+    limits = default_limits(model.machine.drive_full_scale, args.limit)
+    written, report = write_checked_drive(
+        args.output, drive, None, None, limits, overwrite=args.force
+    )
+    print(
+        f"wrote {args.output}: {what}, {written.n_samples} samples at {args.rate:g} Hz,"
+        f" drive {written.drive_V.min():.4g}..{written.drive_V.max():.4g} V ({report.summary()})",
+        file=sys.stdout,
+    )
+    return 0

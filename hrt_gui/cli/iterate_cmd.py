@@ -1,0 +1,256 @@
+"""``hrt iterate``: the next drive from the previous drive and the test measured with it."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from hrt_gui.cli.common import existing_file, finite_float, non_negative_float, positive_float
+from hrt_gui.learning.methods import METHODS, iterate
+from hrt_gui.learning.output import write_checked_drive
+from hrt_gui.learning.safety import DriveLimits
+from hrt_gui.learning.settings import (
+    DEFAULT_SLEW_FULL_SCALES_PER_S,
+    IterationResult,
+    IterationSettings,
+)
+from hrt_gui.record import DriveSignal, Record
+
+RPC3_SUFFIXES = (".drv", ".rsp", ".tim", ".rpc")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``iterate`` sub-command."""
+    parser = subparsers.add_parser(
+        "iterate",
+        help="compute the next drive from a drive and its record (learning control)",
+        description="One learning iteration (paper Sections 4.2 and 5.2). The new drive has"
+        " the rate and length of --drive and differs from it only inside the profiling"
+        " window. It is checked before it is written; an unsafe drive is refused (exit 2)"
+        " unless --clip is given. Records may come from any source: see docs/learning.md.",
+    )
+    parser.add_argument("--model", type=existing_file, required=True, help="model JSON")
+    parser.add_argument("--drive", type=existing_file, required=True, help="drive D_k played")
+    parser.add_argument("--record", type=existing_file, required=True, help="record R_k measured")
+    target = parser.add_mutually_exclusive_group(required=True)
+    target.add_argument("--velocity", type=finite_float, help="target velocity, m/s")
+    target.add_argument("--profile", type=existing_file, help="target CSV time_s,velocity_m_s")
+    parser.add_argument("--method", choices=METHODS, default="linear", help="default: linear")
+    parser.add_argument("--c1", type=non_negative_float, help="load factor c1 (eq. 19)")
+    parser.add_argument(
+        "--window-before",
+        type=non_negative_float,
+        default=0.010,
+        help="profiling window before the test, s (default 0.010)",
+    )
+    parser.add_argument(
+        "--window-after",
+        type=non_negative_float,
+        default=0.005,
+        help="profiling window after the test, s (default 0.005)",
+    )
+    parser.add_argument(
+        "--threshold",
+        type=non_negative_float,
+        default=1000.0,
+        help="force threshold of the test, N (default 1000)",
+    )
+    parser.add_argument(
+        "--p",
+        type=non_negative_float,
+        default=0.7,
+        help="pole of the low-pass L (eq. 28, default 0.7)",
+    )
+    parser.add_argument(
+        "--velocity-fraction",
+        type=finite_float,
+        default=0.5,
+        help="nonlinear-velocity: fraction of the error added to the demand",
+    )
+    parser.add_argument(
+        "--align",
+        choices=("time", "drive"),
+        default="time",
+        help="time: record shares the drive's clock; drive: match drive channel",
+    )
+    parser.add_argument(
+        "--time-offset",
+        type=finite_float,
+        default=0.0,
+        help="record time of the drive's first sample, s (align=time)",
+    )
+    parser.add_argument(
+        "--cutoff",
+        type=positive_float,
+        default=500.0,
+        help="velocity-from-position filter cut-off, Hz (default 500)",
+    )
+    parser.add_argument("--limit", type=positive_float, help="user drive limit, V")
+    parser.add_argument(
+        "--max-slew",
+        type=positive_float,
+        help="slew-rate limit, V/s (default 10000 full scales per second)",
+    )
+    parser.add_argument(
+        "--clip",
+        action="store_true",
+        help="clip an unsafe drive (and report it) instead of refusing it",
+    )
+    parser.add_argument(
+        "--iteration",
+        type=int,
+        help="iteration index of --drive (0 = initial); default: from the drive file's"
+        " metadata, else 0. Used by nonlinear-then-linear to pick its branch",
+    )
+    parser.add_argument(
+        "--history",
+        type=Path,
+        metavar="DIR",
+        help="iteration history folder: store the drive, its record and the new drive",
+    )
+    parser.add_argument("--json", action="store_true", help="print a JSON summary")
+    parser.add_argument("-o", "--output", type=Path, required=True, help="drive D_k+1 to write")
+    parser.add_argument("--force", action="store_true", help="overwrite an existing file")
+    parser.set_defaults(handler=run)
+
+
+def _read_record(path: Path) -> Record:
+    try:
+        from hrt_gui.io.records import read_record
+    except ImportError:
+        from hrt_gui.io.csv_records import read_record_csv as read_record
+    return read_record(path)
+
+
+def _read_drive(path: Path) -> DriveSignal:
+    try:
+        from hrt_gui.io.drives import read_drive
+    except ImportError:
+        from hrt_gui.io.csv_records import read_drive_csv as read_drive
+    return read_drive(path)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Iterate once, check, write, and print what was done."""
+    from hrt_gui.errors import InputError
+    from hrt_gui.io.model_file import read_model
+    from hrt_gui.learning.initial import read_target_profile
+
+    model = read_model(args.model)
+    drive = _read_drive(args.drive)
+    if args.iteration is not None:
+        if args.iteration < 0:
+            raise InputError("must not be negative", location="--iteration")
+        drive.metadata["iteration"] = str(args.iteration)
+    record = _read_record(args.record)
+    settings = IterationSettings(
+        method=args.method,
+        c1=args.c1,
+        window_before_s=args.window_before,
+        window_after_s=args.window_after,
+        force_threshold_N=args.threshold,
+        p=args.p,
+        velocity_fraction=args.velocity_fraction,
+        velocity_cutoff_Hz=args.cutoff,
+        align=args.align,
+        time_offset_s=args.time_offset,
+    )
+    full_scale = model.machine.drive_full_scale
+    limits = DriveLimits(
+        full_scale_V=full_scale,
+        user_limit_V=args.limit,
+        max_slew_V_s=args.max_slew or DEFAULT_SLEW_FULL_SCALES_PER_S * full_scale,
+    )
+    target_time = None
+    target: float | np.ndarray = 0.0 if args.velocity is None else args.velocity
+    if args.profile is not None:
+        target_time, target = read_target_profile(args.profile)
+    result = iterate(
+        args.method,
+        model,
+        drive,
+        record,
+        target,
+        settings,
+        limits=limits,
+        clip=False,  # clipping, if asked, happens (and is reported) when writing
+        target_time_s=target_time,
+    )
+    template = (
+        args.drive
+        if (
+            args.output.suffix.lower() in RPC3_SUFFIXES
+            and args.drive.suffix.lower() in RPC3_SUFFIXES
+        )
+        else None
+    )
+    written, report = write_checked_drive(
+        args.output,
+        result.drive,
+        drive,
+        result.window,
+        limits,
+        clip=args.clip,
+        overwrite=args.force,
+        template=template,
+    )
+    if args.history is not None:
+        _store(args.history, limits, drive, record, written, result, settings)
+    change = written.drive_V - drive.drive_V
+    summary = {
+        "output": str(args.output),
+        "method": result.method,
+        "requested_method": args.method,
+        "window_s": list(result.window),
+        "record_metrics": result.metrics,
+        "max_change_V": float(np.max(np.abs(change))),
+        "safety": report.summary(),
+        "clipped": report.clipped,
+        **{k: v for k, v in result.details.items() if isinstance(v, int | float | str)},
+    }
+    if args.json:
+        print(json.dumps(summary, indent=2))
+        return 0
+    print(f"wrote {args.output} ({written.n_samples} samples at {written.sample_rate_Hz:g} Hz)")
+    print(f"method          {result.method} (requested {args.method})")
+    print(f"window          {result.window[0] * 1e3:.3f} ms to {result.window[1] * 1e3:.3f} ms")
+    print(f"record e_max    {result.metrics['e_max_m_s']:.4f} m/s")
+    print(f"record e_mean   {result.metrics['e_mean_m_s']:.4f} m/s")
+    print(f"max change      {summary['max_change_V']:.4f} V")
+    print(f"record offset   {result.details['time_offset_s'] * 1e3:.4f} ms")
+    print(f"safety          {report.summary()}")
+    return 0
+
+
+def _store(
+    folder: Path,
+    limits: DriveLimits,
+    drive: DriveSignal,
+    record: Record,
+    written: DriveSignal,
+    result: IterationResult,
+    settings: IterationSettings,
+) -> None:
+    """Record this iteration in a history folder (the parent is the entry holding --drive)."""
+    from hrt_gui.learning.history import IterationHistory
+
+    history = IterationHistory(folder, limits)
+    parent = None
+    for entry in reversed(history.entries):
+        stored = history.drive(entry.index)
+        if stored.n_samples == drive.n_samples and np.array_equal(stored.drive_V, drive.drive_V):
+            parent = entry.index
+            break
+    if parent is None:
+        parent = history.add_drive(drive, note=f"imported from {drive.source}")[0].index
+    history.attach_record(parent, record, result.metrics)
+    history.add_drive(
+        written,
+        parent=parent,
+        settings=settings,
+        window=result.window,
+        method=result.method,
+    )

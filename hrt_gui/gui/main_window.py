@@ -1,0 +1,560 @@
+"""The main window: panels of Figure 5 as tabs, the parameter dock, menus and project files.
+
+Layout: the model-parameter panel is a dock (left) so its edits are visible next to every
+overlay; the identification steps 2–5 of Section 4.3 and the iteration are tabs. Project
+handling (new/open/save/save-as, recent files, autosave and recovery), drag-and-drop of
+record files and the window's QSettings live here; the computations live in the panels'
+workers and the core.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+from PySide6.QtCore import QSettings, QStandardPaths, Qt, QTimer, QUrl, Signal
+from PySide6.QtGui import QAction, QDesktopServices, QKeySequence, QUndoStack
+from PySide6.QtWidgets import (
+    QDockWidget,
+    QFileDialog,
+    QMainWindow,
+    QMessageBox,
+    QScrollArea,
+    QTabWidget,
+    QWidget,
+)
+
+from hrt_gui import __version__
+from hrt_gui.errors import InputError
+from hrt_gui.gui import project_bridge
+from hrt_gui.gui.crash import show_error
+from hrt_gui.gui.demo import RECORD_SUFFIXES, build_demo, read_any_record
+from hrt_gui.gui.panels.base import Panel
+from hrt_gui.gui.panels.c1 import C1Panel
+from hrt_gui.gui.panels.calibration import CalibrationPanel
+from hrt_gui.gui.panels.iteration import IterationPanel
+from hrt_gui.gui.panels.parameters import ParametersPanel
+from hrt_gui.gui.panels.shut_valve import ShutValvePanel
+from hrt_gui.gui.panels.square_wave import SquareWavePanel
+from hrt_gui.gui.state import Session
+from hrt_gui.gui.workers import TaskBar, TaskRunner
+from hrt_gui.model.parameters import load_reference_machine
+
+log = logging.getLogger(__name__)
+
+PROJECT_FILTER = "hrt_gui project (*.h5 *.hdf5);;All files (*)"
+MAX_RECENT = 8
+AUTOSAVE_MS = 60_000
+
+
+def recovery_path() -> Path:
+    """The autosave file offered for recovery after a crash."""
+    base = QStandardPaths.writableLocation(QStandardPaths.StandardLocation.AppLocalDataLocation)
+    folder = Path(base or Path.home() / ".hrt-gui")
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder / "recovery.h5"
+
+
+class MainWindow(QMainWindow):
+    """The application window.
+
+    Signals
+    -------
+    project_loaded(str)
+        A project (or the demo) was loaded; the argument names it.
+    project_failed(object)
+        Opening a project failed (the error was shown in a dialog).
+    identified(object)
+        "Identify all steps" finished; the argument is the pipeline's result.
+    record_imported(str)
+        A record file was read (in the worker) and added under this name.
+    """
+
+    project_loaded = Signal(str)
+    project_failed = Signal(object)
+    identified = Signal(object)
+    record_imported = Signal(str)
+
+    def __init__(self, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.setObjectName("MainWindow")
+        self.ask_before_close = True
+        self.session = Session(load_reference_machine())
+        self.undo_stack = QUndoStack(self)
+        self.undo_stack.cleanChanged.connect(lambda clean: None)
+        self.project_runner = TaskRunner(self)
+        self.statusBar().addPermanentWidget(TaskBar(self.project_runner), 1)
+
+        self.parameters_panel = ParametersPanel(self.session, self.undo_stack)
+        scroll = QScrollArea()
+        scroll.setWidgetResizable(True)
+        scroll.setWidget(self.parameters_panel)
+        self.parameters_dock = QDockWidget("1 Parameters", self)
+        self.parameters_dock.setObjectName("ParametersDock")
+        self.parameters_dock.setWidget(scroll)
+        self.addDockWidget(Qt.DockWidgetArea.LeftDockWidgetArea, self.parameters_dock)
+
+        self.tabs = QTabWidget()
+        self.tabs.setDocumentMode(True)
+        self.panels: dict[str, Panel] = {"parameters": self.parameters_panel}
+        for cls in (CalibrationPanel, ShutValvePanel, SquareWavePanel, C1Panel, IterationPanel):
+            panel = cls(self.session, self.undo_stack)
+            self.panels[panel.name] = panel
+            self.tabs.addTab(panel, panel.title)
+        self.setCentralWidget(self.tabs)
+        self.session.dirty_changed.connect(lambda _d: self._update_title())
+        self.session.replaced.connect(self._update_title)
+        self._build_menus()
+        self.setAcceptDrops(True)
+        self.resize(1400, 860)
+        self._restore_settings()
+        self._autosave = QTimer(self)
+        self._autosave.setInterval(AUTOSAVE_MS)
+        self._autosave.timeout.connect(self.autosave)
+        self._autosave.start()
+        self._update_title()
+
+    # -- menus and shortcuts ---------------------------------------------------------------
+    def _action(self, menu, text: str, slot, shortcut=None, tip: str = "") -> QAction:
+        action = QAction(text, self)
+        if shortcut is not None:
+            action.setShortcut(QKeySequence(shortcut))
+        action.setStatusTip(tip)
+        action.setToolTip(tip)
+        action.triggered.connect(slot)
+        menu.addAction(action)
+        return action
+
+    def _build_menus(self) -> None:
+        bar = self.menuBar()
+        file_menu = bar.addMenu("&File")
+        self._action(file_menu, "&New project", self.new_project, QKeySequence.StandardKey.New)
+        self._action(file_menu, "&Open project…", self.open_dialog, QKeySequence.StandardKey.Open)
+        self.recent_menu = file_menu.addMenu("Open &recent")
+        self._action(
+            file_menu,
+            "Open &demo project",
+            self.open_demo,
+            "Ctrl+D",
+            "the virtual machine's sample data",
+        )
+        file_menu.addSeparator()
+        self._action(file_menu, "&Save", self.save, QKeySequence.StandardKey.Save)
+        self._action(file_menu, "Save &as…", self.save_as, QKeySequence.StandardKey.SaveAs)
+        file_menu.addSeparator()
+        self._action(
+            file_menu,
+            "&Import record…",
+            self.import_dialog,
+            "Ctrl+I",
+            "add a record to the current step",
+        )
+        self._action(
+            file_menu, "&Export plot…", self.export_plot_dialog, "Ctrl+E", "PNG, SVG or CSV"
+        )
+        file_menu.addSeparator()
+        self._action(file_menu, "&Quit", self.close, QKeySequence.StandardKey.Quit)
+        edit_menu = bar.addMenu("&Edit")
+        undo = self.undo_stack.createUndoAction(self, "&Undo")
+        undo.setShortcut(QKeySequence.StandardKey.Undo)
+        redo = self.undo_stack.createRedoAction(self, "&Redo")
+        redo.setShortcuts([QKeySequence.StandardKey.Redo, QKeySequence("Ctrl+Y")])
+        edit_menu.addAction(undo)
+        edit_menu.addAction(redo)
+        run_menu = bar.addMenu("&Run")
+        self._action(run_menu, "&Fit / compute (current panel)", self.fit_current, "Ctrl+F")
+        self._action(
+            run_menu,
+            "Run on &virtual machine",
+            lambda: self.panels["iteration"].run_on_virtual_machine(),
+            "Ctrl+R",
+        )
+        self._action(
+            run_menu,
+            "&Identify all steps (Section 4.3)",
+            self.identify_all,
+            "Ctrl+Shift+F",
+            "run steps 2–5 on the project's records in order",
+        )
+        self._action(run_menu, "&Cancel", self.cancel_all, "Esc")
+        view_menu = bar.addMenu("&View")
+        view_menu.addAction(self.parameters_dock.toggleViewAction())
+        for i in range(self.tabs.count()):
+            self._action(
+                view_menu,
+                self.tabs.tabText(i),
+                lambda _=False, i=i: self.tabs.setCurrentIndex(i),
+                f"Ctrl+{i + 2}",
+            )
+        help_menu = bar.addMenu("&Help")
+        self._action(
+            help_menu, "&User guide", self.open_user_guide, QKeySequence.StandardKey.HelpContents
+        )
+        self._action(help_menu, "&About", self.about)
+        self._rebuild_recent_menu()
+
+    # -- settings ----------------------------------------------------------------------------
+    def showEvent(self, event) -> None:
+        super().showEvent(event)
+        if not self._shown_once:
+            self._shown_once = True
+            if QSettings().value("window/state") is None:
+                # Docks get their size from the shown layout; the first time, make the
+                # parameter dock wide enough for values, units and uncertainties.
+                self.resizeDocks([self.parameters_dock], [460], Qt.Orientation.Horizontal)
+
+    def _restore_settings(self) -> None:
+        self._shown_once = False
+        settings = QSettings()
+        geometry = settings.value("window/geometry")
+        if geometry is not None:
+            self.restoreGeometry(geometry)
+        state = settings.value("window/state")
+        if state is not None:
+            self.restoreState(state)
+        tab = settings.value("window/tab", 0, type=int)
+        self.tabs.setCurrentIndex(min(max(0, tab), self.tabs.count() - 1))
+
+    def save_window_settings(self) -> None:
+        """Store geometry, dock state and current tab in QSettings."""
+        settings = QSettings()
+        settings.setValue("window/geometry", self.saveGeometry())
+        settings.setValue("window/state", self.saveState())
+        settings.setValue("window/tab", self.tabs.currentIndex())
+
+    def recent_files(self) -> list[str]:
+        """Recently opened or saved projects, newest first."""
+        value = QSettings().value("recent_files", [])
+        if isinstance(value, str):
+            value = [value]
+        return [str(v) for v in (value or [])]
+
+    def add_recent(self, path: Path) -> None:
+        files = [str(path)] + [f for f in self.recent_files() if f != str(path)]
+        QSettings().setValue("recent_files", files[:MAX_RECENT])
+        self._rebuild_recent_menu()
+
+    def _rebuild_recent_menu(self) -> None:
+        self.recent_menu.clear()
+        files = self.recent_files()
+        for path in files:
+            action = self.recent_menu.addAction(path)
+            action.triggered.connect(lambda _=False, p=path: self.open_project(Path(p)))
+        self.recent_menu.setEnabled(bool(files))
+
+    def _update_title(self) -> None:
+        name = self.session.path.name if self.session.path else "untitled"
+        if self.session.setting("demo"):
+            name += " (demo)"
+        self.setWindowTitle(f"hrt-gui — {name}[*]")
+        self.setWindowModified(self.session.dirty)
+
+    # -- project handling --------------------------------------------------------------------
+    def current_panel(self) -> Panel:
+        return self.tabs.currentWidget()
+
+    def confirm_discard(self) -> bool:
+        """Ask before unsaved changes are lost; True to go on."""
+        if not self.session.dirty or not self.ask_before_close:
+            return True
+        answer = QMessageBox.question(
+            self,
+            "Unsaved changes",
+            "The project has unsaved changes. Save them first?",
+            QMessageBox.StandardButton.Save
+            | QMessageBox.StandardButton.Discard
+            | QMessageBox.StandardButton.Cancel,
+        )
+        if answer == QMessageBox.StandardButton.Save:
+            return self.save()
+        return answer == QMessageBox.StandardButton.Discard
+
+    def new_project(self) -> None:
+        """An empty project on the reference machine with the physical-estimate model."""
+        if not self.confirm_discard():
+            return
+        from hrt_gui.gui.backend import initial_model
+
+        machine = load_reference_machine()
+        self.session.replace(machine, {}, initial_model(machine))
+        self.undo_stack.clear()
+        self.project_loaded.emit("new")
+
+    def open_demo(self) -> None:
+        """Build the demo project in the background and open it."""
+        if not self.confirm_discard():
+            return
+        self.project_runner.start(
+            lambda progress, cancel: build_demo(progress, cancel),
+            "Opening the demo project",
+            on_result=self.load_demo,
+            on_error=lambda exc: self._open_failed("Demo project", exc),
+        )
+
+    def load_demo(self, demo) -> None:
+        """Show a built :class:`~hrt_gui.gui.demo.DemoProject`."""
+        self.session.replace(demo.machine, demo.records, demo.model, settings=demo.settings)
+        self.undo_stack.clear()
+        self.statusBar().showMessage(f"demo project: records {demo.source}", 8000)
+        self.project_loaded.emit("demo")
+
+    def open_dialog(self) -> None:
+        if not self.confirm_discard():
+            return
+        path, _ = QFileDialog.getOpenFileName(self, "Open project", "", PROJECT_FILTER)
+        if path:
+            self.open_project(Path(path), confirm=False)
+
+    def open_project(self, path: Path, confirm: bool = True) -> None:
+        """Load a project file in the background; errors show a dialog."""
+        if confirm and not self.confirm_discard():
+            return
+        path = Path(path)
+        self.project_runner.start(
+            lambda progress, cancel: project_bridge.load_project_parts(path),
+            f"Opening {path.name}",
+            on_result=lambda parts: self._opened(parts, path),
+            on_error=lambda exc: self._open_failed(f"Cannot open {path.name}", exc),
+        )
+
+    def _opened(self, parts: dict, path: Path, recovered: bool = False) -> None:
+        self.session.replace(**parts)
+        if recovered:
+            self.session.path = None
+            self.session.set_dirty(True)
+        else:
+            self.add_recent(path)
+        self.undo_stack.clear()
+        self._update_title()
+        self.project_loaded.emit(str(path))
+
+    def _open_failed(self, title: str, exc: BaseException) -> None:
+        show_error(self, title, exc)
+        self.project_failed.emit(exc)
+
+    def save(self) -> bool:
+        """Save to the project's file (asks for one if it has none)."""
+        if self.session.path is None:
+            return self.save_as()
+        return self._save_to(self.session.path)
+
+    def save_as(self) -> bool:
+        path, _ = QFileDialog.getSaveFileName(self, "Save project", "project.h5", PROJECT_FILTER)
+        return bool(path) and self._save_to(Path(path))
+
+    def _save_to(self, path: Path) -> bool:
+        try:
+            project_bridge.save_session(self.session, path)
+        except (InputError, OSError, ImportError) as exc:
+            show_error(self, "Project not saved", exc)
+            return False
+        self.session.path = path
+        self.session.set_dirty(False)
+        self.add_recent(path)
+        self._update_title()
+        self.statusBar().showMessage(f"saved {path}", 5000)
+        recovery_path().unlink(missing_ok=True)
+        return True
+
+    def autosave(self) -> None:
+        """Write unsaved changes to the recovery file (never over the project itself)."""
+        if not self.session.dirty:
+            return
+        try:
+            project_bridge.save_session(self.session, recovery_path())
+        except Exception as exc:  # autosave must never interrupt the operator
+            log.warning("autosave failed: %s", exc)
+
+    def offer_recovery(self) -> bool:
+        """If an autosave exists from a session that did not end cleanly, offer to open it."""
+        path = recovery_path()
+        if not path.exists():
+            return False
+        answer = QMessageBox.question(
+            self,
+            "Recover unsaved work?",
+            f"hrt-gui did not close cleanly last time. Open the autosaved project?\n{path}",
+        )
+        if answer != QMessageBox.StandardButton.Yes:
+            path.unlink(missing_ok=True)
+            return False
+        try:
+            parts = project_bridge.load_project_parts(path)
+        except Exception as exc:
+            show_error(self, "Recovery failed", exc)
+            path.unlink(missing_ok=True)
+            return False
+        self._opened(parts, path, recovered=True)
+        return True
+
+    # -- records -------------------------------------------------------------------------
+    def import_dialog(self) -> None:
+        paths, _ = QFileDialog.getOpenFileNames(
+            self,
+            "Import records",
+            "",
+            "Records (*.csv *.h5 *.hdf5 *.rsp *.tim *.tdms);;All files (*)",
+        )
+        for path in paths:
+            self.import_record(Path(path))
+
+    def import_record(self, path: Path) -> None:
+        """Add a record file to the current panel's step (the iteration: the pending run).
+
+        The file is read in the background; :attr:`record_imported` announces the name.
+        """
+        panel = self.current_panel()
+        if isinstance(panel, IterationPanel):
+            panel.import_record(path)
+            return None
+        from hrt_gui.gui import backend
+
+        role, model = panel.role, self.session.model
+
+        def work(progress, cancel):
+            # Reading, differentiating the LVDT and simulating the model for a long
+            # record take seconds: all of it happens here, off the GUI thread.
+            progress(0.0, f"reading {path.name}")
+            record = read_any_record(path)
+            cancel.check()
+            progress(0.4, "velocity from the LVDT")
+            backend.measured_velocity(record)
+            cancel.check()
+            if model is not None and role != "shut_valve":
+                progress(0.6, "model overlay")
+                backend.step_overlay(role, path.stem, model, record)
+            return record
+
+        def done(record) -> None:
+            name = self.session.add_record(path.stem, role, record)
+            self.statusBar().showMessage(f"imported {path.name} as '{name}' ({role})", 5000)
+            self.record_imported.emit(name)
+
+        self.project_runner.start(
+            work,
+            f"Importing {path.name}",
+            on_result=done,
+            on_error=lambda exc: show_error(self, "Cannot import the record", exc),
+        )
+        return None
+
+    def dragEnterEvent(self, event) -> None:
+        if event.mimeData().hasUrls():
+            event.acceptProposedAction()
+
+    def dropEvent(self, event) -> None:
+        for url in event.mimeData().urls():
+            self.open_path(Path(url.toLocalFile()))
+        event.acceptProposedAction()
+
+    def open_path(self, path: Path) -> None:
+        """A dropped or command-line file: a project opens, a record is imported."""
+        if project_bridge.is_project_file(path):
+            self.open_project(path)
+        elif path.suffix.lower() in RECORD_SUFFIXES:
+            self.import_record(path)
+        else:
+            show_error(self, "Unknown file", InputError("not a project or record file", path))
+
+    # -- misc ----------------------------------------------------------------------------
+    def fit_current(self) -> None:
+        fit = getattr(self.current_panel(), "fit", None)
+        if fit is not None:
+            fit()
+
+    def identify_all(self) -> None:
+        """Run the whole identification of Section 4.3 in the background (undoable result)."""
+        from hrt_gui.identification.pipeline import identify
+
+        session = self.session
+        windows = session.setting("calibration_windows") or {}
+        calibration = session.records_by_role("calibration")
+        shut = session.records_by_role("shut_valve")
+        square = [r for _n, r in session.records_by_role("square_wave")]
+        specimen = [r for _n, r in session.records_by_role("specimen")]
+        if not calibration or not shut or not square:
+            show_error(
+                self,
+                "Cannot identify",
+                InputError("needs calibration, shut-valve and square-wave records"),
+            )
+            return
+        shut_times = session.setting("shut_times") or {}
+        kwargs = {
+            "calibration_windows": [
+                tuple(windows[n]) if n in windows else None for n, _r in calibration
+            ],
+            "shut_time_s": shut_times.get(shut[0][0]),
+        }
+        machine = session.machine
+
+        def work(progress, cancel):
+            return identify(
+                machine,
+                [r for _n, r in calibration],
+                shut[0][1],
+                square,
+                specimen,
+                progress=progress,
+                cancel=cancel,
+                **kwargs,
+            )
+
+        self.project_runner.start(
+            work,
+            "Identifying the model (Section 4.3)",
+            on_result=self._identified,
+            on_error=lambda exc: show_error(self, "Identification failed", exc),
+        )
+
+    def _identified(self, identification) -> None:
+        from hrt_gui.gui.commands import set_model
+
+        steps = {"specimen": "c1"}
+        for step, fit in identification.fits.items():
+            self.session.set_fit(steps.get(step, step), fit)
+        set_model(self.undo_stack, self.session, identification.model, "identify all steps")
+        self.identified.emit(identification)
+        self.statusBar().showMessage("model identified (Section 4.3 steps 1–5)", 8000)
+
+    def cancel_all(self) -> None:
+        self.project_runner.cancel()
+        for panel in self.panels.values():
+            panel.runner.cancel()
+
+    def export_plot_dialog(self) -> None:
+        from hrt_gui.gui.plots import export_dialog
+
+        panel = self.current_panel()
+        graphics = getattr(getattr(panel, "overlay", None), "graphics", None) or getattr(
+            getattr(panel, "plots", None), "graphics", None
+        )
+        if graphics is None:
+            return
+        try:
+            export_dialog(self, graphics.ci, panel.name)
+        except InputError as exc:
+            show_error(self, "Plot not exported", exc)
+
+    def open_user_guide(self) -> None:
+        guide = Path(__file__).resolve().parents[2] / "docs" / "user-guide.md"
+        QDesktopServices.openUrl(QUrl.fromLocalFile(str(guide)))
+
+    def about(self) -> None:
+        QMessageBox.about(
+            self,
+            "About hrt-gui",
+            f"hrt-gui {__version__}\nModel identification and learning control for hydraulic"
+            " high-rate testing machines (Section 4.3, Figure 5 of the paper).",
+        )
+
+    def closeEvent(self, event) -> None:
+        if not self.confirm_discard():
+            event.ignore()
+            return
+        self.cancel_all()
+        self._autosave.stop()
+        self.project_runner.wait(10000)
+        self.save_window_settings()
+        recovery_path().unlink(missing_ok=True)  # a clean exit leaves nothing to recover
+        super().closeEvent(event)

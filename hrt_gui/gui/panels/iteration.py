@@ -1,0 +1,497 @@
+"""Panel 6: drive-signal iteration (Sections 4–5, Table 1).
+
+The operator's loop: a constant initial drive from the calibration table, a run (on the
+virtual machine, or a measured record imported from the real one), the errors of eq. 35,
+the next drive from the chosen method with the model's prediction of the next run shown
+*before* it is exported, and the export through the safety check. The profiling window is
+drawn on the velocity plot (Shift + drag) or dragged; it sets the window's distances
+before and after the test (the paper's 10 ms / 5 ms).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from PySide6.QtCore import QSignalBlocker, Qt
+from PySide6.QtWidgets import (
+    QCheckBox,
+    QComboBox,
+    QDoubleSpinBox,
+    QFileDialog,
+    QFormLayout,
+    QGridLayout,
+    QGroupBox,
+    QLabel,
+    QPushButton,
+    QSplitter,
+    QTableWidget,
+    QTableWidgetItem,
+    QVBoxLayout,
+    QWidget,
+)
+
+from hrt_gui.errors import InputError
+from hrt_gui.gui import backend
+from hrt_gui.gui.commands import set_setting
+from hrt_gui.gui.crash import inform, show_error
+from hrt_gui.gui.panels.base import Panel
+from hrt_gui.gui.panels.iteration_plots import IterationPlots
+from hrt_gui.gui.state import IterationRun
+
+SETTINGS_KEY = "iteration"
+METHODS = ("linear", "nonlinear", "nonlinear-velocity", "nonlinear-then-linear")
+DEFAULTS: dict[str, Any] = {
+    "target_velocity_m_s": 5.0,
+    "breaking_force_N": 50e3,
+    "duration_s": 0.075,
+    "rate_Hz": 10e3,
+    "method": "linear",
+    "c1": 1.0,
+    "use_model_c1": False,
+    "p": 0.7,
+    "window_before_s": 0.010,
+    "window_after_s": 0.005,
+}
+#: (key, label, unit shown, scale from SI to shown, min, max, decimals, tooltip)
+_SPINS = [
+    (
+        "target_velocity_m_s",
+        "target velocity",
+        "m/s",
+        1.0,
+        -20.0,
+        20.0,
+        3,
+        "constant target velocity",
+    ),
+    (
+        "breaking_force_N",
+        "specimen (virtual)",
+        "kN",
+        1e-3,
+        0.0,
+        500.0,
+        1,
+        "breaking force of the virtual machine's specimen",
+    ),
+    ("duration_s", "drive length", "ms", 1e3, 5.0, 2000.0, 1, "length of the initial drive"),
+    ("rate_Hz", "drive rate", "kHz", 1e-3, 1.0, 200.0, 2, "drive sample rate"),
+    ("c1", "c₁", "", 1.0, 0.0, 2.0, 3, "load influence factor of the linear method (eq. 19)"),
+    ("p", "p of L", "", 1.0, 0.0, 0.99, 3, "pole of the phase-compensated low-pass L (eq. 28)"),
+    (
+        "window_before_s",
+        "window before test",
+        "ms",
+        1e3,
+        0.0,
+        200.0,
+        2,
+        "profiling window start before the loading",
+    ),
+    (
+        "window_after_s",
+        "window after test",
+        "ms",
+        1e3,
+        0.0,
+        200.0,
+        2,
+        "profiling window end after the loading",
+    ),
+]
+
+
+class IterationPanel(Panel):
+    """Target, profiling window, method, runs, prediction, Table-1 errors and export."""
+
+    name = "iteration"
+    title = "6 Iteration"
+    role = "iteration"
+
+    def __init__(self, session, undo_stack, parent: QWidget | None = None) -> None:
+        super().__init__(session, undo_stack, parent)
+        self.prediction: tuple[np.ndarray, np.ndarray] | None = None
+        layout = self.outer_layout()
+        splitter = QSplitter(Qt.Orientation.Horizontal)
+        left = QWidget()
+        left_layout = QVBoxLayout(left)
+        left_layout.setContentsMargins(0, 0, 0, 0)
+        box = QGroupBox("Target, method and settings")
+        form = QFormLayout(box)
+        self.method_combo = QComboBox()
+        self.method_combo.addItems(METHODS)
+        self.method_combo.setToolTip("linear: eq. 26–28 (Figure 4); nonlinear: eq. 32–34 inverse")
+        self.method_combo.currentTextChanged.connect(lambda text: self._set("method", text))
+        form.addRow("method", self.method_combo)
+        self.spins: dict[str, QDoubleSpinBox] = {}
+        for key, label, unit, scale, low, high, decimals, tip in _SPINS:
+            spin = QDoubleSpinBox()
+            spin.setRange(low, high)
+            spin.setDecimals(decimals)
+            spin.setKeyboardTracking(False)
+            spin.setSuffix(f" {unit}" if unit else "")
+            spin.setToolTip(f"{tip}" + (f" [{unit}]" if unit else ""))
+            spin.valueChanged.connect(lambda v, k=key, s=scale: self._set(k, v / s))
+            self.spins[key] = spin
+            form.addRow(label, spin)
+        self.model_c1 = QCheckBox("use the model's c₁(U)")
+        self.model_c1.setToolTip(
+            "Use the c₁ fitted for the target velocity instead of the value above"
+        )
+        self.model_c1.toggled.connect(lambda on: self._set("use_model_c1", bool(on)))
+        form.addRow(self.model_c1)
+        left_layout.addWidget(box)
+        buttons = QGridLayout()
+        self.initial_button = QPushButton("Initial drive")
+        self.initial_button.setToolTip(
+            "Constant drive from the calibration table (starts a new history)"
+        )
+        self.run_button = QPushButton("Run on virtual machine")
+        self.run_button.setToolTip("Play the newest drive on the virtual machine (Ctrl+R)")
+        self.import_button = QPushButton("Import measured record…")
+        self.import_button.setToolTip(
+            "Attach the record measured on the real machine with the newest drive"
+        )
+        self.next_button = QPushButton("Compute next drive")
+        self.next_button.setToolTip(
+            "Learn from the newest run; shows the predicted response (Ctrl+F)"
+        )
+        self.export_button = QPushButton("Export drive…")
+        self.export_button.setToolTip(
+            "Safety-check and write the newest drive (CSV, RPC III .drv/.rsp)"
+        )
+        for i, button in enumerate(
+            (
+                self.initial_button,
+                self.run_button,
+                self.import_button,
+                self.next_button,
+                self.export_button,
+            )
+        ):
+            buttons.addWidget(button, i // 2, i % 2)
+        self.initial_button.clicked.connect(self.make_initial_drive)
+        self.run_button.clicked.connect(self.run_on_virtual_machine)
+        self.import_button.clicked.connect(self.import_record_dialog)
+        self.next_button.clicked.connect(self.fit)
+        self.export_button.clicked.connect(self.export_dialog)
+        left_layout.addLayout(buttons)
+        self.safety_label = QLabel("")
+        self.safety_label.setWordWrap(True)
+        self.safety_label.setToolTip(
+            "Safety check of the newest drive (amplitude, slew, window edges)"
+        )
+        left_layout.addWidget(self.safety_label)
+        self.table = QTableWidget(0, 6)
+        self.table.setHorizontalHeaderLabels(["run", "method", "e_max m/s", "%", "e_mean m/s", "%"])
+        self.table.setToolTip(
+            "Velocity errors of eq. 35 over the loading (F > 1 kN), as in Table 1"
+        )
+        self.table.verticalHeader().setVisible(False)
+        left_layout.addWidget(self.table, 1)
+        splitter.addWidget(left)
+        self.plots = IterationPlots(self._on_window)
+        splitter.addWidget(self.plots)
+        splitter.setStretchFactor(1, 3)
+        splitter.setSizes([440, 860])
+        layout.addWidget(splitter, 1)
+        self.finish_layout(layout)
+        session.iterations_changed.connect(self._on_history)
+        session.settings_changed.connect(lambda key: key == SETTINGS_KEY and self._sync_settings())
+        self.rebuild()
+
+    # -- settings --------------------------------------------------------------------------
+    def values(self) -> dict[str, Any]:
+        """The panel's settings (defaults filled in)."""
+        return {**DEFAULTS, **(self.session.setting(SETTINGS_KEY) or {})}
+
+    def _set(self, key: str, value: Any) -> None:
+        values = self.values()
+        if values.get(key) == value or (
+            isinstance(value, float)
+            and math.isclose(values.get(key, math.nan), value, rel_tol=1e-12)
+        ):
+            return
+        values[key] = value
+        set_setting(self.undo_stack, self.session, SETTINGS_KEY, values, f"set iteration {key}")
+
+    def _sync_settings(self) -> None:
+        values = self.values()
+        with QSignalBlocker(self.method_combo):
+            self.method_combo.setCurrentText(values["method"])
+        with QSignalBlocker(self.model_c1):
+            self.model_c1.setChecked(bool(values["use_model_c1"]))
+        for key, _l, _u, scale, *_ in _SPINS:
+            with QSignalBlocker(self.spins[key]):
+                self.spins[key].setValue(float(values[key]) * scale)
+        self.spins["c1"].setEnabled(not values["use_model_c1"])
+        self.plots.set_window(self.window())
+
+    def learning_settings(self) -> Any:
+        """:class:`IterationSettings` from the panel."""
+        v = self.values()
+        return backend.iteration_settings(
+            {
+                "method": v["method"],
+                "c1": None if v["use_model_c1"] else float(v["c1"]),
+                "p": float(v["p"]),
+                "window_before_s": float(v["window_before_s"]),
+                "window_after_s": float(v["window_after_s"]),
+            }
+        )
+
+    # -- history ---------------------------------------------------------------------------
+    def latest_measured(self) -> IterationRun | None:
+        runs = [r for r in self.session.iterations if r.record is not None]
+        return runs[-1] if runs else None
+
+    def pending(self) -> IterationRun | None:
+        """The newest run if its drive has not been played yet."""
+        runs = self.session.iterations
+        return runs[-1] if runs and runs[-1].record is None else None
+
+    def window(self) -> tuple[float, float] | None:
+        """Profiling window on the latest record: the loading widened by before/after."""
+        run = self.latest_measured()
+        span = None if run is None else backend.loading_span(run.record)
+        if span is None:
+            return None
+        v = self.values()
+        return span[0] - float(v["window_before_s"]), span[1] + float(v["window_after_s"])
+
+    def _on_window(self, t0: float, t1: float, finished: bool) -> None:
+        run = self.latest_measured()
+        span = None if run is None else backend.loading_span(run.record)
+        if span is None:
+            self.status.setText("the profiling window needs a run with loading (force > 1 kN)")
+            return
+        values = self.values()
+        values["window_before_s"] = max(0.0, span[0] - t0)
+        values["window_after_s"] = max(0.0, t1 - span[1])
+        set_setting(self.undo_stack, self.session, SETTINGS_KEY, values, "move profiling window")
+
+    def rebuild(self) -> None:
+        self._sync_settings()
+        self._on_history()
+
+    def _on_history(self) -> None:
+        runs = self.session.iterations
+        target = float(self.values()["target_velocity_m_s"])
+        velocities = [
+            None if r.record is None else backend.measured_velocity(r.record) for r in runs
+        ]
+        self.plots.set_runs(runs, velocities, target)
+        self.plots.set_window(self.window())
+        pending = self.pending()
+        if pending is None or pending.predicted_velocity_m_s is None:
+            self.plots.set_prediction(None, None)
+        else:
+            self.plots.set_prediction(pending.drive.time_s, pending.predicted_velocity_m_s)
+        self.safety_label.setText(
+            ""
+            if pending is None
+            else f"newest drive {pending.index}: {pending.settings.get('safety', 'not checked')}"
+        )
+        base = next((r for r in runs if r.record is not None and np.isfinite(r.e_max_m_s)), None)
+        self.table.setRowCount(len(runs))
+        for row, run in enumerate(runs):
+            cells = [str(run.index), run.method]
+            for value, ref in (
+                (run.e_max_m_s, base and base.e_max_m_s),
+                (run.e_mean_m_s, base and base.e_mean_m_s),
+            ):
+                ok = np.isfinite(value)
+                cells.append(f"{value:.3f}" if ok else "—")
+                cells.append(f"{100 * value / ref:.1f}" if ok and ref else "—")
+            for col, text in enumerate(cells):
+                item = QTableWidgetItem(text)
+                item.setFlags(item.flags() & ~Qt.ItemFlag.ItemIsEditable)
+                self.table.setItem(row, col, item)
+        self.table.resizeColumnsToContents()
+
+    def update_overlay(self) -> None:
+        """A model edit changes the prediction of the pending drive: recompute it."""
+        pending, measured = self.pending(), self.latest_measured()
+        if pending is None or measured is None or self.session.model is None or pending.index == 0:
+            return
+        target = float(self.values()["target_velocity_m_s"])
+        c1 = None if self.values()["use_model_c1"] else float(self.values()["c1"])
+        pending.predicted_velocity_m_s = backend.predicted_velocity(
+            self.session.model, pending.drive, measured.record, target, c1
+        )
+        self.plots.set_prediction(pending.drive.time_s, pending.predicted_velocity_m_s)
+
+    # -- actions ---------------------------------------------------------------------------
+    def make_initial_drive(self) -> None:
+        """Start a new history with the constant drive of the calibration table."""
+        model = self.session.model
+        if model is None:
+            show_error(self, "No model", InputError("identify or load a model first"))
+            return
+        v = self.values()
+        try:
+            drive = backend.initial_drive(
+                model, float(v["target_velocity_m_s"]), float(v["duration_s"]), float(v["rate_Hz"])
+            )
+        except InputError as exc:
+            show_error(self, "No initial drive", exc)
+            return
+        self.session.truncate_iterations(0)
+        self.session.add_iteration(
+            IterationRun(0, drive, method="initial", settings={"safety": "initial drive"})
+        )
+        self.status.setText(
+            f"initial drive {float(drive.drive_V[0]):.3f} V for {v['target_velocity_m_s']:g} m/s"
+        )
+
+    def run_on_virtual_machine(self) -> None:
+        """Play the pending drive on the virtual machine in the worker."""
+        pending = self.pending()
+        if pending is None:
+            show_error(
+                self,
+                "Nothing to run",
+                InputError("make an initial drive or compute the next one first"),
+            )
+            return
+        force = float(self.values()["breaking_force_N"])
+        first = self.session.iterations[0].settings.get("slack_m")
+        slack = None if first is None or pending.index == 0 else float(first)
+
+        def work(progress, cancel):
+            progress(0.1, "simulating the test")
+            return backend.run_virtual_test(pending.drive, force, seed=pending.index, slack_m=slack)
+
+        def done(out: tuple[Any, float | None]) -> None:
+            record, slack_used = out
+            if slack_used is not None:
+                pending.settings["slack_m"] = float(slack_used)
+            self.attach_record(record)
+
+        self.run_task(work, "Running on the virtual machine", done)
+
+    def attach_record(self, record: Any) -> None:
+        """The pending drive was played: store its record and errors."""
+        pending = self.pending()
+        if pending is None:
+            show_error(
+                self, "No pending drive", InputError("there is no drive waiting for a record")
+            )
+            return
+        target = float(self.values()["target_velocity_m_s"])
+        e_max, e_mean = backend.errors(record, target)
+        pending.record, pending.e_max_m_s, pending.e_mean_m_s = record, e_max, e_mean
+        self.session.update_iteration(len(self.session.iterations) - 1, pending)
+        self.status.setText(f"run {pending.index}: e_max {e_max:.3f} m/s, e_mean {e_mean:.3f} m/s")
+        self.fit_finished.emit(pending)
+
+    def import_record_dialog(self) -> None:
+        path, _ = QFileDialog.getOpenFileName(
+            self,
+            "Import measured record",
+            "",
+            "Records (*.csv *.h5 *.hdf5 *.rsp *.tim *.tdms);;All files (*)",
+        )
+        if path:
+            self.import_record(Path(path))
+
+    def import_record(self, path: Path) -> None:
+        """Attach a measured record file to the pending drive."""
+        from hrt_gui.gui.demo import read_any_record
+
+        try:
+            record = read_any_record(Path(path))
+        except InputError as exc:
+            show_error(self, "Cannot read the record", exc)
+            return
+        self.attach_record(record)
+
+    def fit(self) -> None:
+        """Compute the next drive in the worker, with the predicted response."""
+        run, model = self.latest_measured(), self.session.model
+        if run is None or model is None or self.pending() is not None:
+            show_error(
+                self,
+                "Nothing to learn from",
+                InputError("run the newest drive (or import its record) before computing the next"),
+            )
+            return
+        try:
+            settings = self.learning_settings()
+        except InputError as exc:
+            show_error(self, "Invalid settings", exc)
+            return
+        v = self.values()
+        target = float(v["target_velocity_m_s"])
+        method = str(v["method"])
+        c1 = None if v["use_model_c1"] else float(v["c1"])
+        full_scale = model.machine.drive_full_scale
+        drive = run.drive.__class__(
+            run.drive.time_s, run.drive.drive_V, {**run.drive.metadata, "iteration": str(run.index)}
+        )
+
+        def work(progress, cancel):
+            progress(0.1, f"{method} iteration")
+            result = backend.iterate(method, model, drive, run.record, target, settings)
+            cancel.check()
+            progress(0.8, "predicting the next run")
+            predicted = result.predicted_velocity
+            if predicted is None or np.shape(predicted) != np.shape(result.drive.time_s):
+                predicted = backend.predicted_velocity(model, result.drive, run.record, target, c1)
+            report = result.safety or backend.check_drive(
+                result.drive, run.drive, result.window, full_scale
+            )
+            return result, predicted, report
+
+        self.run_task(work, "Computing the next drive", lambda out: self._apply(run, *out))
+
+    def _apply(self, run: IterationRun, result: Any, predicted: np.ndarray, report: Any) -> None:
+        new_drive = result.drive
+        new_drive.metadata["iteration"] = str(run.index + 1)
+        self.session.add_iteration(
+            IterationRun(
+                run.index + 1,
+                new_drive,
+                method=str(result.method),
+                predicted_velocity_m_s=np.asarray(predicted),
+                settings={"safety": report.summary(), "window_s": list(map(float, result.window))},
+            )
+        )
+        self.status.setText(f"drive {run.index + 1} ({result.method}) ready: {report.summary()}")
+        self.fit_finished.emit(result)
+
+    def export_dialog(self) -> None:
+        runs = self.session.iterations
+        if not runs:
+            show_error(self, "Nothing to export", InputError("no drive yet"))
+            return
+        path, _ = QFileDialog.getSaveFileName(
+            self,
+            "Export drive",
+            f"drive_{runs[-1].index}.csv",
+            "CSV (*.csv);;RPC III drive (*.drv *.rsp)",
+        )
+        if path:
+            self.export(Path(path))
+
+    def export(self, path: Path) -> tuple[Any, Any] | None:
+        """Check and write the newest drive; shows the safety summary (or the refusal)."""
+        runs = self.session.iterations
+        if not runs or self.session.model is None:
+            return None
+        newest = runs[-1]
+        previous = runs[-2].drive if len(runs) > 1 else None
+        window = tuple(newest.settings["window_s"]) if "window_s" in newest.settings else None
+        try:
+            written, report = backend.export_drive(
+                path, newest.drive, previous, window, self.session.model.machine.drive_full_scale
+            )
+        except InputError as exc:  # UnsafeDriveError included: nothing was written
+            show_error(self, "Drive not exported", exc)
+            return None
+        inform(self, "Drive exported", f"{path}\n\nsafety check: {report.summary()}")
+        self.status.setText(f"exported drive {newest.index} to {path}: {report.summary()}")
+        return written, report

@@ -1,0 +1,175 @@
+"""Plots of the iteration panel: velocity, target, window, prediction, force, drive, errors."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pyqtgraph as pg
+from PySide6.QtCore import QSignalBlocker, Qt
+from PySide6.QtWidgets import QVBoxLayout, QWidget
+
+from hrt_gui.gui.plots import PALETTE, configure_plot
+from hrt_gui.gui.state import IterationRun
+
+
+class WindowDrawingViewBox(pg.ViewBox):
+    """A view box on which Shift + drag draws a new profiling window."""
+
+    def __init__(self, on_drawn: Callable[[float, float], None] | None = None) -> None:
+        super().__init__()
+        self.on_drawn = on_drawn
+        self._start: float | None = None
+
+    def mouseDragEvent(self, ev, axis=None) -> None:
+        if (
+            ev.button() == Qt.MouseButton.LeftButton
+            and ev.modifiers() & Qt.KeyboardModifier.ShiftModifier
+        ):
+            ev.accept()
+            x = self.mapSceneToView(ev.scenePos()).x()
+            if ev.isStart():
+                self._start = self.mapSceneToView(ev.buttonDownScenePos()).x()
+            if self._start is not None and self.on_drawn is not None:
+                self.on_drawn(min(self._start, x), max(self._start, x))
+            if ev.isFinish():
+                self._start = None
+            return
+        super().mouseDragEvent(ev, axis)
+
+
+class IterationPlots(QWidget):
+    """Velocity (target, runs, prediction, profiling window), force, drive and error plots.
+
+    Attributes
+    ----------
+    target_curve, predicted_curve
+        Target profile and the model's prediction of the next run.
+    run_curves
+        Measured velocity of each run (``run_curves[i]`` for ``runs[i]``).
+    window_region
+        The profiling window, draggable; Shift + drag on the plot draws a new one.
+    """
+
+    def __init__(
+        self, on_window: Callable[[float, float, bool], None], parent: QWidget | None = None
+    ):
+        super().__init__(parent)
+        self._on_window = on_window
+        layout = QVBoxLayout(self)
+        layout.setContentsMargins(0, 0, 0, 0)
+        self.graphics = pg.GraphicsLayoutWidget()
+        self.graphics.setToolTip(
+            "Drag the grey window or its edges; Shift + drag draws a new profiling window.\n"
+            "Right-click: export (PNG/SVG/CSV)"
+        )
+        layout.addWidget(self.graphics)
+        self.velocity_box = WindowDrawingViewBox(lambda a, b: self._on_window(a, b, False))
+        self.velocity_plot: pg.PlotItem = self.graphics.addPlot(
+            row=0, col=0, viewBox=self.velocity_box
+        )
+        self.force_plot: pg.PlotItem = self.graphics.addPlot(row=1, col=0)
+        self.drive_plot: pg.PlotItem = self.graphics.addPlot(row=2, col=0)
+        configure_plot(self.velocity_plot, "velocity", "m/s")
+        configure_plot(self.force_plot, "force", "N")
+        configure_plot(self.drive_plot, "drive", "V")
+        for plot in (self.force_plot, self.drive_plot):
+            plot.setXLink(self.velocity_plot)
+        lay = self.graphics.ci.layout
+        lay.setRowStretchFactor(0, 3)
+        lay.setRowStretchFactor(1, 1)
+        lay.setRowStretchFactor(2, 1)
+        self.error_plot: pg.PlotItem = self.graphics.addPlot(row=0, col=1, rowspan=3)
+        self.error_plot.setLabel("left", "velocity error", units="m/s")
+        self.error_plot.setLabel("bottom", "iteration")
+        self.error_plot.getAxis("bottom").setTickSpacing(1, 1)
+        self.error_plot.showGrid(x=True, y=True, alpha=0.25)
+        self.error_plot.addLegend(offset=(-10, 10), labelTextSize="8pt")
+        lay.setColumnStretchFactor(0, 3)
+        lay.setColumnStretchFactor(1, 1)
+        self.e_max_curve = self.error_plot.plot(
+            pen=pg.mkPen("#d62728", width=2), symbol="o", name="e_max"
+        )
+        self.e_mean_curve = self.error_plot.plot(
+            pen=pg.mkPen("#1f77b4", width=2), symbol="s", name="e_mean"
+        )
+
+        self.window_region = pg.LinearRegionItem(brush=pg.mkBrush(128, 128, 128, 50))
+        self.window_region.setZValue(-10)
+        self.window_region.setToolTip("Profiling window: the drive changes only inside it")
+        self.window_region.sigRegionChangeFinished.connect(self._region_moved)
+        self.window_region.setVisible(False)
+        self.velocity_plot.addItem(self.window_region)
+        self.target_curve = self.velocity_plot.plot(
+            pen=pg.mkPen("#888888", width=2, style=Qt.PenStyle.DashLine), name="target"
+        )
+        self.predicted_curve = self.velocity_plot.plot(
+            pen=pg.mkPen("#ff7f0e", width=2, style=Qt.PenStyle.DotLine), name="predicted next"
+        )
+        self.run_curves: list[pg.PlotDataItem] = []
+        self.force_curves: list[pg.PlotDataItem] = []
+        self.drive_curves: list[pg.PlotDataItem] = []
+
+    def _region_moved(self) -> None:
+        t0, t1 = self.window_region.getRegion()
+        self._on_window(float(t0), float(t1), True)
+
+    def set_window(self, window: tuple[float, float] | None) -> None:
+        """Show the profiling window (without echoing a change)."""
+        self.window_region.setVisible(window is not None)
+        if window is not None:
+            with QSignalBlocker(self.window_region):
+                self.window_region.setRegion(window)
+
+    def set_runs(
+        self, runs: list[IterationRun], velocities: list[np.ndarray | None], target: float
+    ) -> None:
+        """Draw every run (latest emphasised), the target, drives and the error history."""
+        for plot, curves in (
+            (self.velocity_plot, self.run_curves),
+            (self.force_plot, self.force_curves),
+            (self.drive_plot, self.drive_curves),
+        ):
+            for curve in curves:
+                plot.removeItem(curve)
+        self.run_curves, self.force_curves, self.drive_curves = [], [], []
+        t_end = 0.0
+        for i, (run, velocity) in enumerate(zip(runs, velocities, strict=True)):
+            colour = PALETTE[i % len(PALETTE)]
+            latest = i >= len(runs) - 2
+            width = 2 if latest else 1
+            name = f"run {run.index}" + ("" if run.record is not None else " (not run)")
+            drive = self.drive_plot.plot(
+                run.drive.time_s, run.drive.drive_V, pen=pg.mkPen(colour, width=width), name=name
+            )
+            self.drive_curves.append(drive)
+            t_end = max(t_end, float(run.drive.time_s[-1]))
+            if run.record is None or velocity is None:
+                self.run_curves.append(self.velocity_plot.plot(pen=None))
+                self.force_curves.append(self.force_plot.plot(pen=None))
+                continue
+            self.run_curves.append(
+                self.velocity_plot.plot(
+                    run.record.time_s, velocity, pen=pg.mkPen(colour, width=width), name=name
+                )
+            )
+            self.force_curves.append(
+                self.force_plot.plot(
+                    run.record.time_s, run.record.force_N, pen=pg.mkPen(colour, width=width)
+                )
+            )
+            t_end = max(t_end, float(run.record.time_s[-1]))
+        if runs:
+            self.target_curve.setData([0.0, t_end], [target, target])
+        else:
+            self.target_curve.setData([], [])
+        done = [r for r in runs if r.record is not None and np.isfinite(r.e_max_m_s)]
+        self.e_max_curve.setData([r.index for r in done], [r.e_max_m_s for r in done])
+        self.e_mean_curve.setData([r.index for r in done], [r.e_mean_m_s for r in done])
+
+    def set_prediction(self, time_s: np.ndarray | None, velocity: np.ndarray | None) -> None:
+        """Show the model's prediction of the next run (or nothing)."""
+        if time_s is None or velocity is None:
+            self.predicted_curve.setData([], [])
+        else:
+            self.predicted_curve.setData(time_s, velocity)

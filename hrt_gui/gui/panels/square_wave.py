@@ -1,0 +1,121 @@
+"""Panel 4: square-wave fitting (Section 4.3 step 4) — ζ₂₁ and the valve parameters.
+
+"Use square-wave drive signals around different mean velocities to adjust ζ₂₁ and the
+valve model parameters." Several records are overlaid (each simulated at its own mean
+velocity, where ζ₂ = ζ₂₁|U| + ζ₂₀ is evaluated), with the fit figure of each. The valve
+parameters and ζ₂₁ can be adjusted by hand with a live overlay, or fitted.
+"""
+
+from __future__ import annotations
+
+from PySide6.QtCore import Qt
+from PySide6.QtWidgets import QFormLayout, QGroupBox, QPushButton, QSplitter, QVBoxLayout, QWidget
+
+from hrt_gui.errors import InputError
+from hrt_gui.gui import backend
+from hrt_gui.gui.commands import set_model
+from hrt_gui.gui.crash import show_error
+from hrt_gui.gui.panels.base import Panel
+from hrt_gui.gui.panels.widgets import ModelParameterSpin, RecordList, ResultBox
+from hrt_gui.gui.plots import OverlayPlot
+
+FIT_KEYS = ["zeta21", "omega1", "zeta1", "delay"]
+
+
+class SquareWavePanel(Panel):
+    """Square-wave records, measured vs model overlays, ζ₂₁ and valve parameters."""
+
+    name = "square-wave"
+    title = "4 Square wave"
+    role = "square_wave"
+
+    def __init__(self, session, undo_stack, parent: QWidget | None = None) -> None:
+        super().__init__(session, undo_stack, parent)
+        layout = self.outer_layout()
+        splitter = QSplitter(Qt.Orientation.Horizontal)
+        left = QWidget()
+        left_layout = QVBoxLayout(left)
+        left_layout.setContentsMargins(0, 0, 0, 0)
+        self.record_list = RecordList(checkable=True)
+        self.record_list.setToolTip("Square-wave runs; checked ones are overlaid and fitted")
+        self.record_list.itemChanged.connect(lambda _i: self.refresh_model_overlay())
+        left_layout.addWidget(self.record_list, 1)
+        adjust = QGroupBox("Hand adjustment")
+        form = QFormLayout(adjust)
+        self.spins = {key: ModelParameterSpin(session, undo_stack, key) for key in FIT_KEYS}
+        for key, spin in self.spins.items():
+            form.addRow(key, spin)
+        left_layout.addWidget(adjust)
+        self.fit_button = QPushButton("Fit ζ₂₁ and valve")
+        self.fit_button.setToolTip("Fit ζ₂₁, ω₁, ζ₁ and δ to the checked records (Ctrl+F)")
+        self.fit_button.clicked.connect(self.fit)
+        left_layout.addWidget(self.fit_button)
+        self.result_box = ResultBox("Fitted (± 1σ)", FIT_KEYS)
+        left_layout.addWidget(self.result_box)
+        splitter.addWidget(left)
+        self.overlay = OverlayPlot("velocity", "m/s")
+        splitter.addWidget(self.overlay)
+        splitter.setStretchFactor(1, 3)
+        splitter.setSizes([280, 920])
+        layout.addWidget(splitter, 1)
+        self.finish_layout(layout)
+        session.fits_changed.connect(
+            lambda step: step == "square_wave" and self.result_box.show_result(session.fits[step])
+        )
+        self.rebuild()
+
+    def records(self) -> dict[str, object]:
+        return dict(self.session.records_by_role(self.role))
+
+    def selected(self) -> list[tuple[str, object]]:
+        records = self.records()
+        return [(n, records[n]) for n in self.record_list.checked_names() if n in records]
+
+    def rebuild(self) -> None:
+        self.record_list.set_names(list(self.records()))
+        self.result_box.show_result(backend.known_fit(self.session, "square_wave"))
+
+    def update_overlay(self) -> None:
+        model = self.session.model
+        if model is None:
+            self.overlay.set_overlays([])
+            return
+        overlays = [
+            backend.step_overlay(self.role, name, model, record) for name, record in self.selected()
+        ]
+        self.overlay.update_models(overlays)
+
+    def fit(self) -> None:
+        """Fit in the worker; apply ζ₂₁ and the valve parameters to the model (undoable)."""
+        selected = self.selected()
+        model = self.session.model
+        if not selected or model is None:
+            show_error(
+                self, "Nothing to fit", InputError("no square-wave records checked or no model")
+            )
+            return
+        from hrt_gui.identification.square_wave import fit_square_wave
+
+        records = [r for _, r in selected]
+
+        def work(progress, cancel):
+            return fit_square_wave(records, model, progress=progress, cancel=cancel)
+
+        self.run_task(work, "Fitting the square-wave tests", self._apply)
+
+    def _apply(self, fit) -> None:
+        self.session.set_fit("square_wave", fit)
+        params = {k: float(v) for k, v in fit.parameters.items() if k in FIT_KEYS}
+        if params and self.session.model is not None:
+            set_model(
+                self.undo_stack,
+                self.session,
+                backend.with_fit(self.session.model, "square_wave", fit, **params),
+                "fit square waves",
+            )
+        self.status.setText(
+            ", ".join(f"{k} = {v:.4g}" for k, v in params.items())
+            + f"; fit {fit.fit_percent:.1f} %"
+        )
+        self.refresh_model_overlay()
+        self.fit_finished.emit(fit)

@@ -1,0 +1,121 @@
+"""Between the GUI session and the project file of :mod:`hrt_gui.io.project` (Qt-free).
+
+Iteration runs map onto :class:`hrt_gui.io.project.IterationEntry` (drive, optional
+record, settings with the method, metrics with e_max / e_mean), so a project saved by the
+GUI opens in the CLI and vice versa.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+from hrt_gui.gui.state import IterationRun, Session
+
+
+def _nan_to_none(value: float) -> float | None:
+    return None if value is None or not math.isfinite(value) else float(value)
+
+
+def _none_to_nan(value: Any) -> float:
+    return float("nan") if value is None else float(value)
+
+
+def session_to_project(session: Session) -> Any:
+    """A :class:`hrt_gui.io.project.Project` holding the session's content."""
+    from hrt_gui.io.project import IterationEntry, Project
+
+    entries = [
+        IterationEntry(
+            index=run.index,
+            drive=run.drive,
+            record=run.record,
+            settings={"method": run.method, **run.settings},
+            metrics={
+                "e_max_m_s": _nan_to_none(run.e_max_m_s),
+                "e_mean_m_s": _nan_to_none(run.e_mean_m_s),
+            },
+        )
+        for run in session.iterations
+    ]
+    return Project(
+        machine=session.machine,
+        records=dict(session.records),
+        model=session.model,
+        iterations=entries,
+        settings={**session.settings, "record_order": list(session.records)},
+    )
+
+
+def save_session(session: Session, path: str | Path) -> Path:
+    """Write the session to a project file (atomically, by the IO package)."""
+    from hrt_gui.io.project import save_project
+
+    path = Path(path)
+    save_project(path, session_to_project(session))
+    return path
+
+
+def load_project_parts(path: str | Path) -> dict[str, Any]:
+    """Read a project file into the keyword arguments of :meth:`Session.replace`.
+
+    Raises
+    ------
+    InputError
+        For a missing, foreign or malformed file (from :func:`load_project`).
+    """
+    from hrt_gui.io.project import load_project
+    from hrt_gui.model.parameters import load_reference_machine
+
+    path = Path(path)
+    project = load_project(path)
+    runs = []
+    for entry in project.iterations:
+        settings = dict(entry.settings or {})
+        method = str(settings.pop("method", "initial"))
+        metrics = entry.metrics or {}
+        runs.append(
+            IterationRun(
+                index=int(entry.index),
+                drive=entry.drive,
+                record=entry.record,
+                method=method,
+                e_max_m_s=_none_to_nan(metrics.get("e_max_m_s")),
+                e_mean_m_s=_none_to_nan(metrics.get("e_mean_m_s")),
+                settings=settings,
+            )
+        )
+    settings = dict(project.settings or {})
+    # HDF5 lists groups alphabetically; the GUI shows records in the order they came.
+    order = [n for n in settings.pop("record_order", []) if n in project.records]
+    records = {n: project.records[n] for n in order}
+    records.update({n: v for n, v in project.records.items() if n not in records})
+    machine = project.machine
+    if machine is None and project.model is not None:
+        machine = project.model.machine
+    return {
+        "machine": machine if machine is not None else load_reference_machine(),
+        "records": records,
+        "model": project.model,
+        "iterations": runs,
+        "settings": settings,
+        "path": path,
+    }
+
+
+def is_project_file(path: str | Path) -> bool:
+    """Whether ``path`` is an HDF5 file whose root says ``file_kind = "project"``."""
+    path = Path(path)
+    if path.suffix.lower() not in (".h5", ".hdf5", ".hrt"):
+        return False
+    try:
+        import h5py
+
+        with h5py.File(path, "r") as handle:
+            kind = handle.attrs.get("file_kind", "")
+    except (OSError, ValueError):
+        return path.suffix.lower() == ".hrt"  # let the loader report what is wrong
+    if isinstance(kind, bytes):
+        kind = kind.decode("utf-8", "replace")
+    return str(kind) == "project"

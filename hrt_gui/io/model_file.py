@@ -1,0 +1,218 @@
+"""The model file: an identified :class:`~hrt_gui.model.plant_model.PlantModel` as JSON.
+
+Human-readable and schema-versioned; every command that needs a model reads it::
+
+    {
+      "schema_version": 1,
+      "format": "hrt_gui plant model",
+      "units": {"omega1": "rad/s", ...},
+      "omega1": 880.0, "zeta1": 0.7, "delay": 0.0013,        # valve, eq. 4 (SI)
+      "omega2": 1395.6, "zeta20": 0.0, "zeta21": 0.079,      # actuator, eq. 15
+      "c1": 0.5,                                             # load factor, eq. 19
+      "calibration": {"drive_V": [...], "velocity_m_s": [...]},
+      "c1_by_velocity": {"velocity_m_s": [...], "c1": [...]},
+      "machine": {"A1": ..., ...},          # the machine description it started from
+      "fits": {"shut_valve": {"fit_percent": ..., ...}, ...},
+      "provenance": {"records": {...SHA-256...}, "date": ..., "software": ...}
+    }
+
+``format`` and ``units`` are written for the reader's benefit and ignored on reading.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hrt_gui.errors import InputError
+from hrt_gui.io.atomic import atomic_write_text
+from hrt_gui.model.calibration import CalibrationTable
+from hrt_gui.model.parameters import MachineParameters
+from hrt_gui.model.plant_model import MODEL_PARAMETER_UNITS, PlantModel
+
+SCHEMA_VERSION = 1
+FORMAT_NAME = "hrt_gui plant model"
+_OPTIONAL = ("c1_by_velocity", "fits", "provenance", "format", "units")
+_KNOWN = ("schema_version", *MODEL_PARAMETER_UNITS, "calibration", "machine", *_OPTIONAL)
+
+
+def model_to_dict(model: PlantModel) -> dict[str, Any]:
+    """The model as a JSON-ready dictionary (the model file's content)."""
+    speeds = sorted(model.c1_by_velocity)
+    data: dict[str, Any] = {
+        "schema_version": SCHEMA_VERSION,
+        "format": FORMAT_NAME,
+        "units": dict(MODEL_PARAMETER_UNITS),
+        **model.parameters(),
+        "calibration": model.calibration.to_dict(),
+        "c1_by_velocity": {
+            "velocity_m_s": [float(s) for s in speeds],
+            "c1": [float(model.c1_by_velocity[s]) for s in speeds],
+        },
+        "machine": model.machine.to_dict(),
+        "fits": model.fits,
+        "provenance": model.provenance,
+    }
+    return _jsonable(data)
+
+
+def model_from_dict(data: Any, source: str | Path | None = None) -> PlantModel:
+    """Build a model from a model-file dictionary, validating every key.
+
+    Raises
+    ------
+    InputError
+        Naming the key that is missing, unknown, of the wrong type or invalid.
+    """
+    if not isinstance(data, dict):
+        raise InputError("model file must hold a JSON object", source)
+    version = data.get("schema_version")
+    if version is None:
+        raise InputError("missing key", source, "key 'schema_version'")
+    if isinstance(version, bool) or not isinstance(version, int):
+        raise InputError(f"must be an integer, got {version!r}", source, "key 'schema_version'")
+    if version != SCHEMA_VERSION:
+        raise InputError(
+            f"unsupported schema_version {version} (this software reads {SCHEMA_VERSION})",
+            source,
+            "key 'schema_version'",
+        )
+    unknown = sorted(set(data) - set(_KNOWN))
+    if unknown:
+        raise InputError("unknown key", source, f"key '{unknown[0]}'")
+    values = {key: _number(data, key, source) for key in MODEL_PARAMETER_UNITS}
+    calibration = _table(data, source)
+    machine_data = data.get("machine")
+    if machine_data is None:
+        raise InputError("missing key", source, "key 'machine'")
+    if not isinstance(machine_data, dict):
+        raise InputError("must be an object of machine parameters", source, "key 'machine'")
+    try:
+        machine = MachineParameters.from_dict(machine_data, source)
+    except InputError as exc:
+        inner = (exc.location or "").removeprefix("key '").removesuffix("'")
+        raise InputError(exc.reason, source, f"key 'machine.{inner}'") from None
+    c1_by_velocity = _c1_table(data.get("c1_by_velocity"), source)
+    fits = data.get("fits", {})
+    provenance = data.get("provenance", {})
+    for key, value in (("fits", fits), ("provenance", provenance)):
+        if not isinstance(value, dict):
+            raise InputError("must be an object", source, f"key '{key}'")
+    try:
+        return PlantModel(
+            **values,
+            calibration=calibration,
+            machine=machine,
+            c1_by_velocity=c1_by_velocity,
+            fits=fits,
+            provenance=provenance,
+        )
+    except InputError as exc:
+        raise InputError(exc.reason, source, exc.location) from None
+
+
+def write_model(path: str | Path, model: PlantModel, *, overwrite: bool = True) -> None:
+    """Write the model file atomically (indented JSON, UTF-8)."""
+    text = json.dumps(model_to_dict(model), indent=2, ensure_ascii=False, allow_nan=False)
+    atomic_write_text(path, text + "\n", overwrite=overwrite)
+
+
+def read_model(path: str | Path) -> PlantModel:
+    """Read and validate a model file.
+
+    Raises
+    ------
+    InputError
+        If the file is missing or not JSON (naming the line), or a key is missing,
+        unknown or invalid (naming the key).
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError("file not found", path) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read file ({exc})", path) from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"malformed JSON ({exc.msg})", path, f"line {exc.lineno}") from None
+    return model_from_dict(data, path)
+
+
+def _number(data: dict[str, Any], key: str, source: str | Path | None) -> float:
+    if key not in data:
+        raise InputError("missing key", source, f"key '{key}'")
+    value = data[key]
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise InputError(f"must be a finite number, got {value!r}", source, f"key '{key}'")
+    return float(value)
+
+
+def _number_list(value: Any, source: str | Path | None, location: str) -> np.ndarray:
+    if not isinstance(value, list):
+        raise InputError("must be a list of numbers", source, location)
+    for item in value:
+        if isinstance(item, bool) or not isinstance(item, int | float) or not math.isfinite(item):
+            raise InputError(f"must hold finite numbers, got {item!r}", source, location)
+    return np.asarray(value, dtype=np.float64)
+
+
+def _table(data: dict[str, Any], source: str | Path | None) -> CalibrationTable:
+    table = data.get("calibration")
+    if table is None:
+        raise InputError("missing key", source, "key 'calibration'")
+    if not isinstance(table, dict):
+        raise InputError(
+            "must be an object with drive_V and velocity_m_s lists", source, "key 'calibration'"
+        )
+    arrays = []
+    for key in ("drive_V", "velocity_m_s"):
+        if key not in table:
+            raise InputError("missing key", source, f"key 'calibration.{key}'")
+        arrays.append(_number_list(table[key], source, f"key 'calibration.{key}'"))
+    try:
+        return CalibrationTable(arrays[0], arrays[1])
+    except InputError as exc:
+        raise InputError(exc.reason, source, "key 'calibration'") from None
+
+
+def _c1_table(value: Any, source: str | Path | None) -> dict[float, float]:
+    if value is None:
+        return {}
+    location = "key 'c1_by_velocity'"
+    if not isinstance(value, dict) or set(value) != {"velocity_m_s", "c1"}:
+        raise InputError("must be an object with velocity_m_s and c1 lists", source, location)
+    speeds = _number_list(value["velocity_m_s"], source, "key 'c1_by_velocity.velocity_m_s'")
+    c1 = _number_list(value["c1"], source, "key 'c1_by_velocity.c1'")
+    if speeds.size != c1.size:
+        raise InputError(f"{speeds.size} velocities but {c1.size} c1 values", source, location)
+    if np.any(c1 < 0) or np.any(speeds < 0):
+        raise InputError("velocities and c1 values must not be negative", source, location)
+    if np.unique(speeds).size != speeds.size:
+        raise InputError("velocities must be distinct", source, location)
+    return {float(s): float(c) for s, c in zip(speeds, c1, strict=True)}
+
+
+def _jsonable(value: Any) -> Any:
+    """Plain JSON types: numpy scalars/arrays converted, inf/NaN as null, keys as text."""
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return [_jsonable(v) for v in value.tolist()]
+    if isinstance(value, bool | np.bool_):
+        return bool(value)
+    if isinstance(value, int | np.integer):
+        return int(value)
+    if isinstance(value, float | np.floating):
+        value = float(value)
+        return value if math.isfinite(value) else None
+    if value is None or isinstance(value, str):
+        return value
+    return str(value)

@@ -1,0 +1,340 @@
+"""Project files: machine description, model, records and iterations in one HDF5 file.
+
+Layout (``file_kind = "project"``, see ``docs/file-formats.md``)::
+
+    /                       format_version, file_kind, creator, NX_class=NXroot
+    /machine                NXcollection: one scalar dataset per MachineParameters key (units)
+    /model                  attrs model_json (the model file's JSON, authoritative),
+                            schema_version; scalar datasets omega1 ... c1 (units);
+                            calibration/drive_V, calibration/velocity_m_s
+    /records/<name>         NXentry (record layout of hrt_gui.io.hdf5), attr role
+    /iterations/<NNNN>      attrs index, settings_json, metrics_json, exports_json;
+                            drive (NXentry), record (NXentry, optional)
+    /settings               attr settings_json
+
+Settings, metrics and model are JSON text (data only: never pickle, never eval).
+:func:`save_project` writes a temporary file beside the target and renames it over the
+old one, so a crash leaves the previous project intact.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from hrt_gui.errors import InputError
+from hrt_gui.io import model_file
+from hrt_gui.io.atomic import atomic_write_with
+from hrt_gui.io.hdf5 import (
+    LIBVER,
+    _attr_text,
+    _group,
+    _Limits,
+    check_root,
+    open_h5,
+    read_attr,
+    read_drive_group,
+    read_record_group,
+    set_root_attributes,
+    set_text,
+    write_drive_group,
+    write_record_group,
+)
+from hrt_gui.model.parameters import PARAMETER_UNITS, MachineParameters
+from hrt_gui.model.plant_model import MODEL_PARAMETER_UNITS, PlantModel
+from hrt_gui.record import DriveSignal, Record
+
+MODEL_SCHEMA_VERSION = model_file.SCHEMA_VERSION
+
+
+@dataclass
+class IterationEntry:
+    """One learning iteration: the drive played, the record measured and their context.
+
+    Attributes
+    ----------
+    index
+        Iteration number (0 = the initial drive).
+    drive
+        The drive signal of this iteration.
+    record
+        The record measured with it, if the test has been run.
+    settings, metrics
+        JSON-compatible dictionaries (method, gains, window; e_max, e_mean, ...).
+    exports
+        ``exported file path -> SHA-256 hex digest`` of every file written for the
+        machine, so an operator can prove which drive was played.
+    """
+
+    index: int
+    drive: DriveSignal
+    record: Record | None = None
+    settings: dict[str, Any] = field(default_factory=dict)
+    metrics: dict[str, Any] = field(default_factory=dict)
+    exports: dict[str, str] = field(default_factory=dict)
+
+    def add_export(self, path: str | Path) -> str:
+        """Record the SHA-256 of an exported file and return it."""
+        digest = sha256_file(path)
+        self.exports[str(path)] = digest
+        return digest
+
+
+@dataclass
+class Project:
+    """Everything an operator works on for one machine.
+
+    Attributes
+    ----------
+    machine
+        The machine description (datasheet), or ``None`` before one is chosen.
+    records
+        ``name -> (role, Record)``; roles such as ``"calibration"``, ``"shut_valve"``,
+        ``"square_wave"``, ``"specimen"``, ``"test"``.
+    model
+        The identified plant model, if any.
+    iterations
+        Learning iterations in order.
+    settings
+        Free JSON-compatible settings (GUI state, defaults).
+    """
+
+    machine: MachineParameters | None = None
+    records: dict[str, tuple[str, Record]] = field(default_factory=dict)
+    model: PlantModel | None = None
+    iterations: list[IterationEntry] = field(default_factory=list)
+    settings: dict[str, Any] = field(default_factory=dict)
+
+
+def sha256_file(path: str | Path) -> str:
+    """SHA-256 hex digest of a file, read in blocks."""
+    digest = hashlib.sha256()
+    try:
+        with open(path, "rb") as handle:
+            for block in iter(lambda: handle.read(1 << 20), b""):
+                digest.update(block)
+    except OSError as exc:
+        raise InputError(f"cannot read file ({exc.strerror})", path) from None
+    return digest.hexdigest()
+
+
+# ------------------------------------------------------------------ JSON and model dicts
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, Path):
+        return str(value)
+    if hasattr(value, "to_dict"):
+        return value.to_dict()
+    return str(value)
+
+
+def to_json(value: Any, what: str) -> str:
+    """JSON text of settings/metrics; NaN and infinity are refused (not valid JSON)."""
+    try:
+        return json.dumps(value, default=_jsonable, allow_nan=False, sort_keys=True)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{what} cannot be stored as JSON ({exc})") from None
+
+
+def _reject_constant(name: str) -> float:
+    raise ValueError(f"{name} is not allowed")
+
+
+def from_json(text: str, what: str, source: str) -> Any:
+    """Parse stored JSON text, naming the part of the project on failure."""
+    try:
+        return json.loads(text, parse_constant=_reject_constant)
+    except (ValueError, RecursionError) as exc:
+        raise InputError(f"malformed JSON ({str(exc)[:80]})", source, what) from None
+
+
+def model_to_dict(model: PlantModel) -> dict[str, Any]:
+    """The model as the model file's JSON dictionary (:mod:`hrt_gui.io.model_file`)."""
+    return model_file.model_to_dict(model)
+
+
+def model_from_dict(data: Any, source: str | None = None) -> PlantModel:
+    """Build a :class:`PlantModel` from a model-file dictionary, validating it.
+
+    Any failure, including an unexpected exception on hostile content, is an
+    :class:`InputError` naming the project file and ``model``.
+    """
+    try:
+        return model_file.model_from_dict(data, source)
+    except InputError as exc:
+        raise InputError(exc.reason, source, exc.location or "model") from None
+    except (TypeError, ValueError, KeyError, AttributeError, RecursionError) as exc:
+        raise InputError(f"invalid model ({str(exc)[:80]})", source, "model") from None
+
+
+# ------------------------------------------------------------------------- writing
+def _scalar(group: h5py.Group, name: str, value: float, unit: str) -> None:
+    dataset = group.create_dataset(name, data=np.float64(value))
+    set_text(dataset, "units", unit)
+
+
+def _write(handle: h5py.File, project: Project) -> None:
+    set_root_attributes(handle, "project")
+    if project.machine is not None:
+        machine = handle.create_group("machine")
+        set_text(machine, "NX_class", "NXcollection")
+        for key, value in project.machine.to_dict().items():
+            _scalar(machine, key, value, PARAMETER_UNITS[key])
+    if project.model is not None:
+        model = handle.create_group("model")
+        set_text(model, "NX_class", "NXcollection")
+        set_text(model, "model_json", to_json(model_to_dict(project.model), "model"))
+        model.attrs["schema_version"] = np.int32(MODEL_SCHEMA_VERSION)
+        for key, value in project.model.parameters().items():
+            _scalar(model, key, value, MODEL_PARAMETER_UNITS[key])
+        calibration = model.create_group("calibration")
+        for key, unit in (("drive_V", "V"), ("velocity_m_s", "m/s")):
+            dataset = calibration.create_dataset(key, data=getattr(project.model.calibration, key))
+            set_text(dataset, "units", unit)
+    records = handle.create_group("records")
+    for name, (role, record) in project.records.items():
+        _check_name(name)
+        entry = write_record_group(records, name, record)
+        set_text(entry, "role", str(role))
+    if project.records:
+        set_text(handle, "default", f"records/{next(iter(project.records))}")
+    iterations = handle.create_group("iterations")
+    for entry in project.iterations:
+        group = iterations.create_group(f"{int(entry.index):04d}")
+        group.attrs["index"] = np.int64(entry.index)
+        set_text(group, "settings_json", to_json(entry.settings, "iteration settings"))
+        set_text(group, "metrics_json", to_json(entry.metrics, "iteration metrics"))
+        set_text(group, "exports_json", to_json(entry.exports, "iteration exports"))
+        write_drive_group(group, "drive", entry.drive)
+        if entry.record is not None:
+            write_record_group(group, "record", entry.record)
+    settings = handle.create_group("settings")
+    set_text(settings, "settings_json", to_json(project.settings, "project settings"))
+
+
+def _check_name(name: str) -> None:
+    if not isinstance(name, str) or not name.strip() or "/" in name or name in (".", ".."):
+        raise InputError(f"record name {name!r} is not allowed (no '/', not empty)")
+
+
+def save_project(path: str | Path, project: Project) -> None:
+    """Save a project atomically (temp file beside ``path``, fsync, rename).
+
+    Raises
+    ------
+    InputError
+        For a record name with ``/``, settings that are not JSON-compatible, or an
+        unwritable folder; the old file is then untouched.
+    """
+    names = [f"{int(e.index):04d}" for e in project.iterations]
+    if len(set(names)) != len(names):
+        raise InputError("iteration indices must be unique")
+    for name in project.records:
+        _check_name(name)
+
+    def writer(tmp: Path) -> None:
+        with h5py.File(tmp, "w", libver=LIBVER) as handle:
+            _write(handle, project)
+
+    atomic_write_with(path, writer)
+
+
+# ------------------------------------------------------------------------- reading
+def _read_machine(handle: h5py.File, src: str, limits: _Limits) -> MachineParameters | None:
+    group = handle.get("machine")
+    if group is None:
+        return None
+    if not isinstance(group, h5py.Group):
+        raise InputError("'machine' is not a group", src)
+    values: dict[str, Any] = {}
+    for key in group:
+        item = group[key]
+        if not isinstance(item, h5py.Dataset) or item.shape != () or item.dtype.kind not in "fiu":
+            raise InputError("must be a scalar number", src, f"/machine/{key}")
+        values[key] = float(item[()])
+    return MachineParameters.from_dict(values, src)
+
+
+def _read_model(handle: h5py.File, src: str) -> PlantModel | None:
+    group = handle.get("model")
+    if group is None:
+        return None
+    text = read_attr(group, "model_json", None) if isinstance(group, h5py.Group) else None
+    if text is None:
+        raise InputError("model group has no model_json", src, "/model")
+    return model_from_dict(from_json(_attr_text(text), "/model", src), src)
+
+
+def _json_attr(group: h5py.Group, key: str, src: str, kind: type) -> Any:
+    where = f"{group.name}@{key}"
+    value = from_json(_attr_text(read_attr(group, key, "{}")), where, src)
+    if not isinstance(value, kind):
+        raise InputError(f"must be a JSON {kind.__name__}", src, where)
+    return value
+
+
+def _read(handle: h5py.File, src: str, limits: _Limits) -> Project:
+    check_root(handle, "project", src)
+    project = Project(machine=_read_machine(handle, src, limits), model=_read_model(handle, src))
+    if "records" in handle:
+        for name, entry in _group(handle, "records", src).items():
+            if not isinstance(entry, h5py.Group):
+                raise InputError("is not a group", src, f"/records/{name}")
+            role = _attr_text(read_attr(entry, "role", ""))
+            project.records[name] = (
+                role,
+                read_record_group(entry, f"{src}:/records/{name}", limits),
+            )
+    if "iterations" in handle:
+        for name, group in _group(handle, "iterations", src).items():
+            where = f"/iterations/{name}"
+            if not isinstance(group, h5py.Group):
+                raise InputError("is not a group", src, where)
+            index = read_attr(group, "index", None)
+            if not isinstance(index, int | np.integer) or isinstance(index, bool):
+                raise InputError("iteration index is missing or not an integer", src, where)
+            exports = _json_attr(group, "exports_json", src, dict)
+            if not all(isinstance(v, str) for v in exports.values()):
+                raise InputError("exports must map paths to SHA-256 text", src, where)
+            drive = read_drive_group(_group(group, "drive", src), f"{src}:{where}/drive", limits)
+            record = None
+            if "record" in group:
+                record = read_record_group(
+                    _group(group, "record", src), f"{src}:{where}/record", limits
+                )
+            project.iterations.append(
+                IterationEntry(
+                    int(index),
+                    drive,
+                    record,
+                    _json_attr(group, "settings_json", src, dict),
+                    _json_attr(group, "metrics_json", src, dict),
+                    exports,
+                )
+            )
+        project.iterations.sort(key=lambda e: e.index)
+    if "settings" in handle:
+        project.settings = _json_attr(_group(handle, "settings", src), "settings_json", src, dict)
+    return project
+
+
+def load_project(path: str | Path | bytes, *, source: str | None = None) -> Project:
+    """Load a project file (or its bytes).
+
+    Raises
+    ------
+    InputError
+        For a missing, foreign, newer-version or malformed file, naming the file and
+        the part (group or attribute) at fault.
+    """
+    with open_h5(path, source) as (handle, src, limits):
+        return _read(handle, src, limits)

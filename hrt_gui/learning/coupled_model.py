@@ -1,0 +1,316 @@
+"""The identified plant model of Figure 3 coupled with a displacement-indexed specimen.
+
+:func:`hrt_gui.model.linear_plant.simulate_linear` takes the force as an input. For a
+forecast of the *next* test the force is not known: it depends on where the piston is
+(the grips take the specimen at a position, the specimen breaks at an elongation). This
+module runs the same discrete model sample by sample with the force taken from a
+:class:`~hrt_gui.learning.event_alignment.SpecimenMap` at the forecast position:
+
+* ``D(z) = z^{-T_d}`` (eq. 24–25), valve ``V(z)`` (eq. 23), calibration table (eq. 13),
+  load factor ``r(c₁F)`` (eq. 18–19), force path (eq. 16, 21), actuator ``A(z)`` (eq. 22)
+  — term by term the recursion of ``simulate_linear``;
+* position ``Y[i+1] = Y[i] + T_s·u[i]``, and the specimen force of sample ``i`` read from
+  the map at ``Y_base[i] + Y[i]``. ``Y_base`` is the measured position minus the model's
+  own position along the measured test, so that along the measured drive the forecast
+  position *is* the measured one (model-error correction: what the model gets wrong
+  about the run-up is taken from the measurement, only the *change* comes from the model).
+
+The state after every sample is kept so that a Jacobian column (one drive sample
+perturbed) restarts where that perturbation first arrives, ``T_d`` samples later.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from hrt_gui._jit import njit
+from hrt_gui.learning.event_alignment import SpecimenMap
+from hrt_gui.model.discrete import delay_samples, pole_mapped
+from hrt_gui.model.plant_model import PlantModel
+from hrt_gui.record import FloatArray
+
+#: Columns of the state array: x[i-1], x[i-2], u[i-1], u[i-2], Y[i], F[i-1], Ymax, broken.
+N_STATE = 8
+
+
+@njit
+def _table(x: float, xs: FloatArray, ys: FloatArray) -> float:
+    """Piecewise-linear table, extrapolated with the end segments (the calibration table)."""
+    n = xs.size
+    if x <= xs[0]:
+        k = 0
+    elif x >= xs[n - 1]:
+        k = n - 2
+    else:
+        lo, hi = 0, n - 1
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            if xs[mid] <= x:
+                lo = mid
+            else:
+                hi = mid
+        k = lo
+    return ys[k] + (ys[k + 1] - ys[k]) * (x - xs[k]) / (xs[k + 1] - xs[k])
+
+
+@njit
+def _map_force(y: float, ys: FloatArray, fs: FloatArray) -> float:
+    """Loading curve of the specimen map (0 before the grip, last value at the end)."""
+    n = ys.size
+    if y <= ys[0]:
+        return 0.0
+    if y >= ys[n - 1]:
+        return fs[n - 1]
+    lo, hi = 0, n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if ys[mid] <= y:
+            lo = mid
+        else:
+            hi = mid
+    return fs[lo] + (fs[lo + 1] - fs[lo]) * (y - ys[lo]) / (ys[lo + 1] - ys[lo])
+
+
+@njit
+def simulate_coupled(
+    drive: FloatArray,
+    start: int,
+    stop: int,
+    state0: FloatArray,
+    td: int,
+    valve: FloatArray,
+    actuator: FloatArray,
+    cal_drive: FloatArray,
+    cal_velocity: FloatArray,
+    coefficients: FloatArray,
+    y_base: FloatArray,
+    map_y: FloatArray,
+    map_f: FloatArray,
+    prescribed: FloatArray,
+    use_map: bool,
+    position_out: FloatArray,
+    force_out: FloatArray,
+    states: FloatArray,
+    keep_states: bool,
+) -> None:
+    """Run samples ``start..stop-1`` from ``state0`` (the state before sample ``start``).
+
+    ``valve`` and ``actuator`` are ``(b, a1, a2)``; ``coefficients`` are
+    ``(T_s, c₁/(A(Ps−Pr)), 2ζ₂ω₂, M·ω₂², break position, unload stiffness, largest spool
+    rate in drive volts per second)``. With
+    ``use_map`` false the force is ``prescribed`` (the measured test); otherwise it is read
+    from the map at ``y_base + Y``. Writes position (model coordinates, before the
+    sample's step) and force per sample, and the state before each sample if asked.
+    """
+    ts = coefficients[0]
+    kr = coefficients[1]
+    two_zw = coefficients[2]
+    m_w2 = coefficients[3]
+    y_break = coefficients[4]
+    k_unload = coefficients[5]
+    max_step = coefficients[6] * ts
+    x1, x2, u1, u2, y, f_prev, y_max, broken = (
+        state0[0],
+        state0[1],
+        state0[2],
+        state0[3],
+        state0[4],
+        state0[5],
+        state0[6],
+        state0[7],
+    )
+    n = drive.size
+    for i in range(start, stop):
+        if keep_states:
+            states[i, 0] = x1
+            states[i, 1] = x2
+            states[i, 2] = u1
+            states[i, 3] = u2
+            states[i, 4] = y
+            states[i, 5] = f_prev
+            states[i, 6] = y_max
+            states[i, 7] = broken
+        # -- specimen force at the forecast position (displacement indexed)
+        if use_map:
+            yp = y_base[i] + y
+            if broken > 0.5 or yp >= y_break:
+                broken = 1.0
+                f = 0.0
+            else:
+                if yp > y_max:
+                    y_max = yp
+                f = _map_force(y_max, map_y, map_f) - k_unload * (y_max - yp)
+                if f < 0.0:
+                    f = 0.0
+        else:
+            f = prescribed[i]
+        # -- D(z) and V(z), eq. 23-25 (drive before its first sample: 0 V, from rest)
+        j = i - td
+        w = drive[j] if j >= 0 and j < n else (drive[n - 1] if j >= n else 0.0)
+        x = valve[0] * w - valve[1] * x1 - valve[2] * x2
+        # Pilot-flow (slew) limit of the spool, when one is known: the spool cannot move
+        # more than max_step per sample whatever eq. 4 asks for.
+        if x > x1 + max_step:
+            x = x1 + max_step
+        elif x < x1 - max_step:
+            x = x1 - max_step
+        # -- calibration table, r(c1 F), force path: eq. 13, 16, 18-19, 21
+        ratio = 1.0 - kr * f
+        if ratio < 0.01:
+            ratio = 0.01
+        xv = _table(x, cal_drive, cal_velocity) * math.sqrt(ratio)
+        xv -= ((f - f_prev) / ts + two_zw * f) / m_w2
+        # -- A(z), eq. 22
+        u = actuator[0] * xv - actuator[1] * u1 - actuator[2] * u2
+        position_out[i] = y
+        force_out[i] = f
+        y += ts * u
+        x2, x1 = x1, x
+        u2, u1 = u1, u
+        f_prev = f
+
+
+@dataclass(frozen=True)
+class CoupledModel:
+    """The numbers :func:`simulate_coupled` needs, built once per iteration."""
+
+    td: int
+    valve: FloatArray
+    actuator: FloatArray
+    cal_drive: FloatArray
+    cal_velocity: FloatArray
+    coefficients: FloatArray
+    map_y: FloatArray
+    map_f: FloatArray
+
+    @classmethod
+    def build(
+        cls,
+        model: PlantModel,
+        sample_time_s: float,
+        operating_velocity_m_s: float,
+        specimen: SpecimenMap,
+        c1: float | None = None,
+    ) -> CoupledModel:
+        """Discretise the identified model at ``T_s`` (eq. 21–25) for one operating point."""
+        machine = model.machine
+        zeta2 = model.zeta2(operating_velocity_m_s)
+        c1_value = model.c1_at(operating_velocity_m_s) if c1 is None else float(c1)
+        v = pole_mapped(model.omega1, model.zeta1, sample_time_s)
+        a = pole_mapped(model.omega2, zeta2, sample_time_s)
+        coefficients = np.array(
+            [
+                sample_time_s,
+                c1_value / (machine.area * machine.pressure_drop),
+                2.0 * zeta2 * model.omega2,
+                machine.M * model.omega2**2,
+                specimen.break_position_m,
+                specimen.unload_stiffness_N_m,
+                np.inf,
+                machine.area * machine.pressure_drop,
+            ]
+        )
+        return cls(
+            td=delay_samples(model.delay, sample_time_s),
+            valve=np.array([v.b, v.a1, v.a2]),
+            actuator=np.array([a.b, a.a1, a.a2]),
+            cal_drive=np.ascontiguousarray(model.calibration.drive_V, dtype=np.float64),
+            cal_velocity=np.ascontiguousarray(model.calibration.velocity_m_s, dtype=np.float64),
+            coefficients=coefficients,
+            map_y=np.ascontiguousarray(specimen.position_m, dtype=np.float64),
+            map_f=np.ascontiguousarray(specimen.force_N, dtype=np.float64),
+        )
+
+    @property
+    def c1(self) -> float:
+        """The load influence factor in use (eq. 19)."""
+        return float(self.coefficients[1] * self.area_pressure)
+
+    @property
+    def area_pressure(self) -> float:
+        """``A (Ps − Pr)``, N (stored alongside for :meth:`with_parameters`)."""
+        return float(self.coefficients[7])
+
+    def with_parameters(self, *, c1: float, spool_rate_V_s: float) -> CoupledModel:
+        """The same model with another c₁ and spool rate limit (V/s, ``inf`` for none)."""
+        coefficients = self.coefficients.copy()
+        coefficients[1] = c1 / self.area_pressure
+        coefficients[6] = spool_rate_V_s
+        return CoupledModel(
+            self.td,
+            self.valve,
+            self.actuator,
+            self.cal_drive,
+            self.cal_velocity,
+            coefficients,
+            self.map_y,
+            self.map_f,
+        )
+
+    def with_specimen(self, specimen: SpecimenMap) -> CoupledModel:
+        """The same plant with another specimen map."""
+        coefficients = self.coefficients.copy()
+        coefficients[4] = specimen.break_position_m
+        coefficients[5] = specimen.unload_stiffness_N_m
+        return CoupledModel(
+            self.td,
+            self.valve,
+            self.actuator,
+            self.cal_drive,
+            self.cal_velocity,
+            coefficients,
+            np.ascontiguousarray(specimen.position_m, dtype=np.float64),
+            np.ascontiguousarray(specimen.force_N, dtype=np.float64),
+        )
+
+    def run(
+        self,
+        drive_V: FloatArray,
+        y_base: FloatArray,
+        *,
+        prescribed_N: FloatArray | None = None,
+        start: int = 0,
+        stop: int | None = None,
+        state0: FloatArray | None = None,
+        keep_states: bool = False,
+    ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+        """Simulate; returns (model position m, force N, states or None).
+
+        Samples before ``start`` are left zero in the outputs.
+        """
+        drive = np.ascontiguousarray(drive_V, dtype=np.float64)
+        n = drive.size
+        stop = n if stop is None else stop
+        position = np.zeros(n)
+        force = np.zeros(n)
+        states = np.zeros((n, N_STATE)) if keep_states else np.zeros((1, N_STATE))
+        use_map = prescribed_N is None
+        prescribed = np.zeros(n) if prescribed_N is None else np.asarray(prescribed_N, float)
+        if state0 is None:
+            state0 = np.zeros(N_STATE)
+            state0[6] = -np.inf  # no elongation reached yet
+        simulate_coupled(
+            drive,
+            start,
+            stop,
+            state0,
+            self.td,
+            self.valve,
+            self.actuator,
+            self.cal_drive,
+            self.cal_velocity,
+            self.coefficients,
+            np.ascontiguousarray(y_base, dtype=np.float64),
+            self.map_y,
+            self.map_f,
+            prescribed,
+            use_map,
+            position,
+            force,
+            states,
+            keep_states,
+        )
+        return position, force, states if keep_states else None

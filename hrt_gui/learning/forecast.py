@@ -1,0 +1,406 @@
+"""The check before the shot: will the next drive converge, and what will the test look like?
+
+Before a specimen is spent on a new drive, the identified model answers two questions:
+
+1. **Where does the update converge?** An iteration ``w_{k+1} = w_k + L e_k`` on a plant
+   ``G`` leaves the error ``e_{k+1} = (1 − L·G) e_k`` (the standard ILC error recursion;
+   Bristow, Tharayil & Alleyne 2006, "A survey of iterative learning control", eq. 7).
+   Per frequency, ``|1 − L·G| < 1`` means the error shrinks there. ``G`` is the linear
+   model of Figure 3 at the operating point: ``D(z)·V(z)`` (eq. 23–25), the calibration
+   slope, ``r(c₁F)`` (eq. 18–19) and ``A(z)`` (eq. 22). ``L`` is the update's own
+   frequency response: for the paper's linear method (Figure 4) the inverse model
+   ``z^{T_d}·V⁻¹·(1/(slope·r))·A⁻¹`` times the low-pass of eq. 28; for the model-based
+   method the frequency-domain image of its norm-optimal update,
+   ``conj(G)/(|G|² + λ_c + λ_Q|1 − Q|²)``. Because the true plant is not the model,
+   ``|1 − L·G_p|`` is also evaluated for plants ``G_p`` at the corners of the identified
+   parameters' uncertainty (three standard deviations from the identification fits, at
+   least :data:`UNCERTAINTY_FLOOR`); the update is *trusted* up to the first frequency
+   where the worst of them reaches 1.
+2. **What will the next test do?** The model-corrected forecast of the model-based method
+   (:class:`hrt_gui.learning.model_based.ForecastProblem`): the last record plus the
+   coupled model's change under the new drive, with the specimen force following the
+   forecast position.
+
+:func:`check_before_shot` warns when the next drive's change relies on frequencies the
+model cannot be trusted for (beyond the trusted frequency, or beyond the identified valve
+bandwidth ω₁), or when it saturates (drive near full scale, force near stall, spool rate
+beyond what the last test showed the valve can do).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from itertools import product
+from typing import Any
+
+import numpy as np
+
+from hrt_gui.learning.full_grid import prepare_full
+from hrt_gui.learning.model_based import (
+    ModelBasedOptions,
+    build_problem,
+    forecast_metrics,
+)
+from hrt_gui.learning.settings import IterationSettings
+from hrt_gui.model.discrete import delay_samples, pole_mapped
+from hrt_gui.model.linear import force_factor
+from hrt_gui.model.plant_model import PlantModel
+from hrt_gui.record import DriveSignal, FloatArray, Record
+
+#: Smallest relative uncertainty assumed per parameter (fits understate model-structure error).
+UNCERTAINTY_FLOOR = {"omega1": 0.1, "zeta1": 0.2, "omega2": 0.1, "zeta20": 0.3, "zeta21": 0.3}
+#: Smallest dead-time uncertainty, s (a fraction of a sample at 10 kHz).
+DELAY_FLOOR_S = 1e-4
+#: Warn when more than this share of the change's energy lies above the trusted frequency.
+UNTRUSTED_ENERGY_WARNING = 0.05
+#: Warn when more than this share lies beyond the valve bandwidth: above
+#: :data:`VALVE_OCTAVE` × ω₁, where the identified valve (ζ₁ ≈ 0.7) passes less than a
+#: quarter of the amplitude.
+VALVE_ENERGY_WARNING = 0.25
+VALVE_OCTAVE = 2.0
+#: Warn when the drive comes this close to full scale.
+FULL_SCALE_WARNING = 0.95
+#: Warn when c₁F/(A(Ps − Pr)) exceeds this (r of eq. 18 near zero: the actuator stalls).
+STALL_WARNING = 0.9
+
+
+def _second_order(omega: float, zeta: float, ts: float, z: FloatArray) -> FloatArray:
+    d = pole_mapped(omega, zeta, ts)
+    zi = 1.0 / z
+    return d.b / (1.0 + d.a1 * zi + d.a2 * zi * zi)
+
+
+def plant_response(
+    model: PlantModel,
+    frequencies_Hz: FloatArray,
+    sample_time_s: float,
+    operating_velocity_m_s: float,
+    force_N: float = 0.0,
+    c1: float | None = None,
+    **overrides: float,
+) -> FloatArray:
+    """Frequency response drive → velocity, (m/s)/V, of the linear model (Figure 3).
+
+    ``overrides`` replace model parameters (omega1, zeta1, delay, omega2, zeta20, zeta21)
+    for the perturbed plants of the robustness check.
+    """
+    values = {**model.parameters(), **overrides}
+    z = np.exp(1j * 2.0 * np.pi * np.asarray(frequencies_Hz, float) * sample_time_s)
+    td = delay_samples(values["delay"], sample_time_s)
+    c1_value = model.c1_at(operating_velocity_m_s) if c1 is None else float(c1)
+    drive0 = float(model.calibration.drive(operating_velocity_m_s))
+    slope = float(model.calibration.slope(drive0))
+    r = float(force_factor(force_N, c1_value, model.machine.area, model.machine.pressure_drop))
+    zeta2 = values["zeta21"] * abs(operating_velocity_m_s) + values["zeta20"]
+    valve = _second_order(values["omega1"], values["zeta1"], sample_time_s, z)
+    actuator = _second_order(values["omega2"], zeta2, sample_time_s, z)
+    return z ** (-td) * valve * slope * r * actuator
+
+
+def linear_update_response(
+    model: PlantModel,
+    frequencies_Hz: FloatArray,
+    sample_time_s: float,
+    operating_velocity_m_s: float,
+    force_N: float = 0.0,
+    c1: float | None = None,
+    p: float = 0.7,
+) -> FloatArray:
+    """Frequency response of the paper's linear update (Figure 4, eq. 26–28).
+
+    The zero-phase ``L`` of eq. 28 run forward and backward has the real response
+    ``|(1 − p)/(1 − p e^{−jωT})|²``.
+    """
+    z = np.exp(1j * 2.0 * np.pi * np.asarray(frequencies_Hz, float) * sample_time_s)
+    g = plant_response(model, frequencies_Hz, sample_time_s, operating_velocity_m_s, force_N, c1)
+    low = np.abs((1.0 - p) / (1.0 - p / z)) ** 2
+    return low / g
+
+
+def model_based_update_response(
+    model: PlantModel,
+    frequencies_Hz: FloatArray,
+    sample_time_s: float,
+    operating_velocity_m_s: float,
+    options: ModelBasedOptions | None = None,
+    force_N: float = 0.0,
+) -> FloatArray:
+    """Frequency-domain image of the norm-optimal update of the model-based method.
+
+    ``L = conj(G)/(|G|² + g²(λ_c + λ_Q |1 − Q|²)/w)`` with the penalties of
+    :class:`~hrt_gui.learning.model_based.ModelBasedOptions`, ``Q`` the robustness filter's
+    zero-phase response (2nd-order Butterworth at κ·ω₁, run forward and backward),
+    ``g`` the calibration slope and ``w`` the share of window samples with full weight
+    (taken as 1/3: the test is about a third of the profiling window).
+    """
+    options = options or ModelBasedOptions()
+    f = np.asarray(frequencies_Hz, float)
+    g = plant_response(model, f, sample_time_s, operating_velocity_m_s, force_N, options.c1)
+    slope = float(model.calibration.slope(model.calibration.drive(operating_velocity_m_s)))
+    cutoff = options.q_cutoff_factor * model.omega1 / (2.0 * math.pi)
+    q = 1.0 / (1.0 + (f / cutoff) ** 4)  # |Butterworth 2|² (forward-backward)
+    share = 1.0 / 3.0
+    penalty = slope**2 * (options.change_penalty + options.q_penalty * (1.0 - q) ** 2) / share
+    return np.conj(g) / (np.abs(g) ** 2 + penalty)
+
+
+def parameter_corners(model: PlantModel) -> list[dict[str, float]]:
+    """Perturbed parameter sets at the corners of the identified uncertainty box."""
+    sigma: dict[str, float] = {}
+    for step in model.fits.values():
+        if isinstance(step, dict):
+            for key, value in (step.get("uncertainties") or {}).items():
+                if value is not None and math.isfinite(value):
+                    sigma[key] = max(sigma.get(key, 0.0), float(value))
+    values = model.parameters()
+    spread = {}
+    for key, floor in UNCERTAINTY_FLOOR.items():
+        spread[key] = max(3.0 * sigma.get(key, 0.0), floor * abs(values[key]))
+    spread["delay"] = max(3.0 * sigma.get("delay", 0.0), DELAY_FLOOR_S)
+    keys = ("omega1", "delay", "omega2", "zeta20")
+    corners = []
+    for signs in product((-1.0, 1.0), repeat=len(keys)):
+        corner = {k: max(values[k] + s * spread[k], 1e-9) for k, s in zip(keys, signs, strict=True)}
+        corner["zeta1"] = values["zeta1"]
+        corner["zeta21"] = values["zeta21"]
+        corners.append(corner)
+    return corners
+
+
+@dataclass
+class ShotCheck:
+    """Outcome of :func:`check_before_shot`.
+
+    Attributes
+    ----------
+    frequencies_Hz
+        Frequency grid of the convergence curves.
+    convergence
+        ``|1 − L·G|`` with the identified model.
+    convergence_worst
+        The largest ``|1 − L·G_p|`` over the perturbed plants.
+    trusted_up_to_Hz
+        First frequency where ``convergence_worst`` reaches 1 (Nyquist if never).
+    valve_bandwidth_Hz
+        ω₁/2π of the identified valve.
+    energy_above_trust, energy_above_valve
+        Share of the drive change's energy above the trusted frequency and above
+        :data:`VALVE_OCTAVE` × the valve bandwidth.
+    forecast_velocity_m_s
+        Forecast velocity of the next test on the drive's grid.
+    forecast_e_max_m_s, forecast_e_mean_m_s, last_e_max_m_s
+        Forecast errors of the next test (eq. 35 on the forecast test samples) and the
+        measured e_max of the last one.
+    warnings
+        One sentence per problem found; empty when the shot looks sound.
+    """
+
+    frequencies_Hz: FloatArray
+    convergence: FloatArray
+    convergence_worst: FloatArray
+    trusted_up_to_Hz: float
+    valve_bandwidth_Hz: float
+    energy_above_trust: float
+    energy_above_valve: float
+    forecast_velocity_m_s: FloatArray
+    forecast_e_max_m_s: float
+    forecast_e_mean_m_s: float
+    last_e_max_m_s: float
+    warnings: list[str] = field(default_factory=list)
+    details: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        """True when there is no warning."""
+        return not self.warnings
+
+    def summary_lines(self) -> list[str]:
+        """What the CLI prints (one fact per line, warnings last)."""
+        lines = [
+            f"update converges (|1 - L G| < 1 for all model corners) up to"
+            f" {self.trusted_up_to_Hz:.0f} Hz; valve bandwidth {self.valve_bandwidth_Hz:.0f} Hz",
+            f"drive change energy above {self.trusted_up_to_Hz:.0f} Hz:"
+            f" {100 * self.energy_above_trust:.1f} %, above {VALVE_OCTAVE:g} x the valve"
+            " bandwidth:"
+            f" {100 * self.energy_above_valve:.1f} %",
+            f"forecast next run: e_max {self.forecast_e_max_m_s:.3f} m/s, e_mean"
+            f" {self.forecast_e_mean_m_s:.3f} m/s (last run e_max {self.last_e_max_m_s:.3f} m/s)",
+        ]
+        lines += [f"WARNING: {w}" for w in self.warnings]
+        return lines
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary (curves as lists)."""
+        return {
+            "frequencies_Hz": self.frequencies_Hz.tolist(),
+            "convergence": self.convergence.tolist(),
+            "convergence_worst": self.convergence_worst.tolist(),
+            "trusted_up_to_Hz": self.trusted_up_to_Hz,
+            "valve_bandwidth_Hz": self.valve_bandwidth_Hz,
+            "energy_above_trust": self.energy_above_trust,
+            "energy_above_valve": self.energy_above_valve,
+            "forecast_e_max_m_s": self.forecast_e_max_m_s,
+            "forecast_e_mean_m_s": self.forecast_e_mean_m_s,
+            "last_e_max_m_s": self.last_e_max_m_s,
+            "warnings": list(self.warnings),
+        }
+
+
+def convergence_curves(
+    model: PlantModel,
+    sample_time_s: float,
+    operating_velocity_m_s: float,
+    *,
+    method: str = "model-based",
+    options: ModelBasedOptions | None = None,
+    c1: float | None = None,
+    p: float = 0.7,
+    force_N: float = 0.0,
+    n_frequencies: int = 400,
+) -> tuple[FloatArray, FloatArray, FloatArray, float]:
+    """``(f, |1 − L·G|, worst |1 − L·G_p|, trusted-up-to frequency)`` for an update."""
+    nyquist = 0.5 / sample_time_s
+    f = np.linspace(nyquist / n_frequencies, nyquist * (1 - 1e-6), n_frequencies)
+    if method == "linear":
+        update = linear_update_response(
+            model, f, sample_time_s, operating_velocity_m_s, force_N, c1, p
+        )
+    else:
+        update = model_based_update_response(
+            model, f, sample_time_s, operating_velocity_m_s, options, force_N
+        )
+    c1_g = c1 if method == "linear" else (options or ModelBasedOptions()).c1
+    g = plant_response(model, f, sample_time_s, operating_velocity_m_s, force_N, c1_g)
+    nominal = np.abs(1.0 - update * g)
+    worst = nominal.copy()
+    for corner in parameter_corners(model):
+        gp = plant_response(model, f, sample_time_s, operating_velocity_m_s, force_N, c1_g, **corner)
+        worst = np.maximum(worst, np.abs(1.0 - update * gp))
+    bad = np.flatnonzero(worst >= 1.0)
+    trusted = float(f[bad[0]]) if bad.size else float(nyquist)
+    return f, nominal, worst, trusted
+
+
+def _energy_above(change: FloatArray, sample_rate_Hz: float, frequency_Hz: float) -> float:
+    spectrum = np.abs(np.fft.rfft(change)) ** 2
+    freqs = np.fft.rfftfreq(change.size, 1.0 / sample_rate_Hz)
+    total = float(spectrum.sum())
+    return float(spectrum[freqs > frequency_Hz].sum() / total) if total > 0 else 0.0
+
+
+def check_before_shot(
+    model: PlantModel,
+    previous_drive: DriveSignal,
+    record: Record,
+    next_drive: DriveSignal,
+    target_velocity_m_s: FloatArray | float,
+    settings: IterationSettings | None = None,
+    *,
+    method: str = "model-based",
+    options: ModelBasedOptions | None = None,
+    target_time_s: FloatArray | None = None,
+) -> ShotCheck:
+    """Check the next drive against the model before it is played (module docstring).
+
+    Parameters
+    ----------
+    previous_drive, record
+        The last drive and the test measured with it.
+    next_drive
+        The drive about to be played (same grid as ``previous_drive``).
+    method
+        "model-based" or "linear": which update's ``L`` the convergence curves describe.
+    """
+    settings = settings or IterationSettings()
+    options = options or ModelBasedOptions()
+    inputs = prepare_full(
+        model,
+        previous_drive,
+        record,
+        target_velocity_m_s,
+        settings,
+        target_time_s,
+        event_alignment=options.event_alignment,
+    )
+    problem = build_problem(model, previous_drive, inputs, settings, options)
+    new = np.asarray(next_drive.drive_V, dtype=np.float64)
+    forecast = problem.forecast(new)
+    metrics = forecast_metrics(forecast, inputs.target_m_s)
+    dt = inputs.aligned.dt_s
+    op = inputs.operating_velocity_m_s
+    force_level = float(np.max(np.where(inputs.aligned.covered, inputs.aligned.force_N, 0.0)))
+    c1_value = problem.coupled[0].c1
+    f, nominal, worst, trusted = convergence_curves(
+        model,
+        dt,
+        op,
+        method=method,
+        options=options,
+        c1=settings.c1 if method == "linear" else None,
+        p=settings.p,
+    )
+    change = new - problem.drive_V
+    valve_hz = model.omega1 / (2.0 * math.pi)
+    above_trust = _energy_above(change, 1.0 / dt, trusted)
+    above_valve = _energy_above(change, 1.0 / dt, VALVE_OCTAVE * valve_hz)
+    warnings = []
+    if above_trust > UNTRUSTED_ENERGY_WARNING:
+        warnings.append(
+            f"{100 * above_trust:.0f} % of the drive change lies above {trusted:.0f} Hz, where"
+            " the update may diverge (|1 - L G| >= 1 within the model's uncertainty)"
+        )
+    if above_valve > VALVE_ENERGY_WARNING:
+        warnings.append(
+            f"{100 * above_valve:.0f} % of the drive change lies beyond the identified valve"
+            f" bandwidth (above {VALVE_OCTAVE * valve_hz:.0f} Hz = {VALVE_OCTAVE:g} x"
+            f" {valve_hz:.0f} Hz): the valve will not follow it"
+        )
+    full_scale = float(model.machine.drive_full_scale)
+    peak = float(np.max(np.abs(new)))
+    if peak >= FULL_SCALE_WARNING * full_scale:
+        warnings.append(
+            f"drive reaches {peak:.2f} V, {100 * peak / full_scale:.0f} % of full scale:"
+            " the valve saturates"
+        )
+    stall = c1_value * force_level / (model.machine.area * model.machine.pressure_drop)
+    if stall > STALL_WARNING:
+        warnings.append(
+            f"the measured force uses {100 * stall:.0f} % of the actuator's stall force"
+            " (c1 F / A (Ps - Pr)): the linear model is near the end of its validity"
+        )
+    rate = problem.details.get("adapted_spool_rate_per_s", math.inf)
+    if math.isfinite(rate):
+        spool_rate = float(np.max(np.abs(np.diff(new)))) / dt / full_scale
+        if spool_rate > rate:
+            warnings.append(
+                f"the drive asks for a spool rate of {spool_rate:.0f} /s; the last test showed"
+                f" the valve limited to about {rate:.0f} /s"
+            )
+    last = float(inputs.metrics["e_max_m_s"])
+    if math.isfinite(metrics["forecast_e_max_m_s"]) and metrics["forecast_e_max_m_s"] > last:
+        warnings.append(
+            f"the forecast e_max ({metrics['forecast_e_max_m_s']:.3f} m/s) is larger than the"
+            f" last run's ({last:.3f} m/s)"
+        )
+    return ShotCheck(
+        frequencies_Hz=f,
+        convergence=nominal,
+        convergence_worst=worst,
+        trusted_up_to_Hz=trusted,
+        valve_bandwidth_Hz=valve_hz,
+        energy_above_trust=above_trust,
+        energy_above_valve=above_valve,
+        forecast_velocity_m_s=forecast.velocity_m_s,
+        forecast_e_max_m_s=metrics["forecast_e_max_m_s"],
+        forecast_e_mean_m_s=metrics["forecast_e_mean_m_s"],
+        last_e_max_m_s=last,
+        warnings=warnings,
+        details={
+            "forecast_impact_s": forecast.impact_time_s,
+            "forecast_break_s": forecast.break_time_s,
+            "c1_forecast": c1_value,
+            "spool_rate_per_s": rate,
+            "runup_shift_s": inputs.runup_shift_s,
+        },
+    )

@@ -1,0 +1,208 @@
+"""The last test on the drive's whole grid, event-aligned, and the finishing of a new drive.
+
+The paper's methods work on the region around the test only
+(:func:`hrt_gui.learning.alignment.align_region`). The methods of
+:mod:`hrt_gui.learning.model_based` need the run-up as well — to measure its timing
+(:func:`~hrt_gui.learning.event_alignment.runup_shift`) and to run the model from rest —
+so they read the record onto the whole drive grid
+(:func:`~hrt_gui.learning.alignment.align_record`). The window, taper and safety check
+are the shared ones (:mod:`hrt_gui.learning.settings`, :mod:`hrt_gui.learning.safety`),
+so a drive from here passes exactly the checks every other drive passes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from hrt_gui.errors import RecordContentError
+from hrt_gui.learning.alignment import AlignedRecord, align_record
+from hrt_gui.learning.event_alignment import runup_shift
+from hrt_gui.learning.initial import target_on_grid
+from hrt_gui.learning.safety import DriveLimits, check_drive, clip_drive, window_mask
+from hrt_gui.learning.settings import (
+    IterationResult,
+    IterationSettings,
+    default_limits,
+    edge_taper,
+    profiling_window,
+)
+from hrt_gui.model.plant_model import PlantModel
+from hrt_gui.record import DriveSignal, FloatArray, Record
+from hrt_gui.signals.metrics import velocity_errors
+
+
+@dataclass(frozen=True)
+class FullInputs:
+    """The last test on the whole drive grid with target, profiling window and errors."""
+
+    aligned: AlignedRecord
+    target_m_s: FloatArray
+    window: tuple[float, float]
+    mask: FloatArray
+    operating_velocity_m_s: float
+    metrics: dict[str, float]
+    runup_shift_s: float
+    runup_found: bool
+
+
+def _prepare_once(
+    drive: DriveSignal,
+    record: Record,
+    target_velocity_m_s: FloatArray | float,
+    settings: IterationSettings,
+    target_time_s: FloatArray | None,
+    offset_s: float | None,
+) -> FullInputs:
+    align = settings.align if offset_s is None else "time"
+    offset = settings.time_offset_s if offset_s is None else offset_s
+    aligned = align_record(
+        record,
+        drive,
+        align=align,
+        time_offset_s=offset,
+        velocity_cutoff_Hz=settings.velocity_cutoff_Hz,
+    )
+    target = target_on_grid(aligned.time_s, target_time_s, target_velocity_m_s)
+    force = np.where(aligned.covered, aligned.force_N, 0.0)
+    window = profiling_window(aligned.time_s, force, settings, record.source)
+    first, last = aligned.covered_span
+    window = (max(window[0], first), min(window[1], last))
+    mask = window_mask(aligned.time_s, window)
+    test = mask & (force > settings.force_threshold_N)
+    measured_mean = float(np.mean(aligned.velocity_m_s[test]))
+    target_mean = float(np.mean(target[test]))
+    if target_mean != 0.0 and measured_mean * target_mean <= 0.0:
+        raise RecordContentError(
+            f"during the test the record moves at {measured_mean:.3g} m/s against a target of"
+            f" {target_mean:.3g} m/s: check the sign conventions (docs/learning.md)",
+            record.source,
+        )
+    covered = aligned.covered
+    metrics = velocity_errors(
+        aligned.time_s[covered],
+        aligned.velocity_m_s[covered],
+        target[covered],
+        force[covered],
+        settings.force_threshold_N,
+        record.source,
+    ).as_dict()
+    return FullInputs(
+        aligned=aligned,
+        target_m_s=target,
+        window=window,
+        mask=mask,
+        operating_velocity_m_s=float(np.mean(target[mask])),
+        metrics={k: float(v) for k, v in metrics.items()},
+        runup_shift_s=0.0,
+        runup_found=False,
+    )
+
+
+def prepare_full(
+    model: PlantModel,
+    drive: DriveSignal,
+    record: Record,
+    target_velocity_m_s: FloatArray | float,
+    settings: IterationSettings,
+    target_time_s: FloatArray | None = None,
+    *,
+    event_alignment: bool = True,
+) -> FullInputs:
+    """Align the record on the whole drive grid; with ``event_alignment`` on the run-up clock.
+
+    The run-up shift (record run-up minus model run-up,
+    :func:`~hrt_gui.learning.event_alignment.runup_shift`) is added to the clock offset
+    of ``settings`` and the record is read again; without a run-up from rest in the
+    record the settings' clock is used unchanged.
+    """
+    inputs = _prepare_once(drive, record, target_velocity_m_s, settings, target_time_s, None)
+    if not event_alignment:
+        return inputs
+    shift = runup_shift(
+        model, drive.drive_V, inputs.aligned, inputs.window[0], inputs.operating_velocity_m_s
+    )
+    if not shift.found:
+        return inputs
+    shifted = _prepare_once(
+        drive,
+        record,
+        target_velocity_m_s,
+        settings,
+        target_time_s,
+        inputs.aligned.offset_s + shift.shift_s,
+    )
+    return FullInputs(
+        **{
+            **shifted.__dict__,
+            "runup_shift_s": shift.shift_s,
+            "runup_found": True,
+            # The errors of the test are those of the record itself, whatever the clock.
+            "metrics": inputs.metrics,
+        }
+    )
+
+
+def finish(
+    previous: DriveSignal,
+    change_V: FloatArray,
+    inputs: FullInputs,
+    settings: IterationSettings,
+    method: str,
+    limits: DriveLimits | None,
+    clip: bool,
+    details: dict[str, Any],
+) -> IterationResult:
+    """Fade the change into the window, add it to the previous drive and check the result.
+
+    Outside the window the previous samples are copied bit for bit (safety check 4).
+    """
+    taper = edge_taper(previous.time_s, inputs.window, settings.taper_s)
+    old = np.asarray(previous.drive_V, dtype=np.float64)
+    with np.errstate(invalid="ignore", over="ignore"):
+        candidate = old + taper * np.asarray(change_V, dtype=np.float64)
+    new_drive = np.where(inputs.mask, candidate, old)
+    metadata = dict(previous.metadata)
+    try:
+        index = int(previous.metadata.get("iteration", "0"))
+    except ValueError:
+        index = 0
+    metadata.update(
+        {
+            "kind": f"iterated drive ({method})",
+            "iteration": str(index + 1),
+            "method": method,
+            "window_s": f"{inputs.window[0]!r},{inputs.window[1]!r}",
+        }
+    )
+    drive = DriveSignal(previous.time_s.copy(), new_drive, metadata)
+    if limits is None:
+        try:
+            full_scale = float(previous.metadata["drive_full_scale_V"])
+        except (KeyError, ValueError):
+            full_scale = 10.0
+        limits = default_limits(full_scale)
+    report = check_drive(drive, previous, inputs.window, limits)
+    if clip and not report.ok:
+        drive, report = clip_drive(drive, previous, inputs.window, limits)
+    with np.errstate(invalid="ignore"):
+        correction = np.where(inputs.mask, drive.drive_V - old, 0.0)
+    return IterationResult(
+        drive=drive,
+        correction=correction,
+        window=inputs.window,
+        safety=report,
+        method=method,
+        metrics=inputs.metrics,
+        details={
+            "operating_velocity_m_s": inputs.operating_velocity_m_s,
+            "time_offset_s": inputs.aligned.offset_s,
+            "velocity_source": inputs.aligned.velocity_source,
+            "window_samples": int(np.count_nonzero(inputs.mask)),
+            "runup_shift_s": inputs.runup_shift_s,
+            "runup_found": inputs.runup_found,
+            **details,
+        },
+    )

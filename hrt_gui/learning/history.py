@@ -1,0 +1,270 @@
+"""Iteration history: every drive, the record measured with it, settings and metrics.
+
+Folder layout (plain files an operator can open with anything)::
+
+    history/
+      history.json          index: one entry per drive (see IterationEntry.to_dict)
+      drive_000.csv         drive of iteration 0 (time_s,drive_V, exact floats)
+      record_000.csv        record measured with drive 0 (once attached)
+      drive_001.csv         ...
+
+Each entry remembers its *parent*: the drive it was computed from. Going back to an
+older drive (:meth:`IterationHistory.restore`) and iterating from it again simply adds a
+new entry whose parent is that older drive, so no iteration is ever lost. Every drive
+added passes the safety check against its parent first; files are written atomically.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+from hrt_gui.errors import InputError
+from hrt_gui.io.atomic import atomic_write_text
+from hrt_gui.io.csv_records import read_drive_csv, read_record_csv, write_record_csv
+from hrt_gui.learning.output import write_checked_drive
+from hrt_gui.learning.safety import DriveLimits, SafetyReport
+from hrt_gui.learning.settings import IterationResult, IterationSettings, default_limits
+from hrt_gui.record import DriveSignal, Record
+
+SCHEMA_VERSION = 1
+INDEX_FILE = "history.json"
+
+
+@dataclass
+class IterationEntry:
+    """One drive of the history and what belongs to it.
+
+    Attributes
+    ----------
+    index
+        Position in the history (0, 1, ...).
+    parent
+        Index of the drive this one was computed from (``None`` for an initial drive).
+    drive_file, record_file
+        File names inside the history folder (record: ``None`` until attached).
+    settings
+        The iteration settings that produced the drive (``None`` for an initial drive).
+    metrics
+        e_max/e_mean etc. of the record measured with this drive (once attached).
+    window
+        Profiling window of the iteration that produced the drive.
+    method, created_utc, note
+        Method name, creation time (ISO 8601, UTC) and a free note.
+    """
+
+    index: int
+    parent: int | None
+    drive_file: str
+    record_file: str | None = None
+    settings: IterationSettings | None = None
+    metrics: dict[str, float] = field(default_factory=dict)
+    window: tuple[float, float] | None = None
+    method: str = "initial"
+    created_utc: str = ""
+    note: str = ""
+    folder: Path | None = field(default=None, compare=False, repr=False)
+
+    @property
+    def drive(self) -> DriveSignal:
+        """The stored drive (read from the history folder)."""
+        if self.folder is None:
+            raise InputError(f"iteration {self.index} is not attached to a history folder")
+        return read_drive_csv(self.folder / self.drive_file)
+
+    @property
+    def record(self) -> Record | None:
+        """The record measured with the drive, if attached."""
+        if self.folder is None or self.record_file is None:
+            return None
+        return read_record_csv(self.folder / self.record_file)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form stored in ``history.json``."""
+        return {
+            "index": self.index,
+            "parent": self.parent,
+            "drive_file": self.drive_file,
+            "record_file": self.record_file,
+            "settings": None if self.settings is None else self.settings.to_dict(),
+            "metrics": dict(self.metrics),
+            "window": None if self.window is None else list(self.window),
+            "method": self.method,
+            "created_utc": self.created_utc,
+            "note": self.note,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], folder: Path | None = None) -> IterationEntry:
+        """Inverse of :meth:`to_dict` (``folder``: where its files are)."""
+        settings = data.get("settings")
+        window = data.get("window")
+        return cls(
+            index=int(data["index"]),
+            parent=None if data.get("parent") is None else int(data["parent"]),
+            drive_file=str(data["drive_file"]),
+            record_file=data.get("record_file"),
+            settings=None if settings is None else IterationSettings.from_dict(settings),
+            metrics={str(k): float(v) for k, v in dict(data.get("metrics") or {}).items()},
+            window=None if window is None else (float(window[0]), float(window[1])),
+            method=str(data.get("method", "initial")),
+            created_utc=str(data.get("created_utc", "")),
+            note=str(data.get("note", "")),
+            folder=folder,
+        )
+
+
+class IterationHistory:
+    """A folder of iterations (see the module docstring).
+
+    Parameters
+    ----------
+    folder
+        The history folder; created if missing. An existing ``history.json`` is loaded.
+    limits
+        Drive limits applied to every drive added (default ±10 V and the default slew
+        limit; pass the machine's).
+    """
+
+    def __init__(self, folder: str | Path, limits: DriveLimits | None = None) -> None:
+        self.folder = Path(folder)
+        self.limits = limits or default_limits(10.0)
+        self.entries: list[IterationEntry] = []
+        index_path = self.folder / INDEX_FILE
+        if index_path.exists():
+            self._load(index_path)
+        else:
+            if self.folder.exists() and not self.folder.is_dir():
+                raise InputError("not a folder", self.folder)
+            self.folder.mkdir(parents=True, exist_ok=True)
+
+    def _load(self, path: Path) -> None:
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+            if int(data.get("schema_version", 0)) > SCHEMA_VERSION:
+                raise InputError(
+                    f"history schema {data['schema_version']} is newer than this program"
+                    f" ({SCHEMA_VERSION})",
+                    path,
+                )
+            self.entries = [IterationEntry.from_dict(item, self.folder) for item in data["entries"]]
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise InputError(f"cannot read iteration history ({exc})", path) from None
+
+    def _save(self) -> None:
+        data = {"schema_version": SCHEMA_VERSION, "entries": [e.to_dict() for e in self.entries]}
+        atomic_write_text(self.folder / INDEX_FILE, json.dumps(data, indent=2) + "\n")
+
+    def __len__(self) -> int:
+        return len(self.entries)
+
+    def __getitem__(self, index: int) -> IterationEntry:
+        return self.entry(index)
+
+    def entry(self, index: int) -> IterationEntry:
+        """The entry with this index (negative counts from the end)."""
+        try:
+            return self.entries[index]
+        except IndexError:
+            raise InputError(
+                f"no iteration {index} (history has {len(self.entries)})", self.folder
+            ) from None
+
+    @property
+    def latest(self) -> IterationEntry | None:
+        """The most recently added entry, if any."""
+        return self.entries[-1] if self.entries else None
+
+    def drive(self, index: int) -> DriveSignal:
+        """The drive of an entry, read back exactly as it was stored."""
+        return read_drive_csv(self.folder / self.entry(index).drive_file)
+
+    def record(self, index: int) -> Record | None:
+        """The record attached to an entry, if any."""
+        entry = self.entry(index)
+        if entry.record_file is None:
+            return None
+        return read_record_csv(self.folder / entry.record_file)
+
+    def add_drive(
+        self,
+        drive: DriveSignal,
+        *,
+        parent: int | None = None,
+        settings: IterationSettings | None = None,
+        window: tuple[float, float] | None = None,
+        method: str | None = None,
+        note: str = "",
+        clip: bool = False,
+    ) -> tuple[IterationEntry, SafetyReport]:
+        """Add a drive after checking it against its parent.
+
+        Raises
+        ------
+        UnsafeDriveError
+            If the drive fails the safety check (nothing is stored).
+        """
+        previous = None if parent is None else self.drive(parent)
+        index = len(self.entries)
+        name = f"drive_{index:03d}.csv"
+        _, report = write_checked_drive(
+            self.folder / name, drive, previous, window, self.limits, clip=clip, overwrite=True
+        )
+        entry = IterationEntry(
+            index=index,
+            parent=parent,
+            drive_file=name,
+            settings=settings,
+            window=window,
+            method=method or ("initial" if settings is None else settings.method),
+            created_utc=datetime.now(UTC).isoformat(timespec="seconds"),
+            note=note,
+            folder=self.folder,
+        )
+        self.entries.append(entry)
+        self._save()
+        return entry, report
+
+    def add_result(
+        self, result: IterationResult, parent: int, settings: IterationSettings
+    ) -> tuple[IterationEntry, SafetyReport]:
+        """Add the drive of an iteration computed from entry ``parent``."""
+        return self.add_drive(
+            result.drive,
+            parent=parent,
+            settings=settings,
+            window=result.window,
+            method=result.method,
+        )
+
+    def attach_record(
+        self, index: int, record: Record, metrics: dict[str, float] | None = None
+    ) -> IterationEntry:
+        """Store the record measured with drive ``index`` and its metrics."""
+        entry = self.entry(index)
+        name = f"record_{entry.index:03d}.csv"
+        write_record_csv(self.folder / name, record)
+        entry.record_file = name
+        if metrics is not None:
+            entry.metrics = {str(k): float(v) for k, v in metrics.items()}
+        self._save()
+        return entry
+
+    def restore(
+        self, index: int, path: str | Path, *, overwrite: bool = False
+    ) -> tuple[DriveSignal, SafetyReport]:
+        """Go back: write drive ``index`` to ``path`` (checked again, format by extension)."""
+        drive = self.drive(index)
+        return write_checked_drive(path, drive, None, None, self.limits, overwrite=overwrite)
+
+    def lineage(self, index: int) -> list[int]:
+        """Indices from the initial drive to ``index`` following parents."""
+        chain = [self.entry(index).index]
+        while self.entries[chain[-1]].parent is not None:
+            chain.append(int(self.entries[chain[-1]].parent))  # type: ignore[arg-type]
+            if len(chain) > len(self.entries):
+                raise InputError("iteration history has a parent cycle", self.folder)
+        return chain[::-1]

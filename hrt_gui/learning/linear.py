@@ -1,0 +1,256 @@
+"""The linear learning method of Section 4.2 (Figure 4) and what all methods share.
+
+One iteration: put the record on the drive's grid (:mod:`hrt_gui.learning.alignment`),
+find the profiling window around the test, pass demand and measured velocity and the
+measured force through the linear inverse model
+(:func:`hrt_gui.model.inverse.linear_inverse_correction`: eq. 26 → inverse calibration
+table → × 1/r(c₁F) (eq. 18–19) → eq. 27 → advance by T_d (eq. 24–25) → zero outside the
+window → zero-phase ``L`` (eq. 28)), fade the correction in and out at the window edges
+and add it to the previous drive. Outside the window the previous drive is kept bit for
+bit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hrt_gui.errors import RecordContentError
+from hrt_gui.learning.alignment import AlignedRegion, align_region
+from hrt_gui.learning.initial import target_on_grid
+from hrt_gui.learning.safety import DriveLimits, check_drive, clip_drive, window_mask
+from hrt_gui.learning.settings import (
+    IterationResult,
+    IterationSettings,
+    default_limits,
+    edge_taper,
+    profiling_window,
+)
+from hrt_gui.model.inverse import linear_inverse_correction
+from hrt_gui.model.plant_model import PlantModel
+from hrt_gui.record import DriveSignal, FloatArray, Record
+from hrt_gui.signals.metrics import velocity_errors
+
+
+@dataclass(frozen=True)
+class IterationInputs:
+    """The previous test on the drive's grid around its test, with target and window.
+
+    All arrays cover ``aligned.region`` of the drive grid (see
+    :class:`~hrt_gui.learning.alignment.AlignedRegion`).
+    """
+
+    aligned: AlignedRegion
+    target_m_s: FloatArray
+    window: tuple[float, float]
+    mask: FloatArray
+    operating_velocity_m_s: float
+    metrics: dict[str, float]
+
+
+def prepare(
+    drive: DriveSignal,
+    record: Record,
+    target_velocity_m_s: FloatArray | float,
+    settings: IterationSettings,
+    target_time_s: FloatArray | None = None,
+) -> IterationInputs:
+    """Align the record, build the target and the profiling window, measure the errors.
+
+    Parameters
+    ----------
+    target_velocity_m_s
+        A constant target (m/s), an array on the drive's grid, or with ``target_time_s``
+        a profile to interpolate.
+
+    Raises
+    ------
+    RecordContentError
+        If the record has no test (force never above the threshold), does not overlap
+        the drive, or moves against the target (a sign-convention mismatch).
+    """
+    aligned = align_region(
+        record,
+        drive,
+        align=settings.align,
+        time_offset_s=settings.time_offset_s,
+        velocity_cutoff_Hz=settings.velocity_cutoff_Hz,
+        force_threshold_N=settings.force_threshold_N,
+        before_s=settings.window_before_s,
+        after_s=settings.window_after_s,
+    )
+    if target_time_s is None and np.ndim(target_velocity_m_s) == 1:
+        full = np.asarray(target_velocity_m_s, dtype=np.float64)
+        if full.size != drive.n_samples:
+            raise RecordContentError(
+                f"target has {full.size} samples, the drive {drive.n_samples}", record.source
+            )
+        target = full[aligned.region].copy()
+    else:
+        target = target_on_grid(aligned.time_s, target_time_s, target_velocity_m_s)
+    force = aligned.force_N
+    window = profiling_window(aligned.time_s, force, settings, record.source)
+    mask = window_mask(aligned.time_s, window)
+    test = force > settings.force_threshold_N
+    measured_mean = float(np.mean(aligned.velocity_m_s[test]))
+    target_mean = float(np.mean(target[test]))
+    if target_mean != 0.0 and measured_mean * target_mean <= 0.0:
+        raise RecordContentError(
+            f"during the test the record moves at {measured_mean:.3g} m/s against a target of"
+            f" {target_mean:.3g} m/s: check the sign conventions (docs/learning.md)",
+            record.source,
+        )
+    metrics = velocity_errors(
+        aligned.time_s,
+        aligned.velocity_m_s,
+        target,
+        force,
+        settings.force_threshold_N,
+        record.source,
+    ).as_dict()
+    return IterationInputs(
+        aligned=aligned,
+        target_m_s=target,
+        window=window,
+        mask=mask,
+        operating_velocity_m_s=float(np.mean(target[mask])),
+        metrics={k: float(v) for k, v in metrics.items()},
+    )
+
+
+def blend(
+    previous: DriveSignal,
+    change_V: FloatArray,
+    inputs: IterationInputs,
+    settings: IterationSettings,
+    method: str,
+    limits: DriveLimits | None,
+    clip: bool,
+    details: dict[str, object],
+) -> IterationResult:
+    """Fade ``change_V`` (on the region) into the window, add it to the previous drive, check.
+
+    Outside the window the previous samples are copied, so the result is bit-identical
+    there whatever ``change_V`` holds (even NaN).
+    """
+    region = inputs.aligned.region
+    taper = edge_taper(inputs.aligned.time_s, inputs.window, settings.taper_s)
+    old = np.asarray(previous.drive_V, dtype=np.float64)
+    old_region = old[region]
+    with np.errstate(invalid="ignore", over="ignore"):
+        candidate = old_region + taper * np.asarray(change_V, dtype=np.float64)
+    new_drive = old.copy()
+    new_drive[region] = np.where(inputs.mask, candidate, old_region)
+    metadata = dict(previous.metadata)
+    metadata.update(
+        {
+            "kind": f"iterated drive ({method})",
+            "iteration": str(_iteration_index(previous) + 1),
+            "method": method,
+            "window_s": f"{inputs.window[0]!r},{inputs.window[1]!r}",
+        }
+    )
+    # The time axis is shared with the previous drive (never modified in place): the
+    # safety check then recognises the identical grid without comparing 100k samples.
+    drive = DriveSignal(previous.time_s, new_drive, metadata)
+    limits = limits or default_limits(_full_scale(previous))
+    report = check_drive(drive, previous, inputs.window, limits)
+    if clip and not report.ok:
+        drive, report = clip_drive(drive, previous, inputs.window, limits)
+    correction = np.zeros(old.size)
+    with np.errstate(invalid="ignore"):
+        correction[region] = np.where(inputs.mask, drive.drive_V[region] - old_region, 0.0)
+    return IterationResult(
+        drive=drive,
+        correction=correction,
+        window=inputs.window,
+        safety=report,
+        method=method,
+        metrics=inputs.metrics,
+        details={
+            "operating_velocity_m_s": inputs.operating_velocity_m_s,
+            "time_offset_s": inputs.aligned.offset_s,
+            "velocity_source": inputs.aligned.velocity_source,
+            "window_samples": int(np.count_nonzero(inputs.mask)),
+            **details,
+        },
+    )
+
+
+def _iteration_index(drive: DriveSignal) -> int:
+    try:
+        return int(drive.metadata.get("iteration", "0"))
+    except ValueError:
+        return 0
+
+
+def _full_scale(drive: DriveSignal) -> float:
+    try:
+        return float(drive.metadata["drive_full_scale_V"])
+    except (KeyError, ValueError):
+        return 10.0
+
+
+def linear_change(
+    model: PlantModel, inputs: IterationInputs, settings: IterationSettings, c1: float | None
+) -> tuple[FloatArray, float]:
+    """The raw linear correction (V) of Figure 4 and the c₁ used (eq. 19, 26–28)."""
+    c1_value = model.c1_at(inputs.operating_velocity_m_s) if c1 is None else float(c1)
+    aligned = inputs.aligned
+    correction = linear_inverse_correction(
+        model,
+        inputs.target_m_s,
+        aligned.velocity_m_s,
+        aligned.force_N,
+        aligned.dt_s,
+        inputs.operating_velocity_m_s,
+        inputs.mask,
+        c1=c1_value,
+        p=settings.p,
+    )
+    return settings.gain * correction, c1_value
+
+
+def linear_iteration(
+    model: PlantModel,
+    drive: DriveSignal,
+    record: Record,
+    target_velocity_m_s: FloatArray | float,
+    settings: IterationSettings,
+    *,
+    limits: DriveLimits | None = None,
+    clip: bool = False,
+    target_time_s: FloatArray | None = None,
+) -> IterationResult:
+    """One iteration of the linear method (Section 4.2, Figure 4).
+
+    Parameters
+    ----------
+    model
+        Identified plant model.
+    drive
+        The drive the record was measured with.
+    record
+        The measured test (any rate, length or start; see :mod:`~hrt_gui.learning.alignment`).
+    target_velocity_m_s
+        Target velocity: a constant, an array on the drive's grid, or a profile with
+        ``target_time_s``.
+    settings
+        Window, c₁ (None → ``model.c1_at``), ``p`` of ``L``, taper, alignment.
+    limits
+        Drive limits for the safety check; default ±full scale of the model's machine
+        and the default slew limit.
+    clip
+        Clip an unsafe drive instead of only reporting it.
+
+    Returns
+    -------
+    IterationResult
+        The new drive and its safety report (``result.safety.ok`` must be true before
+        the drive is used; the writing functions enforce it).
+    """
+    inputs = prepare(drive, record, target_velocity_m_s, settings, target_time_s)
+    change, c1_value = linear_change(model, inputs, settings, settings.c1)
+    limits = limits or default_limits(model.machine.drive_full_scale)
+    return blend(drive, change, inputs, settings, "linear", limits, clip, {"c1": c1_value})

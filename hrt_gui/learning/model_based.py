@@ -1,0 +1,597 @@
+"""Model-based iteration: a regularised Gauss–Newton (norm-optimal) update along the measured test.
+
+The paper's linear method (Section 4.2) inverts a model linearised at the target velocity
+and applies it to the velocity error; the load enters only as the factor ``1/r(c₁F)``
+of the *measured* force. This method uses more of what the tool knows:
+
+1. **Event alignment** (:mod:`hrt_gui.learning.event_alignment`): the record is read on
+   the drive's clock shifted by the measured run-up delay, so the update is learnt for
+   the instant the plant really responded.
+2. **A forecast of the next test.** The identified model of Figure 3 (eq. 16, 18–25) is
+   coupled to the specimen *as a function of position*
+   (:class:`~hrt_gui.learning.event_alignment.SpecimenMap`, measured in the last test):
+   a drive that changes the run-up moves the impact, changes how fast the force rises
+   and when the specimen breaks — the forecast knows. The model is corrected by the
+   measurement: ``v̂(w) = v_measured + V[Y(w) − Y(w_k)]`` where ``Y`` is the coupled
+   model's position and ``V`` the same derivative + 500 Hz zero-phase Butterworth that
+   turned the LVDT into the measured velocity (Section 2), so what the model gets wrong
+   about the last test does not enter, only what it predicts about the change.
+3. **A norm-optimal update** (Amann, Owens & Rogers 1996, "Iterative learning control
+   for discrete-time systems with exponential rate of convergence") on the lifted
+   system of the profiling window. With ``Δw = T p`` (``T`` the window's edge taper):
+
+   ``min_p  Σ q_i (r_i − v̂_i(p))² / Σq + g²/n (λ_c‖Tp‖² + λ_Q‖(I − Q)Tp‖² + λ_e‖w_k + Tp − w_0‖²)``
+
+   ``q_i`` is 1 where the forecast says the force will exceed the threshold (the samples
+   that count in eq. 35, widened by a timing margin) and small elsewhere in the window;
+   ``λ_c`` penalises the change from the last drive (noise robustness), ``λ_e`` the
+   effort (drive away from the steady drive ``w_0``), and ``λ_Q`` the part of the change
+   above the robustness filter ``Q``: a zero-phase Butterworth at ``κ·ω₁`` (the identified
+   valve bandwidth, eq. 4), where the model cannot be trusted. ``g`` is the calibration
+   slope, which makes the penalties dimensionless. The problem is solved by Gauss–Newton
+   steps with the Jacobian of the coupled model recomputed along the forecast (dense:
+   the window has a few hundred samples), each with a backtracking line search.
+4. **Robustness to specimen scatter** (optional): the data term is averaged over
+   specimens ``1 ± robust_strength`` as strong and grips ``± robust_grip_m`` off, an
+   expected-cost (stochastic) ILC.
+
+:func:`model_based_iteration` has the signature and result of
+:func:`hrt_gui.learning.linear.linear_iteration`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy import signal
+
+from hrt_gui.errors import InputError
+from hrt_gui.learning.coupled_model import CoupledModel
+from hrt_gui.learning.coupled_nonlinear import CoupledNonlinear
+from hrt_gui.learning.event_alignment import SpecimenMap, specimen_map
+from hrt_gui.learning.full_grid import FullInputs, finish, prepare_full
+from hrt_gui.learning.safety import DriveLimits
+from hrt_gui.learning.settings import (
+    IterationResult,
+    IterationSettings,
+    default_limits,
+    edge_taper,
+)
+from hrt_gui.model.plant_model import PlantModel
+from hrt_gui.record import DriveSignal, FloatArray, Record
+
+METHOD_NAME = "model-based"
+#: Forecast models of :class:`ModelBasedOptions`.
+PLANTS = ("auto", "linear", "nonlinear")
+#: Samples simulated beyond the window so the velocity filter has no edge there.
+TAIL_SAMPLES_S = 0.005
+#: Gauss–Newton stops when a step lowers the objective by less than this fraction.
+GN_TOLERANCE = 0.02
+#: Drive perturbation for the finite-difference Jacobian, V.
+JACOBIAN_STEP_V = 1e-3
+
+
+@dataclass(frozen=True)
+class ModelBasedOptions:
+    """Tuning of the model-based update (stored in ``result.details``).
+
+    Attributes
+    ----------
+    change_penalty
+        λ_c: weight of the trial-to-trial drive change.
+    effort_penalty
+        λ_e: weight of the drive's distance from the steady drive before the window.
+    q_penalty
+        λ_Q: weight of the change's content above the robustness filter.
+    q_cutoff_factor
+        κ: the robustness filter's cut-off is κ·ω₁ (identified valve eigenfrequency).
+    outside_weight
+        Weight of window samples after the forecast test (the motion after fracture).
+    before_weight
+        Weight of window samples before the forecast impact: the specimen should be
+        hit at the target velocity, not just loaded at it.
+    timing_margin_s
+        The full-weight region is widened by this on both sides (impact timing scatter).
+    gauss_newton_steps
+        Number of Gauss–Newton steps (the Jacobian is recomputed for each).
+    event_alignment
+        Read the record on the run-up-shifted clock (:func:`runup_shift`).
+    plant
+        Forecast model: "linear" (Figure 3, :mod:`~hrt_gui.learning.coupled_model`),
+        "nonlinear" (eq. 1–4, 29–31, :mod:`~hrt_gui.learning.coupled_nonlinear`) or
+        "auto": the one that explains the last test better (after adaptation).
+    adapt
+        Re-fit c₁ and a spool rate limit to the last test before the update
+        (:func:`adapt_to_trial`).
+    robust_strength, robust_grip_m, robust_elongation
+        Scenario spread for the expected-cost update (0 = nominal only): relative
+        strength, grip position (m) and relative elongation at break. The nominal
+        specimen and one specimen at ± each spread are forecast.
+    c1
+        Load influence factor of eq. 19 for the forecast model; ``None``: the model's.
+    """
+
+    change_penalty: float = 1e-3
+    effort_penalty: float = 0.0
+    q_penalty: float = 0.3
+    q_cutoff_factor: float = 2.0
+    outside_weight: float = 0.05
+    before_weight: float = 0.3
+    timing_margin_s: float = 2e-4
+    gauss_newton_steps: int = 6
+    event_alignment: bool = True
+    adapt: bool = True
+    plant: str = "auto"
+    robust_strength: float = 0.0
+    robust_grip_m: float = 0.0
+    robust_elongation: float = 0.0
+    c1: float | None = None
+
+    def __post_init__(self) -> None:
+        for name, value in asdict(self).items():
+            if name in ("event_alignment", "adapt", "gauss_newton_steps", "plant") or value is None:
+                continue
+            if not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
+                raise InputError(f"must be a finite number >= 0, got {value!r}", location=name)
+        if self.q_cutoff_factor <= 0:
+            raise InputError("must be positive", location="q_cutoff_factor")
+        if self.plant not in PLANTS:
+            raise InputError(f"must be one of {', '.join(PLANTS)}", location="plant")
+        if int(self.gauss_newton_steps) < 1:
+            raise InputError("must be at least 1", location="gauss_newton_steps")
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dictionary (JSON ready)."""
+        return asdict(self)
+
+
+@dataclass
+class Forecast:
+    """The coupled model's forecast of a test under a drive (on the drive's grid)."""
+
+    velocity_m_s: FloatArray
+    position_m: FloatArray
+    force_N: FloatArray
+    weights: FloatArray
+    impact_time_s: float | None
+    break_time_s: float | None
+
+
+@dataclass
+class ForecastProblem:
+    """Everything the update needs about the last test, on the drive's grid.
+
+    Build with :func:`build_problem`; :meth:`forecast` gives the model-corrected forecast
+    of the next test for any drive (the drive's grid, changed only in the window).
+    """
+
+    inputs: FullInputs
+    options: ModelBasedOptions
+    coupled: list[Any]
+    scenario_weights: list[float]
+    specimen: SpecimenMap
+    drive_V: FloatArray
+    y_base: FloatArray
+    reference_position_m: FloatArray
+    segment: slice
+    rows: FloatArray
+    taper: FloatArray
+    sample_rate_Hz: float
+    velocity_cutoff_Hz: float
+    threshold_N: float
+    calibration_slope: float
+    details: dict[str, Any] = field(default_factory=dict)
+
+    def velocity_change(self, delta_position_m: FloatArray) -> FloatArray:
+        """Measured-velocity change of a position change: derivative + zero-phase filter.
+
+        Works on the last axis (rows of a matrix are separate signals).
+        """
+        fs = self.sample_rate_Hz
+        derivative = np.gradient(delta_position_m, 1.0 / fs, axis=-1)
+        sos = signal.butter(4, self.velocity_cutoff_Hz / (0.5 * fs), output="sos")
+        n = derivative.shape[-1]
+        padlen = min(n - 1, 3 * (2 * sos.shape[0] + 1) * 4)
+        return signal.sosfiltfilt(sos, derivative, padlen=padlen, padtype="odd", axis=-1)
+
+    def forecast(self, drive_V: FloatArray, scenario: int = 0) -> Forecast:
+        """Forecast of the next test under ``drive_V`` for one specimen scenario."""
+        seg = self.segment
+        position, force, _ = self.coupled[scenario].run(drive_V, self.y_base, stop=seg.stop)
+        delta = position[seg] - self.reference_position_m[seg]
+        velocity = np.asarray(self.inputs.aligned.velocity_m_s, dtype=np.float64).copy()
+        velocity[seg] += self.velocity_change(delta)
+        t = self.inputs.aligned.time_s
+        weights, impact, fracture = self._weights(force)
+        return Forecast(
+            velocity_m_s=velocity,
+            position_m=self.y_base + position,
+            force_N=force,
+            weights=weights,
+            impact_time_s=None if impact is None else float(t[impact]),
+            break_time_s=None if fracture is None else float(t[fracture]),
+        )
+
+    def _weights(self, force: FloatArray) -> tuple[FloatArray, int | None, int | None]:
+        """Weights per sample: 1 where the forecast test is, ``outside_weight`` elsewhere."""
+        n = force.size
+        weights = np.zeros(n)
+        weights[self.rows] = self.options.outside_weight
+        above = np.flatnonzero(force > self.threshold_N)
+        if above.size == 0:
+            return weights, None, None
+        fs = self.sample_rate_Hz
+        first, fracture = int(above[0]), int(above[-1])
+        last = fracture + round(self.specimen.post_break_s * fs)
+        margin = round(self.options.timing_margin_s * fs)
+        lo, hi = max(0, first - margin), min(n, last + margin + 1)
+        before = self.rows[self.rows < lo]
+        weights[before] = self.options.before_weight
+        full = np.zeros(n, dtype=bool)
+        full[lo:hi] = True
+        full &= weights > 0
+        weights[full] = 1.0
+        return weights, first, fracture
+
+    def cost(self, p: FloatArray) -> tuple[float, list[Forecast]]:
+        """Objective of the update at window parameters ``p`` and the forecasts."""
+        drive = self.drive_V.copy()
+        drive[self.rows] += self.taper[self.rows] * p
+        target = self.inputs.target_m_s
+        forecasts = [self.forecast(drive, s) for s in range(len(self.coupled))]
+        data = 0.0
+        for weight, fc in zip(self.scenario_weights, forecasts, strict=True):
+            q = fc.weights[self.rows]
+            e = target[self.rows] - fc.velocity_m_s[self.rows]
+            data += weight * float(np.dot(q, e * e)) / max(float(q.sum()), 1e-12)
+        return data + self._penalty(p), forecasts
+
+    def _penalty_matrix(self) -> tuple[FloatArray, FloatArray]:
+        """``(R, r)``: penalty ``pᵀRp + 2rᵀp + const`` (see the module docstring)."""
+        cached = self.details.get("_penalty")
+        if cached is not None:
+            return cached
+        o = self.options
+        n = self.rows.size
+        taper = self.taper[self.rows]
+        scale = self.calibration_slope**2 / n
+        cutoff = o.q_cutoff_factor * self.details["omega1_rad_s"] / (2.0 * math.pi)
+        nyquist = 0.5 * self.sample_rate_Hz
+        identity = np.eye(n)
+        if cutoff < 0.95 * nyquist and n > 15:
+            sos = signal.butter(2, cutoff / nyquist, output="sos")
+            low = signal.sosfiltfilt(sos, identity, axis=0, padlen=0)
+            high = (identity - low) * taper[None, :]
+        else:
+            high = np.zeros((n, n))
+        # The change penalty acts on p itself (not on T p) so that p stays bounded where
+        # the taper is small: the change then fades in and out without a step.
+        tt = np.diag(taper * taper)
+        matrix = scale * (
+            o.change_penalty * identity + o.effort_penalty * tt + o.q_penalty * high.T @ high
+        )
+        offset = self.drive_V[self.rows] - self.details["steady_drive_V"]
+        vector = scale * o.effort_penalty * taper * offset
+        self.details["_penalty"] = (matrix, vector)
+        return matrix, vector
+
+    def _penalty(self, p: FloatArray) -> float:
+        matrix, vector = self._penalty_matrix()
+        return float(p @ matrix @ p + 2.0 * vector @ p)
+
+    def jacobian(self, p: FloatArray, scenario: int) -> FloatArray:
+        """∂v̂/∂p on the window rows (finite differences of the coupled model)."""
+        drive = self.drive_V.copy()
+        drive[self.rows] += self.taper[self.rows] * p
+        cm = self.coupled[scenario]
+        seg = self.segment
+        base_y, _, states = cm.run(drive, self.y_base, stop=seg.stop, keep_states=True)
+        n_seg = seg.stop - seg.start
+        columns = np.zeros((self.rows.size, n_seg))
+        for k, j in enumerate(self.rows):
+            step = JACOBIAN_STEP_V * self.taper[j]
+            first = j + cm.td
+            if step == 0.0 or first >= seg.stop:
+                continue
+            bumped = drive.copy()
+            bumped[j] += step
+            y, _, _ = cm.run(
+                bumped, self.y_base, start=first, stop=seg.stop, state0=states[first].copy()
+            )
+            columns[k, first - seg.start :] = (y[first : seg.stop] - base_y[first : seg.stop]) / (
+                JACOBIAN_STEP_V
+            )
+        dv = self.velocity_change(columns)
+        return dv[:, self.rows - seg.start].T
+
+
+def build_problem(
+    model: PlantModel,
+    drive: DriveSignal,
+    inputs: FullInputs,
+    settings: IterationSettings,
+    options: ModelBasedOptions,
+    *,
+    specimen_scale: float = 1.0,
+) -> ForecastProblem:
+    """Set up the forecast of the next test from the last one (see the module docstring).
+
+    ``specimen_scale`` forecasts a specimen that many times as strong as the measured
+    one (the warm start, :mod:`hrt_gui.learning.warm_start`); the model-error correction
+    is still taken from the measured test with its own specimen.
+    """
+    aligned = inputs.aligned
+    dt = aligned.dt_s
+    drive_V = np.asarray(drive.drive_V, dtype=np.float64)
+    specimen = specimen_map(aligned, settings.force_threshold_N)
+    op = inputs.operating_velocity_m_s
+    rows = np.flatnonzero(inputs.mask)
+    tail = round(TAIL_SAMPLES_S / dt)
+    segment = slice(0, min(drive_V.size, int(rows[-1]) + tail + 1))
+    measured_force = np.where(aligned.covered, aligned.force_N, 0.0)
+    candidates: list[tuple[str, Any]] = []
+    if options.plant in ("auto", "linear"):
+        candidates.append(("linear", CoupledModel.build(model, dt, op, specimen, options.c1)))
+    if options.plant in ("auto", "nonlinear"):
+        start_y = float(aligned.position_m[int(np.flatnonzero(aligned.covered)[0])])
+        candidates.append(("nonlinear", CoupledNonlinear.build(model, dt, specimen, start_y)))
+    adaptation: dict[str, Any] = {}
+    best_misfit = np.inf
+    nominal: Any = candidates[0][1]
+    for name, candidate in candidates:
+        fitted, info = adapt_to_trial(
+            candidate,
+            drive_V,
+            inputs,
+            settings,
+            model.machine.drive_full_scale,
+            segment,
+            fit_c1=name == "linear" and options.c1 is None,
+            adapt=options.adapt,
+        )
+        if info["adapt_misfit_used"] < best_misfit:
+            best_misfit = info["adapt_misfit_used"]
+            nominal = fitted
+            adaptation = {**info, "plant": name}
+    open_y, _, _ = nominal.run(drive_V, np.zeros(drive_V.size), prescribed_N=measured_force)
+    y_base = np.asarray(aligned.position_m, dtype=np.float64) - open_y
+    reference, _, _ = nominal.run(drive_V, y_base, stop=segment.stop)
+    if specimen_scale != 1.0:
+        specimen = specimen.scaled(specimen_scale)
+        nominal = nominal.with_specimen(specimen)
+    scenarios = [(1.0, 0.0, 1.0, 1.0)]
+    spreads = (
+        (options.robust_strength, 0.0, 0.0),
+        (0.0, options.robust_grip_m, 0.0),
+        (0.0, 0.0, options.robust_elongation),
+    )
+    for ds, dg, de in spreads:
+        if ds or dg or de:
+            scenarios += [(1.0 + a * ds, a * dg, 1.0 + a * de, 1.0) for a in (1.0, -1.0)]
+    total = 1.0 + 0.5 * (len(scenarios) - 1)
+    scenarios = [(f, g, e, (1.0 if i == 0 else 0.5) / total) for i, (f, g, e, _) in enumerate(scenarios)]
+    coupled = [nominal] + [
+        nominal.with_specimen(specimen.scaled(f, g, e)) for f, g, e, _ in scenarios[1:]
+    ]
+    first_row = int(rows[0])
+    problem = ForecastProblem(
+        inputs=inputs,
+        options=options,
+        coupled=coupled,
+        scenario_weights=[w for _, _, _, w in scenarios],
+        specimen=specimen,
+        drive_V=drive_V,
+        y_base=y_base,
+        reference_position_m=reference,
+        segment=segment,
+        rows=rows,
+        taper=edge_taper(aligned.time_s, inputs.window, settings.taper_s),
+        sample_rate_Hz=1.0 / dt,
+        velocity_cutoff_Hz=settings.velocity_cutoff_Hz,
+        threshold_N=settings.force_threshold_N,
+        calibration_slope=float(model.calibration.slope(drive_V[first_row])),
+        details={
+            "omega1_rad_s": model.omega1,
+            "steady_drive_V": float(drive_V[first_row]),
+            **adaptation,
+        },
+    )
+    return problem
+
+
+#: Candidate spool rate limits (full strokes per second) tried by :func:`adapt_to_trial`.
+SPOOL_RATE_CANDIDATES = (np.inf, 300.0, 200.0, 150.0, 120.0, 100.0, 80.0, 60.0, 45.0, 30.0)
+#: Candidate load influence factors c₁ (eq. 19).
+C1_CANDIDATES = tuple(np.round(np.linspace(0.0, 1.2, 13), 3))
+#: A re-fitted model must explain the last test this much better (relative) to be used.
+ADAPT_MIN_GAIN = 0.05
+
+
+def adapt_to_trial(
+    coupled: CoupledModel,
+    drive_V: FloatArray,
+    inputs: FullInputs,
+    settings: IterationSettings,
+    full_scale_V: float,
+    segment: slice,
+    *,
+    fit_c1: bool = True,
+    adapt: bool = True,
+) -> tuple[Any, dict[str, Any]]:
+    """Re-fit c₁ (eq. 19) and a spool rate limit to the last test.
+
+    The identified model is fitted to identification runs; along an iterated test the
+    valve is asked for much faster and larger moves, and the load is compensated instead
+    of slowing the piston. Two numbers matter most there and are cheap to re-fit from the
+    measured test alone: the load influence factor c₁ (the paper: "adjust c₁ depending
+    on velocity", Section 4.3) and the spool's largest rate (pilot-flow limit; the paper's
+    simulator has "limited valve slew rate", Section 6). The model is run along the
+    measured drive with the measured force for each candidate pair; the pair whose
+    measured-velocity image (derivative + the velocity filter) best matches the measured
+    velocity over the window (mean offset removed, test samples weighted fully, the rest
+    by 0.3) is used if it explains the test at least :data:`ADAPT_MIN_GAIN` better than
+    the identified model. A constant drive does not excite the rate limit, so after the
+    first run only c₁ can change.
+    """
+    aligned = inputs.aligned
+    rows = np.flatnonzero(inputs.mask)
+    force = np.where(aligned.covered, aligned.force_N, 0.0)
+    weights = np.where(force[rows] > settings.force_threshold_N, 1.0, 0.3)
+    measured = aligned.velocity_m_s[rows]
+    fs = 1.0 / aligned.dt_s
+    sos = signal.butter(4, settings.velocity_cutoff_Hz / (0.5 * fs), output="sos")
+    zero = np.zeros(drive_V.size)
+
+    def misfit(candidate: CoupledModel) -> float:
+        y, _, _ = candidate.run(drive_V, zero, prescribed_N=force, stop=segment.stop)
+        part = y[: segment.stop]
+        v = signal.sosfiltfilt(sos, np.gradient(part, aligned.dt_s), padtype="odd")[rows]
+        residual = measured - v
+        residual -= np.average(residual, weights=weights)
+        return float(np.dot(weights, residual * residual))
+
+    base_c1 = coupled.c1
+    best = (misfit(coupled), base_c1, np.inf)
+    nominal_cost = best[0]
+    c1_candidates = C1_CANDIDATES if fit_c1 else (base_c1,)
+    for c1 in c1_candidates if adapt else ():
+        for rate in SPOOL_RATE_CANDIDATES:
+            cost = misfit(coupled.with_parameters(c1=c1, spool_rate_V_s=rate * full_scale_V))
+            if cost < best[0]:
+                best = (cost, c1, rate)
+    cost, c1, rate = best
+    info = {
+        "adapted": False,
+        "adapted_c1": base_c1,
+        "adapted_spool_rate_per_s": float("inf"),
+        "adapt_misfit_identified": nominal_cost,
+        "adapt_misfit_best": cost,
+        "adapt_misfit_used": nominal_cost,
+    }
+    if cost < (1.0 - ADAPT_MIN_GAIN) * nominal_cost:
+        coupled = coupled.with_parameters(c1=float(c1), spool_rate_V_s=rate * full_scale_V)
+        info.update(
+            {
+                "adapted": True,
+                "adapted_c1": float(c1),
+                "adapted_spool_rate_per_s": float(rate),
+                "adapt_misfit_used": cost,
+            }
+        )
+    return coupled, info
+
+
+def solve_update(problem: ForecastProblem) -> tuple[FloatArray, dict[str, Any]]:
+    """Gauss–Newton with backtracking on the objective of the module docstring.
+
+    Returns
+    -------
+    (p, info)
+        Window parameters (the change before the edge taper) and diagnostics.
+    """
+    n = problem.rows.size
+    p = np.zeros(n)
+    cost, forecasts = problem.cost(p)
+    start_cost = cost
+    matrix, vector = problem._penalty_matrix()
+    target = problem.inputs.target_m_s[problem.rows]
+    steps_taken = 0
+    for _ in range(int(problem.options.gauss_newton_steps)):
+        normal = matrix.copy()
+        rhs = -(matrix @ p + vector)
+        for s, (weight, fc) in enumerate(zip(problem.scenario_weights, forecasts, strict=True)):
+            q = fc.weights[problem.rows]
+            norm = weight / max(float(q.sum()), 1e-12)
+            jac = problem.jacobian(p, s)
+            e = target - fc.velocity_m_s[problem.rows]
+            normal += norm * (jac.T * q) @ jac
+            rhs += norm * jac.T @ (q * e)
+        previous_cost = cost
+        normal += 1e-12 * np.trace(normal) / n * np.eye(n)
+        delta = np.linalg.solve(normal, rhs)
+        accepted = False
+        for alpha in (1.0, 0.5, 0.25, 0.125):
+            trial = p + alpha * delta
+            trial_cost, trial_forecasts = problem.cost(trial)
+            if trial_cost < cost:
+                p, cost, forecasts = trial, trial_cost, trial_forecasts
+                accepted = True
+                steps_taken += 1
+                break
+        if not accepted or trial_cost > (1.0 - GN_TOLERANCE) * previous_cost:
+            break
+    nominal = forecasts[0]
+    info = {
+        "objective_start": start_cost,
+        "objective_end": cost,
+        "gauss_newton_steps_taken": steps_taken,
+        "forecast": nominal,
+    }
+    return p, info
+
+
+def forecast_metrics(forecast: Forecast, target: FloatArray) -> dict[str, float]:
+    """Forecast e_max/e_mean over the samples the forecast counts as test (eq. 35)."""
+    mask = forecast.weights >= 1.0
+    if not np.any(mask):
+        return {"forecast_e_max_m_s": float("nan"), "forecast_e_mean_m_s": float("nan")}
+    err = np.abs(forecast.velocity_m_s[mask] - target[mask])
+    return {"forecast_e_max_m_s": float(err.max()), "forecast_e_mean_m_s": float(err.mean())}
+
+
+def model_based_iteration(
+    model: PlantModel,
+    drive: DriveSignal,
+    record: Record,
+    target_velocity_m_s: FloatArray | float,
+    settings: IterationSettings,
+    *,
+    limits: DriveLimits | None = None,
+    clip: bool = False,
+    target_time_s: FloatArray | None = None,
+    options: ModelBasedOptions | None = None,
+) -> IterationResult:
+    """One model-based iteration (see the module docstring).
+
+    Parameters are those of :func:`hrt_gui.learning.linear.linear_iteration` (``settings``
+    gives the window, taper, threshold, velocity filter and clock alignment; its
+    ``method`` and ``p`` are not used); ``options`` tunes the update.
+
+    Returns
+    -------
+    IterationResult
+        ``method`` is ``"model-based"``; ``predicted_velocity`` is the forecast of the
+        next test; ``details`` holds the forecast e_max/e_mean, the run-up shift and the
+        options.
+    """
+    options = options or ModelBasedOptions()
+    inputs = prepare_full(
+        model,
+        drive,
+        record,
+        target_velocity_m_s,
+        settings,
+        target_time_s,
+        event_alignment=options.event_alignment,
+    )
+    problem = build_problem(model, drive, inputs, settings, options)
+    p, info = solve_update(problem)
+    change = np.zeros(problem.drive_V.size)
+    change[problem.rows] = p
+    forecast = info.pop("forecast")
+    details: dict[str, Any] = {
+        **{k: v for k, v in problem.details.items() if not k.startswith("_")},
+        **info,
+        **forecast_metrics(forecast, inputs.target_m_s),
+        "forecast_impact_s": forecast.impact_time_s,
+        "forecast_break_s": forecast.break_time_s,
+        "c1": options.c1 if options.c1 is not None else model.c1_at(inputs.operating_velocity_m_s),
+        "options": options.to_dict(),
+    }
+    limits = limits or default_limits(model.machine.drive_full_scale)
+    result = finish(drive, change, inputs, settings, METHOD_NAME, limits, clip, details)
+    result.predicted_velocity = forecast.velocity_m_s
+    return result

@@ -1,0 +1,369 @@
+"""Drive safety: the checks every drive passes before it is written or played.
+
+A drive computed by a learning method is played to a machine that can move at 20 m/s
+under 100 kN, so nothing is written unless :func:`check_drive` finds it safe:
+
+1. every sample is finite;
+2. every sample lies within ±full scale and within the user's limit, if any;
+3. the slew rate ``|Δdrive| / Δt`` stays within the limit, if any;
+4. outside the profiling window the drive is *bit-identical* to the previous drive (the
+   paper, Section 2: "outside of this window the signal is left unchanged");
+5. the change ``new - previous`` does not jump at the window edges (the change enters
+   and leaves the window smoothly).
+
+A drive that fails is refused with the reasons (:class:`~hrt_gui.errors.UnsafeDriveError`,
+exit status 2 in the CLI). Only when the user asks is it clipped (:func:`clip_drive`),
+and the clipped drive is checked again: a drive that clipping cannot make safe is still
+refused.
+
+The profiling window is given as ``(start_s, end_s)``; a sample at time ``t`` belongs to it
+when ``start_s <= t <= end_s`` (:func:`window_mask`), everywhere in the package.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hrt_gui.errors import InputError, UnsafeDriveError
+from hrt_gui.record import DriveSignal, FloatArray
+
+#: Default largest change of the drive difference at a window edge, as a fraction of full
+#: scale. The methods taper their change into the window (1 ms raised cosine), which gives
+#: edge steps of a few millivolts; 1 % of full scale (0.1 V on a 10 V valve) is far above
+#: that and far below a step that would jolt the valve.
+DEFAULT_EDGE_STEP_FRACTION = 0.01
+
+#: Relative tolerance when comparing the time axes of a new and a previous drive.
+TIME_AXIS_RTOL = 1e-9
+#: Relative tolerance of the slew check, so that a drive rate-limited to exactly the
+#: limit (by :func:`clip_drive`) is not refused for a rounding error in the last digit.
+SLEW_RTOL = 1e-9
+
+
+@dataclass(frozen=True)
+class DriveLimits:
+    """The limits a drive must respect.
+
+    Parameters
+    ----------
+    full_scale_V
+        Drive full scale of the valve amplifier (the drive must stay within ±full scale).
+    user_limit_V
+        An optional tighter amplitude limit set by the operator, V.
+    max_slew_V_s
+        Optional largest slew rate ``|Δdrive|/Δt``, V/s.
+    max_edge_step_V
+        Largest allowed jump of ``new - previous`` at each profiling-window edge, V;
+        ``None`` means :data:`DEFAULT_EDGE_STEP_FRACTION` of full scale.
+    """
+
+    full_scale_V: float
+    user_limit_V: float | None = None
+    max_slew_V_s: float | None = None
+    max_edge_step_V: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("full_scale_V", "user_limit_V", "max_slew_V_s", "max_edge_step_V"):
+            value = getattr(self, name)
+            if value is None and name != "full_scale_V":
+                continue
+            if value is None or not math.isfinite(value) or value <= 0:
+                raise InputError(f"must be a positive number, got {value}", location=name)
+
+    @property
+    def amplitude_V(self) -> float:
+        """The amplitude limit in force: the smaller of full scale and the user limit."""
+        if self.user_limit_V is None:
+            return float(self.full_scale_V)
+        return float(min(self.full_scale_V, self.user_limit_V))
+
+    @property
+    def edge_step_V(self) -> float:
+        """The edge-step limit in force, V."""
+        if self.max_edge_step_V is None:
+            return DEFAULT_EDGE_STEP_FRACTION * float(self.full_scale_V)
+        return float(self.max_edge_step_V)
+
+    def to_dict(self) -> dict[str, float | None]:
+        """Plain dictionary (JSON ready)."""
+        return {
+            "full_scale_V": self.full_scale_V,
+            "user_limit_V": self.user_limit_V,
+            "max_slew_V_s": self.max_slew_V_s,
+            "max_edge_step_V": self.max_edge_step_V,
+        }
+
+
+@dataclass
+class SafetyReport:
+    """Outcome of :func:`check_drive` (and of :func:`clip_drive`).
+
+    Attributes
+    ----------
+    ok
+        True when no problem was found.
+    problems
+        One sentence per failed check, naming the first offending sample.
+    clipped
+        What clipping changed (empty unless the drive was clipped).
+    max_abs_V, max_slew_V_s, max_edge_step_V
+        The measured extremes (for the operator's information).
+    """
+
+    ok: bool
+    problems: list[str] = field(default_factory=list)
+    clipped: list[str] = field(default_factory=list)
+    max_abs_V: float = 0.0
+    max_slew_V_s: float = 0.0
+    max_edge_step_V: float = 0.0
+
+    def summary(self) -> str:
+        """One line: "safe" or the problems joined by "; ", plus what was clipped."""
+        text = "safe" if self.ok else "; ".join(self.problems)
+        if self.clipped:
+            text += " (clipped: " + "; ".join(self.clipped) + ")"
+        return text
+
+    def raise_if_unsafe(self, source: str | None = None) -> None:
+        """Raise :class:`~hrt_gui.errors.UnsafeDriveError` with the reasons if not ok."""
+        if not self.ok:
+            raise UnsafeDriveError("unsafe drive refused: " + "; ".join(self.problems), source)
+
+
+def window_mask(time_s: FloatArray, window: tuple[float, float] | None) -> FloatArray:
+    """Boolean mask of the samples inside the profiling window (ends included).
+
+    ``None`` means no window: every sample may change (a mask of all ``True``).
+    """
+    time_s = np.asarray(time_s, dtype=np.float64)
+    if window is None:
+        return np.ones(time_s.shape, dtype=bool)
+    start, end = window
+    return (time_s >= start) & (time_s <= end)
+
+
+def _same_grid(new: DriveSignal, previous: DriveSignal) -> str | None:
+    if new.n_samples != previous.n_samples:
+        return (
+            f"drive has {new.n_samples} samples, the previous drive {previous.n_samples}"
+            " (an iterated drive keeps the length of the drive it improves)"
+        )
+    if new.time_s is previous.time_s:
+        return None
+    scale = max(1.0, abs(float(previous.time_s[0])), abs(float(previous.time_s[-1])))
+    if float(np.max(np.abs(new.time_s - previous.time_s))) > TIME_AXIS_RTOL * scale:
+        return "drive time axis differs from the previous drive's (same rate and start required)"
+    return None
+
+
+def _window_indices(time_s: FloatArray, window: tuple[float, float] | None) -> tuple[int, int]:
+    """First and last sample index inside the window (``last < first`` when it is empty).
+
+    Same membership as :func:`window_mask` (``start <= t <= end``) for a sorted axis.
+    """
+    if window is None:
+        return 0, time_s.size - 1
+    first = int(np.searchsorted(time_s, window[0], side="left"))
+    last = int(np.searchsorted(time_s, window[1], side="right")) - 1
+    return first, last
+
+
+def check_drive(
+    new: DriveSignal,
+    previous: DriveSignal | None,
+    window: tuple[float, float] | None,
+    limits: DriveLimits,
+) -> SafetyReport:
+    """Check a drive before it is written (see the module docstring for the five checks).
+
+    Parameters
+    ----------
+    new
+        The drive to be written.
+    previous
+        The drive it improves, or ``None`` for a first drive (checks 4–5 are skipped).
+    window
+        Profiling window ``(start_s, end_s)``; ``None`` allows a change everywhere.
+    limits
+        Amplitude, slew and edge-step limits.
+
+    Returns
+    -------
+    SafetyReport
+        ``ok`` and the list of problems; never raises for an unsafe drive.
+    """
+    drive = np.asarray(new.drive_V, dtype=np.float64)
+    problems: list[str] = []
+    report = SafetyReport(ok=True)
+    finite = np.isfinite(drive)
+    if not np.all(finite):
+        index = int(np.flatnonzero(~finite)[0])
+        problems.append(f"drive is not finite at sample {index}")
+        report.ok = False
+        report.problems = problems
+        return report
+    magnitude = np.abs(drive)
+    report.max_abs_V = float(magnitude.max(initial=0.0))
+    amplitude = limits.amplitude_V
+    over = magnitude > amplitude
+    if np.any(over):
+        index = int(np.flatnonzero(over)[0])
+        which = "full scale" if amplitude == limits.full_scale_V else "the user limit"
+        problems.append(
+            f"drive exceeds {which} ±{amplitude:g} V: {drive[index]:.4g} V at"
+            f" t = {new.time_s[index]:.6g} s (sample {index}, {int(over.sum())} samples over,"
+            f" peak {report.max_abs_V:.4g} V)"
+        )
+    if drive.size > 1:
+        slew = np.abs(np.diff(drive)) / new.dt_s
+        report.max_slew_V_s = float(slew.max())
+        slew_limit = None if limits.max_slew_V_s is None else limits.max_slew_V_s * (1 + SLEW_RTOL)
+        if slew_limit is not None and report.max_slew_V_s > slew_limit:
+            index = int(np.argmax(slew > slew_limit))
+            problems.append(
+                f"slew rate {slew[index]:.4g} V/s exceeds the limit {limits.max_slew_V_s:g} V/s"
+                f" at t = {new.time_s[index + 1]:.6g} s (sample {index + 1};"
+                f" peak {report.max_slew_V_s:.4g} V/s)"
+            )
+    if previous is not None:
+        grid_problem = _same_grid(new, previous)
+        if grid_problem is not None:
+            problems.append(grid_problem)
+        else:
+            old = np.asarray(previous.drive_V, dtype=np.float64)
+            first, last = _window_indices(previous.time_s, window)
+            # Outside = before ``first`` and after ``last`` (the time axis is sorted, so
+            # this equals ~window_mask without building full-length masks).
+            changed_before = np.flatnonzero(drive[:first] != old[:first])
+            changed_after = np.flatnonzero(drive[last + 1 :] != old[last + 1 :]) + last + 1
+            n_changed = changed_before.size + changed_after.size
+            if n_changed:
+                index = int(changed_before[0] if changed_before.size else changed_after[0])
+                problems.append(
+                    f"drive differs from the previous drive outside the profiling window"
+                    f" at t = {new.time_s[index]:.6g} s (sample {index},"
+                    f" {n_changed} samples changed)"
+                )
+            if window is not None and last >= first:
+                steps = []
+                # A jump into the window: the change at the first inside sample, relative
+                # to zero change just before it (or at the start of the drive).
+                if first > 0:
+                    steps.append((abs(drive[first] - old[first]), first))
+                if last < drive.size - 1:
+                    steps.append((abs(drive[last] - old[last]), last))
+                if steps:
+                    step, index = max(steps)
+                    report.max_edge_step_V = float(step)
+                    if step > limits.edge_step_V:
+                        problems.append(
+                            f"drive change steps by {step:.4g} V at the profiling-window edge"
+                            f" t = {new.time_s[index]:.6g} s (limit {limits.edge_step_V:g} V)"
+                        )
+    report.problems = problems
+    report.ok = not problems
+    return report
+
+
+def clip_drive(
+    new: DriveSignal,
+    previous: DriveSignal | None,
+    window: tuple[float, float] | None,
+    limits: DriveLimits,
+) -> tuple[DriveSignal, SafetyReport]:
+    """Make a drive safe where that is possible, and say what was changed.
+
+    Outside the window the previous drive is restored exactly; non-finite samples become
+    the previous drive's (or 0 V without one); the amplitude is clipped to the limit; the
+    slew rate is limited inside the window by a forward and a backward rate-limiter pass
+    anchored on the previous drive at the window edges. The result is checked again with
+    :func:`check_drive`; its report lists what was clipped.
+
+    Returns
+    -------
+    (DriveSignal, SafetyReport)
+        The clipped drive and its report; ``report.ok`` may still be false (for instance
+        when the previous drive itself is unsafe), in which case the drive must not be
+        written.
+    """
+    drive = np.array(new.drive_V, dtype=np.float64, copy=True)
+    clipped: list[str] = []
+    base = None
+    if previous is not None and _same_grid(new, previous) is None:
+        base = np.asarray(previous.drive_V, dtype=np.float64)
+    mask = window_mask(new.time_s, window) if base is not None else np.ones(drive.size, bool)
+    bad = ~np.isfinite(drive)
+    if np.any(bad):
+        drive[bad] = 0.0 if base is None else base[bad]
+        clipped.append(f"{int(bad.sum())} non-finite samples replaced")
+    if base is not None:
+        outside = ~mask & (drive != base)
+        if np.any(outside):
+            drive[outside] = base[outside]
+            clipped.append(f"{int(outside.sum())} samples outside the window restored")
+    amplitude = limits.amplitude_V
+    over = mask & (np.abs(drive) > amplitude)
+    if np.any(over):
+        peak = float(np.max(np.abs(drive[over])))
+        drive[over] = np.clip(drive[over], -amplitude, amplitude)
+        clipped.append(f"{int(over.sum())} samples clipped to ±{amplitude:g} V (peak {peak:.4g} V)")
+    inside = np.flatnonzero(mask)
+    step = None if limits.max_slew_V_s is None else limits.max_slew_V_s * new.dt_s
+    if (
+        step is not None
+        and drive.size > 1
+        and inside.size
+        and float(np.max(np.abs(np.diff(drive)))) > step * (1 + SLEW_RTOL)
+    ):
+        before = drive.copy()
+        first, last = int(inside[0]), int(inside[-1])
+        for index in range(max(first, 1), last + 1):
+            low, high = drive[index - 1] - step, drive[index - 1] + step
+            drive[index] = min(max(drive[index], low), high)
+        for index in range(min(last, drive.size - 2), first - 1, -1):
+            low, high = drive[index + 1] - step, drive[index + 1] + step
+            drive[index] = min(max(drive[index], low), high)
+        limited = before != drive
+        if np.any(limited):
+            clipped.append(
+                f"{int(limited.sum())} samples slew-limited to {limits.max_slew_V_s:g} V/s"
+            )
+    result = DriveSignal(new.time_s.copy(), drive, dict(new.metadata), new.source)
+    report = check_drive(result, previous, window, limits)
+    report.clipped = clipped
+    return result, report
+
+
+def ensure_safe(
+    new: DriveSignal,
+    previous: DriveSignal | None,
+    window: tuple[float, float] | None,
+    limits: DriveLimits,
+    *,
+    clip: bool = False,
+    source: str | None = None,
+) -> tuple[DriveSignal, SafetyReport]:
+    """Return a safe drive or raise: the one gate every writing path goes through.
+
+    Parameters
+    ----------
+    clip
+        If false (default) an unsafe drive is refused; if true it is clipped first
+        (:func:`clip_drive`) and refused only if it is still unsafe afterwards.
+
+    Raises
+    ------
+    UnsafeDriveError
+        With the reasons, if the (clipped) drive fails :func:`check_drive`.
+    """
+    report = check_drive(new, previous, window, limits)
+    if report.ok:
+        return new, report
+    if not clip:
+        report.raise_if_unsafe(source)
+    clipped, clip_report = clip_drive(new, previous, window, limits)
+    clip_report.raise_if_unsafe(source)
+    return clipped, clip_report

@@ -1,0 +1,284 @@
+"""The simulator's true machine parameters (private to :mod:`hrt_gui.machine`).
+
+The truth file (``hrt_gui/machine/data/virtual_machine.toml``) is grouped in tables
+(``[actuator]``, ``[valve]``, ``[supply]``, ``[frame]``, ``[sensors]``, ``[test]``);
+every key name is unique across the tables, so the parameters are held flat in
+:class:`MachineTruth`. Nothing outside the machine package reads this module or the
+file: identification and learning only see :class:`~hrt_gui.record.Record` objects and
+the operator's datasheet (a test enforces the boundary).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import asdict, dataclass, fields
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hrt_gui.errors import InputError
+from hrt_gui.record import FloatArray
+
+SECTIONS = ("actuator", "valve", "supply", "frame", "sensors", "test")
+_BOOLEAN = {"accelerometer", "velocity_sensor"}
+_MAY_BE_ZERO = {
+    "cl",
+    "coulomb_friction",
+    "viscous_friction",
+    "hysteresis",
+    "overlap",
+    "centre_leakage",
+    "pump_flow",
+    "min_pressure",
+    "lvdt_noise",
+    "lvdt_resolution",
+    "load_cell_noise",
+    "load_cell_resolution",
+    "accelerometer_noise",
+    "velocity_noise",
+    "delay",
+    "load_cell_damping",
+    "frame_damping",
+    "bump_stop_damping",
+}
+_MAY_BE_NEGATIVE = {"start_position"}
+
+
+@dataclass(frozen=True)
+class MachineTruth:
+    """All physical parameters of the virtual machine (SI units, see the truth file)."""
+
+    name: str
+    # actuator (eq. 1, 2, 29, 30) + friction + bump stops
+    A1: float
+    A2: float
+    M: float
+    B: float
+    half_stroke: float
+    V10: float
+    V20: float
+    cl: float
+    coulomb_friction: float
+    viscous_friction: float
+    friction_velocity: float
+    bump_stop_start: float
+    bump_stop_stiffness: float
+    bump_stop_damping: float
+    # valve (eq. 3, 4) + slew, hysteresis, overlap, travel limit, leakage
+    Kv: float
+    drive_full_scale: float
+    delay: float
+    omega1: float
+    zeta1: float
+    slew_rate: float
+    hysteresis: float
+    overlap: float
+    travel_limit: float
+    centre_leakage: float
+    laminar_pressure: float
+    # supply: adiabatic accumulator (replaces the linear eq. 31)
+    Ps0: float
+    Pr: float
+    gas_volume: float
+    polytropic_exponent: float
+    pump_flow: float
+    pump_band: float
+    min_pressure: float
+    # load cell, grip and frame
+    grip_mass: float
+    load_cell_stiffness: float
+    load_cell_damping: float
+    frame_mass: float
+    frame_stiffness: float
+    frame_damping: float
+    # sensors
+    lvdt_noise: float
+    lvdt_resolution: float
+    load_cell_noise: float
+    load_cell_resolution: float
+    accelerometer: bool
+    accelerometer_noise: float
+    velocity_sensor: bool
+    velocity_noise: float
+    # test set-up and numerics
+    start_position: float
+    internal_step: float
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            if f.name == "name":
+                continue
+            value = getattr(self, f.name)
+            if f.name in _BOOLEAN:
+                if not isinstance(value, bool):
+                    raise InputError("must be true or false", location=f"key '{f.name}'")
+                continue
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise InputError(f"must be a number, got {value!r}", location=f"key '{f.name}'")
+            if not math.isfinite(value):
+                raise InputError("must be finite", location=f"key '{f.name}'")
+            if f.name in _MAY_BE_NEGATIVE:
+                continue
+            if value < 0 or (value == 0 and f.name not in _MAY_BE_ZERO):
+                raise InputError(f"must be positive, got {value}", location=f"key '{f.name}'")
+        if self.Ps0 <= self.Pr:
+            raise InputError("Ps0 must exceed Pr", location="key 'Ps0'")
+        if not 0 < self.bump_stop_start < self.half_stroke:
+            raise InputError("must lie inside the half stroke", location="key 'bump_stop_start'")
+        if abs(self.start_position) >= self.bump_stop_start:
+            raise InputError(
+                "start position must lie between the bump stops", location="key 'start_position'"
+            )
+        if self.overlap >= 0.5:
+            raise InputError("overlap must be below 0.5", location="key 'overlap'")
+
+    @property
+    def area(self) -> float:
+        """Mean piston area, m²."""
+        return 0.5 * (self.A1 + self.A2)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Flat ``{key: value}`` copy."""
+        return asdict(self)
+
+    def replace(self, **changes: Any) -> MachineTruth:
+        """A copy with some parameters changed (validated)."""
+        data = self.to_dict()
+        unknown = sorted(set(changes) - set(data))
+        if unknown:
+            raise InputError("unknown machine parameter", location=f"key '{unknown[0]}'")
+        data.update(changes)
+        return MachineTruth(**data)
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> MachineTruth:
+        """Load a truth file (tables of :data:`SECTIONS`, unique key names)."""
+        path = Path(path)
+        try:
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise InputError("file not found", path) from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise InputError(f"cannot read file ({exc})", path) from None
+        except tomllib.TOMLDecodeError as exc:
+            raise InputError(f"malformed TOML ({exc})", path) from None
+        flat: dict[str, Any] = {"name": str(data.pop("name", path.stem))}
+        for section, table in data.items():
+            if section not in SECTIONS or not isinstance(table, dict):
+                raise InputError(
+                    f"unknown table (expected one of {', '.join(SECTIONS)})",
+                    path,
+                    f"table '{section}'",
+                )
+            for key, value in table.items():
+                if key in flat:
+                    raise InputError("key given twice", path, f"key '{key}'")
+                flat[key] = value
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(flat) - names)
+        if unknown:
+            raise InputError("unknown machine parameter", path, f"key '{unknown[0]}'")
+        missing = sorted(names - set(flat))
+        if missing:
+            raise InputError("missing machine parameter", path, f"key '{missing[0]}'")
+        for key in names - _BOOLEAN - {"name"}:
+            if isinstance(flat[key], int) and not isinstance(flat[key], bool):
+                flat[key] = float(flat[key])
+        try:
+            return cls(**flat)
+        except InputError as exc:
+            raise InputError(exc.reason, path, exc.location) from None
+
+
+def default_truth_path() -> Path:
+    """Path of the shipped truth file of the default virtual machine."""
+    return Path(str(resources.files("hrt_gui.machine") / "data" / "virtual_machine.toml"))
+
+
+# -- packing for the compiled integrator ------------------------------------------------
+# Index constants of the machine parameter vector used by hrt_gui.machine.plant. They are
+# module-level ints so numba treats them as compile-time constants.
+(
+    P_A1,
+    P_A2,
+    P_M,
+    P_B,
+    P_V10,
+    P_V20,
+    P_PR,
+    P_CL,
+    P_KV,
+    P_OVERLAP,
+    P_CVL,
+    P_PLAM,
+    P_FS,
+    P_DELAY,
+    P_W1,
+    P_Z1,
+    P_SLEW,
+    P_HYST,
+    P_XMAX,
+    P_TAUH,
+    P_PS0,
+    P_VG0,
+    P_KAPPA,
+    P_QPUMP,
+    P_PBAND,
+    P_FC,
+    P_BVISC,
+    P_VEPS,
+    P_YSTOP,
+    P_KBS,
+    P_CBS,
+    P_MG,
+    P_KLC,
+    P_CLC,
+    P_MF,
+    P_KF,
+    P_CF,
+    P_PMIN,
+    N_MACHINE,
+) = range(39)
+
+#: Time constant of the play operator's ODE form (spool hysteresis), s: fast against the
+#: valve (125 Hz) yet a few integrator steps long, so the element stays smooth.
+HYSTERESIS_TIME_CONSTANT_S = 2.0e-5
+
+
+def pack_machine(truth: MachineTruth, delay_s: float | None = None) -> FloatArray:
+    """The parameter vector of :func:`hrt_gui.machine.plant.rhs` (``delay_s`` overrides)."""
+    p = np.zeros(N_MACHINE)
+    p[P_A1], p[P_A2], p[P_M], p[P_B] = truth.A1, truth.A2, truth.M, truth.B
+    p[P_V10], p[P_V20], p[P_PR], p[P_CL] = truth.V10, truth.V20, truth.Pr, truth.cl
+    p[P_KV], p[P_OVERLAP], p[P_CVL] = truth.Kv, truth.overlap, truth.centre_leakage
+    p[P_PLAM], p[P_FS] = truth.laminar_pressure, truth.drive_full_scale
+    p[P_DELAY] = truth.delay if delay_s is None else max(0.0, delay_s)
+    p[P_W1], p[P_Z1], p[P_SLEW] = truth.omega1, truth.zeta1, truth.slew_rate
+    p[P_HYST], p[P_XMAX], p[P_TAUH] = (
+        truth.hysteresis,
+        truth.travel_limit,
+        HYSTERESIS_TIME_CONSTANT_S,
+    )
+    p[P_PS0], p[P_VG0], p[P_KAPPA] = truth.Ps0, truth.gas_volume, truth.polytropic_exponent
+    p[P_QPUMP], p[P_PBAND] = truth.pump_flow, truth.pump_band
+    p[P_FC], p[P_BVISC], p[P_VEPS] = (
+        truth.coulomb_friction,
+        truth.viscous_friction,
+        truth.friction_velocity,
+    )
+    p[P_YSTOP], p[P_KBS], p[P_CBS] = (
+        truth.bump_stop_start,
+        truth.bump_stop_stiffness,
+        truth.bump_stop_damping,
+    )
+    p[P_MG], p[P_KLC], p[P_CLC] = (
+        truth.grip_mass,
+        truth.load_cell_stiffness,
+        truth.load_cell_damping,
+    )
+    p[P_MF], p[P_KF], p[P_CF] = truth.frame_mass, truth.frame_stiffness, truth.frame_damping
+    p[P_PMIN] = truth.min_pressure
+    return p

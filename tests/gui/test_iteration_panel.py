@@ -1,0 +1,85 @@
+"""Panel 6: initial drive, a run on the virtual machine, the next drive, export."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hrt_gui.io.csv_records import read_drive_csv
+from hrt_gui.signals.metrics import velocity_errors
+
+TIMEOUT_MS = 90_000
+
+
+def test_iteration_loop_shows_errors_prediction_and_exports(window, qtbot, tmp_path, dialogs):
+    panel = window.panels["iteration"]
+    window.tabs.setCurrentWidget(panel)
+    panel.make_initial_drive()
+    assert len(window.session.iterations) == 1 and panel.pending() is not None
+    with qtbot.waitSignal(panel.fit_finished, timeout=TIMEOUT_MS):
+        panel.run_on_virtual_machine()
+    run0 = window.session.iterations[0]
+    assert run0.record is not None and run0.settings["slack_m"] > 0
+    target = panel.values()["target_velocity_m_s"]
+    from hrt_gui.gui.backend import measured_velocity
+
+    # eq. 35 recomputed independently of the panel's bookkeeping
+    metrics = velocity_errors(
+        run0.record.time_s, measured_velocity(run0.record), target, run0.record.force_N
+    )
+    assert run0.e_max_m_s == pytest.approx(metrics.e_max_m_s)
+    assert panel.table.item(0, 2).text() == f"{metrics.e_max_m_s:.3f}"
+    assert panel.plots.window_region.isVisible()
+    t0, t1 = panel.plots.window_region.getRegion()
+    assert t0 == pytest.approx(metrics.window_start_s - 0.010)
+    assert t1 == pytest.approx(metrics.window_end_s + 0.005)
+
+    with qtbot.waitSignal(panel.fit_finished, timeout=TIMEOUT_MS) as blocker:
+        panel.fit()
+    result = blocker.args[0]
+    pending = panel.pending()
+    assert pending is not None and pending.index == 1
+    px, py = panel.plots.predicted_curve.xData, panel.plots.predicted_curve.yData
+    assert len(px) == len(pending.drive.time_s) and np.all(np.isfinite(py))
+    assert "safe" in panel.safety_label.text() or "unsafe" not in panel.safety_label.text()
+    # Outside the profiling window the new drive equals the old one.
+    outside = (pending.drive.time_s < result.window[0]) | (pending.drive.time_s > result.window[1])
+    np.testing.assert_array_equal(pending.drive.drive_V[outside], run0.drive.drive_V[outside])
+
+    path = tmp_path / "drive_1.csv"
+    out = panel.export(path)
+    assert out is not None and path.exists()
+    np.testing.assert_allclose(read_drive_csv(path).drive_V, pending.drive.drive_V)
+    assert any("safety check" in text for _k, _t, text in dialogs)
+
+    with qtbot.waitSignal(panel.fit_finished, timeout=TIMEOUT_MS):
+        panel.run_on_virtual_machine()
+    run1 = window.session.iterations[1]
+    assert np.isfinite(run1.e_max_m_s)
+    assert panel.table.rowCount() == 2
+    ex, ey = panel.plots.e_max_curve.xData, panel.plots.e_max_curve.yData
+    np.testing.assert_array_equal(ex, [0, 1])
+    np.testing.assert_allclose(ey, [run0.e_max_m_s, run1.e_max_m_s])
+
+
+def test_dragging_the_profiling_window_changes_the_settings(window, qtbot):
+    panel = window.panels["iteration"]
+    window.tabs.setCurrentWidget(panel)
+    panel.make_initial_drive()
+    with qtbot.waitSignal(panel.fit_finished, timeout=TIMEOUT_MS):
+        panel.run_on_virtual_machine()
+    t0, t1 = panel.plots.window_region.getRegion()
+    panel.plots.window_region.setRegion((t0 - 0.005, t1))
+    assert panel.values()["window_before_s"] == pytest.approx(0.015)
+    assert panel.spins["window_before_s"].value() == pytest.approx(15.0)
+    window.undo_stack.undo()
+    assert panel.values()["window_before_s"] == pytest.approx(0.010)
+    # Drawing (Shift + drag) goes through the same path.
+    panel._on_window(t0 - 0.002, t1 + 0.003, True)
+    assert panel.values()["window_after_s"] == pytest.approx(0.008)
+
+
+def test_running_without_a_drive_explains_itself(window, dialogs):
+    panel = window.panels["iteration"]
+    panel.run_on_virtual_machine()
+    assert dialogs and "Nothing to run" in dialogs.texts()

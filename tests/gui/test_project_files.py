@@ -1,0 +1,146 @@
+"""Project files, recent files, autosave/recovery, drag-and-drop, crash hook, plot export."""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pytest
+from PySide6.QtCore import QMimeData, QPointF, QSettings, Qt, QUrl
+from PySide6.QtGui import QDropEvent
+
+from hrt_gui.gui.main_window import MainWindow, recovery_path
+from hrt_gui.io.csv_records import write_record_csv
+
+TIMEOUT_MS = 60_000
+
+
+def new_window(qtbot):
+    win = MainWindow()
+    win.ask_before_close = False
+    qtbot.addWidget(win)
+    win.show()
+    return win
+
+
+def test_save_and_load_round_trip(window, qtbot, tmp_path):
+    cal = window.panels["calibration"]
+    window.tabs.setCurrentWidget(cal)
+    with qtbot.waitSignal(cal.fit_finished, timeout=TIMEOUT_MS):
+        cal.fit()
+    shut = window.panels["shut-valve"]
+    window.tabs.setCurrentWidget(shut)
+    with qtbot.waitSignal(shut.fit_finished, timeout=TIMEOUT_MS) as blocker:
+        shut.fit()
+    shut_fit = blocker.args[0]
+    it = window.panels["iteration"]
+    window.tabs.setCurrentWidget(it)
+    it.make_initial_drive()
+    with qtbot.waitSignal(it.fit_finished, timeout=TIMEOUT_MS):
+        it.run_on_virtual_machine()
+    path = tmp_path / "project.h5"
+    assert window._save_to(path)
+    assert not window.session.dirty and str(path) in window.recent_files()
+
+    other = new_window(qtbot)
+    with qtbot.waitSignal(other.project_loaded, timeout=TIMEOUT_MS):
+        other.open_project(path)
+    a, b = window.session, other.session
+    assert list(b.records) == list(a.records)
+    for name in a.records:
+        assert b.records[name][0] == a.records[name][0]
+        np.testing.assert_array_equal(b.records[name][1].position_m, a.records[name][1].position_m)
+    assert b.model.parameters() == pytest.approx(a.model.parameters())
+    np.testing.assert_allclose(b.model.calibration.velocity_m_s, a.model.calibration.velocity_m_s)
+    assert b.setting("calibration_windows") == a.setting("calibration_windows")
+    assert len(b.iterations) == 1
+    assert b.iterations[0].e_max_m_s == pytest.approx(a.iterations[0].e_max_m_s)
+    np.testing.assert_array_equal(b.iterations[0].drive.drive_V, a.iterations[0].drive.drive_V)
+    # The loaded project draws: its calibration panel shows the saved table.
+    other.tabs.setCurrentWidget(other.panels["calibration"])
+    np.testing.assert_allclose(
+        other.panels["calibration"].table_curve.yData, a.model.calibration.velocity_m_s
+    )
+    assert other.windowTitle().startswith("hrt-gui — project.h5")
+    # The fit summaries travel in the model file and are shown again after loading.
+    assert b.model.fits["shut_valve"]["parameters"]["omega2"] == pytest.approx(shut_fit.omega2)
+    label = other.panels["shut-valve"].result_box.labels["omega2"].text()
+    assert label.startswith(f"{shut_fit.omega2:.5g}")
+    other.close()
+
+
+def test_corrupt_project_gives_a_dialog_not_a_crash(window, qtbot, tmp_path, dialogs):
+    bad = tmp_path / "broken.h5"
+    bad.write_bytes(b"\x89HDF\r\n\x1a\n this is not really HDF5" * 10)
+    before = list(window.session.records)
+    with qtbot.waitSignal(window.project_failed, timeout=TIMEOUT_MS):
+        window.open_project(bad, confirm=False)
+    assert len(dialogs) == 1 and "broken.h5" in dialogs.texts()
+    assert list(window.session.records) == before  # the open project is untouched
+    window.new_project()  # and the window still works
+    assert window.session.records == {}
+
+
+def test_autosave_and_recovery(window, qtbot):
+    window.session.set_setting("note", "unsaved work")
+    window.autosave()
+    assert recovery_path().exists()
+    other = new_window(qtbot)
+    assert other.offer_recovery()
+    assert other.session.setting("note") == "unsaved work"
+    assert list(other.session.records) == list(window.session.records)
+    assert other.session.dirty and other.session.path is None
+    other.close()
+    assert not recovery_path().exists()  # a clean exit leaves nothing to recover
+
+
+def test_window_state_in_qsettings(window):
+    window.tabs.setCurrentIndex(2)
+    window.close()
+    settings = QSettings()
+    assert settings.value("window/geometry") is not None
+    assert settings.value("window/tab", type=int) == 2
+
+
+def test_dropping_a_record_adds_it_to_the_current_step(window, qtbot, tmp_path):
+    record = window.session.records_by_role("calibration")[0][1]
+    path = tmp_path / "dropped_run.csv"
+    write_record_csv(path, record)
+    window.tabs.setCurrentWidget(window.panels["square-wave"])
+    mime = QMimeData()
+    mime.setUrls([QUrl.fromLocalFile(str(path))])
+    event = QDropEvent(
+        QPointF(10, 10),
+        Qt.DropAction.CopyAction,
+        mime,
+        Qt.MouseButton.LeftButton,
+        Qt.KeyboardModifier.NoModifier,
+    )
+    with qtbot.waitSignal(window.record_imported, timeout=TIMEOUT_MS):
+        window.dropEvent(event)
+    assert window.session.records["dropped_run"][0] == "square_wave"
+    assert "dropped_run" in window.panels["square-wave"].record_list.all_names()
+
+
+def test_crash_hook_logs_and_shows_a_dialog(window, monkeypatch, dialogs):
+    from hrt_gui.gui import crash
+
+    monkeypatch.setattr(sys, "excepthook", sys.excepthook)
+    crash.install_crash_hook()
+    try:
+        raise RuntimeError("boom")
+    except RuntimeError as exc:
+        sys.excepthook(type(exc), exc, exc.__traceback__)
+    assert any(kind == "exec" and "boom" in text for kind, _t, text in dialogs)
+    assert window.isVisible()
+
+
+@pytest.mark.parametrize("suffix", [".png", ".svg", ".csv"])
+def test_plot_export(window, tmp_path, suffix):
+    panel = window.panels["square-wave"]
+    window.tabs.setCurrentWidget(panel)
+    path = panel.overlay.export(tmp_path / f"plot{suffix}")
+    assert path.exists() and path.stat().st_size > 100
+    if suffix == ".csv":
+        header = path.read_text().splitlines()[0]
+        assert "square wave" in header or "x" in header.lower()
