@@ -129,17 +129,28 @@ def bench_edit_to_repaint() -> list[Result]:
     ]
 
 
-def _longest_gap(app, until, interval_ms: int = 2) -> float:
-    from PySide6.QtCore import QTimer
+def _longest_gap(app, until, interval_ms: int = 2, timeout_s: float = 120.0) -> float:
+    """Longest gap (ms) between ticks of a ``interval_ms`` timer until ``until()`` holds.
+
+    The loop is a real :class:`QEventLoop` (idle in Qt's C++ code, not polling from
+    Python), so the worker thread gets the interpreter as it would in the application.
+    """
+    from PySide6.QtCore import QEventLoop, QTimer
 
     ticks: list[float] = []
+    loop = QEventLoop()
+    deadline = time.perf_counter() + timeout_s
+
+    def tick() -> None:
+        ticks.append(time.perf_counter())
+        if until() or ticks[-1] > deadline:
+            loop.quit()
+
     timer = QTimer()
     timer.setInterval(interval_ms)
-    timer.timeout.connect(lambda: ticks.append(time.perf_counter()))
+    timer.timeout.connect(tick)
     timer.start()
-    while not until():
-        app.processEvents()
-        time.sleep(0.0005)
+    loop.exec()
     timer.stop()
     if len(ticks) < 2:
         return float("nan")
@@ -210,6 +221,17 @@ def bench_open_10m() -> list[Result]:
     app.processEvents()
     names: list[str] = []
     window.record_imported.connect(names.append)
+    add = window.session.add_record
+    gui_work: list[float] = []
+
+    def timed_add(*args, **kwargs):
+        # The GUI-thread part of an import: add the record, every panel redraws.
+        t0 = time.perf_counter()
+        out = add(*args, **kwargs)
+        gui_work.append(time.perf_counter() - t0)
+        return out
+
+    window.session.add_record = timed_add
     start = time.perf_counter()
     window.import_record(path)
     stall = _longest_gap(app, lambda: bool(names) or not window.project_runner.busy)
@@ -220,7 +242,9 @@ def bench_open_10m() -> list[Result]:
     total = time.perf_counter() - start
     draw = time.perf_counter() - arrived
     name = names[0] if names else "(failed)"
-    drawn = panel.overlay.measured_curves[0].yData.size if panel.overlay.measured_curves else 0
+    curves = panel.overlay.measured_curves
+    drawn = curves[0].yData.size if curves else 0
+    held = curves[0].full_data[0].size if curves else 0
     _dispose(window)
     path.unlink()
     return [
@@ -232,8 +256,10 @@ def bench_open_10m() -> list[Result]:
             read_only,
             "<= 1.5 s",
             total <= 1.5,
-            note=f"record '{name}', {drawn} samples in the curves; GUI-thread draw after the"
-            f" worker {draw:.2f} s; longest event-loop stall meanwhile {stall:.0f} ms",
+            note=f"record '{name}': {held} samples held, {drawn} handed to pyqtgraph (envelope);"
+            f" on the GUI thread: add +"
+            f" redraw {sum(gui_work):.2f} s, repaint {draw:.2f} s; longest event-loop stall"
+            f" {stall:.0f} ms (the rest runs in the worker)",
         )
     ]
 

@@ -21,12 +21,10 @@ taper and the five safety checks.
 from __future__ import annotations
 
 import numpy as np
-from scipy import signal
 
-from benchmarks.common import Result, best_time
+from benchmarks.common import Result, best_time, lfilter_pass_s, ms_result
 from hrt_gui.learning import IterationSettings, constant_drive, iterate
 from hrt_gui.model.calibration import CalibrationTable
-from hrt_gui.model.discrete import pole_mapped
 from hrt_gui.model.linear import calibration_gain
 from hrt_gui.model.parameters import load_reference_machine
 from hrt_gui.model.plant_model import PlantModel
@@ -73,17 +71,15 @@ def bench_linear_100k() -> list[Result]:
     seconds = best_time(
         lambda: iterate("linear", model, drive, record, TARGET_M_S, settings), repeat=20
     )
-    actuator = pole_mapped(model.omega2, model.zeta2(TARGET_M_S), 1.0 / RATE_HZ)
-    baseline = best_time(
-        lambda: signal.lfilter([actuator.b], actuator.denominator, record.position_m)
+    baseline = lfilter_pass_s(
+        model.omega2, model.zeta2(TARGET_M_S), 1.0 / RATE_HZ, record.position_m
     )
     return [
-        Result(
-            name="linear iteration, 100k samples (align + method + checks)",
-            value=seconds * 1e3,
-            unit="ms",
+        ms_result(
+            "linear iteration, 100k samples (align + method + checks)",
+            seconds,
             baseline_name="one lfilter pass, 100k",
-            baseline_value=baseline * 1e3,
+            baseline_s=baseline,
             goal="<= 10 ms",
             met=seconds <= 0.010,
             note="lfilter x2 (L, window+tails) + sosfiltfilt x1 (velocity, test region)",
@@ -99,12 +95,11 @@ def bench_nonlinear() -> list[Result]:
         seconds = best_time(lambda case=case: iterate("nonlinear", *case, TARGET_M_S), repeat=10)
         linear = best_time(lambda case=case: iterate("linear", *case, TARGET_M_S), repeat=10)
         out.append(
-            Result(
-                name=f"nonlinear iteration, {label}",
-                value=seconds * 1e3,
-                unit="ms",
+            ms_result(
+                f"nonlinear iteration, {label}",
+                seconds,
                 baseline_name="linear iteration, same record",
-                baseline_value=linear * 1e3,
+                baseline_s=linear,
                 goal="<= 100 ms",
                 met=seconds <= 0.100,
             )

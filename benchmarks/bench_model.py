@@ -18,12 +18,11 @@ Each figure is printed beside a baseline measured in the same run:
 from __future__ import annotations
 
 import numpy as np
-from scipy import integrate, signal
+from scipy import integrate
 
-from benchmarks.common import Result, best_time
+from benchmarks.common import Result, best_time, lfilter_pass_s, ms_result
 from hrt_gui.model import nonlinear
 from hrt_gui.model.calibration import CalibrationTable
-from hrt_gui.model.discrete import pole_mapped
 from hrt_gui.model.inverse import linear_inverse_correction
 from hrt_gui.model.linear import (
     actuator_omega2,
@@ -31,12 +30,13 @@ from hrt_gui.model.linear import (
     actuator_zeta21,
     calibration_gain,
 )
-from hrt_gui.model.nonlinear_inverse import demand_motion, inverse_nonlinear, measured_force
+from hrt_gui.model.nonlinear_inverse import demand_motion, inverse_for_motion, measured_force
 from hrt_gui.model.parameters import load_reference_machine
 from hrt_gui.model.plant_model import PlantModel
 
 TS = 1e-4
 START_M = -0.19
+LSODA = "solve_ivp LSODA rtol 1e-6 (compiled rhs)"
 
 
 def _forward_case():
@@ -94,12 +94,11 @@ def bench_forward_model() -> list[Result]:
     if chosen is not None:
         rk4_time = best_time(lambda: run(chosen), repeat=20)
         results.append(
-            Result(
-                name="forward model 70 ms @10 kHz (RK4, matched accuracy)",
-                value=rk4_time * 1e3,
-                unit="ms",
-                baseline_name="solve_ivp LSODA rtol 1e-6 (compiled rhs)",
-                baseline_value=lsoda_time * 1e3,
+            ms_result(
+                "forward model 70 ms @10 kHz (RK4, matched accuracy)",
+                rk4_time,
+                baseline_name=LSODA,
+                baseline_s=lsoda_time,
                 goal=">= 30x faster",
                 met=lsoda_time / rk4_time >= 30.0,
                 note=(
@@ -124,24 +123,22 @@ def bench_forward_model() -> list[Result]:
 
     euler_error = _max_error(euler().velocity_m_s, reference)
     results.append(
-        Result(
-            name="forward model 70 ms @10 kHz (semi-implicit Euler, 10 us)",
-            value=best_time(euler, repeat=10) * 1e3,
-            unit="ms",
-            baseline_name="solve_ivp LSODA rtol 1e-6 (compiled rhs)",
-            baseline_value=lsoda_time * 1e3,
+        ms_result(
+            "forward model 70 ms @10 kHz (semi-implicit Euler, 10 us)",
+            best_time(euler, repeat=10),
+            baseline_name=LSODA,
+            baseline_s=lsoda_time,
             note=f"max|dU| vs Radau 1e-10: {euler_error:.2g} m/s (not matched: rejected)",
         )
     )
     default = run(None)
     default_time = best_time(lambda: run(None), repeat=20)
     results.append(
-        Result(
-            name="forward model 70 ms @10 kHz (RK4, default 20 us step)",
-            value=default_time * 1e3,
-            unit="ms",
-            baseline_name="solve_ivp LSODA rtol 1e-6 (compiled rhs)",
-            baseline_value=lsoda_time * 1e3,
+        ms_result(
+            "forward model 70 ms @10 kHz (RK4, default 20 us step)",
+            default_time,
+            baseline_name=LSODA,
+            baseline_s=lsoda_time,
             note=f"max|dU| vs Radau 1e-10: {_max_error(default.velocity_m_s, reference):.2g} m/s",
         )
     )
@@ -175,10 +172,7 @@ def bench_linear_inverse() -> list[Result]:
     demand = np.full(n, 5.0)
     measured = 5.0 + 0.5 * np.sin(50 * t) + rng.normal(0, 0.01, n)
     force = np.clip(3e4 * np.sin(20 * t), 0, None)
-    actuator = pole_mapped(model.omega2, model.zeta2(5.0), TS)
-    one_pass = best_time(
-        lambda: signal.lfilter([actuator.b], actuator.denominator, measured), repeat=20
-    )
+    one_pass = lfilter_pass_s(model.omega2, model.zeta2(5.0), TS, measured, repeat=20)
     results = []
     windows = {
         "typical 15 ms window": (t > 5.0) & (t < 5.015),
@@ -190,12 +184,11 @@ def bench_linear_inverse() -> list[Result]:
             repeat=20,
         )
         results.append(
-            Result(
-                name=f"linear inverse chain, 100k samples, {label}",
-                value=elapsed * 1e3,
-                unit="ms",
+            ms_result(
+                f"linear inverse chain, 100k samples, {label}",
+                elapsed,
                 baseline_name="1 lfilter pass",
-                baseline_value=one_pass * 1e3,
+                baseline_s=one_pass,
                 goal="< 10 lfilter passes",
                 met=elapsed < 10 * one_pass,
                 note=f"= {elapsed / one_pass:.2f} lfilter passes",
@@ -221,13 +214,10 @@ def bench_nonlinear_inverse() -> list[Result]:
         def run(t=t, target=target, force_raw=force_raw, ts=ts):
             motion = demand_motion(target, ts, START_M, 150.0)
             force, force_rate = measured_force(force_raw, ts, 500.0)
-            return inverse_nonlinear(
+            return inverse_for_motion(
                 machine,
                 t,
-                motion.position_m,
-                motion.velocity_m_s,
-                motion.acceleration_m_s2,
-                motion.jerk_m_s3,
+                motion,
                 force,
                 force_rate,
                 omega1=machine.omega1,
@@ -238,10 +228,9 @@ def bench_nonlinear_inverse() -> list[Result]:
         run()
         elapsed = best_time(run, repeat=5)
         results.append(
-            Result(
-                name=f"nonlinear inverse incl. smoothing, {label}",
-                value=elapsed * 1e3,
-                unit="ms",
+            ms_result(
+                f"nonlinear inverse incl. smoothing, {label}",
+                elapsed,
                 goal="<= 100 ms" if typical else None,
                 met=elapsed <= 0.1 if typical else None,
                 note=f"{t.size} samples",

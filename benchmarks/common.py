@@ -13,6 +13,11 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numpy as np
+from scipy import signal
+
+from hrt_gui.model.discrete import pole_mapped
+
 
 @dataclass
 class Result:
@@ -44,3 +49,38 @@ def best_time(func: Callable[[], object], repeat: int = 5, number: int = 1) -> f
             func()
         best = min(best, (time.perf_counter() - start) / number)
     return best
+
+
+def ms_result(
+    name: str,
+    seconds: float,
+    *,
+    baseline_name: str | None = None,
+    baseline_s: float | None = None,
+    goal: str | None = None,
+    met: bool | None = None,
+    note: str = "",
+) -> Result:
+    """A timing :class:`Result` in milliseconds from times measured in seconds."""
+    return Result(
+        name=name,
+        value=seconds * 1e3,
+        unit="ms",
+        baseline_name=baseline_name,
+        baseline_value=None if baseline_s is None else baseline_s * 1e3,
+        goal=goal,
+        met=met,
+        note=note,
+    )
+
+
+def lfilter_pass_s(
+    omega2: float, zeta2: float, sample_time_s: float, x: np.ndarray, repeat: int = 5
+) -> float:
+    """Best time (s) of one ``scipy.signal.lfilter`` pass of the actuator model over ``x``.
+
+    The common baseline of the learning and inverse benchmarks: the second-order actuator
+    ``A(z)`` of eq. 22 (pole-mapped, :func:`hrt_gui.model.discrete.pole_mapped`).
+    """
+    actuator = pole_mapped(omega2, zeta2, sample_time_s)
+    return best_time(lambda: signal.lfilter([actuator.b], actuator.denominator, x), repeat=repeat)

@@ -44,6 +44,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         " linear_c1_1, nonlinear, nonlinear_with_velocity, nonlinear_then_linear)",
     )
     table1.add_argument("--quiet", action="store_true", help="no progress bar")
+    table1.add_argument(
+        "--beyond",
+        action="store_true",
+        help="run the model-based method (beyond the paper) beside linear c1 = 1 instead",
+    )
+    table1.add_argument(
+        "--variation",
+        action="store_true",
+        help="with --beyond: specimen strength scatter, run-up jitter and grip tolerance",
+    )
     table1.set_defaults(handler=run)
 
 
@@ -52,6 +62,8 @@ def run(args: argparse.Namespace) -> int:
     from hrt_gui.learning.paper_table1 import METHOD_KEYS
     from hrt_gui.learning.table1 import Table1Config, markdown_table, run_table1
 
+    if args.beyond:
+        return _run_beyond(args)
     methods = METHOD_KEYS if not args.methods else tuple(m.strip() for m in args.methods.split(","))
     config = Table1Config(iterations=args.iterations, methods=methods, seed=args.seed)
     result = run_table1(config, progress=None if args.quiet else print_progress)
@@ -70,4 +82,24 @@ def run(args: argparse.Namespace) -> int:
     print(markdown_table(result, "e_max"))
     print()
     print(markdown_table(result, "e_mean"))
+    return 0
+
+
+def _run_beyond(args: argparse.Namespace) -> int:
+    """The issue-8 benchmark: model-based iteration vs linear c1 = 1, optionally with scatter."""
+    from hrt_gui.learning.table1_beyond import BeyondConfig, run_beyond, worst_case_summary
+
+    config = BeyondConfig(iterations=args.iterations, variation=args.variation, seed=args.seed)
+    result = run_beyond(config, progress=None if args.quiet else print_progress)
+    if args.json:
+        print(json.dumps(result.to_json(), indent=2))
+        return 0
+    scenario = "with test-to-test variation" if args.variation else "nominal"
+    print(f"Table 1 cases, model-based vs linear c1 = 1 ({scenario}; identified model)")
+    print()
+    print(result.markdown("e_max"))
+    print()
+    print(result.markdown("e_mean"))
+    print()
+    print(worst_case_summary(result))
     return 0

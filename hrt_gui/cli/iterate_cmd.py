@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -18,6 +19,10 @@ from hrt_gui.learning.settings import (
     IterationSettings,
 )
 from hrt_gui.record import DriveSignal, Record
+
+if TYPE_CHECKING:
+    from hrt_gui.learning.forecast import ShotCheck
+    from hrt_gui.model.plant_model import PlantModel
 
 RPC3_SUFFIXES = (".drv", ".rsp", ".tim", ".rpc")
 
@@ -38,7 +43,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     target = parser.add_mutually_exclusive_group(required=True)
     target.add_argument("--velocity", type=finite_float, help="target velocity, m/s")
     target.add_argument("--profile", type=existing_file, help="target CSV time_s,velocity_m_s")
-    parser.add_argument("--method", choices=METHODS, default="linear", help="default: linear")
+    parser.add_argument(
+        "--method",
+        choices=METHODS,
+        default="model-based",
+        help="default: model-based (beyond the paper; the paper's methods by name)",
+    )
     parser.add_argument("--c1", type=non_negative_float, help="load factor c1 (eq. 19)")
     parser.add_argument(
         "--window-before",
@@ -200,6 +210,7 @@ def run(args: argparse.Namespace) -> int:
     if args.history is not None:
         _store(args.history, limits, drive, record, written, result, settings)
     change = written.drive_V - drive.drive_V
+    shot_check = _shot_check(model, drive, record, written, target, settings, result, target_time)
     summary = {
         "output": str(args.output),
         "method": result.method,
@@ -211,6 +222,8 @@ def run(args: argparse.Namespace) -> int:
         "clipped": report.clipped,
         **{k: v for k, v in result.details.items() if isinstance(v, int | float | str)},
     }
+    if shot_check is not None:
+        summary["check_before_shot"] = shot_check.to_dict()
     if args.json:
         print(json.dumps(summary, indent=2))
         return 0
@@ -222,7 +235,42 @@ def run(args: argparse.Namespace) -> int:
     print(f"max change      {summary['max_change_V']:.4f} V")
     print(f"record offset   {result.details['time_offset_s'] * 1e3:.4f} ms")
     print(f"safety          {report.summary()}")
+    if shot_check is not None:
+        print("check before the shot:")
+        for line in shot_check.summary_lines():
+            print(f"  {line}")
     return 0
+
+
+def _shot_check(
+    model: PlantModel,
+    drive: DriveSignal,
+    record: Record,
+    written: DriveSignal,
+    target: float | np.ndarray,
+    settings: IterationSettings,
+    result: IterationResult,
+    target_time: np.ndarray | None,
+) -> ShotCheck | None:
+    """The model's convergence check and forecast for the drive just written (issue 8).
+
+    Only the linear and model-based updates have a per-frequency learning operator L
+    whose |1 - L·G| means something; the nonlinear methods get no check.
+    """
+    from hrt_gui.learning.forecast import check_before_shot
+
+    if result.method not in ("linear", "model-based"):
+        return None
+    return check_before_shot(
+        model,
+        drive,
+        record,
+        written,
+        target,
+        settings,
+        method=result.method,
+        target_time_s=target_time,
+    )
 
 
 def _store(

@@ -76,6 +76,7 @@ def prepare_showcase(window) -> None:
     from hrt_gui.gui.demo import build_demo
 
     window.ask_before_close = False
+    window.use_recovery = False
     window.load_demo(build_demo())
     for name in ("calibration", "shut-valve", "square-wave", "c1"):
         panel = window.panels[name]
@@ -96,7 +97,7 @@ def take_screenshot(window, path: Path, panel: str | None) -> int:
     """Render the window (or one panel) into ``path``."""
     from PySide6.QtWidgets import QApplication
 
-    window.resize(1400, 860)
+    window.resize(1600, 940)
     window.show()
     prepare_showcase(window)
     target = window

@@ -155,7 +155,7 @@ def build_demo(
         "iteration": {
             "target_velocity_m_s": DEMO_TARGET_VELOCITY_M_S,
             "breaking_force_N": DEMO_BREAKING_FORCE_N,
-            "method": "linear",
+            "method": "model-based",
             "c1": 1.0,
             "p": 0.7,
         },

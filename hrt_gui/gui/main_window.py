@@ -36,6 +36,7 @@ from hrt_gui.gui.panels.iteration import IterationPanel
 from hrt_gui.gui.panels.parameters import ParametersPanel
 from hrt_gui.gui.panels.shut_valve import ShutValvePanel
 from hrt_gui.gui.panels.square_wave import SquareWavePanel
+from hrt_gui.gui.plots import LOD_SAMPLES, cached_envelope
 from hrt_gui.gui.state import Session
 from hrt_gui.gui.workers import TaskBar, TaskRunner
 from hrt_gui.model.parameters import load_reference_machine
@@ -79,6 +80,8 @@ class MainWindow(QMainWindow):
         super().__init__(parent)
         self.setObjectName("MainWindow")
         self.ask_before_close = True
+        #: False for batch use (screenshots): no autosave, the recovery file is untouched.
+        self.use_recovery = True
         self.session = Session(load_reference_machine())
         self.undo_stack = QUndoStack(self)
         self.undo_stack.cleanChanged.connect(lambda clean: None)
@@ -158,7 +161,10 @@ class MainWindow(QMainWindow):
         undo = self.undo_stack.createUndoAction(self, "&Undo")
         undo.setShortcut(QKeySequence.StandardKey.Undo)
         redo = self.undo_stack.createRedoAction(self, "&Redo")
-        redo.setShortcuts([QKeySequence.StandardKey.Redo, QKeySequence("Ctrl+Y")])
+        redo_keys = QKeySequence.keyBindings(QKeySequence.StandardKey.Redo)
+        if QKeySequence("Ctrl+Y") not in redo_keys:  # the Windows habit, on every platform
+            redo_keys.append(QKeySequence("Ctrl+Y"))
+        redo.setShortcuts(redo_keys)
         edit_menu.addAction(undo)
         edit_menu.addAction(redo)
         run_menu = bar.addMenu("&Run")
@@ -353,12 +359,13 @@ class MainWindow(QMainWindow):
         self.add_recent(path)
         self._update_title()
         self.statusBar().showMessage(f"saved {path}", 5000)
-        recovery_path().unlink(missing_ok=True)
+        if self.use_recovery:
+            recovery_path().unlink(missing_ok=True)
         return True
 
     def autosave(self) -> None:
         """Write unsaved changes to the recovery file (never over the project itself)."""
-        if not self.session.dirty:
+        if not self.session.dirty or not self.use_recovery:
             return
         try:
             project_bridge.save_session(self.session, recovery_path())
@@ -422,7 +429,11 @@ class MainWindow(QMainWindow):
             cancel.check()
             if model is not None and role != "shut_valve":
                 progress(0.6, "model overlay")
-                backend.step_overlay(role, path.stem, model, record)
+                overlay = backend.step_overlay(role, path.stem, model, record)
+                if overlay.time_s.size > LOD_SAMPLES:
+                    progress(0.9, "display envelopes")
+                    for values in (overlay.measured, overlay.model, overlay.residual):
+                        cached_envelope(overlay.time_s, values)
             return record
 
         def done(record) -> None:
@@ -556,5 +567,6 @@ class MainWindow(QMainWindow):
         self._autosave.stop()
         self.project_runner.wait(10000)
         self.save_window_settings()
-        recovery_path().unlink(missing_ok=True)  # a clean exit leaves nothing to recover
+        if self.use_recovery:
+            recovery_path().unlink(missing_ok=True)  # a clean exit leaves nothing to recover
         super().closeEvent(event)

@@ -9,13 +9,14 @@ residual are linked; panels link further plots to the same axis.
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 import pyqtgraph as pg
 from pyqtgraph import exporters
-from PySide6.QtCore import Qt
+from PySide6.QtCore import Qt, QTimer
 from PySide6.QtWidgets import QFileDialog, QGraphicsItem, QVBoxLayout, QWidget
 
 from hrt_gui.errors import InputError
@@ -35,16 +36,100 @@ def configure_plot(plot: pg.PlotItem, y_label: str, y_unit: str, x_unit: str = "
     plot.setClipToView(True)
     plot.setDownsampling(auto=True, mode="peak")
     plot.addLegend(offset=(-10, 10), labelTextSize="8pt")
+    # Equal left-axis widths keep linked time axes aligned above each other.
+    plot.getAxis("left").setWidth(64)
     # Axes (with their grid lines) change only when the range does: draw them from a
     # pixmap cache during live redraws of the curves.
     for name in ("left", "bottom"):
         plot.getAxis(name).setCacheMode(QGraphicsItem.CacheMode.DeviceCoordinateCache)
 
 
+#: Above this many samples a curve is handed to pyqtgraph as a min/max envelope (level of
+#: detail), refined to full resolution once the view shows few enough samples.
+LOD_SAMPLES = 250_000
+
+
+def envelope(x: np.ndarray, y: np.ndarray, points: int) -> tuple[np.ndarray, np.ndarray]:
+    """Peak-preserving reduction to about ``points`` samples: min and max of each block.
+
+    Every extreme of the signal survives (the plot looks the same at any zoom coarser
+    than one block), and pyqtgraph's own clip/downsample work then runs on a tenth of
+    the data.
+    """
+    n = x.size
+    factor = max(1, int(np.ceil(2 * n / points)))
+    if factor == 1:
+        return x, y
+    m = n // factor
+    blocks = y[: m * factor].reshape(m, factor)
+    xs = np.repeat(x[: m * factor : factor], 2)
+    ys = np.empty(2 * m)
+    ys[0::2] = blocks.min(axis=1)
+    ys[1::2] = blocks.max(axis=1)
+    return np.concatenate([xs, x[m * factor :]]), np.concatenate([ys, y[m * factor :]])
+
+
+_ENVELOPES: dict[int, tuple[weakref.ref, weakref.ref, tuple[np.ndarray, np.ndarray]]] = {}
+
+
+def cached_envelope(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`envelope` at :data:`LOD_SAMPLES`, computed once per pair of arrays.
+
+    Pure NumPy, so a worker can prepare it (the record import does) and the GUI thread
+    only looks it up. Entries go away with their arrays.
+    """
+    key = id(y)
+    hit = _ENVELOPES.get(key)
+    if hit is not None and hit[0]() is x and hit[1]() is y:
+        return hit[2]
+    result = envelope(x, y, LOD_SAMPLES)
+    _ENVELOPES[key] = (weakref.ref(x), weakref.ref(y), result)
+    weakref.finalize(y, _ENVELOPES.pop, key, None)
+    return result
+
+
+def set_curve(
+    curve: pg.PlotDataItem, x: np.ndarray, y: np.ndarray, follow_view: bool = True
+) -> None:
+    """Give a curve its data; long data are kept in full and shown at a suitable detail.
+
+    ``curve.full_data`` holds the full arrays (tests and CSV export read them there);
+    :func:`refine_curves` re-selects the detail when the visible range changes.
+    """
+    curve.full_data = (x, y)
+    if x.size <= LOD_SAMPLES:
+        curve.setData(x, y, skipFiniteCheck=True)
+        return
+    view = curve.getViewBox() if follow_view else None
+    _show_detail(curve, None if view is None else tuple(view.viewRange()[0]))
+
+
+def _show_detail(curve: pg.PlotDataItem, x_range: tuple[float, float] | None) -> None:
+    x, y = curve.full_data
+    if x_range is not None:
+        start = max(0, int(np.searchsorted(x, x_range[0])) - 1)
+        stop = min(x.size, int(np.searchsorted(x, x_range[1])) + 1)
+        if stop - start <= LOD_SAMPLES:
+            # Few samples in view: full resolution there, the envelope elsewhere.
+            curve.setData(x[start:stop], y[start:stop], skipFiniteCheck=True)
+            return
+    curve.setData(*cached_envelope(x, y), skipFiniteCheck=True)
+
+
+def refine_curves(plot: pg.PlotItem) -> None:
+    """After a zoom or pan: full resolution where few samples are visible, else envelope."""
+    x_range = tuple(plot.getViewBox().viewRange()[0])
+    for curve in plot.listDataItems():
+        data = getattr(curve, "full_data", None)
+        if data is not None and data[0].size > LOD_SAMPLES:
+            _show_detail(curve, x_range)
+
+
 def export_plot(item: pg.GraphicsObject, path: str | Path) -> Path:
     """Export a plot (or a layout of plots) to PNG, SVG or CSV, chosen by the suffix.
 
-    CSV needs a single :class:`pyqtgraph.PlotItem`; for a layout its first plot is used.
+    CSV needs a single :class:`pyqtgraph.PlotItem` (for a layout its first plot is used)
+    and holds the curves' full data, not the downsampled drawing.
     """
     path = Path(path)
     suffix = path.suffix.lower()
@@ -55,7 +140,8 @@ def export_plot(item: pg.GraphicsObject, path: str | Path) -> Path:
             if not plots:
                 raise InputError("no plot to export as CSV", path)
             plot = plots[0]
-        exporter = exporters.CSVExporter(plot)
+        _export_csv(plot, path)
+        return path
     elif suffix == ".svg":
         _export_svg(item, path)
         return path
@@ -65,6 +151,33 @@ def export_plot(item: pg.GraphicsObject, path: str | Path) -> Path:
         raise InputError("plot export needs a .png, .svg or .csv file name", path)
     exporter.export(str(path))
     return path
+
+
+def _export_csv(plot: pg.PlotItem, path: Path) -> None:
+    """Every named curve's full data (not the on-screen reduction) as CSV columns.
+
+    Columns come in pairs ``<name> time_s, <name> <unit>``; shorter curves leave their
+    cells empty below their end, as pyqtgraph's exporter does.
+    """
+    from hrt_gui.io.atomic import atomic_write_text
+
+    unit = plot.getAxis("left").labelUnits or "value"
+    columns: list[np.ndarray] = []
+    header: list[str] = []
+    for curve in plot.listDataItems():
+        x, y = getattr(curve, "full_data", (curve.xData, curve.yData))
+        if x is None or len(x) == 0:
+            continue
+        name = (curve.name() or f"curve {len(columns) // 2 + 1}").replace(",", ";")
+        header += [f"{name} time_s", f"{name} {unit}"]
+        columns += [np.asarray(x, dtype=float), np.asarray(y, dtype=float)]
+    if not columns:
+        raise InputError("the plot has no data to export", path)
+    rows = max(c.size for c in columns)
+    text = [",".join(header)]
+    cells = [[f"{v:.9g}" for v in c] + [""] * (rows - c.size) for c in columns]
+    text += [",".join(row) for row in zip(*cells, strict=True)]
+    atomic_write_text(path, "\n".join(text) + "\n")
 
 
 def _export_svg(item: pg.GraphicsObject, path: Path) -> None:
@@ -136,6 +249,12 @@ class OverlayPlot(QWidget):
         self.graphics.ci.layout.setRowStretchFactor(0, 3)
         self.graphics.ci.layout.setRowStretchFactor(1, 1)
         self.residual_plot.setXLink(self.signal_plot)
+        # Level of detail of long records follows the view, once a zoom or pan settles.
+        self._refine_timer = QTimer(self)
+        self._refine_timer.setSingleShot(True)
+        self._refine_timer.setInterval(120)
+        self._refine_timer.timeout.connect(self._refine)
+        self.signal_plot.sigXRangeChanged.connect(lambda *_: self._refine_timer.start())
         self.fit_label = pg.TextItem(anchor=(0, 0), color=pg.getConfigOption("foreground"))
         font = self.fit_label.textItem.font()
         font.setBold(True)
@@ -147,6 +266,7 @@ class OverlayPlot(QWidget):
         self.residual_curves: list[pg.PlotDataItem] = []
         self.overlays: list[Overlay] = []
         self.fit_text = ""
+        self._extent: tuple = ()
 
     # -- content -------------------------------------------------------------------------
     def clear(self) -> None:
@@ -161,7 +281,11 @@ class OverlayPlot(QWidget):
         self.fit_text = ""
 
     def set_overlays(self, overlays: Sequence[Overlay]) -> None:
-        """Show these overlays, reusing curves when the count is unchanged (fast redraw)."""
+        """Show these overlays, reusing curves when the count is unchanged (fast redraw).
+
+        The data are finite by construction (records are validated on reading, the
+        models produce finite output), so pyqtgraph's per-sample finite check is skipped.
+        """
         overlays = list(overlays)
         if len(overlays) != len(self.measured_curves):
             self.clear()
@@ -190,26 +314,57 @@ class OverlayPlot(QWidget):
                 )
                 self.residual_curves.append(self.residual_plot.plot(pen=pg.mkPen(colour, width=1)))
         self.overlays = overlays
+        # Rescale only when different records are shown: a parameter edit must not undo
+        # the operator's zoom.
+        extent = tuple(
+            (o.name, o.time_s.size, float(o.time_s[0])) for o in overlays if o.time_s.size
+        )
+        rescale = extent != self._extent
         for overlay, m, s, r in zip(
             overlays, self.measured_curves, self.model_curves, self.residual_curves, strict=True
         ):
-            m.setData(overlay.time_s, overlay.measured)
-            s.setData(overlay.time_s, overlay.model)
-            r.setData(overlay.time_s, overlay.residual)
+            set_curve(m, overlay.time_s, overlay.measured, not rescale)
+            set_curve(s, overlay.time_s, overlay.model, not rescale)
+            set_curve(r, overlay.time_s, overlay.residual, not rescale)
         self._update_label()
-        self.fit_view()
+        if rescale:
+            self._extent = extent
+            self.fit_view()
 
     def fit_view(self) -> None:
-        """Scale both plots to the data once, then leave the range alone.
+        """Scale both plots to their data once, then leave the range alone.
 
-        Auto-range would rescan every curve (min/max of all samples) on each live
-        redraw and invalidate the cached drawing of the measurement; the range is set
-        when new records are shown and by the plot's "A" button.
+        Auto-range would rescan every curve (min/max of all samples, with NaN handling)
+        on each live redraw and invalidate the cached drawing of the measurement. The
+        range is computed here from the curves' data directly — one pass over the
+        samples instead of pyqtgraph's repeated bounds and display-set computations,
+        which matters for records of millions of samples. The "A" button rescales.
         """
+        # The time axes are linked: one x range over both plots' data, y per plot.
+        x_low, x_high, y_ranges = [], [], []
         for plot in (self.signal_plot, self.residual_plot):
-            plot.enableAutoRange()
-            plot.getViewBox().updateAutoRange()
+            y_low, y_high = [], []
+            for item in plot.listDataItems():
+                x, y = item.xData, item.yData
+                if x is None or y is None or len(x) == 0:
+                    continue
+                x_low.append(float(x[0]))
+                x_high.append(float(x[-1]))
+                y_low.append(float(np.min(y)))
+                y_high.append(float(np.max(y)))
+            y_ranges.append((min(y_low), max(y_high)) if y_low else None)
+        for plot, y_range in zip((self.signal_plot, self.residual_plot), y_ranges, strict=True):
             plot.disableAutoRange()
+            if y_range is None:
+                continue
+            bottom, top = y_range
+            if top == bottom:
+                bottom, top = bottom - 1e-3, top + 1e-3
+            plot.setRange(xRange=(min(x_low), max(x_high)), yRange=(bottom, top), padding=0.02)
+
+    def _refine(self) -> None:
+        for plot in (self.signal_plot, self.residual_plot):
+            refine_curves(plot)
 
     def set_overlay(self, overlay: Overlay | None) -> None:
         """Show one overlay (or none)."""
@@ -222,8 +377,8 @@ class OverlayPlot(QWidget):
             return
         self.overlays = list(overlays)
         for overlay, s, r in zip(overlays, self.model_curves, self.residual_curves, strict=True):
-            s.setData(overlay.time_s, overlay.model)
-            r.setData(overlay.time_s, overlay.residual)
+            set_curve(s, overlay.time_s, overlay.model)
+            set_curve(r, overlay.time_s, overlay.residual)
         self._update_label()
 
     def _update_label(self) -> None:

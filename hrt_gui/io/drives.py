@@ -98,7 +98,12 @@ def drive_header(
         return header
     if full_scale_V is None:
         text = drive.metadata.get("drive_full_scale_V")
-        full_scale_V = float(text) if text else DEFAULT_DRIVE_FULL_SCALE_V
+        try:
+            full_scale_V = float(text) if text else DEFAULT_DRIVE_FULL_SCALE_V
+        except ValueError:
+            raise InputError(
+                f"metadata drive_full_scale_V = {text!r} is not a number", drive.source
+            ) from None
     if not (math.isfinite(full_scale_V) and full_scale_V > 0):
         raise InputError(f"full scale must be a positive number, got {full_scale_V}")
     return build_header(

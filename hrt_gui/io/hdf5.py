@@ -136,7 +136,7 @@ def write_channels(group: h5py.Group, channels: dict[str, FloatArray]) -> None:
             data=np.asarray(values, dtype=np.float64),
             chunks=chunk,
             compression="gzip",
-            compression_opts=4,
+            compression_opts=1,
             shuffle=True,
             fletcher32=True,
         )
@@ -340,6 +340,8 @@ def read_record_h5(
             check_root(handle, "project", src)
             entry = _group(_group(handle, "records", src), name, src)
             return read_record_group(entry, src, limits)
+        if kind == "project":
+            raise InputError("is a project file; name the record to read (--name)", src)
         check_root(handle, "record", src)
         entry_name = _attr_text(read_attr(handle, "default", "entry"))
         return read_record_group(_group(handle, entry_name, src), src, limits)

@@ -48,7 +48,7 @@ UNIT_FACTORS: dict[str, tuple[str, float]] = {
 
 #: Lower-case column names recognised for each channel when no mapping is given.
 ALIASES: dict[str, tuple[str, ...]] = {
-    "time_s": ("time_s", "time", "t", "zeit", "time_ms"),
+    "time_s": ("time_s", "time", "t", "zeit"),
     "drive_V": ("drive_v", "drive", "command", "cmd", "drive signal", "servo", "valve", "w"),
     "position_m": ("position_m", "position", "displacement", "disp", "stroke", "lvdt", "y"),
     "force_N": ("force_n", "force", "load", "kraft", "f"),

@@ -131,12 +131,11 @@ def _text(raw: bytes, what: str, source: str | None, index: int) -> str:
                 "header keyword has control characters", source, f"header record {index + 1}"
             )
         return text.strip()
-    # Values: descriptors written by European tools may be latin-1.
+    # Values: descriptors written by European tools may be latin-1 (or cp1252, whose
+    # extra characters decode as C1 controls here); control characters become '?'.
     text = raw.decode("latin-1")
     if not text.isprintable():
-        raise InputError(
-            "header value has control characters", source, f"header record {index + 1}"
-        )
+        text = "".join(c if c.isprintable() else "?" for c in text)
     return text.strip()
 
 

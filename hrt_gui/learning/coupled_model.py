@@ -22,7 +22,7 @@ perturbed) restarts where that perturbation first arrives, ``T_d`` samples later
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -37,6 +37,19 @@ N_STATE = 8
 
 
 @njit
+def _segment(x: float, xs: FloatArray) -> int:
+    """Index ``k`` with ``xs[k] <= x < xs[k+1]`` by bisection (``xs[0] < x < xs[-1]``)."""
+    lo, hi = 0, xs.size - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if xs[mid] <= x:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+@njit
 def _table(x: float, xs: FloatArray, ys: FloatArray) -> float:
     """Piecewise-linear table, extrapolated with the end segments (the calibration table)."""
     n = xs.size
@@ -45,14 +58,7 @@ def _table(x: float, xs: FloatArray, ys: FloatArray) -> float:
     elif x >= xs[n - 1]:
         k = n - 2
     else:
-        lo, hi = 0, n - 1
-        while hi - lo > 1:
-            mid = (lo + hi) // 2
-            if xs[mid] <= x:
-                lo = mid
-            else:
-                hi = mid
-        k = lo
+        k = _segment(x, xs)
     return ys[k] + (ys[k + 1] - ys[k]) * (x - xs[k]) / (xs[k + 1] - xs[k])
 
 
@@ -64,14 +70,30 @@ def _map_force(y: float, ys: FloatArray, fs: FloatArray) -> float:
         return 0.0
     if y >= ys[n - 1]:
         return fs[n - 1]
-    lo, hi = 0, n - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if ys[mid] <= y:
-            lo = mid
-        else:
-            hi = mid
-    return fs[lo] + (fs[lo + 1] - fs[lo]) * (y - ys[lo]) / (ys[lo + 1] - ys[lo])
+    k = _segment(y, ys)
+    return fs[k] + (fs[k + 1] - fs[k]) * (y - ys[k]) / (ys[k + 1] - ys[k])
+
+
+def run_buffers(
+    drive_V: FloatArray,
+    prescribed_N: FloatArray | None,
+    stop: int | None,
+    keep_states: bool,
+    n_state: int,
+) -> tuple[FloatArray, int, FloatArray, FloatArray, FloatArray, bool, FloatArray]:
+    """Inputs and output arrays of a coupled run (shared by the linear and nonlinear models).
+
+    Returns ``(drive, stop, position, force, states, use_map, prescribed)``: the force
+    comes from the specimen map unless ``prescribed_N`` is given; ``states`` has one
+    dummy row when the states are not kept.
+    """
+    drive = np.ascontiguousarray(drive_V, dtype=np.float64)
+    n = drive.size
+    stop = n if stop is None else stop
+    states = np.zeros((n, n_state)) if keep_states else np.zeros((1, n_state))
+    use_map = prescribed_N is None
+    prescribed = np.zeros(n) if prescribed_N is None else np.asarray(prescribed_N, float)
+    return drive, stop, np.zeros(n), np.zeros(n), states, use_map, prescribed
 
 
 @njit
@@ -239,31 +261,18 @@ class CoupledModel:
         coefficients = self.coefficients.copy()
         coefficients[1] = c1 / self.area_pressure
         coefficients[6] = spool_rate_V_s
-        return CoupledModel(
-            self.td,
-            self.valve,
-            self.actuator,
-            self.cal_drive,
-            self.cal_velocity,
-            coefficients,
-            self.map_y,
-            self.map_f,
-        )
+        return replace(self, coefficients=coefficients)
 
     def with_specimen(self, specimen: SpecimenMap) -> CoupledModel:
         """The same plant with another specimen map."""
         coefficients = self.coefficients.copy()
         coefficients[4] = specimen.break_position_m
         coefficients[5] = specimen.unload_stiffness_N_m
-        return CoupledModel(
-            self.td,
-            self.valve,
-            self.actuator,
-            self.cal_drive,
-            self.cal_velocity,
-            coefficients,
-            np.ascontiguousarray(specimen.position_m, dtype=np.float64),
-            np.ascontiguousarray(specimen.force_N, dtype=np.float64),
+        return replace(
+            self,
+            coefficients=coefficients,
+            map_y=np.ascontiguousarray(specimen.position_m, dtype=np.float64),
+            map_f=np.ascontiguousarray(specimen.force_N, dtype=np.float64),
         )
 
     def run(
@@ -281,14 +290,9 @@ class CoupledModel:
 
         Samples before ``start`` are left zero in the outputs.
         """
-        drive = np.ascontiguousarray(drive_V, dtype=np.float64)
-        n = drive.size
-        stop = n if stop is None else stop
-        position = np.zeros(n)
-        force = np.zeros(n)
-        states = np.zeros((n, N_STATE)) if keep_states else np.zeros((1, N_STATE))
-        use_map = prescribed_N is None
-        prescribed = np.zeros(n) if prescribed_N is None else np.asarray(prescribed_N, float)
+        drive, stop, position, force, states, use_map, prescribed = run_buffers(
+            drive_V, prescribed_N, stop, keep_states, N_STATE
+        )
         if state0 is None:
             state0 = np.zeros(N_STATE)
             state0[6] = -np.inf  # no elongation reached yet

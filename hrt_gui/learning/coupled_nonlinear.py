@@ -25,14 +25,14 @@ held over a sample.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from hrt_gui._jit import njit
-from hrt_gui.learning.coupled_model import _map_force, _table
+from hrt_gui.learning.coupled_model import _map_force, _table, run_buffers
 from hrt_gui.learning.event_alignment import SpecimenMap
-from hrt_gui.model.nonlinear import valve_flows
+from hrt_gui.model.nonlinear import pressure_rates, valve_flows
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import FloatArray
 
@@ -86,9 +86,7 @@ def _derivatives(
     ps = ps0 - d_acc * y  # eq. 31
     opening = _table(x * fs_v, cal_drive, cal_velocity) * x_gain  # eq. 13 through the table
     q1, q2 = valve_flows(opening, p1, p2, ps, pr, kv)  # eq. 3
-    leak = cl * (p1 - p2)
-    out[0] = b / (v10 + a1 * y) * (q1 - a1 * u - leak)  # eq. 29a, 30
-    out[1] = b / (v20 - a2 * y) * (a2 * u + leak - q2)  # eq. 29b, 30
+    out[0], out[1] = pressure_rates(a1, a2, b, v10, v20, cl, p1, p2, y, u, q1, q2)  # eq. 29a-b
     out[2] = u
     out[3] = (p1 * a1 - p2 * a2 - f) / m  # eq. 29c
     w = _delayed(drive, t, ts, delay) / fs_v
@@ -231,7 +229,7 @@ class CoupledNonlinear:
             ]
         )
         return cls(
-            td=max(0, int(math.floor(model.delay / sample_time_s)) - 1),
+            td=max(0, math.floor(model.delay / sample_time_s) - 1),
             parameters=p,
             cal_drive=np.ascontiguousarray(model.calibration.drive_V, dtype=np.float64),
             cal_velocity=np.ascontiguousarray(model.calibration.velocity_m_s, dtype=np.float64),
@@ -251,28 +249,16 @@ class CoupledNonlinear:
         del c1
         p = self.parameters.copy()
         p[17] = spool_rate_V_s / p[15]
-        return CoupledNonlinear(
-            self.td,
-            p,
-            self.cal_drive,
-            self.cal_velocity,
-            self.map_y,
-            self.map_f,
-            self.break_position_m,
-            self.unload_stiffness_N_m,
-        )
+        return replace(self, parameters=p)
 
     def with_specimen(self, specimen: SpecimenMap) -> CoupledNonlinear:
         """The same plant with another specimen map."""
-        return CoupledNonlinear(
-            self.td,
-            self.parameters,
-            self.cal_drive,
-            self.cal_velocity,
-            np.ascontiguousarray(specimen.position_m, dtype=np.float64),
-            np.ascontiguousarray(specimen.force_N, dtype=np.float64),
-            specimen.break_position_m,
-            specimen.unload_stiffness_N_m,
+        return replace(
+            self,
+            map_y=np.ascontiguousarray(specimen.position_m, dtype=np.float64),
+            map_f=np.ascontiguousarray(specimen.force_N, dtype=np.float64),
+            break_position_m=specimen.break_position_m,
+            unload_stiffness_N_m=specimen.unload_stiffness_N_m,
         )
 
     def initial_state(self) -> FloatArray:
@@ -296,14 +282,9 @@ class CoupledNonlinear:
         keep_states: bool = False,
     ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
         """Simulate; returns (position relative to the start m, force N, states or None)."""
-        drive = np.ascontiguousarray(drive_V, dtype=np.float64)
-        n = drive.size
-        stop = n if stop is None else stop
-        position = np.zeros(n)
-        force = np.zeros(n)
-        states = np.zeros((n, N_STATE)) if keep_states else np.zeros((1, N_STATE))
-        use_map = prescribed_N is None
-        prescribed = np.zeros(n) if prescribed_N is None else np.asarray(prescribed_N, float)
+        drive, stop, position, force, states, use_map, prescribed = run_buffers(
+            drive_V, prescribed_N, stop, keep_states, N_STATE
+        )
         simulate_nonlinear_coupled(
             drive,
             start,

@@ -275,7 +275,9 @@ def convergence_curves(
     nominal = np.abs(1.0 - update * g)
     worst = nominal.copy()
     for corner in parameter_corners(model):
-        gp = plant_response(model, f, sample_time_s, operating_velocity_m_s, force_N, c1_g, **corner)
+        gp = plant_response(
+            model, f, sample_time_s, operating_velocity_m_s, force_N, c1_g, **corner
+        )
         worst = np.maximum(worst, np.abs(1.0 - update * gp))
     bad = np.flatnonzero(worst >= 1.0)
     trusted = float(f[bad[0]]) if bad.size else float(nyquist)

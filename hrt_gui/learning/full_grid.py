@@ -17,21 +17,25 @@ from typing import Any
 
 import numpy as np
 
-from hrt_gui.errors import RecordContentError
 from hrt_gui.learning.alignment import AlignedRecord, align_record
 from hrt_gui.learning.event_alignment import runup_shift
 from hrt_gui.learning.initial import target_on_grid
-from hrt_gui.learning.safety import DriveLimits, check_drive, clip_drive, window_mask
+from hrt_gui.learning.linear import (
+    check_direction,
+    checked_drive,
+    common_details,
+    error_metrics,
+    iterated_metadata,
+)
+from hrt_gui.learning.safety import DriveLimits, window_mask
 from hrt_gui.learning.settings import (
     IterationResult,
     IterationSettings,
-    default_limits,
     edge_taper,
     profiling_window,
 )
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, FloatArray, Record
-from hrt_gui.signals.metrics import velocity_errors
 
 
 @dataclass(frozen=True)
@@ -72,30 +76,23 @@ def _prepare_once(
     window = (max(window[0], first), min(window[1], last))
     mask = window_mask(aligned.time_s, window)
     test = mask & (force > settings.force_threshold_N)
-    measured_mean = float(np.mean(aligned.velocity_m_s[test]))
-    target_mean = float(np.mean(target[test]))
-    if target_mean != 0.0 and measured_mean * target_mean <= 0.0:
-        raise RecordContentError(
-            f"during the test the record moves at {measured_mean:.3g} m/s against a target of"
-            f" {target_mean:.3g} m/s: check the sign conventions (docs/learning.md)",
-            record.source,
-        )
+    check_direction(aligned.velocity_m_s, target, test, record.source)
     covered = aligned.covered
-    metrics = velocity_errors(
+    metrics = error_metrics(
         aligned.time_s[covered],
         aligned.velocity_m_s[covered],
         target[covered],
         force[covered],
-        settings.force_threshold_N,
+        settings,
         record.source,
-    ).as_dict()
+    )
     return FullInputs(
         aligned=aligned,
         target_m_s=target,
         window=window,
         mask=mask,
         operating_velocity_m_s=float(np.mean(target[mask])),
-        metrics={k: float(v) for k, v in metrics.items()},
+        metrics=metrics,
         runup_shift_s=0.0,
         runup_found=False,
     )
@@ -164,29 +161,9 @@ def finish(
     with np.errstate(invalid="ignore", over="ignore"):
         candidate = old + taper * np.asarray(change_V, dtype=np.float64)
     new_drive = np.where(inputs.mask, candidate, old)
-    metadata = dict(previous.metadata)
-    try:
-        index = int(previous.metadata.get("iteration", "0"))
-    except ValueError:
-        index = 0
-    metadata.update(
-        {
-            "kind": f"iterated drive ({method})",
-            "iteration": str(index + 1),
-            "method": method,
-            "window_s": f"{inputs.window[0]!r},{inputs.window[1]!r}",
-        }
-    )
+    metadata = iterated_metadata(previous, method, inputs.window)
     drive = DriveSignal(previous.time_s.copy(), new_drive, metadata)
-    if limits is None:
-        try:
-            full_scale = float(previous.metadata["drive_full_scale_V"])
-        except (KeyError, ValueError):
-            full_scale = 10.0
-        limits = default_limits(full_scale)
-    report = check_drive(drive, previous, inputs.window, limits)
-    if clip and not report.ok:
-        drive, report = clip_drive(drive, previous, inputs.window, limits)
+    drive, report = checked_drive(drive, previous, inputs.window, limits, clip)
     with np.errstate(invalid="ignore"):
         correction = np.where(inputs.mask, drive.drive_V - old, 0.0)
     return IterationResult(
@@ -197,10 +174,7 @@ def finish(
         method=method,
         metrics=inputs.metrics,
         details={
-            "operating_velocity_m_s": inputs.operating_velocity_m_s,
-            "time_offset_s": inputs.aligned.offset_s,
-            "velocity_source": inputs.aligned.velocity_source,
-            "window_samples": int(np.count_nonzero(inputs.mask)),
+            **common_details(inputs),
             "runup_shift_s": inputs.runup_shift_s,
             "runup_found": inputs.runup_found,
             **details,

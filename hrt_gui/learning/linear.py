@@ -13,13 +13,20 @@ bit.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
 from hrt_gui.errors import RecordContentError
-from hrt_gui.learning.alignment import AlignedRegion, align_region
+from hrt_gui.learning.alignment import AlignedRecord, AlignedRegion, align_region
 from hrt_gui.learning.initial import target_on_grid
-from hrt_gui.learning.safety import DriveLimits, check_drive, clip_drive, window_mask
+from hrt_gui.learning.safety import (
+    DriveLimits,
+    SafetyReport,
+    check_drive,
+    clip_drive,
+    window_mask,
+)
 from hrt_gui.learning.settings import (
     IterationResult,
     IterationSettings,
@@ -93,29 +100,17 @@ def prepare(
     window = profiling_window(aligned.time_s, force, settings, record.source)
     mask = window_mask(aligned.time_s, window)
     test = force > settings.force_threshold_N
-    measured_mean = float(np.mean(aligned.velocity_m_s[test]))
-    target_mean = float(np.mean(target[test]))
-    if target_mean != 0.0 and measured_mean * target_mean <= 0.0:
-        raise RecordContentError(
-            f"during the test the record moves at {measured_mean:.3g} m/s against a target of"
-            f" {target_mean:.3g} m/s: check the sign conventions (docs/learning.md)",
-            record.source,
-        )
-    metrics = velocity_errors(
-        aligned.time_s,
-        aligned.velocity_m_s,
-        target,
-        force,
-        settings.force_threshold_N,
-        record.source,
-    ).as_dict()
+    check_direction(aligned.velocity_m_s, target, test, record.source)
+    metrics = error_metrics(
+        aligned.time_s, aligned.velocity_m_s, target, force, settings, record.source
+    )
     return IterationInputs(
         aligned=aligned,
         target_m_s=target,
         window=window,
         mask=mask,
         operating_velocity_m_s=float(np.mean(target[mask])),
-        metrics={k: float(v) for k, v in metrics.items()},
+        metrics=metrics,
     )
 
 
@@ -142,22 +137,11 @@ def blend(
         candidate = old_region + taper * np.asarray(change_V, dtype=np.float64)
     new_drive = old.copy()
     new_drive[region] = np.where(inputs.mask, candidate, old_region)
-    metadata = dict(previous.metadata)
-    metadata.update(
-        {
-            "kind": f"iterated drive ({method})",
-            "iteration": str(_iteration_index(previous) + 1),
-            "method": method,
-            "window_s": f"{inputs.window[0]!r},{inputs.window[1]!r}",
-        }
-    )
+    metadata = iterated_metadata(previous, method, inputs.window)
     # The time axis is shared with the previous drive (never modified in place): the
     # safety check then recognises the identical grid without comparing 100k samples.
     drive = DriveSignal(previous.time_s, new_drive, metadata)
-    limits = limits or default_limits(_full_scale(previous))
-    report = check_drive(drive, previous, inputs.window, limits)
-    if clip and not report.ok:
-        drive, report = clip_drive(drive, previous, inputs.window, limits)
+    drive, report = checked_drive(drive, previous, inputs.window, limits, clip)
     correction = np.zeros(old.size)
     with np.errstate(invalid="ignore"):
         correction[region] = np.where(inputs.mask, drive.drive_V[region] - old_region, 0.0)
@@ -168,14 +152,102 @@ def blend(
         safety=report,
         method=method,
         metrics=inputs.metrics,
-        details={
-            "operating_velocity_m_s": inputs.operating_velocity_m_s,
-            "time_offset_s": inputs.aligned.offset_s,
-            "velocity_source": inputs.aligned.velocity_source,
-            "window_samples": int(np.count_nonzero(inputs.mask)),
-            **details,
-        },
+        details={**common_details(inputs), **details},
     )
+
+
+def check_direction(
+    measured_m_s: FloatArray, target_m_s: FloatArray, test: FloatArray, source: str | None
+) -> None:
+    """Refuse a record that moves against the target during the test (``test`` mask).
+
+    Raises
+    ------
+    RecordContentError
+        If the mean measured and mean target velocity have opposite signs (or the
+        record stands still against a moving target): a sign-convention mismatch.
+    """
+    measured_mean = float(np.mean(measured_m_s[test]))
+    target_mean = float(np.mean(target_m_s[test]))
+    if target_mean != 0.0 and measured_mean * target_mean <= 0.0:
+        raise RecordContentError(
+            f"during the test the record moves at {measured_mean:.3g} m/s against a target of"
+            f" {target_mean:.3g} m/s: check the sign conventions (docs/learning.md)",
+            source,
+        )
+
+
+def error_metrics(
+    time_s: FloatArray,
+    velocity_m_s: FloatArray,
+    target_m_s: FloatArray,
+    force_N: FloatArray,
+    settings: IterationSettings,
+    source: str | None,
+) -> dict[str, float]:
+    """Velocity errors of the test (:func:`~hrt_gui.signals.metrics.velocity_errors`), floats."""
+    metrics = velocity_errors(
+        time_s, velocity_m_s, target_m_s, force_N, settings.force_threshold_N, source
+    ).as_dict()
+    return {k: float(v) for k, v in metrics.items()}
+
+
+def iterated_metadata(
+    previous: DriveSignal, method: str, window: tuple[float, float]
+) -> dict[str, str]:
+    """The previous drive's metadata, updated for the drive one iteration later."""
+    metadata = dict(previous.metadata)
+    metadata.update(
+        {
+            "kind": f"iterated drive ({method})",
+            "iteration": str(_iteration_index(previous) + 1),
+            "method": method,
+            "window_s": f"{window[0]!r},{window[1]!r}",
+        }
+    )
+    return metadata
+
+
+def checked_drive(
+    drive: DriveSignal,
+    previous: DriveSignal,
+    window: tuple[float, float],
+    limits: DriveLimits | None,
+    clip: bool,
+) -> tuple[DriveSignal, SafetyReport]:
+    """Safety check of a new drive (default limits from the drive's full scale).
+
+    With ``clip`` an unsafe drive is clipped (:func:`~hrt_gui.learning.safety.clip_drive`)
+    and the report is that of the clipped drive.
+    """
+    limits = limits or default_limits(_full_scale(previous))
+    report = check_drive(drive, previous, window, limits)
+    if clip and not report.ok:
+        drive, report = clip_drive(drive, previous, window, limits)
+    return drive, report
+
+
+class AlignedInputs(Protocol):
+    """What :func:`common_details` reads: :class:`IterationInputs` or ``FullInputs``."""
+
+    @property
+    def aligned(self) -> AlignedRegion | AlignedRecord: ...
+
+    @property
+    def mask(self) -> FloatArray: ...
+
+    @property
+    def operating_velocity_m_s(self) -> float: ...
+
+
+def common_details(inputs: AlignedInputs) -> dict[str, object]:
+    """The details every iteration result reports about its aligned input record."""
+    return {
+        "operating_velocity_m_s": inputs.operating_velocity_m_s,
+        "time_offset_s": inputs.aligned.offset_s,
+        "velocity_source": inputs.aligned.velocity_source,
+        "window_samples": int(np.count_nonzero(inputs.mask)),
+    }
 
 
 def _iteration_index(drive: DriveSignal) -> int:

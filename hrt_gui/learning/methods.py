@@ -13,6 +13,11 @@ method                   what it does
 "nonlinear-then-linear"  "nonlinear" while the drive's iteration index is below
                          ``settings.nonlinear_iterations`` (default 2), "linear" after
                          (Section 6: two nonlinear iterations, then linear c₁ = 0.5).
+"model-based"            Beyond the paper (docs/beyond-the-paper.md): event-aligned,
+                         regularised Gauss–Newton update through the identified model
+                         coupled to the measured specimen, with a robustness filter
+                         at 2·ω₁. The default of ``hrt iterate``: it has the lowest
+                         worst-case e_max over the Table 1 cases on the virtual machine.
 ======================== ==============================================================
 """
 
@@ -91,7 +96,20 @@ def iterate(
     """
     settings = (settings or IterationSettings()).with_updates(method=method)
     concrete = resolve_method(method, drive, settings)
-    if concrete == "linear":
+    if concrete == "model-based":
+        from hrt_gui.learning.model_based import model_based_iteration
+
+        result = model_based_iteration(
+            model,
+            drive,
+            record,
+            target_velocity_m_s,
+            settings,
+            limits=limits,
+            clip=clip,
+            target_time_s=target_time_s,
+        )
+    elif concrete == "linear":
         result = linear_iteration(
             model,
             drive,

@@ -49,6 +49,7 @@ import numpy as np
 from scipy import signal
 
 from hrt_gui.errors import InputError
+from hrt_gui.learning.adaptation import adapt_to_trial, load_regularisation
 from hrt_gui.learning.coupled_model import CoupledModel
 from hrt_gui.learning.coupled_nonlinear import CoupledNonlinear
 from hrt_gui.learning.event_alignment import SpecimenMap, specimen_map
@@ -97,6 +98,23 @@ class ModelBasedOptions:
         The full-weight region is widened by this on both sides (impact timing scatter).
     gauss_newton_steps
         Number of Gauss–Newton steps (the Jacobian is recomputed for each).
+    stall_scaling
+        Exponent ``m`` of the load-dependent regularisation: λ_c and λ_Q are multiplied by
+        ``(F/(A(Ps − Pr)) / 0.5)^m`` (clipped to 0.05–10) with the measured peak force:
+        near stall the square-root orifice law (eq. 3, 18) is far from any linear model
+        and the update must be more cautious; light loads allow a sharper update.
+    select_regularisation
+        Also solve with a much lighter regularisation and keep whichever has the
+        smaller worst-case forecast over perturbed plants
+        (:mod:`hrt_gui.learning.robust_select`).
+    learning_gain
+        Fraction of the optimal change that is applied (1: the full Newton-type step).
+        Below 1 when tests scatter: a full step learns the last specimen's scatter as
+        if it would repeat (stochastic ILC, e.g. Saab 2001, "A discrete-time stochastic
+        learning control algorithm", IEEE TAC 46(6)).
+    minimax
+        Exponent of the Lawson-type reweighting towards the largest forecast errors
+        (0: plain least squares).
     event_alignment
         Read the record on the run-up-shifted clock (:func:`runup_shift`).
     plant
@@ -119,9 +137,13 @@ class ModelBasedOptions:
     q_penalty: float = 0.3
     q_cutoff_factor: float = 2.0
     outside_weight: float = 0.05
-    before_weight: float = 0.3
+    before_weight: float = 1.0
     timing_margin_s: float = 2e-4
     gauss_newton_steps: int = 6
+    minimax: float = 0.0
+    learning_gain: float = 1.0
+    select_regularisation: bool = False
+    stall_scaling: float = 0.0
     event_alignment: bool = True
     adapt: bool = True
     plant: str = "auto"
@@ -132,7 +154,8 @@ class ModelBasedOptions:
 
     def __post_init__(self) -> None:
         for name, value in asdict(self).items():
-            if name in ("event_alignment", "adapt", "gauss_newton_steps", "plant") or value is None:
+            flags = ("event_alignment", "adapt", "gauss_newton_steps", "plant", "stall_scaling")
+            if name in flags or name == "select_regularisation" or value is None:
                 continue
             if not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
                 raise InputError(f"must be a finite number >= 0, got {value!r}", location=name)
@@ -184,6 +207,9 @@ class ForecastProblem:
     threshold_N: float
     calibration_slope: float
     details: dict[str, Any] = field(default_factory=dict)
+    #: Extra weight per window row on the full-weight samples (the minimax emphasis of
+    #: :func:`solve_update`); ``None`` for none.
+    emphasis: FloatArray | None = None
 
     def velocity_change(self, delta_position_m: FloatArray) -> FloatArray:
         """Measured-velocity change of a position change: derivative + zero-phase filter.
@@ -244,10 +270,18 @@ class ForecastProblem:
         forecasts = [self.forecast(drive, s) for s in range(len(self.coupled))]
         data = 0.0
         for weight, fc in zip(self.scenario_weights, forecasts, strict=True):
-            q = fc.weights[self.rows]
+            q = self.row_weights(fc)
             e = target[self.rows] - fc.velocity_m_s[self.rows]
             data += weight * float(np.dot(q, e * e)) / max(float(q.sum()), 1e-12)
         return data + self._penalty(p), forecasts
+
+    def row_weights(self, forecast: Forecast) -> FloatArray:
+        """Data weights on the window rows: the forecast's, with the minimax emphasis."""
+        q = forecast.weights[self.rows].copy()
+        if self.emphasis is not None:
+            full = q >= 1.0
+            q[full] *= self.emphasis[full]
+        return q
 
     def _penalty_matrix(self) -> tuple[FloatArray, FloatArray]:
         """``(R, r)``: penalty ``pᵀRp + 2rᵀp + const`` (see the module docstring)."""
@@ -270,8 +304,11 @@ class ForecastProblem:
         # The change penalty acts on p itself (not on T p) so that p stays bounded where
         # the taper is small: the change then fades in and out without a step.
         tt = np.diag(taper * taper)
+        load = float(self.details.get("load_regularisation", 1.0))
         matrix = scale * (
-            o.change_penalty * identity + o.effort_penalty * tt + o.q_penalty * high.T @ high
+            load * o.change_penalty * identity
+            + o.effort_penalty * tt
+            + load * o.q_penalty * high.T @ high
         )
         offset = self.drive_V[self.rows] - self.details["steady_drive_V"]
         vector = scale * o.effort_penalty * taper * offset
@@ -372,7 +409,9 @@ def build_problem(
         if ds or dg or de:
             scenarios += [(1.0 + a * ds, a * dg, 1.0 + a * de, 1.0) for a in (1.0, -1.0)]
     total = 1.0 + 0.5 * (len(scenarios) - 1)
-    scenarios = [(f, g, e, (1.0 if i == 0 else 0.5) / total) for i, (f, g, e, _) in enumerate(scenarios)]
+    scenarios = [
+        (f, g, e, (1.0 if i == 0 else 0.5) / total) for i, (f, g, e, _) in enumerate(scenarios)
+    ]
     coupled = [nominal] + [
         nominal.with_specimen(specimen.scaled(f, g, e)) for f, g, e, _ in scenarios[1:]
     ]
@@ -394,94 +433,13 @@ def build_problem(
         threshold_N=settings.force_threshold_N,
         calibration_slope=float(model.calibration.slope(drive_V[first_row])),
         details={
+            "load_regularisation": load_regularisation(model, measured_force, options),
             "omega1_rad_s": model.omega1,
             "steady_drive_V": float(drive_V[first_row]),
             **adaptation,
         },
     )
     return problem
-
-
-#: Candidate spool rate limits (full strokes per second) tried by :func:`adapt_to_trial`.
-SPOOL_RATE_CANDIDATES = (np.inf, 300.0, 200.0, 150.0, 120.0, 100.0, 80.0, 60.0, 45.0, 30.0)
-#: Candidate load influence factors c₁ (eq. 19).
-C1_CANDIDATES = tuple(np.round(np.linspace(0.0, 1.2, 13), 3))
-#: A re-fitted model must explain the last test this much better (relative) to be used.
-ADAPT_MIN_GAIN = 0.05
-
-
-def adapt_to_trial(
-    coupled: CoupledModel,
-    drive_V: FloatArray,
-    inputs: FullInputs,
-    settings: IterationSettings,
-    full_scale_V: float,
-    segment: slice,
-    *,
-    fit_c1: bool = True,
-    adapt: bool = True,
-) -> tuple[Any, dict[str, Any]]:
-    """Re-fit c₁ (eq. 19) and a spool rate limit to the last test.
-
-    The identified model is fitted to identification runs; along an iterated test the
-    valve is asked for much faster and larger moves, and the load is compensated instead
-    of slowing the piston. Two numbers matter most there and are cheap to re-fit from the
-    measured test alone: the load influence factor c₁ (the paper: "adjust c₁ depending
-    on velocity", Section 4.3) and the spool's largest rate (pilot-flow limit; the paper's
-    simulator has "limited valve slew rate", Section 6). The model is run along the
-    measured drive with the measured force for each candidate pair; the pair whose
-    measured-velocity image (derivative + the velocity filter) best matches the measured
-    velocity over the window (mean offset removed, test samples weighted fully, the rest
-    by 0.3) is used if it explains the test at least :data:`ADAPT_MIN_GAIN` better than
-    the identified model. A constant drive does not excite the rate limit, so after the
-    first run only c₁ can change.
-    """
-    aligned = inputs.aligned
-    rows = np.flatnonzero(inputs.mask)
-    force = np.where(aligned.covered, aligned.force_N, 0.0)
-    weights = np.where(force[rows] > settings.force_threshold_N, 1.0, 0.3)
-    measured = aligned.velocity_m_s[rows]
-    fs = 1.0 / aligned.dt_s
-    sos = signal.butter(4, settings.velocity_cutoff_Hz / (0.5 * fs), output="sos")
-    zero = np.zeros(drive_V.size)
-
-    def misfit(candidate: CoupledModel) -> float:
-        y, _, _ = candidate.run(drive_V, zero, prescribed_N=force, stop=segment.stop)
-        part = y[: segment.stop]
-        v = signal.sosfiltfilt(sos, np.gradient(part, aligned.dt_s), padtype="odd")[rows]
-        residual = measured - v
-        residual -= np.average(residual, weights=weights)
-        return float(np.dot(weights, residual * residual))
-
-    base_c1 = coupled.c1
-    best = (misfit(coupled), base_c1, np.inf)
-    nominal_cost = best[0]
-    c1_candidates = C1_CANDIDATES if fit_c1 else (base_c1,)
-    for c1 in c1_candidates if adapt else ():
-        for rate in SPOOL_RATE_CANDIDATES:
-            cost = misfit(coupled.with_parameters(c1=c1, spool_rate_V_s=rate * full_scale_V))
-            if cost < best[0]:
-                best = (cost, c1, rate)
-    cost, c1, rate = best
-    info = {
-        "adapted": False,
-        "adapted_c1": base_c1,
-        "adapted_spool_rate_per_s": float("inf"),
-        "adapt_misfit_identified": nominal_cost,
-        "adapt_misfit_best": cost,
-        "adapt_misfit_used": nominal_cost,
-    }
-    if cost < (1.0 - ADAPT_MIN_GAIN) * nominal_cost:
-        coupled = coupled.with_parameters(c1=float(c1), spool_rate_V_s=rate * full_scale_V)
-        info.update(
-            {
-                "adapted": True,
-                "adapted_c1": float(c1),
-                "adapted_spool_rate_per_s": float(rate),
-                "adapt_misfit_used": cost,
-            }
-        )
-    return coupled, info
 
 
 def solve_update(problem: ForecastProblem) -> tuple[FloatArray, dict[str, Any]]:
@@ -500,10 +458,20 @@ def solve_update(problem: ForecastProblem) -> tuple[FloatArray, dict[str, Any]]:
     target = problem.inputs.target_m_s[problem.rows]
     steps_taken = 0
     for _ in range(int(problem.options.gauss_newton_steps)):
+        if problem.options.minimax > 0:
+            # Lawson-type reweighting towards the largest errors: e_max (eq. 35a) is a
+            # max norm, the least-squares objective a mean; weighting each test sample
+            # by its share of the largest forecast error moves the optimum towards the
+            # minimax one.
+            err = np.abs(target - forecasts[0].velocity_m_s[problem.rows])
+            top = float(err.max()) if err.size else 0.0
+            if top > 0:
+                problem.emphasis = (0.25 + err / top) ** problem.options.minimax
+            cost, forecasts = problem.cost(p)
         normal = matrix.copy()
         rhs = -(matrix @ p + vector)
         for s, (weight, fc) in enumerate(zip(problem.scenario_weights, forecasts, strict=True)):
-            q = fc.weights[problem.rows]
+            q = problem.row_weights(fc)
             norm = weight / max(float(q.sum()), 1e-12)
             jac = problem.jacobian(p, s)
             e = target - fc.velocity_m_s[problem.rows]
@@ -578,10 +546,20 @@ def model_based_iteration(
         event_alignment=options.event_alignment,
     )
     problem = build_problem(model, drive, inputs, settings, options)
-    p, info = solve_update(problem)
+    if options.select_regularisation:
+        from hrt_gui.learning.robust_select import select_update
+
+        p, info, options = select_update(model, problem)
+    else:
+        p, info = solve_update(problem)
+    forecast = info.pop("forecast")
+    if options.learning_gain != 1.0:
+        p = options.learning_gain * p
+        drive_part = problem.drive_V.copy()
+        drive_part[problem.rows] += problem.taper[problem.rows] * p
+        forecast = problem.forecast(drive_part)
     change = np.zeros(problem.drive_V.size)
     change[problem.rows] = p
-    forecast = info.pop("forecast")
     details: dict[str, Any] = {
         **{k: v for k, v in problem.details.items() if not k.startswith("_")},
         **info,

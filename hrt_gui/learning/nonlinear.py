@@ -40,7 +40,7 @@ from hrt_gui.learning.settings import (
     edge_taper,
 )
 from hrt_gui.model.linear import calibration_gain
-from hrt_gui.model.nonlinear_inverse import demand_motion, inverse_nonlinear, measured_force
+from hrt_gui.model.nonlinear_inverse import demand_motion, inverse_for_motion, measured_force
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, FloatArray, Record
 
@@ -87,13 +87,10 @@ def nonlinear_drive(
         demand, dt, float(aligned.position_m[segment][0]), settings.smoothing_cutoff_Hz
     )
     force, force_rate = measured_force(aligned.force_N[segment], dt, settings.smoothing_cutoff_Hz)
-    result = inverse_nonlinear(
+    result = inverse_for_motion(
         model.machine,
         t[segment],
-        motion.position_m,
-        motion.velocity_m_s,
-        motion.acceleration_m_s2,
-        motion.jerk_m_s3,
+        motion,
         force,
         force_rate,
         omega1=model.omega1,

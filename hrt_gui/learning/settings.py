@@ -22,7 +22,13 @@ from hrt_gui.record import DriveSignal, FloatArray
 from hrt_gui.signals.metrics import DEFAULT_FORCE_THRESHOLD_N, loading_window
 
 #: Method names accepted by :func:`hrt_gui.learning.methods.iterate`.
-METHOD_NAMES = ("linear", "nonlinear", "nonlinear-velocity", "nonlinear-then-linear")
+METHOD_NAMES = (
+    "linear",
+    "nonlinear",
+    "nonlinear-velocity",
+    "nonlinear-then-linear",
+    "model-based",
+)
 
 #: Default slew limit as full scales per second: one full scale in 0.1 ms (100 kV/s on a
 #: 10 V valve, half the ±full-scale range per sample at 10 kHz). It refuses drives that

@@ -226,9 +226,7 @@ def run_beyond(
             for k in range(1, config.iterations + 1):
                 check(cancel)
                 drive, was_clipped = _next_drive(method, model, drive, record, velocity, config)
-                record = specimen_test(
-                    vm, drive, specimen, seed=base_seed + k, variation=variation
-                )
+                record = specimen_test(vm, drive, specimen, seed=base_seed + k, variation=variation)
                 errors = _errors(record, velocity)
                 maxima.append(errors[0])
                 means.append(errors[1])

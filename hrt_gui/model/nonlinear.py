@@ -131,13 +131,53 @@ def signed_root(difference: float) -> float:
 
 
 @njit
+def orifice_roots(
+    opening_positive: bool, P1: float, P2: float, Ps: float, Pr: float
+) -> tuple[float, float]:
+    """Orifice roots ``(g1, g2)`` of the active flow path, eq. 3 (``X >= 0``) or its mirror.
+
+    ``X >= 0``: supply → chamber 1 and chamber 2 → return; ``X < 0``: chamber 1 →
+    return and supply → chamber 2. The flows are ``Q1 = Kv X g1``, ``Q2 = Kv X g2``.
+    """
+    if opening_positive:
+        return signed_root(Ps - P1), signed_root(P2 - Pr)
+    return signed_root(P1 - Pr), signed_root(Ps - P2)
+
+
+@njit
 def valve_flows(
     spool: float, P1: float, P2: float, Ps: float, Pr: float, Kv: float
 ) -> tuple[float, float]:
     """Orifice flows (Q1 into chamber 1, Q2 out of chamber 2), eq. 3 and its mirror."""
-    if spool >= 0.0:
-        return Kv * spool * signed_root(Ps - P1), Kv * spool * signed_root(P2 - Pr)
-    return Kv * spool * signed_root(P1 - Pr), Kv * spool * signed_root(Ps - P2)
+    g1, g2 = orifice_roots(spool >= 0.0, P1, P2, Ps, Pr)
+    return Kv * spool * g1, Kv * spool * g2
+
+
+@njit
+def pressure_rates(
+    A1: float,
+    A2: float,
+    B: float,
+    V10: float,
+    V20: float,
+    cl: float,
+    P1: float,
+    P2: float,
+    Y: float,
+    U: float,
+    Q1: float,
+    Q2: float,
+) -> tuple[float, float]:
+    """Chamber pressure rates ``(Ṗ1, Ṗ2)``, eq. 29a–b, with the volumes of eq. 30.
+
+    Scalar arguments on purpose: the compiled callers unpack their parameter vector
+    element by element; reading the array in here (or unpacking a slice) measured
+    30–60 % slower in the RK4 loop of :func:`_integrate`.
+    """
+    leak = cl * (P1 - P2)
+    dP1 = B / (V10 + A1 * Y) * (Q1 - A1 * U - leak)  # eq. 29a, V1 = V10 + A1 Y
+    dP2 = B / (V20 - A2 * Y) * (A2 * U + leak - Q2)  # eq. 29b, V2 = V20 - A2 Y
+    return dP1, dP2
 
 
 @njit
@@ -184,13 +224,8 @@ def rhs(
         p[11],
         p[12],
     )
-    Ps = Ps0 - d_acc * Y  # eq. 31
-    V1 = V10 + A1 * Y  # eq. 30
-    V2 = V20 - A2 * Y
-    Q1, Q2 = valve_flows(X, P1, P2, Ps, Pr, Kv)  # eq. 3
-    leak = cl * (P1 - P2)
-    dP1 = B / V1 * (Q1 - A1 * U - leak)  # eq. 29a
-    dP2 = B / V2 * (A2 * U + leak - Q2)  # eq. 29b
+    Q1, Q2 = valve_flows(X, P1, P2, Ps0 - d_acc * Y, Pr, Kv)  # eq. 3, 31
+    dP1, dP2 = pressure_rates(A1, A2, B, V10, V20, cl, P1, P2, Y, U, Q1, Q2)  # eq. 29a-b, 30
     dU = (P1 * A1 - P2 * A2 - _sample(force, t / ts)) / M  # eq. 29c
     w = _sample(drive_norm, (t - delay) / ts)
     dXdot = w1 * w1 * (w - X) - 2.0 * z1 * w1 * Xdot  # eq. 4

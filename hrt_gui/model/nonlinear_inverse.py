@@ -10,7 +10,7 @@ sign of ``X``::
 
 with ``k1 = B/V1``, ``k2 = B/V2`` (eq. 30) and ``g1, g2`` the orifice roots of the active
 path (eq. 3 for ``X >= 0``, the mirrored path for ``X < 0``; the same sign-preserving
-root as the forward model, :func:`hrt_gui.model.nonlinear.signed_root`). Both
+root as the forward model, :func:`hrt_gui.model.nonlinear.orifice_roots`). Both
 denominators are positive in the valid region, so the sign of the right-hand side picks
 the path. This is the index-1 form (eq. 34): ``X`` is algebraic and ``P1, P2`` are
 integrated (RK4, inputs interpolated linearly between samples).
@@ -44,7 +44,7 @@ from scipy import signal
 
 from hrt_gui._jit import njit
 from hrt_gui.errors import InputError
-from hrt_gui.model.nonlinear import parameter_vector, signed_root
+from hrt_gui.model.nonlinear import orifice_roots, parameter_vector, pressure_rates
 from hrt_gui.model.parameters import MachineParameters
 from hrt_gui.record import FloatArray
 from hrt_gui.signals.filters import derivative, zero_phase_lowpass
@@ -132,12 +132,7 @@ def _spool(
         + (A1 * k1 + A2 * k2) * leak
     )
     ok = True
-    if rhs >= 0.0:
-        g1 = signed_root(Ps - P1)
-        g2 = signed_root(P2 - Pr)
-    else:
-        g1 = signed_root(P1 - Pr)
-        g2 = signed_root(Ps - P2)
+    g1, g2 = orifice_roots(rhs >= 0.0, P1, P2, Ps, Pr)  # eq. 3: path from the sign of X
     den = Kv * (A1 * k1 * g1 + A2 * k2 * g2)
     if den <= 0.0:
         ok = False
@@ -147,8 +142,7 @@ def _spool(
         ok = False
     Q1 = Kv * X * g1
     Q2 = Kv * X * g2
-    dP1 = k1 * (Q1 - A1 * U - leak)  # eq. 29a
-    dP2 = k2 * (A2 * U + leak - Q2)  # eq. 29b
+    dP1, dP2 = pressure_rates(A1, A2, B, V10, V20, cl, P1, P2, Y, U, Q1, Q2)  # eq. 29a-b
     return X, dP1, dP2, ok
 
 
@@ -337,6 +331,37 @@ def inverse_nonlinear(
         spool=out[2].copy(),
         drive_V=drive,
         valid=out[3] > 0.5,
+    )
+
+
+def inverse_for_motion(
+    params: MachineParameters,
+    time_s: FloatArray,
+    motion: Motion,
+    force_N: FloatArray,
+    force_rate_N_s: FloatArray,
+    *,
+    omega1: float,
+    zeta1: float,
+    delay: float,
+) -> NonlinearInverseResult:
+    """:func:`inverse_nonlinear` for a :class:`Motion` (eq. 32–34).
+
+    ``motion`` as :func:`demand_motion` or :func:`measured_motion` return it; the other
+    arguments as for :func:`inverse_nonlinear` (its defaults for the rest).
+    """
+    return inverse_nonlinear(
+        params,
+        time_s,
+        motion.position_m,
+        motion.velocity_m_s,
+        motion.acceleration_m_s2,
+        motion.jerk_m_s3,
+        force_N,
+        force_rate_N_s,
+        omega1=omega1,
+        zeta1=zeta1,
+        delay=delay,
     )
 
 

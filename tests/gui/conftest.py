@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import os
 
 os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
@@ -59,20 +60,31 @@ def dialogs(monkeypatch):
     return log
 
 
+def _visible_top_levels() -> dict[int, str]:
+    """``{id: class name}`` of the visible top-level widgets.
+
+    Python's garbage collector must not run while Qt's list is walked: collecting a
+    Python-owned top-level widget would delete it under a pointer the list still holds
+    (seen as a rare segfault in this fixture). So collect first, then walk with gc off.
+    """
+    gc.collect()
+    QApplication.processEvents()
+    gc.disable()
+    try:
+        return {id(w): type(w).__name__ for w in QApplication.topLevelWidgets() if w.isVisible()}
+    finally:
+        gc.enable()
+
+
 @pytest.fixture(autouse=True)
 def no_leaks(qapp):
     """Fail a test that leaves worker threads running or windows open."""
-    before = {id(w) for w in QApplication.topLevelWidgets() if w.isVisible()}
+    before = set(_visible_top_levels())
     yield
     pool = QThreadPool.globalInstance()
     assert pool.waitForDone(20000), "a worker task did not finish"
     assert pool.activeThreadCount() == 0
-    QApplication.processEvents()
-    leaked = [
-        type(w).__name__
-        for w in QApplication.topLevelWidgets()
-        if w.isVisible() and id(w) not in before
-    ]
+    leaked = [name for key, name in _visible_top_levels().items() if key not in before]
     assert leaked == [], f"windows left open: {leaked}"
 
 

@@ -167,3 +167,12 @@ def test_identify_all_runs_the_pipeline_in_the_background(window, qtbot):
     assert panel.result_box.labels["omega2"].text().startswith(f"{result.model.omega2:.5g}")
     window.undo_stack.undo()
     assert window.session.model is not result.model
+
+
+def test_a_parameter_edit_keeps_the_zoom(window, qtbot):
+    panel = show(window, "calibration")
+    plot = panel.overlay.signal_plot
+    plot.setXRange(0.02, 0.03, padding=0)
+    with qtbot.waitSignal(panel.overlay_updated, timeout=5000):
+        window.panels["parameters"].spins["omega1"].setValue(700.0)
+    assert plot.getViewBox().viewRange()[0] == pytest.approx([0.02, 0.03])

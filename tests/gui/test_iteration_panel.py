@@ -83,3 +83,14 @@ def test_running_without_a_drive_explains_itself(window, dialogs):
     panel = window.panels["iteration"]
     panel.run_on_virtual_machine()
     assert dialogs and "Nothing to run" in dialogs.texts()
+
+
+def test_a_new_history_needs_confirmation(window, dialogs):
+    panel = window.panels["iteration"]
+    panel.make_initial_drive()
+    from PySide6.QtWidgets import QMessageBox
+
+    dialogs.answer = QMessageBox.StandardButton.No
+    panel.make_initial_drive()
+    assert any(kind == "question" for kind, _t, _x in dialogs)
+    assert len(window.session.iterations) == 1

@@ -142,5 +142,36 @@ def test_plot_export(window, tmp_path, suffix):
     path = panel.overlay.export(tmp_path / f"plot{suffix}")
     assert path.exists() and path.stat().st_size > 100
     if suffix == ".csv":
-        header = path.read_text().splitlines()[0]
-        assert "square wave" in header or "x" in header.lower()
+        lines = path.read_text().splitlines()
+        header = lines[0].split(",")
+        overlay = panel.overlay.overlays[0]
+        assert header[0] == f"{overlay.name} time_s" and len(header) % 2 == 0
+        # full data, not the on-screen reduction: one row per sample
+        assert len(lines) - 1 == max(o.time_s.size for o in panel.overlay.overlays)
+        first = lines[1].split(",")
+        assert float(first[1]) == pytest.approx(overlay.measured[0], rel=1e-8, abs=1e-12)
+
+
+def test_long_curves_get_an_envelope_and_full_detail_when_zoomed(qtbot):
+    from hrt_gui.gui.backend import make_overlay
+    from hrt_gui.gui.plots import LOD_SAMPLES, OverlayPlot
+
+    plot = OverlayPlot()
+    qtbot.addWidget(plot)
+    plot.resize(800, 500)
+    plot.show()
+    n = 4 * LOD_SAMPLES
+    t = np.arange(n) * 1e-5
+    y = np.sin(2 * np.pi * 3.0 * t)
+    y[n // 3] = 5.0  # a single-sample spike must survive the reduction
+    plot.set_overlay(make_overlay("long", t, y, 0.5 * y))
+    curve = plot.measured_curves[0]
+    assert curve.full_data[0].size == n
+    assert curve.yData.size <= LOD_SAMPLES + 2
+    assert curve.yData.max() == 5.0 and curve.yData.min() == pytest.approx(y.min())
+    # Zoom to a range with few samples: the view gets them at full resolution.
+    plot.signal_plot.setXRange(t[1000], t[3000], padding=0)
+    qtbot.waitUntil(lambda: curve.yData.size < LOD_SAMPLES, timeout=5000)
+    shown_t = curve.xData
+    assert np.all(np.diff(shown_t) == pytest.approx(1e-5))
+    np.testing.assert_array_equal(curve.yData, y[np.searchsorted(t, shown_t[0]) :][: shown_t.size])

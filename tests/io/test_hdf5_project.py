@@ -171,7 +171,7 @@ def test_project_record_read_by_name_and_kind_checks(tmp_path) -> None:
     save_project(tmp_path / "p.h5", _project(tmp_path))
     record = read_record_h5(tmp_path / "p.h5", name="shut valve")
     assert record.n_samples == 400
-    with pytest.raises(InputError, match="not a record file"):
+    with pytest.raises(InputError, match="name the record"):
         read_record_h5(tmp_path / "p.h5")
     write_record_h5(tmp_path / "r.h5", make_record())
     with pytest.raises(InputError, match="not a project file"):

@@ -10,11 +10,9 @@ import pytest
 from hrt_gui.cli import main
 from hrt_gui.io.csv_records import read_drive_csv, write_record_csv
 from hrt_gui.io.model_file import write_model
-from hrt_gui.learning.alignment import record_velocity
 from hrt_gui.learning.history import IterationHistory
 from hrt_gui.learning.safety import window_mask
-from hrt_gui.signals.metrics import velocity_errors
-from tests.learning.helpers import make_model, rig_record
+from tests.learning.helpers import e_max, make_model, rig_record
 
 TARGET = 3.0
 
@@ -27,9 +25,39 @@ def model_file(tmp_path):
     return model, path
 
 
-def _e_max(record) -> float:
-    velocity, _ = record_velocity(record)
-    return velocity_errors(record.time_s, velocity, TARGET, record.force_N).e_max_m_s
+def _constant_drive(model_path, drive_path) -> int:
+    """``hrt drive constant`` at 3 m/s for 80 ms at 10 kHz; returns the exit code."""
+    return main(
+        [
+            "drive",
+            "constant",
+            "--model",
+            str(model_path),
+            "--velocity",
+            "3",
+            "--duration",
+            "0.08",
+            "--rate",
+            "10000",
+            "-o",
+            str(drive_path),
+        ]
+    )
+
+
+def _iterate_args(model_path, drive_path, record_path) -> list[str]:
+    """The start of an ``hrt iterate`` command line at the 3 m/s target."""
+    return [
+        "iterate",
+        "--model",
+        str(model_path),
+        "--drive",
+        str(drive_path),
+        "--record",
+        str(record_path),
+        "--velocity",
+        "3",
+    ]
 
 
 def test_drive_constant_writes_the_calibration_level(tmp_path, model_file, capsys) -> None:
@@ -105,45 +133,19 @@ def test_iterate_on_records_from_an_independent_script(tmp_path, model_file, cap
     # 20 kHz, starting 5 ms before the drive, from another start position; drive at 10 kHz.
     model, path = model_file
     drive_path = tmp_path / "d0.csv"
-    assert (
-        main(
-            [
-                "drive",
-                "constant",
-                "--model",
-                str(path),
-                "--velocity",
-                "3",
-                "--duration",
-                "0.08",
-                "--rate",
-                "10000",
-                "-o",
-                str(drive_path),
-            ]
-        )
-        == 0
-    )
+    assert _constant_drive(path, drive_path) == 0
     capsys.readouterr()
     errors = []
     for k in range(3):
         drive = read_drive_csv(drive_path)
         record = rig_record(drive, model, rate_Hz=20_000.0, start_position_m=-0.2 + 0.01 * k)
-        errors.append(_e_max(record))
+        errors.append(e_max(TARGET, record))
         record_path = tmp_path / f"r{k}.csv"
         write_record_csv(record_path, record)
         next_path = tmp_path / f"d{k + 1}.csv"
         code = main(
             [
-                "iterate",
-                "--model",
-                str(path),
-                "--drive",
-                str(drive_path),
-                "--record",
-                str(record_path),
-                "--velocity",
-                "3",
+                *_iterate_args(path, drive_path, record_path),
                 "--c1",
                 "0.7",
                 "-o",
@@ -162,7 +164,7 @@ def test_iterate_on_records_from_an_independent_script(tmp_path, model_file, cap
         assert np.array_equal(new.drive_V[outside], drive.drive_V[outside])
         assert summary["safety"] == "safe"
         drive_path = next_path
-    errors.append(_e_max(rig_record(read_drive_csv(drive_path), model, rate_Hz=20_000.0)))
+    errors.append(e_max(TARGET, rig_record(read_drive_csv(drive_path), model, rate_Hz=20_000.0)))
     assert errors[1] < 0.6 * errors[0] and errors[3] < 0.3 * errors[0], errors
     # The history folder chains the iterations: drive k+1's parent is drive k.
     history = IterationHistory(tmp_path / "history")
@@ -174,35 +176,12 @@ def test_iterate_on_records_from_an_independent_script(tmp_path, model_file, cap
 def test_iterate_refuses_unsafe_output_and_clips_when_asked(tmp_path, model_file, capsys) -> None:
     model, path = model_file
     drive_path = tmp_path / "d0.csv"
-    main(
-        [
-            "drive",
-            "constant",
-            "--model",
-            str(path),
-            "--velocity",
-            "3",
-            "--duration",
-            "0.08",
-            "--rate",
-            "10000",
-            "-o",
-            str(drive_path),
-        ]
-    )
+    _constant_drive(path, drive_path)
     record = rig_record(read_drive_csv(drive_path), model)
     write_record_csv(tmp_path / "r0.csv", record)
     capsys.readouterr()
     base = [
-        "iterate",
-        "--model",
-        str(path),
-        "--drive",
-        str(drive_path),
-        "--record",
-        str(tmp_path / "r0.csv"),
-        "--velocity",
-        "3",
+        *_iterate_args(path, drive_path, tmp_path / "r0.csv"),
         "--limit",
         "1.6",
     ]
@@ -219,42 +198,10 @@ def test_iterate_refuses_unsafe_output_and_clips_when_asked(tmp_path, model_file
 def test_iterate_writes_rpc3_by_extension(tmp_path, model_file, capsys) -> None:
     model, path = model_file
     drive_path = tmp_path / "d0.csv"
-    main(
-        [
-            "drive",
-            "constant",
-            "--model",
-            str(path),
-            "--velocity",
-            "3",
-            "--duration",
-            "0.08",
-            "--rate",
-            "10000",
-            "-o",
-            str(drive_path),
-        ]
-    )
+    _constant_drive(path, drive_path)
     write_record_csv(tmp_path / "r0.csv", rig_record(read_drive_csv(drive_path), model))
     out = tmp_path / "d1.drv"
-    assert (
-        main(
-            [
-                "iterate",
-                "--model",
-                str(path),
-                "--drive",
-                str(drive_path),
-                "--record",
-                str(tmp_path / "r0.csv"),
-                "--velocity",
-                "3",
-                "-o",
-                str(out),
-            ]
-        )
-        == 0
-    )
+    assert main([*_iterate_args(path, drive_path, tmp_path / "r0.csv"), "-o", str(out)]) == 0
     from hrt_gui.io.drives import read_drive
 
     back = read_drive(out)
@@ -267,33 +214,10 @@ def test_iterate_combination_branch_follows_the_iteration_index(
 ) -> None:
     model, path = model_file
     drive_path = tmp_path / "d0.csv"
-    main(
-        [
-            "drive",
-            "constant",
-            "--model",
-            str(path),
-            "--velocity",
-            "3",
-            "--duration",
-            "0.08",
-            "--rate",
-            "10000",
-            "-o",
-            str(drive_path),
-        ]
-    )
+    _constant_drive(path, drive_path)
     write_record_csv(tmp_path / "r0.csv", rig_record(read_drive_csv(drive_path), model))
     base = [
-        "iterate",
-        "--model",
-        str(path),
-        "--drive",
-        str(drive_path),
-        "--record",
-        str(tmp_path / "r0.csv"),
-        "--velocity",
-        "3",
+        *_iterate_args(path, drive_path, tmp_path / "r0.csv"),
         "--method",
         "nonlinear-then-linear",
         "--json",

@@ -26,18 +26,13 @@ from hrt_gui.learning.event_alignment import (
 from hrt_gui.learning.linear import linear_iteration
 from hrt_gui.learning.model_based import model_based_iteration
 from hrt_gui.record import DriveSignal
-from tests.learning.helpers import make_model, rig_record
+from tests.learning.helpers import rig_record
 
 TARGET = 3.0
 RATE = 10_000.0
 START = -0.12
 GAP = 0.09
 STIFFNESS = 1.0e7
-
-
-@pytest.fixture(scope="module")
-def model():
-    return make_model(c1=0.7)
 
 
 @pytest.fixture(scope="module")
@@ -88,7 +83,6 @@ def test_specimen_map_finds_grip_and_loading_curve(model, records) -> None:
 
 @pytest.mark.parametrize("late", [-0.002, 0.002])
 def test_runup_shift_measures_a_late_or_early_start(model, drive, records, late) -> None:
-    settings = IterationSettings()
     shifts = {}
     for key in (0.0, late):
         aligned = align_record(records[key], drive)
@@ -97,7 +91,6 @@ def test_runup_shift_measures_a_late_or_early_start(model, drive, records, late)
     # The rig runs late by exactly `late`; the estimate is relative to the model's run-up,
     # so the difference of two estimates must equal the difference of the starts.
     assert shifts[late].shift_s - shifts[0.0].shift_s == pytest.approx(late, abs=5e-5)
-    del settings
 
 
 def _peak_time(time_s: np.ndarray, correction: np.ndarray) -> float:
@@ -137,9 +130,7 @@ def test_impact_forecast_from_run_up_position_and_model(model, drive, records, c
     new_values[drive.time_s >= 0.010] += change_V
     new_drive = DriveSignal(drive.time_s, new_values, dict(drive.metadata))
     truth = detect_impact(
-        *(lambda r: (r.time_s, r.force_N, r.position_m))(
-            _late_record(new_drive, model, 0.0)
-        )
+        *(lambda r: (r.time_s, r.force_N, r.position_m))(_late_record(new_drive, model, 0.0))
     )
     old = detect_impact(aligned.time_s, aligned.force_N, aligned.position_m)
     assert abs(truth.time_s - old.time_s) > 1.5e-3  # the impact really moved by ~2 ms

@@ -11,20 +11,14 @@ from hypothesis import strategies as st
 
 from hrt_gui.errors import RecordContentError, UnsafeDriveError
 from hrt_gui.learning import IterationSettings, constant_drive, iterate
-from hrt_gui.learning.alignment import align_record, estimate_offset, record_velocity
+from hrt_gui.learning.alignment import align_record, estimate_offset
 from hrt_gui.learning.output import write_checked_drive
 from hrt_gui.learning.safety import check_drive, window_mask
 from hrt_gui.learning.settings import default_limits, edge_taper
 from hrt_gui.record import Record
-from hrt_gui.signals.metrics import velocity_errors
-from tests.learning.helpers import make_model, rig_record
+from tests.learning.helpers import e_max, rig_record
 
 TARGET = 3.0
-
-
-@pytest.fixture(scope="module")
-def model():
-    return make_model(c1=0.7)
 
 
 @pytest.fixture(scope="module")
@@ -33,20 +27,15 @@ def first_run(model):
     return drive, rig_record(drive, model)
 
 
-def _e_max(record: Record) -> float:
-    velocity, _ = record_velocity(record)
-    return velocity_errors(record.time_s, velocity, TARGET, record.force_N).e_max_m_s
-
-
 def test_three_iterations_reduce_the_error_monotonically(model, first_run) -> None:
     drive, record = first_run
-    errors = [_e_max(record)]
+    errors = [e_max(TARGET, record)]
     for _ in range(3):
         result = iterate("linear", model, drive, record, TARGET, IterationSettings(c1=0.7))
         assert result.safety.ok, result.safety.summary()
         drive = result.drive
         record = rig_record(drive, model)
-        errors.append(_e_max(record))
+        errors.append(e_max(TARGET, record))
     # Initial dip of the rig (elastic 60 kN specimen at 3 m/s) is about 1 m/s; the paper's
     # expectation after three iterations is 15-20 % of it (Section 2).
     assert errors[0] > 0.3

@@ -10,32 +10,20 @@ from hypothesis import strategies as st
 from hrt_gui.errors import RecordContentError, UnsafeDriveError
 from hrt_gui.io.csv_records import read_drive_csv
 from hrt_gui.learning import IterationSettings, constant_drive, iterate
-from hrt_gui.learning.alignment import record_velocity
 from hrt_gui.learning.methods import resolve_method
 from hrt_gui.learning.output import write_checked_drive
 from hrt_gui.learning.safety import check_drive, window_mask
 from hrt_gui.learning.settings import default_limits
 from hrt_gui.record import Record
-from hrt_gui.signals.metrics import velocity_errors
-from tests.learning.helpers import make_model, rig_record
+from tests.learning.helpers import e_max, rig_record
 
 TARGET = 3.0
-
-
-@pytest.fixture(scope="module")
-def model():
-    return make_model(c1=0.7)
 
 
 @pytest.fixture(scope="module")
 def first_run(model):
     drive = constant_drive(model, TARGET, 0.08, 10_000.0)
     return drive, rig_record(drive, model)
-
-
-def _e_max(record) -> float:
-    velocity, _ = record_velocity(record)
-    return velocity_errors(record.time_s, velocity, TARGET, record.force_N).e_max_m_s
 
 
 def test_nonlinear_inverse_drive_changes_only_inside_the_window(model, first_run) -> None:
@@ -57,7 +45,7 @@ def test_nonlinear_first_iteration_reduces_the_error(model, first_run) -> None:
     # load factor), so one step cannot be perfect, but it must clearly help.
     drive, record = first_run
     result = iterate("nonlinear", model, drive, record, TARGET)
-    assert _e_max(rig_record(result.drive, model)) < 0.5 * _e_max(record)
+    assert e_max(TARGET, rig_record(result.drive, model)) < 0.5 * e_max(TARGET, record)
 
 
 def test_velocity_variant_moves_the_drive_with_the_fraction(model, first_run) -> None:

@@ -12,6 +12,7 @@ from hrt_gui.model.nonlinear import make_rhs, simulate_nonlinear
 from hrt_gui.model.nonlinear_inverse import (
     demand_motion,
     gaussian_sigma_samples,
+    inverse_for_motion,
     inverse_nonlinear,
     measured_force,
     measured_motion,
@@ -54,6 +55,23 @@ def _inner(t: np.ndarray, machine) -> np.ndarray:
     return (t > 3e-3) & (t < t[-1] - machine.delay - 1e-3)
 
 
+def _inverse(machine, t, position, velocity, acceleration, jerk, force, force_rate):
+    """:func:`inverse_nonlinear` with the datasheet's valve (ω₁, ζ₁, δ of eq. 4)."""
+    return inverse_nonlinear(
+        machine,
+        t,
+        position,
+        velocity,
+        acceleration,
+        jerk,
+        force,
+        force_rate,
+        omega1=machine.omega1,
+        zeta1=machine.zeta1,
+        delay=machine.delay,
+    )
+
+
 def test_round_trip_with_exact_derivatives(machine) -> None:
     t, drive, force, force_rate, response = _forward_case(machine)
     # Jerk from the model's own state derivatives: Ü = (A1 Ṗ1 − A2 Ṗ2 − Ḟ)/M (eq. 29c).
@@ -70,7 +88,7 @@ def test_round_trip_with_exact_derivatives(machine) -> None:
     )
     rates = np.array([rhs(tk, states[:, k]) for k, tk in enumerate(t)]).T
     jerk = (machine.A1 * rates[0] - machine.A2 * rates[1] - force_rate) / machine.M
-    result = inverse_nonlinear(
+    result = _inverse(
         machine,
         t,
         response.position_m,
@@ -79,9 +97,6 @@ def test_round_trip_with_exact_derivatives(machine) -> None:
         jerk,
         force,
         force_rate,
-        omega1=machine.omega1,
-        zeta1=machine.zeta1,
-        delay=machine.delay,
     )
     inner = _inner(t, machine)
     assert result.valid.all()
@@ -95,7 +110,7 @@ def test_round_trip_with_numerically_differentiated_inputs(machine) -> None:
     t, drive, force, _, response = _forward_case(machine)
     jerk = np.gradient(response.acceleration_m_s2, TS)
     force_rate = np.gradient(force, TS)
-    result = inverse_nonlinear(
+    result = _inverse(
         machine,
         t,
         response.position_m,
@@ -104,9 +119,6 @@ def test_round_trip_with_numerically_differentiated_inputs(machine) -> None:
         jerk,
         force,
         force_rate,
-        omega1=machine.omega1,
-        zeta1=machine.zeta1,
-        delay=machine.delay,
     )
     inner = _inner(t, machine)
     error = np.abs(result.drive_V - drive)[inner]
@@ -144,19 +156,7 @@ def test_saturating_demand_is_flagged_invalid(machine) -> None:
     t = np.arange(n) * TS
     zeros = np.zeros(n)
     # 30 m/s needs X > 1 on this 20 m/s machine.
-    result = inverse_nonlinear(
-        machine,
-        t,
-        -0.2 + 30 * t,
-        np.full(n, 30.0),
-        zeros,
-        zeros,
-        zeros,
-        zeros,
-        omega1=machine.omega1,
-        zeta1=machine.zeta1,
-        delay=machine.delay,
-    )
+    result = _inverse(machine, t, -0.2 + 30 * t, np.full(n, 30.0), zeros, zeros, zeros, zeros)
     assert not result.valid.any()
 
 
@@ -224,13 +224,10 @@ def test_inverse_drive_makes_the_forward_model_track_the_demand(machine) -> None
     motion = demand_motion(np.where(t > 0.005, 4.0, 0.0), TS, -0.19, 150.0)
     raw = np.interp(t, [0, 0.043, 0.044, 0.0466, 0.0467, 1], [0, 0, 50e3, 50e3, 0, 0])
     force, force_rate = measured_force(raw, TS, 500.0)
-    result = inverse_nonlinear(
+    result = inverse_for_motion(
         machine,
         t,
-        motion.position_m,
-        motion.velocity_m_s,
-        motion.acceleration_m_s2,
-        motion.jerk_m_s3,
+        motion,
         force,
         force_rate,
         omega1=machine.omega1,

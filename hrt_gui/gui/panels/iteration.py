@@ -25,6 +25,7 @@ from PySide6.QtWidgets import (
     QGridLayout,
     QGroupBox,
     QLabel,
+    QMessageBox,
     QPushButton,
     QSplitter,
     QTableWidget,
@@ -40,15 +41,18 @@ from hrt_gui.gui.crash import inform, show_error
 from hrt_gui.gui.panels.base import Panel
 from hrt_gui.gui.panels.iteration_plots import IterationPlots
 from hrt_gui.gui.state import IterationRun
+from hrt_gui.learning.methods import METHODS
 
 SETTINGS_KEY = "iteration"
-METHODS = ("linear", "nonlinear", "nonlinear-velocity", "nonlinear-then-linear")
+# The default is the event-aligned model-based update (issue 8): on the virtual machine
+# it has the lowest worst-case e_max over the Table 1 cases; the paper's methods stay
+# available by name.
 DEFAULTS: dict[str, Any] = {
     "target_velocity_m_s": 5.0,
     "breaking_force_N": 50e3,
     "duration_s": 0.075,
     "rate_Hz": 10e3,
-    "method": "linear",
+    "method": "model-based",
     "c1": 1.0,
     "use_model_c1": False,
     "p": 0.7,
@@ -338,6 +342,16 @@ class IterationPanel(Panel):
             )
         except InputError as exc:
             show_error(self, "No initial drive", exc)
+            return
+        if self.session.iterations and (
+            QMessageBox.question(
+                self,
+                "Start a new iteration history?",
+                f"The {len(self.session.iterations)} runs of the current history are removed"
+                " from the project (save it first to keep them).",
+            )
+            != QMessageBox.StandardButton.Yes
+        ):
             return
         self.session.truncate_iterations(0)
         self.session.add_iteration(

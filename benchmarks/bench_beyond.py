@@ -1,0 +1,72 @@
+"""Issue 8: the model-based method beside linear c₁ = 1 on the virtual machine's Table 1.
+
+Two scenarios (:mod:`hrt_gui.learning.table1_beyond`): nominal (the paper's Section 6
+conditions) and with test-to-test variation (±5 % specimen strength, ±1 ms run-up jitter,
+the virtual machine's grip and start tolerances). The model is identified from the
+virtual machine's simulated identification records, never its truth. Each scenario
+prints the e_max and e_mean tables (markdown) and returns the worst case over the four
+cases after each iteration, in % of the initial run, for both methods; the baseline of
+each figure is linear c₁ = 1 measured in the same run. Goals (issue 8): nominal ≤ 25 /
+10 / 5 % after iterations 1 / 2 / 3; with variation ≤ 15 % after three.
+"""
+
+from __future__ import annotations
+
+from benchmarks.common import Result
+from hrt_gui.learning.table1_beyond import (
+    NOMINAL_GOAL_PERCENT,
+    VARIATION_GOAL_PERCENT,
+    BeyondConfig,
+    identified_model,
+    run_beyond,
+    worst_case_summary,
+)
+
+_MODEL = []
+
+
+def _model():
+    if not _MODEL:
+        _MODEL.append(identified_model(seed=0))
+    return _MODEL[0]
+
+
+def _scenario(variation: bool) -> list[Result]:
+    result = run_beyond(BeyondConfig(variation=variation), model=_model())
+    print(result.markdown("e_max"))
+    print(result.markdown("e_mean"))
+    print(worst_case_summary(result))
+    name = "variation" if variation else "nominal"
+    ours = result.worst_percent("model-based")
+    base = result.worst_percent("linear_c1_1")
+    out = []
+    for k in range(1, len(ours)):
+        if variation:
+            goal = VARIATION_GOAL_PERCENT if k == 3 else None
+        else:
+            goal = NOMINAL_GOAL_PERCENT[k - 1] if k <= 3 else None
+        out.append(
+            Result(
+                name=f"table1 {name}: worst e_max after iteration {k}, model-based",
+                value=ours[k],
+                unit="%",
+                baseline_name="linear c1=1",
+                baseline_value=base[k],
+                goal=None if goal is None else f"<= {goal:g} %",
+                met=None if goal is None else ours[k] <= goal,
+            )
+        )
+    return out
+
+
+def bench_table1_nominal() -> list[Result]:
+    """Table 1 without variation."""
+    return _scenario(False)
+
+
+def bench_table1_variation() -> list[Result]:
+    """Table 1 with specimen, timing and mounting scatter."""
+    return _scenario(True)
+
+
+BENCHMARKS = [bench_table1_nominal, bench_table1_variation]

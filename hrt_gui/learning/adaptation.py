@@ -1,0 +1,112 @@
+"""Re-fitting the forecast model to the last test, and load-dependent regularisation.
+
+Used by :mod:`hrt_gui.learning.model_based` before each update (see
+:func:`adapt_to_trial`).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from scipy import signal
+
+from hrt_gui.learning.full_grid import FullInputs
+from hrt_gui.learning.settings import IterationSettings
+from hrt_gui.model.plant_model import PlantModel
+from hrt_gui.record import FloatArray
+
+if TYPE_CHECKING:
+    from hrt_gui.learning.model_based import ModelBasedOptions
+
+
+def load_regularisation(
+    model: PlantModel, force_N: FloatArray, options: ModelBasedOptions
+) -> float:
+    """Multiplier of λ_c and λ_Q from the measured load (see ``stall_scaling``)."""
+    if options.stall_scaling == 0.0:
+        return 1.0
+    ratio = float(np.max(force_N)) / (model.machine.area * model.machine.pressure_drop)
+    return float(np.clip((max(ratio, 1e-6) / 0.5) ** options.stall_scaling, 0.05, 10.0))
+
+
+#: Candidate spool rate limits (full strokes per second) tried by :func:`adapt_to_trial`.
+SPOOL_RATE_CANDIDATES = (np.inf, 300.0, 200.0, 150.0, 120.0, 100.0, 80.0, 60.0, 45.0, 30.0)
+#: Candidate load influence factors c₁ (eq. 19).
+C1_CANDIDATES = tuple(np.round(np.linspace(0.0, 1.2, 13), 3))
+#: A re-fitted model must explain the last test this much better (relative) to be used.
+ADAPT_MIN_GAIN = 0.05
+
+
+def adapt_to_trial(
+    coupled: Any,
+    drive_V: FloatArray,
+    inputs: FullInputs,
+    settings: IterationSettings,
+    full_scale_V: float,
+    segment: slice,
+    *,
+    fit_c1: bool = True,
+    adapt: bool = True,
+) -> tuple[Any, dict[str, Any]]:
+    """Re-fit c₁ (eq. 19) and a spool rate limit to the last test.
+
+    The identified model is fitted to identification runs; along an iterated test the
+    valve is asked for much faster and larger moves, and the load is compensated instead
+    of slowing the piston. Two numbers matter most there and are cheap to re-fit from the
+    measured test alone: the load influence factor c₁ (the paper: "adjust c₁ depending
+    on velocity", Section 4.3) and the spool's largest rate (pilot-flow limit; the paper's
+    simulator has "limited valve slew rate", Section 6). The model is run along the
+    measured drive with the measured force for each candidate pair; the pair whose
+    measured-velocity image (derivative + the velocity filter) best matches the measured
+    velocity over the window (mean offset removed, test samples weighted fully, the rest
+    by 0.3) is used if it explains the test at least :data:`ADAPT_MIN_GAIN` better than
+    the identified model. A constant drive does not excite the rate limit, so after the
+    first run only c₁ can change.
+    """
+    aligned = inputs.aligned
+    rows = np.flatnonzero(inputs.mask)
+    force = np.where(aligned.covered, aligned.force_N, 0.0)
+    weights = np.where(force[rows] > settings.force_threshold_N, 1.0, 0.3)
+    measured = aligned.velocity_m_s[rows]
+    fs = 1.0 / aligned.dt_s
+    sos = signal.butter(4, settings.velocity_cutoff_Hz / (0.5 * fs), output="sos")
+    zero = np.zeros(drive_V.size)
+
+    def misfit(candidate: Any) -> float:
+        y, _, _ = candidate.run(drive_V, zero, prescribed_N=force, stop=segment.stop)
+        part = y[: segment.stop]
+        v = signal.sosfiltfilt(sos, np.gradient(part, aligned.dt_s), padtype="odd")[rows]
+        residual = measured - v
+        residual -= np.average(residual, weights=weights)
+        return float(np.dot(weights, residual * residual))
+
+    base_c1 = coupled.c1
+    best = (misfit(coupled), base_c1, np.inf)
+    nominal_cost = best[0]
+    c1_candidates = C1_CANDIDATES if fit_c1 else (base_c1,)
+    for c1 in c1_candidates if adapt else ():
+        for rate in SPOOL_RATE_CANDIDATES:
+            cost = misfit(coupled.with_parameters(c1=c1, spool_rate_V_s=rate * full_scale_V))
+            if cost < best[0]:
+                best = (cost, c1, rate)
+    cost, c1, rate = best
+    info = {
+        "adapted": False,
+        "adapted_c1": base_c1,
+        "adapted_spool_rate_per_s": float("inf"),
+        "adapt_misfit_identified": nominal_cost,
+        "adapt_misfit_best": cost,
+        "adapt_misfit_used": nominal_cost,
+    }
+    if cost < (1.0 - ADAPT_MIN_GAIN) * nominal_cost:
+        coupled = coupled.with_parameters(c1=float(c1), spool_rate_V_s=rate * full_scale_V)
+        info.update(
+            {
+                "adapted": True,
+                "adapted_c1": float(c1),
+                "adapted_spool_rate_per_s": float(rate),
+                "adapt_misfit_used": cost,
+            }
+        )
+    return coupled, info

@@ -1,0 +1,110 @@
+"""The check before the shot: convergence curves, robustness corners, forecast and warnings."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from hrt_gui.learning import IterationSettings, constant_drive
+from hrt_gui.learning.forecast import (
+    check_before_shot,
+    convergence_curves,
+    linear_update_response,
+    model_based_update_response,
+    plant_response,
+)
+from hrt_gui.learning.model_based import ModelBasedOptions, model_based_iteration
+from hrt_gui.model.discrete import delay_samples, pole_mapped
+from hrt_gui.model.linear import force_factor
+from hrt_gui.record import DriveSignal
+from tests.learning.helpers import rig_record
+
+TARGET = 3.0
+RATE = 10_000.0
+TS = 1.0 / RATE
+
+
+@pytest.fixture(scope="module")
+def first_run(model):
+    drive = constant_drive(model, TARGET, 0.08, RATE)
+    return drive, rig_record(drive, model, rate_Hz=RATE, pretrigger_s=0.0)
+
+
+def test_plant_response_matches_scipy_freqz_of_figure_3(model) -> None:
+    """Reference: scipy.signal.freqz of D(z)·V(z)·slope·r·A(z) built from eq. 22–25."""
+    f = np.array([1.0, 50.0, 200.0, 1000.0])
+    g = plant_response(model, f, TS, TARGET, force_N=40e3)
+    v = pole_mapped(model.omega1, model.zeta1, TS)
+    a = pole_mapped(model.omega2, model.zeta2(TARGET), TS)
+    td = delay_samples(model.delay, TS)
+    w = 2 * np.pi * f * TS
+    _, hv = signal.freqz([v.b], [1, v.a1, v.a2], worN=w)
+    _, ha = signal.freqz([a.b], [1, a.a1, a.a2], worN=w)
+    slope = float(model.calibration.slope(model.calibration.drive(TARGET)))
+    r = float(force_factor(40e3, model.c1, model.machine.area, model.machine.pressure_drop))
+    expected = np.exp(-1j * w * td) * hv * ha * slope * r
+    assert np.allclose(g, expected, rtol=1e-10, atol=1e-12)
+
+
+def test_linear_update_is_the_inverse_times_the_zero_phase_low_pass(model) -> None:
+    """Closed form: L·G = |(1−p)/(1−p e^{−jωT})|² for the exact inverse of Figure 4."""
+    f = np.linspace(10.0, 4000.0, 50)
+    p = 0.7
+    lg = linear_update_response(model, f, TS, TARGET, p=p) * plant_response(model, f, TS, TARGET)
+    z = np.exp(1j * 2 * np.pi * f * TS)
+    assert np.allclose(lg, np.abs((1 - p) / (1 - p / z)) ** 2)
+
+
+def test_model_based_update_contracts_for_the_nominal_model(model) -> None:
+    """Closed form: |1 − L·G| = λ/(|G|² + λ) ∈ (0, 1) for the norm-optimal update."""
+    f = np.linspace(10.0, 4990.0, 200)
+    options = ModelBasedOptions()
+    lg = model_based_update_response(model, f, TS, TARGET, options) * plant_response(
+        model, f, TS, TARGET, c1=options.c1
+    )
+    assert np.allclose(lg.imag, 0.0, atol=1e-12)
+    assert np.all((np.abs(1 - lg) > 0) & (np.abs(1 - lg) < 1))
+
+
+def test_robust_convergence_is_worse_than_nominal_and_limits_the_trusted_band(model) -> None:
+    f, nominal, worst, trusted = convergence_curves(model, TS, TARGET, method="linear", c1=0.7)
+    assert np.all(worst >= nominal - 1e-12)
+    # The exact inverse with a 0.1 ms dead-time error: |1 − e^{−jωΔ}L_p| reaches 1 well
+    # below Nyquist (phase error ωΔ = 60° at 1.67 kHz without the low-pass).
+    assert trusted < 0.5 * RATE / 2
+    assert np.all(worst[f < trusted] < 1.0)
+
+
+def test_check_before_shot_forecasts_and_stays_quiet_for_a_sound_drive(model, first_run) -> None:
+    drive, record = first_run
+    result = model_based_iteration(model, drive, record, TARGET, IterationSettings())
+    check = check_before_shot(model, drive, record, result.drive, TARGET)
+    assert check.forecast_e_max_m_s == pytest.approx(result.details["forecast_e_max_m_s"])
+    assert check.forecast_e_max_m_s < check.last_e_max_m_s
+    assert not any("diverge" in w or "saturates" in w for w in check.warnings), check.warnings
+    lines = check.summary_lines()
+    assert any("forecast next run" in line for line in lines)
+    assert check.to_dict()["trusted_up_to_Hz"] == check.trusted_up_to_Hz
+
+
+def test_check_before_shot_warns_about_untrusted_frequencies_and_saturation(
+    model, first_run
+) -> None:
+    drive, record = first_run
+    result = model_based_iteration(model, drive, record, TARGET, IterationSettings())
+    t = drive.time_s
+    window = (t >= result.window[0]) & (t <= result.window[1])
+    # A 2.5 kHz ripple inside the window: far above what the update can be trusted for.
+    ripple = result.drive.drive_V + window * 0.5 * np.sin(2 * np.pi * 2500.0 * t)
+    noisy = DriveSignal(t, ripple, dict(drive.metadata))
+    warnings = check_before_shot(model, drive, record, noisy, TARGET).warnings
+    assert any("may diverge" in w for w in warnings), warnings
+    assert any("valve" in w for w in warnings), warnings
+    # A drive that runs into full scale inside the window.
+    full = result.drive.drive_V.copy()
+    full[window] = np.minimum(full[window] + 9.0 * np.hanning(window.sum()), 10.0)
+    warnings = check_before_shot(
+        model, drive, record, DriveSignal(t, full, dict(drive.metadata)), TARGET
+    ).warnings
+    assert any("saturates" in w for w in warnings), warnings

@@ -1,0 +1,184 @@
+"""The model-based (norm-optimal, Gauss–Newton) iteration and its coupled forecast models."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hrt_gui.errors import InputError
+from hrt_gui.learning import IterationSettings, constant_drive
+from hrt_gui.learning.alignment import align_record
+from hrt_gui.learning.coupled_model import CoupledModel
+from hrt_gui.learning.coupled_nonlinear import CoupledNonlinear
+from hrt_gui.learning.event_alignment import specimen_map
+from hrt_gui.learning.full_grid import prepare_full
+from hrt_gui.learning.model_based import (
+    ModelBasedOptions,
+    build_problem,
+    model_based_iteration,
+)
+from hrt_gui.learning.safety import window_mask
+from hrt_gui.model.linear_plant import simulate_linear
+from tests.learning.helpers import e_max, rig_record
+
+TARGET = 3.0
+RATE = 10_000.0
+
+
+@pytest.fixture(scope="module")
+def first_run(model):
+    drive = constant_drive(model, TARGET, 0.08, RATE)
+    return drive, rig_record(drive, model, rate_Hz=RATE, pretrigger_s=0.0)
+
+
+def test_coupled_linear_model_reproduces_simulate_linear(model, first_run) -> None:
+    """With the measured force prescribed the recursion is Figure 3 term by term."""
+    drive, record = first_run
+    aligned = align_record(record, drive)
+    smap = specimen_map(aligned)
+    coupled = CoupledModel.build(model, 1.0 / RATE, TARGET, smap)
+    position, _, _ = coupled.run(
+        drive.drive_V, np.zeros(drive.n_samples), prescribed_N=aligned.force_N
+    )
+    reference = simulate_linear(
+        model, drive.drive_V, aligned.force_N, 1.0 / RATE, TARGET, initial_drive_V=0.0
+    )
+    # Y[i+1] = Y[i] + T_s u[i]: the increments are the reference velocity.
+    velocity = np.diff(position) * RATE
+    assert np.max(np.abs(velocity - reference[:-1])) < 1e-9
+
+
+def test_coupled_nonlinear_model_reaches_the_steady_velocity_of_eq_7(model) -> None:
+    """Constant drive and force: the velocity settles at eq. 7.
+
+    ``A U = Kv X √((Ps − Pr − F/A)/2) − (F/A) c_l``.
+    """
+    machine = model.machine
+    n = 300  # 30 ms from -0.15 m: stays well inside the stroke
+    drive = np.full(n, 2.0)
+    force = np.full(n, 30e3)
+    dummy = specimen_map_stub()
+    coupled = CoupledNonlinear.build(model, 1.0 / RATE, dummy, -0.15)
+    position, _, _ = coupled.run(drive, np.zeros(n), prescribed_N=force)
+    velocity = np.diff(position[-50:]) * RATE
+    # The calibration table of make_model is eq. 13's gain, so X = drive / full scale.
+    # c_l of the coupled model comes from ζ₂₀ (eq. 15); with the accumulator drop of
+    # eq. 31 over the few cm travelled the supply is a little lower than Ps0.
+    leak = coupled.parameters[8]
+    ps = machine.Ps0 - machine.d_acc * (-0.15 + position[-1])
+    x = 2.0 / machine.drive_full_scale
+    area = machine.area
+    expected = (
+        machine.Kv * x * np.sqrt((ps - machine.Pr - 30e3 / area) / 2.0) - 30e3 / area * leak
+    ) / area
+    assert velocity.mean() == pytest.approx(expected, rel=0.01)
+    # ... and without load the identified calibration table (eq. 13) is reproduced.
+    position0, _, _ = coupled.run(drive, np.zeros(n), prescribed_N=np.zeros(n))
+    v0 = np.diff(position0[-50:]).mean() * RATE
+    ps0 = machine.Ps0 - machine.d_acc * (-0.15 + position0[-1])
+    supply = np.sqrt((ps0 - machine.Pr) / (machine.Ps0 - machine.Pr))
+    assert v0 == pytest.approx(float(model.calibration.velocity(2.0)) * supply, rel=0.01)
+
+
+def specimen_map_stub():
+    from hrt_gui.learning.event_alignment import SpecimenMap
+
+    return SpecimenMap(
+        position_m=np.array([1.0, 1.001]),
+        force_N=np.array([0.0, 1.0]),
+        grip_position_m=1.0,
+        break_position_m=1.002,
+        unload_stiffness_N_m=1e3,
+        post_break_s=0.0,
+        threshold_N=1000.0,
+    )
+
+
+def test_jacobian_predicts_the_forecast_change(model, first_run) -> None:
+    drive, record = first_run
+    settings = IterationSettings()
+    inputs = prepare_full(model, drive, record, TARGET, settings)
+    problem = build_problem(model, drive, inputs, settings, ModelBasedOptions(plant="linear"))
+    rng = np.random.default_rng(1)
+    p = np.zeros(problem.rows.size)
+    delta = 1e-3 * rng.standard_normal(p.size)
+    jac = problem.jacobian(p, 0)
+    base = problem.forecast(problem.drive_V).velocity_m_s[problem.rows]
+    bumped_drive = problem.drive_V.copy()
+    bumped_drive[problem.rows] += problem.taper[problem.rows] * delta
+    bumped = problem.forecast(bumped_drive).velocity_m_s[problem.rows]
+    predicted = jac @ delta
+    actual = bumped - base
+    assert np.linalg.norm(predicted - actual) <= 0.05 * np.linalg.norm(actual)
+
+
+@pytest.mark.parametrize("plant", ["linear", "auto"])
+def test_one_iteration_removes_most_of_the_error_and_the_drive_is_safe(
+    model, first_run, plant
+) -> None:
+    drive, record = first_run
+    settings = IterationSettings()
+    result = model_based_iteration(
+        model, drive, record, TARGET, settings, options=ModelBasedOptions(plant=plant)
+    )
+    assert result.method == "model-based"
+    assert result.safety.ok, result.safety.summary()
+    outside = ~window_mask(drive.time_s, result.window)
+    assert np.array_equal(result.drive.drive_V[outside], drive.drive_V[outside])
+    assert result.predicted_velocity is not None
+    assert np.all(np.isfinite(result.predicted_velocity))
+    before = e_max(TARGET, record)
+    after = e_max(TARGET, rig_record(result.drive, model, rate_Hz=RATE, pretrigger_s=0.0))
+    # The rig has the model's structure (with c1 = 0.7 and an elastic-brittle specimen),
+    # so one Newton-type step must take out most of the error; the forecast must be of
+    # the size of what the rig then does (it is typically optimistic, see the docs).
+    assert before > 0.3
+    assert after < 0.35 * before, (before, after)
+    forecast = result.details["forecast_e_max_m_s"]
+    assert 0.3 * after < forecast < 1.5 * after, (forecast, after)
+
+
+def test_options_are_validated() -> None:
+    with pytest.raises(InputError):
+        ModelBasedOptions(change_penalty=-1.0)
+    with pytest.raises(InputError):
+        ModelBasedOptions(plant="quantum")
+    with pytest.raises(InputError):
+        ModelBasedOptions(gauss_newton_steps=0)
+    assert ModelBasedOptions().to_dict()["plant"] == "auto"
+
+
+@pytest.fixture(scope="module")
+def identified():
+    """The model identified from the virtual machine's standard records (never its truth)."""
+    from hrt_gui.learning.table1_beyond import identified_model
+
+    return identified_model(seed=0)
+
+
+def test_on_the_virtual_machine_one_iteration_more_than_halves_e_max(identified) -> None:
+    """5 m/s, 50 kN Table 1 case: the paper's best first iteration reaches 35.5 %."""
+    from hrt_gui.machine import VirtualMachine
+    from hrt_gui.machine.procedures import slack_for_hit_time, specimen_test, table1_specimen
+
+    vm = VirtualMachine.default()
+    drive = constant_drive(identified, 5.0, 0.075, RATE)
+    specimen = table1_specimen(50e3, slack_for_hit_time(vm, drive, 0.042))
+    record = specimen_test(vm, drive, specimen, seed=11)
+    result = model_based_iteration(identified, drive, record, 5.0, IterationSettings())
+    assert result.safety.ok, result.safety.summary()
+    after = specimen_test(vm, result.drive, specimen, seed=12)
+    assert e_max(5.0, after) < 0.5 * e_max(5.0, record), (e_max(5.0, record), e_max(5.0, after))
+
+
+def test_robust_selection_keeps_the_candidate_with_the_best_worst_case(model, first_run) -> None:
+    drive, record = first_run
+    options = ModelBasedOptions(plant="linear", select_regularisation=True)
+    result = model_based_iteration(
+        model, drive, record, TARGET, IterationSettings(), options=options
+    )
+    scores = result.details["robust_forecast_e_max_m_s"]
+    assert len(scores) == 2 and all(np.isfinite(scores))
+    chosen = 0 if result.details["selected_q_penalty"] == options.q_penalty else 1
+    assert scores[chosen] == min(scores)
+    assert result.safety.ok, result.safety.summary()

@@ -1,0 +1,66 @@
+"""Warm start of a new specimen from the last converged drive."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hrt_gui.errors import InputError
+from hrt_gui.learning import IterationSettings, constant_drive
+from hrt_gui.learning.model_based import model_based_iteration
+from hrt_gui.learning.safety import window_mask
+from hrt_gui.learning.warm_start import reference_force, warm_start
+from tests.learning.helpers import e_max, rig_record
+
+TARGET = 3.0
+RATE = 10_000.0
+
+
+def _run(drive, model, force_N):
+    return rig_record(drive, model, rate_Hz=RATE, pretrigger_s=0.0, breaking_force_N=force_N)
+
+
+@pytest.fixture(scope="module")
+def converged(model):
+    """Two model-based iterations on a 60 kN specimen of the independent rig."""
+    drive = constant_drive(model, TARGET, 0.08, RATE)
+    initial = drive
+    record = _run(drive, model, 60e3)
+    for _ in range(2):
+        drive = model_based_iteration(model, drive, record, TARGET, IterationSettings()).drive
+        record = _run(drive, model, 60e3)
+    return initial, drive, record
+
+
+@pytest.mark.parametrize("mode", ["model", "scale"])
+def test_warm_start_beats_the_constant_drive_for_a_stronger_specimen(
+    model, converged, mode
+) -> None:
+    initial, drive, record = converged
+    result = warm_start(model, drive, record, TARGET, 75e3, mode=mode)
+    assert result.safety.ok, result.safety.summary()
+    assert result.method == "warm-start"
+    assert result.details["force_ratio"] == pytest.approx(75e3 / reference_force(record))
+    outside = ~window_mask(drive.time_s, result.window)
+    assert np.array_equal(result.drive.drive_V[outside], drive.drive_V[outside])
+    cold = e_max(TARGET, _run(initial, model, 75e3))
+    warm = e_max(TARGET, _run(result.drive, model, 75e3))
+    reused = e_max(TARGET, _run(drive, model, 75e3))
+    assert warm < 0.5 * cold, (warm, cold)
+    if mode == "model":
+        # Scaling by the expected force must do better than replaying the old drive.
+        assert warm < reused, (warm, reused)
+
+
+def test_warm_start_for_the_same_force_keeps_the_drive(model, converged) -> None:
+    _, drive, record = converged
+    result = warm_start(model, drive, record, TARGET, 1.0, reference_force_N=1.0, mode="scale")
+    assert np.array_equal(result.drive.drive_V, drive.drive_V)
+
+
+def test_warm_start_refuses_bad_input(model, converged) -> None:
+    _, drive, record = converged
+    with pytest.raises(InputError):
+        warm_start(model, drive, record, TARGET, -5.0)
+    with pytest.raises(InputError):
+        warm_start(model, drive, record, TARGET, 50e3, mode="guess")
