@@ -4,7 +4,10 @@ Issue 3: with the constant initial drive (from the machine's velocity calibratio
 initial runs of the four Table 1 cases must give e_max within ±20 % and e_mean within
 ±30 % of Table 1's initial run, measured with the core's own velocity filter (500 Hz
 zero-phase Butterworth on the LVDT) and metric (force > 1 kN, eq. 35). The reference
-figures are read from ``shared/reference/table1.json`` (Table 1 of the paper).
+figures are read from ``shared/reference/table1.json`` (Table 1 of the paper) when it is
+beside the checkout, else from the package's cited copy of the same table
+(:mod:`hrt_gui.learning.paper_table1`, checked against the JSON by
+``tests/learning/test_table1.py``), so the fidelity check never silently skips.
 """
 
 from __future__ import annotations
@@ -14,18 +17,27 @@ import json
 import numpy as np
 import pytest
 
+from hrt_gui.learning.paper_table1 import CASE_LABELS, paper_value
 from hrt_gui.machine import TABLE1_CASES, VirtualMachine, initial_specimen_test
 from hrt_gui.machine.procedures import FIGURE2_VELOCITY_M_S, figure2_test
 from hrt_gui.signals.filters import velocity_from_position
 from hrt_gui.signals.metrics import velocity_errors
+from tests.conftest import SHARED
 
 E_MAX_TOLERANCE = 0.20
 E_MEAN_TOLERANCE = 0.30
 
 
 @pytest.fixture
-def table1(shared_reference) -> dict:
-    return json.loads((shared_reference / "table1.json").read_text())
+def table1() -> dict:
+    path = SHARED / "reference" / "table1.json"
+    if path.is_file():
+        return json.loads(path.read_text())
+    return {
+        "cases": list(CASE_LABELS),
+        "e_max": {"initial": list(paper_value("e_max", "linear_c1_1", 0))},
+        "e_mean": {"initial": list(paper_value("e_mean", "linear_c1_1", 0))},
+    }
 
 
 @pytest.fixture(scope="module")
