@@ -1,7 +1,8 @@
 """One-command bootstrap: ``python3 dev.py demo`` or ``python3 dev.py test``.
 
 Creates ``.venv`` beside this file on first use, installs the package with its test
-extras into it, then launches the demo application or runs the whole test suite.
+extras into it, then launches the demo application or runs the whole test suite
+(``test`` lints with ruff first, then runs pytest).
 Needs nothing but Python 3.11+ (and, for the GUI on Linux, the usual X/EGL libraries,
 which ``.ci/run`` installs on a bare machine).
 """
@@ -43,6 +44,12 @@ def main(argv: list[str]) -> int:
         return subprocess.call([str(BIN / "hrt-gui"), "--demo", *extra])
     if command == "bench":
         return subprocess.call([str(PYTHON), "-m", "benchmarks", *extra], cwd=ROOT)
+    # Lint first (pinned ruff from the test extras): the code must stay ruff-clean.
+    targets = ["hrt_gui", "tests", "benchmarks", "dev.py"]
+    ruff = str(BIN / "ruff")
+    for check in (["check", *targets], ["format", "--check", "-q", *targets]):
+        if subprocess.call([ruff, *check], cwd=ROOT) != 0:
+            return 1
     return subprocess.call([str(PYTHON), "-m", "pytest", "-q", *extra], cwd=ROOT)
 
 

@@ -80,7 +80,11 @@ def test_sigkill_during_save_leaves_a_complete_file(tmp_path, kind) -> None:
     env = {**os.environ, "PYTHONPATH": str(REPO_ROOT)}
     rng = random.Random(1234)
     seen = set()
-    for _ in range(ITERATIONS):
+    kills = 0
+    # At least ITERATIONS kills; more (up to 4x) if a loaded machine made every kill land
+    # in the same part of the save cycle, so the last assertion tests timing, not luck.
+    while kills < ITERATIONS or (seen != {1, 2} and kills < 4 * ITERATIONS):
+        kills += 1
         child = subprocess.Popen(
             [sys.executable, "-c", _CHILD, kind, str(path)],
             stdout=subprocess.PIPE,
