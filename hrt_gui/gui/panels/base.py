@@ -10,9 +10,9 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from PySide6.QtCore import Signal
+from PySide6.QtCore import Qt, Signal
 from PySide6.QtGui import QUndoStack
-from PySide6.QtWidgets import QLabel, QVBoxLayout, QWidget
+from PySide6.QtWidgets import QLabel, QSplitter, QVBoxLayout, QWidget
 
 from hrt_gui.gui.crash import show_error
 from hrt_gui.gui.state import Session
@@ -65,6 +65,15 @@ class Panel(QWidget):
         layout = QVBoxLayout(self)
         layout.setContentsMargins(4, 4, 4, 4)
         return layout
+
+    def split_layout(self) -> tuple[QSplitter, QVBoxLayout]:
+        """A horizontal splitter whose left column (returned layout) holds the record list."""
+        splitter = QSplitter(Qt.Orientation.Horizontal)
+        left = QWidget()
+        left_layout = QVBoxLayout(left)
+        left_layout.setContentsMargins(0, 0, 0, 0)
+        splitter.addWidget(left)
+        return splitter, left_layout
 
     def finish_layout(self, layout: QVBoxLayout) -> None:
         """Append the status line and the task bar."""

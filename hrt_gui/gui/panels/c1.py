@@ -18,7 +18,6 @@ from PySide6.QtWidgets import (
     QLabel,
     QPushButton,
     QSlider,
-    QSplitter,
     QVBoxLayout,
     QWidget,
 )
@@ -44,10 +43,7 @@ class C1Panel(Panel):
     def __init__(self, session, undo_stack, parent: QWidget | None = None) -> None:
         super().__init__(session, undo_stack, parent)
         layout = self.outer_layout()
-        splitter = QSplitter(Qt.Orientation.Horizontal)
-        left = QWidget()
-        left_layout = QVBoxLayout(left)
-        left_layout.setContentsMargins(0, 0, 0, 0)
+        splitter, left_layout = self.split_layout()
         self.record_list = RecordList(checkable=True)
         self.record_list.setToolTip("Specimen tests; checked ones are overlaid and fitted")
         self.record_list.itemChanged.connect(lambda _i: self.refresh_model_overlay())
@@ -71,7 +67,6 @@ class C1Panel(Panel):
         left_layout.addWidget(self.fit_button)
         self.result_box = ResultBox("Fitted (± 1σ)", ["c1"])
         left_layout.addWidget(self.result_box)
-        splitter.addWidget(left)
         right = QWidget()
         right_layout = QVBoxLayout(right)
         right_layout.setContentsMargins(0, 0, 0, 0)

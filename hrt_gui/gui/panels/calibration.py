@@ -11,11 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 import pyqtgraph as pg
-from PySide6.QtCore import QSignalBlocker, Qt
+from PySide6.QtCore import QSignalBlocker
 from PySide6.QtWidgets import (
     QListWidget,
     QPushButton,
-    QSplitter,
     QTableWidget,
     QTableWidgetItem,
     QVBoxLayout,
@@ -43,10 +42,7 @@ class CalibrationPanel(Panel):
     def __init__(self, session, undo_stack, parent: QWidget | None = None) -> None:
         super().__init__(session, undo_stack, parent)
         layout = self.outer_layout()
-        splitter = QSplitter(Qt.Orientation.Horizontal)
-        left = QWidget()
-        left_layout = QVBoxLayout(left)
-        left_layout.setContentsMargins(0, 0, 0, 0)
+        splitter, left_layout = self.split_layout()
         self.record_list = QListWidget()
         self.record_list.setToolTip("Constant-drive runs without specimen (drop record files here)")
         self.record_list.currentRowChanged.connect(lambda _row: self.refresh_model_overlay())
@@ -62,7 +58,6 @@ class CalibrationPanel(Panel):
         self.table.setToolTip("Calibration points: edit a value to change the table (undoable)")
         self.table.itemChanged.connect(self._on_table_item)
         left_layout.addWidget(self.table, 2)
-        splitter.addWidget(left)
 
         plots = QWidget()
         plots_layout = QVBoxLayout(plots)

@@ -11,13 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 import pyqtgraph as pg
-from PySide6.QtCore import QSignalBlocker, Qt
+from PySide6.QtCore import QSignalBlocker
 from PySide6.QtWidgets import (
     QFormLayout,
     QGroupBox,
     QPushButton,
-    QSplitter,
-    QVBoxLayout,
     QWidget,
 )
 
@@ -42,10 +40,7 @@ class ShutValvePanel(Panel):
     def __init__(self, session, undo_stack, parent: QWidget | None = None) -> None:
         super().__init__(session, undo_stack, parent)
         layout = self.outer_layout()
-        splitter = QSplitter(Qt.Orientation.Horizontal)
-        left = QWidget()
-        left_layout = QVBoxLayout(left)
-        left_layout.setContentsMargins(0, 0, 0, 0)
+        splitter, left_layout = self.split_layout()
         self.record_list = RecordList()
         self.record_list.currentRowChanged.connect(lambda _r: self.refresh_model_overlay())
         left_layout.addWidget(self.record_list, 1)
@@ -62,7 +57,6 @@ class ShutValvePanel(Panel):
         left_layout.addWidget(self.fit_button)
         self.result_box = ResultBox("Fitted (± 1σ)", ["omega2", "zeta20"])
         left_layout.addWidget(self.result_box)
-        splitter.addWidget(left)
         self.overlay = OverlayPlot("velocity", "m/s")
         self.shut_line = pg.InfiniteLine(
             angle=90,

@@ -8,8 +8,7 @@ parameters and ζ₂₁ can be adjusted by hand with a live overlay, or fitted.
 
 from __future__ import annotations
 
-from PySide6.QtCore import Qt
-from PySide6.QtWidgets import QFormLayout, QGroupBox, QPushButton, QSplitter, QVBoxLayout, QWidget
+from PySide6.QtWidgets import QFormLayout, QGroupBox, QPushButton, QWidget
 
 from hrt_gui.errors import InputError
 from hrt_gui.gui import backend
@@ -32,10 +31,7 @@ class SquareWavePanel(Panel):
     def __init__(self, session, undo_stack, parent: QWidget | None = None) -> None:
         super().__init__(session, undo_stack, parent)
         layout = self.outer_layout()
-        splitter = QSplitter(Qt.Orientation.Horizontal)
-        left = QWidget()
-        left_layout = QVBoxLayout(left)
-        left_layout.setContentsMargins(0, 0, 0, 0)
+        splitter, left_layout = self.split_layout()
         self.record_list = RecordList(checkable=True)
         self.record_list.setToolTip("Square-wave runs; checked ones are overlaid and fitted")
         self.record_list.itemChanged.connect(lambda _i: self.refresh_model_overlay())
@@ -52,7 +48,6 @@ class SquareWavePanel(Panel):
         left_layout.addWidget(self.fit_button)
         self.result_box = ResultBox("Fitted (± 1σ)", FIT_KEYS)
         left_layout.addWidget(self.result_box)
-        splitter.addWidget(left)
         self.overlay = OverlayPlot("velocity", "m/s")
         splitter.addWidget(self.overlay)
         splitter.setStretchFactor(1, 3)
