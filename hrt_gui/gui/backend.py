@@ -300,6 +300,30 @@ def iterate(
     return learn(method, model, drive, record, target, settings)
 
 
+def shot_check_lines(
+    model: PlantModel,
+    previous_drive: Any,
+    record: Record,
+    next_drive: Any,
+    target: float,
+    settings: Any,
+    method: str,
+) -> list[str]:
+    """The check before the shot (issue 8) as text lines; empty for the nonlinear methods.
+
+    Only the linear and model-based updates have a learning operator whose per-frequency
+    convergence |1 − L·G| is meaningful (:func:`hrt_gui.learning.forecast.check_before_shot`).
+    """
+    if method not in ("linear", "model-based"):
+        return []
+    from hrt_gui.learning.forecast import check_before_shot
+
+    check = check_before_shot(
+        model, previous_drive, record, next_drive, target, settings, method=method
+    )
+    return list(check.summary_lines())
+
+
 def predicted_velocity(
     model: PlantModel, drive: Any, record: Record, target: float, c1: float | None
 ) -> FloatArray:

@@ -42,6 +42,11 @@ def test_iteration_loop_shows_errors_prediction_and_exports(window, qtbot, tmp_p
     px, py = panel.plots.predicted_curve.xData, panel.plots.predicted_curve.yData
     assert len(px) == len(pending.drive.time_s) and np.all(np.isfinite(py))
     assert "safe" in panel.safety_label.text() or "unsafe" not in panel.safety_label.text()
+    # The default (model-based) update shows the model's check before the shot: the
+    # convergence band and the forecast of the next run (issue 8).
+    assert result.method == "model-based"
+    assert "check before the shot" in panel.safety_label.text()
+    assert "forecast next run" in panel.safety_label.text()
     # Outside the profiling window the new drive equals the old one.
     outside = (pending.drive.time_s < result.window[0]) | (pending.drive.time_s > result.window[1])
     np.testing.assert_array_equal(pending.drive.drive_V[outside], run0.drive.drive_V[outside])

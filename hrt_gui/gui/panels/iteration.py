@@ -294,11 +294,16 @@ class IterationPanel(Panel):
             self.plots.set_prediction(None, None)
         else:
             self.plots.set_prediction(pending.drive.time_s, pending.predicted_velocity_m_s)
-        self.safety_label.setText(
-            ""
-            if pending is None
-            else f"newest drive {pending.index}: {pending.settings.get('safety', 'not checked')}"
-        )
+        if pending is None:
+            self.safety_label.setText("")
+        else:
+            lines = [
+                f"newest drive {pending.index}: {pending.settings.get('safety', 'not checked')}"
+            ]
+            check = pending.settings.get("check_before_shot") or []
+            if check:
+                lines += ["check before the shot:", *check]
+            self.safety_label.setText("\n".join(lines))
         base = next((r for r in runs if r.record is not None and np.isfinite(r.e_max_m_s)), None)
         self.table.setRowCount(len(runs))
         for row, run in enumerate(runs):
@@ -458,11 +463,23 @@ class IterationPanel(Panel):
             report = result.safety or backend.check_drive(
                 result.drive, run.drive, result.window, full_scale
             )
-            return result, predicted, report
+            cancel.check()
+            progress(0.9, "check before the shot")
+            check = backend.shot_check_lines(
+                model, drive, run.record, result.drive, target, settings, str(result.method)
+            )
+            return result, predicted, report, check
 
         self.run_task(work, "Computing the next drive", lambda out: self._apply(run, *out))
 
-    def _apply(self, run: IterationRun, result: Any, predicted: np.ndarray, report: Any) -> None:
+    def _apply(
+        self,
+        run: IterationRun,
+        result: Any,
+        predicted: np.ndarray,
+        report: Any,
+        check: list[str],
+    ) -> None:
         new_drive = result.drive
         new_drive.metadata["iteration"] = str(run.index + 1)
         self.session.add_iteration(
@@ -471,7 +488,11 @@ class IterationPanel(Panel):
                 new_drive,
                 method=str(result.method),
                 predicted_velocity_m_s=np.asarray(predicted),
-                settings={"safety": report.summary(), "window_s": list(map(float, result.window))},
+                settings={
+                    "safety": report.summary(),
+                    "window_s": list(map(float, result.window)),
+                    "check_before_shot": check,
+                },
             )
         )
         self.status.setText(f"drive {run.index + 1} ({result.method}) ready: {report.summary()}")
