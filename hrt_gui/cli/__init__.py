@@ -24,6 +24,7 @@ COMMAND_MODULES = (
     "hrt_gui.cli.import_cmd",
     "hrt_gui.cli.drive_cmd",
     "hrt_gui.cli.iterate_cmd",
+    "hrt_gui.cli.warm_start_cmd",
     "hrt_gui.cli.bench_cmd",
     "hrt_gui.cli.simulate_cmd",
 )

@@ -1,0 +1,81 @@
+"""``hrt warm-start``: a first drive for a new specimen from the last converged one (issue 8).
+
+A new specimen of similar strength should not start from the constant drive again: the
+last converged drive, adapted to the expected breaking force (through the identified
+model, or by plain force scaling), saves the specimens the first iterations would cost.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from hrt_gui.cli.common import existing_file, finite_float, positive_float
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``warm-start`` sub-command."""
+    parser = subparsers.add_parser(
+        "warm-start",
+        help="first drive for a new specimen from the last converged drive",
+        description="Adapt the last converged drive to a specimen of another expected breaking"
+        " force. The drive is safety-checked like every iterated drive before it is written.",
+    )
+    parser.add_argument("--model", type=existing_file, required=True, help="model JSON")
+    parser.add_argument("--drive", type=existing_file, required=True, help="converged drive")
+    parser.add_argument("--record", type=existing_file, required=True, help="its test record")
+    parser.add_argument("--velocity", type=finite_float, required=True, help="target, m/s")
+    parser.add_argument(
+        "--breaking-force",
+        dest="expected_force",
+        type=positive_float,
+        required=True,
+        help="expected breaking force of the new specimen, N",
+    )
+    parser.add_argument(
+        "--reference-force",
+        type=positive_float,
+        help="breaking force of the converged specimen, N (default: the record's peak force)",
+    )
+    parser.add_argument(
+        "--mode",
+        choices=("model", "scale"),
+        default="model",
+        help="through the identified model (default) or by scaling with the force",
+    )
+    parser.add_argument("-o", "--output", type=Path, required=True, help="new drive file")
+    parser.add_argument("--force", action="store_true", help="overwrite an existing drive file")
+    parser.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Compute, check and write the warm-start drive."""
+    from hrt_gui.io.drives import read_drive
+    from hrt_gui.io.model_file import read_model
+    from hrt_gui.io.records import read_record
+    from hrt_gui.learning.output import write_checked_drive
+    from hrt_gui.learning.settings import default_limits
+    from hrt_gui.learning.warm_start import warm_start
+
+    model = read_model(args.model)
+    drive = read_drive(args.drive)
+    record = read_record(args.record)
+    limits = default_limits(model.machine.drive_full_scale)
+    result = warm_start(
+        model,
+        drive,
+        record,
+        args.velocity,
+        args.expected_force,
+        reference_force_N=args.reference_force,
+        mode=args.mode,
+        limits=limits,
+    )
+    written, report = write_checked_drive(
+        args.output, result.drive, drive, result.window, limits, overwrite=args.force
+    )
+    print(f"wrote {args.output} ({written.n_samples} samples at {written.sample_rate_Hz:g} Hz)")
+    print(f"warm start      {args.mode}, expected force {args.expected_force:g} N")
+    print(f"window          {result.window[0] * 1e3:.3f} ms to {result.window[1] * 1e3:.3f} ms")
+    print(f"safety          {report.summary()}")
+    return 0
