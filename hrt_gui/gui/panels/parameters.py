@@ -30,20 +30,11 @@ from hrt_gui.gui import backend
 from hrt_gui.gui.commands import SetValueCommand, set_model, set_model_parameter
 from hrt_gui.gui.crash import show_error
 from hrt_gui.gui.panels.base import Panel
+from hrt_gui.gui.panels.widgets import SPIN_RANGES
 from hrt_gui.gui.state import MODEL_PARAMETER_LABELS
 from hrt_gui.model.parameters import PARAMETER_DESCRIPTIONS, PARAMETER_UNITS
 from hrt_gui.model.plant_model import MODEL_PARAMETER_UNITS
 
-#: Spin-box range and decimals per model parameter (wide: the operator decides).
-_SPIN = {
-    "omega1": (1.0, 1e5, 3),
-    "zeta1": (0.01, 10.0, 4),
-    "delay": (0.0, 0.05, 7),
-    "omega2": (1.0, 1e5, 3),
-    "zeta20": (0.0, 10.0, 5),
-    "zeta21": (0.0, 10.0, 6),
-    "c1": (0.0, 2.0, 3),
-}
 _ESTIMATE_LABELS = {
     "omega2": "ω₂ = √(2kA²/M)",
     "zeta20": "ζ₂₀ (leakage)",
@@ -71,7 +62,7 @@ class ParametersPanel(Panel):
         self.spins: dict[str, QDoubleSpinBox] = {}
         self.uncertainty_labels: dict[str, QLabel] = {}
         for key, unit in MODEL_PARAMETER_UNITS.items():
-            low, high, decimals = _SPIN[key]
+            low, high, decimals = SPIN_RANGES[key]
             spin = QDoubleSpinBox()
             spin.setRange(low, high)
             spin.setDecimals(decimals)

@@ -23,7 +23,8 @@ from hrt_gui.gui.commands import set_model_parameter
 from hrt_gui.gui.state import MODEL_PARAMETER_LABELS, Session
 from hrt_gui.model.plant_model import MODEL_PARAMETER_UNITS
 
-_RANGES = {
+#: Spin-box range and decimals per model parameter (wide: the operator decides).
+SPIN_RANGES = {
     "omega1": (1.0, 1e5, 3),
     "zeta1": (0.01, 10.0, 4),
     "delay": (0.0, 0.05, 7),
@@ -42,7 +43,7 @@ class ModelParameterSpin(QDoubleSpinBox):
     ):
         super().__init__(parent)
         self.session, self.undo_stack, self.key = session, undo_stack, key
-        low, high, decimals = _RANGES[key]
+        low, high, decimals = SPIN_RANGES[key]
         self.setRange(low, high)
         self.setDecimals(decimals)
         self.setStepType(QAbstractSpinBox.StepType.AdaptiveDecimalStepType)
