@@ -331,24 +331,53 @@ def standard_identification_set(vm: VirtualMachine, seed: int = 0) -> dict[str, 
     }
 
 
-#: Steel-like specimen of the paper's Figure 2 (4 m/s, about 15 kN, a few ms of loading):
-#: a thin steel strip, ~8 mm elongation at break, softer grips than the Table 1 specimens.
+#: Steel strip of the paper's Figure 2 (4 m/s, "the force quickly rises to 15 kN", the
+#: specimen breaks 3.6 ms after the hit). The paper gives only the force and the timing:
+#: stiffness 10 MN/m (strip plus wedge grips) makes the rise "quick" (~0.3 ms to yield at
+#: 4 m/s); 11 mm elongation at break is what 3.6 ms of loading at the dipped mean velocity
+#: of ~3.2 m/s stretches (on :meth:`VirtualMachine.figure2`: fracture at 46.8 ms).
 FIGURE2_SPECIMEN = ElasticPlasticSpecimen(
-    breaking_force_N=15e3, elongation_at_break_m=0.008, stiffness_N_m=1.0e7, yield_ratio=0.8
+    breaking_force_N=15e3, elongation_at_break_m=0.011, stiffness_N_m=1.0e7, yield_ratio=0.8
 )
 FIGURE2_VELOCITY_M_S = 4.0
 #: Figure 2: "the specimen is hit after 43.2 ms".
 FIGURE2_HIT_TIME_S = 0.0432
+#: Duration (s) of :func:`figure2_test`: the hit at 43.2 ms, the fracture ~4 ms later and
+#: ~20 ms for the load-cell ringing to decay.
+FIGURE2_DURATION_S = 0.07
 
 
 def figure2_test(
-    vm: VirtualMachine, *, seed: int = 0, duration_s: float = 0.07, rate_Hz: float = DEFAULT_RATE_HZ
+    vm: VirtualMachine | None = None,
+    *,
+    specimen: ElasticPlasticSpecimen | None = None,
+    seed: int = 0,
+    duration_s: float = FIGURE2_DURATION_S,
+    rate_Hz: float = DEFAULT_RATE_HZ,
 ) -> Record:
-    """A 4 m/s steel-specimen test with constant drive, like the paper's Figure 2 first run."""
+    """The paper's Figure 2 first run: 4 m/s steel-specimen test with a constant drive.
+
+    As in the paper, "a constant drive signal is derived based on the known steady-state
+    drive signal/velocity characteristics of the machine" (the machine's own velocity
+    calibration, :meth:`VirtualMachine.constant_drive`), and the slack is set so that the
+    grips take the specimen at 43.2 ms.
+
+    Parameters
+    ----------
+    vm
+        Machine to test on; by default :meth:`VirtualMachine.figure2`, the look-alike of
+        the real machine of Figure 2 (the default, Table 1 machine has stiffer oil columns
+        and a faster valve, so its dip is about a third of the figure's).
+    specimen
+        Specimen (its slack is replaced); :data:`FIGURE2_SPECIMEN` by default.
+    seed, duration_s, rate_Hz
+        Sensor-noise seed, test length (s) and drive/log rate (Hz).
+    """
+    vm = VirtualMachine.figure2() if vm is None else vm
+    specimen = FIGURE2_SPECIMEN if specimen is None else specimen
     drive = vm.constant_drive(FIGURE2_VELOCITY_M_S, duration_s, rate_Hz)
     slack = slack_for_hit_time(vm, drive, FIGURE2_HIT_TIME_S)
-    specimen = FIGURE2_SPECIMEN.with_changes(slack_m=slack)
-    record = specimen_test(vm, drive, specimen, seed=seed)
+    record = specimen_test(vm, drive, specimen.with_changes(slack_m=slack), seed=seed)
     record.metadata.update(
         {"target_velocity_m_s": f"{FIGURE2_VELOCITY_M_S:g}", "run": "Figure 2 look-alike"}
     )

@@ -12,6 +12,7 @@ from pathlib import Path
 from hrt_gui.io.atomic import atomic_write_text
 from hrt_gui.io.csv_records import write_record_csv
 from hrt_gui.machine.procedures import (
+    FIGURE2_SPECIMEN,
     TABLE1_CASES,
     calibration_runs,
     figure2_test,
@@ -21,6 +22,12 @@ from hrt_gui.machine.procedures import (
 )
 from hrt_gui.machine.virtual_machine import VirtualMachine
 from hrt_gui.tasks import CancelToken, ProgressCallback, check, report
+
+#: The steel strip ``figure2_steel_4m_s.csv`` was made with on the default machine (8 mm
+#: elongation at break, from before the Figure 2 machine existed). Kept so the shipped file
+#: stays reproducible byte for byte; :func:`figure2_test` itself now defaults to the
+#: Figure 2 machine and the 11 mm strip of :data:`FIGURE2_SPECIMEN`.
+SAMPLE_FIGURE2_SPECIMEN = FIGURE2_SPECIMEN.with_changes(elongation_at_break_m=0.008)
 
 README = """\
 # Sample data (virtual machine)
@@ -103,7 +110,8 @@ def write_sample_data(
         save(root / "table1" / name, record)
         save(ident / "specimen" / name, record)
     report(progress, 0.95, "Figure 2 test")
-    save(root / "figure2_steel_4m_s.csv", figure2_test(vm, seed=seed + 400))
+    record = figure2_test(vm, specimen=SAMPLE_FIGURE2_SPECIMEN, seed=seed + 400)
+    save(root / "figure2_steel_4m_s.csv", record)
     readme = root / "README.md"
     atomic_write_text(readme, README.format(seed=seed))
     written.append(readme)

@@ -1,8 +1,9 @@
 """The simulator's true machine parameters (private to :mod:`hrt_gui.machine`).
 
-The truth file (``hrt_gui/machine/data/virtual_machine.toml``) is grouped in tables
-(``[actuator]``, ``[valve]``, ``[supply]``, ``[frame]``, ``[sensors]``, ``[test]``);
-every key name is unique across the tables, so the parameters are held flat in
+A truth file (``hrt_gui/machine/data/virtual_machine.toml`` for the default machine,
+``figure2_machine.toml`` for the Figure 2 look-alike, or any file of the same schema) is
+grouped in tables (``[actuator]``, ``[valve]``, ``[supply]``, ``[frame]``, ``[sensors]``,
+``[test]``); every key name is unique across the tables, so the parameters are held flat in
 :class:`MachineTruth`. Nothing outside the machine package reads this module or the
 file: identification and learning only see :class:`~hrt_gui.record.Record` objects and
 the operator's datasheet (a test enforces the boundary).
@@ -193,9 +194,28 @@ class MachineTruth:
             raise InputError(exc.reason, path, exc.location) from None
 
 
+#: Truth files shipped in ``hrt_gui/machine/data/``, by machine name: ``"default"`` the
+#: 100 kN / 20 m/s machine calibrated to the paper's Section 6 simulator (Table 1),
+#: ``"figure2"`` a real-machine look-alike of the paper's experimental Figure 2.
+SHIPPED_MACHINES: dict[str, str] = {
+    "default": "virtual_machine.toml",
+    "figure2": "figure2_machine.toml",
+}
+
+
+def shipped_truth_path(name: str) -> Path:
+    """Path of the shipped truth file of machine ``name`` (a key of :data:`SHIPPED_MACHINES`)."""
+    try:
+        filename = SHIPPED_MACHINES[name]
+    except KeyError:
+        known = ", ".join(sorted(SHIPPED_MACHINES))
+        raise InputError(f"no shipped machine {name!r} (known: {known})") from None
+    return Path(str(resources.files("hrt_gui.machine") / "data" / filename))
+
+
 def default_truth_path() -> Path:
     """Path of the shipped truth file of the default virtual machine."""
-    return Path(str(resources.files("hrt_gui.machine") / "data" / "virtual_machine.toml"))
+    return shipped_truth_path("default")
 
 
 # -- packing for the compiled integrator ------------------------------------------------

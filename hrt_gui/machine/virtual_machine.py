@@ -18,7 +18,13 @@ import numpy as np
 from hrt_gui.errors import InputError, UnsafeDriveError
 from hrt_gui.machine.plant import CHANNELS, initial_state, integrate
 from hrt_gui.machine.specimens import ElasticPlasticSpecimen, no_specimen_vector
-from hrt_gui.machine.truth import MachineTruth, default_truth_path, pack_machine
+from hrt_gui.machine.truth import (
+    SHIPPED_MACHINES,
+    MachineTruth,
+    default_truth_path,
+    pack_machine,
+    shipped_truth_path,
+)
 from hrt_gui.machine.variation import Realisation, Variation, draw
 from hrt_gui.model.calibration import CalibrationTable
 from hrt_gui.record import DriveSignal, FloatArray, Record
@@ -51,7 +57,7 @@ class Simulation:
 
 
 class VirtualMachine:
-    """A simulated 100 kN / 20 m/s high-rate machine.
+    """A simulated high-rate machine (by default the 100 kN / 20 m/s Table 1 machine).
 
     Parameters
     ----------
@@ -73,8 +79,37 @@ class VirtualMachine:
         return cls(MachineTruth.from_toml(path), str(path.name))
 
     @classmethod
+    def shipped(cls, name: str) -> VirtualMachine:
+        """A machine shipped with hrt_gui, by name (``"default"``, ``"figure2"``).
+
+        ``"figure2"`` is the look-alike of the real machine of the paper's Figure 2
+        (``hrt_gui/machine/data/figure2_machine.toml``); see :meth:`figure2`.
+        """
+        path = shipped_truth_path(name)
+        return cls(MachineTruth.from_toml(path), str(path.name))
+
+    @classmethod
+    def figure2(cls) -> VirtualMachine:
+        """The Figure 2 machine: a plausible real 100 kN-class machine with long hoses.
+
+        The default machine is calibrated to the paper's Section 6 *simulator* (Table 1);
+        the paper's Figure 2 is an experiment on a real, different machine (softer oil
+        columns, slower valve with ~3 ms delay, lightly damped run-up). This machine
+        reproduces that figure's run-up settling, velocity dip and loading period with
+        :func:`hrt_gui.machine.procedures.figure2_test`.
+        """
+        return cls.shipped("figure2")
+
+    @classmethod
     def from_file(cls, path: str | Path) -> VirtualMachine:
-        """A machine from a truth file in the format of the shipped one."""
+        """A machine from a truth file in the format of the shipped ones.
+
+        ``path`` may also be the name of a shipped machine (a key of
+        :data:`~hrt_gui.machine.truth.SHIPPED_MACHINES`, e.g. ``"figure2"``) when no file
+        of that name exists.
+        """
+        if isinstance(path, str) and path in SHIPPED_MACHINES and not Path(path).exists():
+            return cls.shipped(path)
         return cls(MachineTruth.from_toml(path), str(path))
 
     # -- what an operator can see on the machine -----------------------------------------

@@ -22,14 +22,17 @@ PRIVATE = ("hrt_gui.machine.truth", "hrt_gui.machine.plant")
 PRIVATE_ATTRIBUTES = {"_truth", "simulate", "pack_machine", "default_truth_path"}
 ALLOWED = {Path("cli/simulate_cmd.py")}
 TRUTH_FILE = "virtual_machine.toml"
+#: Every shipped truth file (the default machine and the Figure 2 machine).
+TRUTH_FILES = (TRUTH_FILE, "figure2_machine.toml")
 
 
 def offences(path: Path) -> list[str]:
     """Imports of the machine's internals and mentions of the truth file in ``path``."""
     text = path.read_text(encoding="utf-8")
     found = []
-    if TRUTH_FILE in text:
-        found.append(f"mentions {TRUTH_FILE}")
+    for name in TRUTH_FILES:
+        if name in text:
+            found.append(f"mentions {name}")
     for node in ast.walk(ast.parse(text, filename=str(path))):
         names: list[str] = []
         if isinstance(node, ast.Import):
@@ -61,6 +64,7 @@ def test_the_scanner_catches_offences(tmp_path: Path) -> None:
         "from hrt_gui.machine.truth import MachineTruth\n"
         "import hrt_gui.machine.plant\n"
         "PATH = 'data/virtual_machine.toml'\n"
+        "OTHER = 'data/figure2_machine.toml'\n"
         "def f(vm):\n"
         "    return vm._truth.M, vm.simulate(None)\n"
     )
@@ -68,6 +72,7 @@ def test_the_scanner_catches_offences(tmp_path: Path) -> None:
     assert "imports hrt_gui.machine.truth" in found
     assert "imports hrt_gui.machine.plant" in found
     assert f"mentions {TRUTH_FILE}" in found
+    assert "mentions figure2_machine.toml" in found
     assert "uses ._truth" in found and "uses .simulate" in found
     clean = tmp_path / "clean.py"
     clean.write_text(
