@@ -82,7 +82,8 @@ def bench_linear_100k() -> list[Result]:
             baseline_s=baseline,
             goal="<= 10 ms",
             met=seconds <= 0.010,
-            note="lfilter x2 (L, window+tails) + sosfiltfilt x1 (velocity, test region)",
+            note="lfilter x2 (L, window+tails) + sosfiltfilt x2 (test region: the 300 Hz"
+            " velocity of the method, the 500 Hz one of its metrics)",
         )
     ]
 

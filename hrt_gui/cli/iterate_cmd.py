@@ -95,8 +95,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--cutoff",
         type=positive_float,
-        default=500.0,
-        help="velocity-from-position filter cut-off, Hz (default 500)",
+        default=None,
+        help="velocity-from-position filter cut-off, Hz (default: the method's, 300 for the"
+        " paper's methods, 500 for model-based)",
     )
     parser.add_argument("--limit", type=positive_float, help="user drive limit, V")
     parser.add_argument(

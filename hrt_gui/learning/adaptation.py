@@ -70,7 +70,7 @@ def adapt_to_trial(
     weights = np.where(force[rows] > settings.force_threshold_N, 1.0, 0.3)
     measured = aligned.velocity_m_s[rows]
     fs = 1.0 / aligned.dt_s
-    sos = signal.butter(4, settings.velocity_cutoff_Hz / (0.5 * fs), output="sos")
+    sos = signal.butter(4, settings.velocity_filter_Hz / (0.5 * fs), output="sos")
     zero = np.zeros(drive_V.size)
 
     def misfit(candidate: Any) -> float:
@@ -81,12 +81,22 @@ def adapt_to_trial(
         residual -= np.average(residual, weights=weights)
         return float(np.dot(weights, residual * residual))
 
+    # A rate limit can only show in a test whose drive asked for a faster spool inside
+    # the window; the run-up's start step lies before it and the identified model's
+    # run-up is not what this adaptation is for. Slower candidates are not tried.
+    commanded = (
+        np.abs(np.diff(drive_V[rows])) / (aligned.dt_s * full_scale_V)
+        if rows.size > 1
+        else np.zeros(1)
+    )
+    fastest_commanded = float(np.max(commanded)) if commanded.size else 0.0
+    rate_candidates = [r for r in SPOOL_RATE_CANDIDATES if r == np.inf or r < fastest_commanded]
     base_c1 = coupled.c1
     best = (misfit(coupled), base_c1, np.inf)
     nominal_cost = best[0]
     c1_candidates = C1_CANDIDATES if fit_c1 else (base_c1,)
     for c1 in c1_candidates if adapt else ():
-        for rate in SPOOL_RATE_CANDIDATES:
+        for rate in rate_candidates:
             cost = misfit(coupled.with_parameters(c1=c1, spool_rate_V_s=rate * full_scale_V))
             if cost < best[0]:
                 best = (cost, c1, rate)

@@ -302,6 +302,7 @@ def check_before_shot(
     method: str = "model-based",
     options: ModelBasedOptions | None = None,
     target_time_s: FloatArray | None = None,
+    specimen_scale: float = 1.0,
 ) -> ShotCheck:
     """Check the next drive against the model before it is played (module docstring).
 
@@ -313,8 +314,12 @@ def check_before_shot(
         The drive about to be played (same grid as ``previous_drive``).
     method
         "model-based" or "linear": which update's ``L`` the convergence curves describe.
+    specimen_scale
+        Strength of the next specimen relative to the measured one (the warm start of
+        :mod:`hrt_gui.learning.warm_start`): the forecast and the stall check are made
+        for the measured specimen map scaled by this factor.
     """
-    settings = settings or IterationSettings()
+    settings = (settings or IterationSettings()).for_method(method)
     options = options or ModelBasedOptions()
     inputs = prepare_full(
         model,
@@ -325,13 +330,17 @@ def check_before_shot(
         target_time_s,
         event_alignment=options.event_alignment,
     )
-    problem = build_problem(model, previous_drive, inputs, settings, options)
+    problem = build_problem(
+        model, previous_drive, inputs, settings, options, specimen_scale=specimen_scale
+    )
     new = np.asarray(next_drive.drive_V, dtype=np.float64)
     forecast = problem.forecast(new)
     metrics = forecast_metrics(forecast, inputs.target_m_s)
     dt = inputs.aligned.dt_s
     op = inputs.operating_velocity_m_s
-    force_level = float(np.max(np.where(inputs.aligned.covered, inputs.aligned.force_N, 0.0)))
+    force_level = specimen_scale * float(
+        np.max(np.where(inputs.aligned.covered, inputs.aligned.force_N, 0.0))
+    )
     c1_value = problem.coupled[0].c1
     f, nominal, worst, trusted = convergence_curves(
         model,
@@ -368,7 +377,8 @@ def check_before_shot(
     stall = c1_value * force_level / (model.machine.area * model.machine.pressure_drop)
     if stall > STALL_WARNING:
         warnings.append(
-            f"the measured force uses {100 * stall:.0f} % of the actuator's stall force"
+            f"the {'expected' if specimen_scale != 1.0 else 'measured'} force uses"
+            f" {100 * stall:.0f} % of the actuator's stall force"
             " (c1 F / A (Ps - Pr)): the linear model is near the end of its validity"
         )
     rate = problem.details.get("adapted_spool_rate_per_s", math.inf)
@@ -404,5 +414,9 @@ def check_before_shot(
             "c1_forecast": c1_value,
             "spool_rate_per_s": rate,
             "runup_shift_s": inputs.runup_shift_s,
+            "method": method,
+            "operating_velocity_m_s": op,
+            "sample_time_s": dt,
+            "specimen_scale": float(specimen_scale),
         },
     )

@@ -67,7 +67,7 @@ def _prepare_once(
         drive,
         align=align,
         time_offset_s=offset,
-        velocity_cutoff_Hz=settings.velocity_cutoff_Hz,
+        velocity_cutoff_Hz=settings.velocity_filter_Hz,
     )
     target = target_on_grid(aligned.time_s, target_time_s, target_velocity_m_s)
     force = np.where(aligned.covered, aligned.force_N, 0.0)

@@ -28,6 +28,7 @@ from hrt_gui.learning.safety import (
     window_mask,
 )
 from hrt_gui.learning.settings import (
+    METRIC_VELOCITY_CUTOFF_HZ,
     IterationResult,
     IterationSettings,
     default_limits,
@@ -82,7 +83,7 @@ def prepare(
         drive,
         align=settings.align,
         time_offset_s=settings.time_offset_s,
-        velocity_cutoff_Hz=settings.velocity_cutoff_Hz,
+        velocity_cutoff_Hz=settings.velocity_filter_Hz,
         force_threshold_N=settings.force_threshold_N,
         before_s=settings.window_before_s,
         after_s=settings.window_after_s,
@@ -101,9 +102,21 @@ def prepare(
     mask = window_mask(aligned.time_s, window)
     test = force > settings.force_threshold_N
     check_direction(aligned.velocity_m_s, target, test, record.source)
-    metrics = error_metrics(
-        aligned.time_s, aligned.velocity_m_s, target, force, settings, record.source
-    )
+    metric_velocity = aligned.velocity_m_s
+    if settings.velocity_filter_Hz != METRIC_VELOCITY_CUTOFF_HZ:
+        # The record's errors are always those of eq. 35 on the paper's 500 Hz velocity,
+        # whatever filter feeds the inverse model, so iterations stay comparable.
+        metric_velocity = align_region(
+            record,
+            drive,
+            align=settings.align,
+            time_offset_s=settings.time_offset_s,
+            velocity_cutoff_Hz=METRIC_VELOCITY_CUTOFF_HZ,
+            force_threshold_N=settings.force_threshold_N,
+            before_s=settings.window_before_s,
+            after_s=settings.window_after_s,
+        ).velocity_m_s
+    metrics = error_metrics(aligned.time_s, metric_velocity, target, force, settings, record.source)
     return IterationInputs(
         aligned=aligned,
         target_m_s=target,
@@ -322,6 +335,7 @@ def linear_iteration(
         The new drive and its safety report (``result.safety.ok`` must be true before
         the drive is used; the writing functions enforce it).
     """
+    settings = settings.for_method("linear")
     inputs = prepare(drive, record, target_velocity_m_s, settings, target_time_s)
     change, c1_value = linear_change(model, inputs, settings, settings.c1)
     limits = limits or default_limits(model.machine.drive_full_scale)

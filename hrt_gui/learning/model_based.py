@@ -429,7 +429,7 @@ def build_problem(
         rows=rows,
         taper=edge_taper(aligned.time_s, inputs.window, settings.taper_s),
         sample_rate_Hz=1.0 / dt,
-        velocity_cutoff_Hz=settings.velocity_cutoff_Hz,
+        velocity_cutoff_Hz=settings.velocity_filter_Hz,
         threshold_N=settings.force_threshold_N,
         calibration_slope=float(model.calibration.slope(drive_V[first_row])),
         details={
@@ -536,6 +536,7 @@ def model_based_iteration(
         options.
     """
     options = options or ModelBasedOptions()
+    settings = settings.for_method("model-based")
     inputs = prepare_full(
         model,
         drive,

@@ -127,6 +127,7 @@ def nonlinear_iteration(
     ``perturb_velocity`` selects the "nonlinear-velocity" variant (fraction
     ``settings.velocity_fraction`` of the velocity error added to the demand).
     """
+    settings = settings.for_method("nonlinear")
     inputs = prepare(drive, record, target_velocity_m_s, settings, target_time_s)
     previous = np.asarray(drive.drive_V, dtype=np.float64)[inputs.aligned.region]
     inverse, segment, details = nonlinear_drive(model, inputs, settings, perturb_velocity)

@@ -38,6 +38,24 @@ METHOD_NAMES = (
 DEFAULT_SLEW_FULL_SCALES_PER_S = 10000.0
 
 
+#: Cut-off of the velocity the error metric (eq. 35) is measured on: the paper's Figure 2
+#: filter (4th-order zero-phase Butterworth, 500 Hz), Hz.
+METRIC_VELOCITY_CUTOFF_HZ = 500.0
+#: Velocity filter per method, Hz. The paper's inverse-model methods take the low end of
+#: Section 4.2's "300–500 Hz, depending on the amount of noise": the inverse actuator and
+#: valve models (eq. 26, 27) amplify what is left above ~250 Hz into drive spikes the valve
+#: cannot follow (measured on the virtual machine, linear c1 = 1, worst e_max after three
+#: iterations: 95 % of the initial run at 500 Hz, 54 % at 300 Hz; docs/learning.md). The
+#: model-based method forecasts the metric's own velocity, so it filters like the metric.
+DEFAULT_VELOCITY_CUTOFF_HZ: dict[str, float] = {
+    "linear": 300.0,
+    "nonlinear": 300.0,
+    "nonlinear-velocity": 300.0,
+    "nonlinear-then-linear": 300.0,
+    "model-based": METRIC_VELOCITY_CUTOFF_HZ,
+}
+
+
 @dataclass(frozen=True)
 class IterationSettings:
     """Everything that determines one iteration, stored with it in the history.
@@ -58,7 +76,9 @@ class IterationSettings:
     taper_s
         Length of the raised-cosine fade at each window edge, s.
     velocity_cutoff_Hz
-        Cut-off of the zero-phase Butterworth that derives velocity from position.
+        Cut-off of the zero-phase Butterworth that derives velocity from position, Hz;
+        ``None`` (default) takes the method's own (:data:`DEFAULT_VELOCITY_CUTOFF_HZ`, see
+        :attr:`velocity_filter_Hz`).
     velocity_fraction
         Fraction of the velocity error added to the demand by "nonlinear-velocity".
     nonlinear_iterations
@@ -91,7 +111,7 @@ class IterationSettings:
     force_threshold_N: float = DEFAULT_FORCE_THRESHOLD_N
     p: float = 0.7
     taper_s: float = 0.001
-    velocity_cutoff_Hz: float = 500.0
+    velocity_cutoff_Hz: float | None = None
     velocity_fraction: float = 0.5
     nonlinear_iterations: int = 2
     gain: float = 1.0
@@ -114,7 +134,7 @@ class IterationSettings:
             "force_threshold_N": self.force_threshold_N,
             "p": self.p,
             "taper_s": self.taper_s,
-            "velocity_cutoff_Hz": self.velocity_cutoff_Hz,
+            "velocity_cutoff_Hz": self.velocity_filter_Hz,
             "velocity_fraction": self.velocity_fraction,
             "smoothing_cutoff_Hz": self.smoothing_cutoff_Hz,
             "time_offset_s": self.time_offset_s,
@@ -139,6 +159,25 @@ class IterationSettings:
             raise InputError(f"must lie in (0, 2], got {self.gain}", location="gain")
         if self.nonlinear_iterations < 0:
             raise InputError("must not be negative", location="nonlinear_iterations")
+
+    @property
+    def velocity_filter_Hz(self) -> float:
+        """The velocity filter cut-off in use: the setting, else the method's default, Hz."""
+        if self.velocity_cutoff_Hz is not None:
+            return self.velocity_cutoff_Hz
+        return DEFAULT_VELOCITY_CUTOFF_HZ.get(self.method, METRIC_VELOCITY_CUTOFF_HZ)
+
+    def for_method(self, method: str) -> IterationSettings:
+        """These settings with the velocity filter resolved for ``method`` if left default.
+
+        Each iteration function calls this on entry, so that, e.g., the model-based
+        method called with settings whose ``method`` is still the default keeps its own
+        filter.
+        """
+        if self.velocity_cutoff_Hz is not None:
+            return self
+        cutoff = DEFAULT_VELOCITY_CUTOFF_HZ.get(method, METRIC_VELOCITY_CUTOFF_HZ)
+        return self.with_updates(velocity_cutoff_Hz=cutoff)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dictionary (JSON ready)."""

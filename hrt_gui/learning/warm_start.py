@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.ndimage import median_filter
 
 from hrt_gui.errors import InputError
 from hrt_gui.learning.full_grid import finish, prepare_full
@@ -43,14 +44,28 @@ from hrt_gui.record import DriveSignal, FloatArray, Record
 MODES = ("model", "scale")
 
 
+#: Length of the running median applied to the load-cell force before its peak is taken
+#: as the specimen's strength, s: a few periods of the grip/load-cell ringing (kHz), short
+#: against the loading; a median keeps the fracture edge (a low-pass overshoots it).
+REFERENCE_FORCE_MEDIAN_S = 1.0e-3
+
+
 def reference_force(record: Record, threshold_N: float = 1000.0) -> float:
-    """Peak force of a test, N (the breaking force of a specimen that broke)."""
+    """Peak specimen force of a test, N (the breaking force of a specimen that broke).
+
+    The raw load-cell peak includes the ringing excited by the impact (on the virtual
+    machine 74 kN for a 50 kN specimen), so the peak is taken of the force low-passed
+    by a running median over :data:`REFERENCE_FORCE_MEDIAN_S`.
+    """
     force = np.asarray(record.force_N, dtype=np.float64)
     peak = float(np.max(force))
     if peak <= threshold_N:
         raise InputError(
             f"the converged record has no test (peak force {peak:.4g} N)", record.source
         )
+    width = round(REFERENCE_FORCE_MEDIAN_S * record.sample_rate_Hz) | 1
+    if 3 <= width < force.size:
+        peak = float(np.max(median_filter(force, size=width, mode="nearest")))
     return peak
 
 
@@ -91,7 +106,7 @@ def warm_start(
         raise InputError(f"unknown warm-start mode {mode!r} (choose from {', '.join(MODES)})")
     if not (math.isfinite(expected_force_N) and expected_force_N > 0):
         raise InputError(f"expected force must be positive, got {expected_force_N!r}")
-    settings = settings or IterationSettings()
+    settings = (settings or IterationSettings()).for_method("model-based")
     options = options or ModelBasedOptions()
     ref = reference_force(converged_record, settings.force_threshold_N)
     if reference_force_N is not None:

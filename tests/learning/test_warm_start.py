@@ -64,3 +64,19 @@ def test_warm_start_refuses_bad_input(model, converged) -> None:
         warm_start(model, drive, record, TARGET, -5.0)
     with pytest.raises(InputError):
         warm_start(model, drive, record, TARGET, 50e3, mode="guess")
+
+
+def test_reference_force_ignores_the_impact_ringing() -> None:
+    # Closed form: a 50 kN plateau for 4 ms with a decaying 2.6 kHz ring of +25 kN
+    # amplitude at the impact, then a fracture. The raw peak is ~75 kN; the specimen's
+    # strength is 50 kN.
+    from hrt_gui.record import Record
+
+    fs = 10_000.0
+    t = np.arange(700) / fs
+    loaded = (t >= 0.040) & (t < 0.044)
+    ring = 25e3 * np.exp(-(t - 0.040) / 3e-4) * np.cos(2 * np.pi * 2600 * (t - 0.040))
+    force = np.where(loaded, 50e3 + np.where(t >= 0.040, ring, 0.0), 0.0)
+    record = Record(t, np.zeros_like(t), np.zeros_like(t), force)
+    assert force.max() > 70e3
+    assert reference_force(record) == pytest.approx(50e3, rel=0.03)

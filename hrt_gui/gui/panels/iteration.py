@@ -6,6 +6,12 @@ the next drive from the chosen method with the model's prediction of the next ru
 *before* it is exported, and the export through the safety check. The profiling window is
 drawn on the velocity plot (Shift + drag) or dragged; it sets the window's distances
 before and after the test (the paper's 10 ms / 5 ms).
+
+Issue 8 adds the check before the shot — where the update converges (``|1 − L·G|`` per
+frequency), the forecast of the next run and a warning when the drive relies on what the
+model cannot be trusted for (:mod:`~hrt_gui.gui.panels.iteration_check`) — and the warm
+start of a new specimen from the last converged drive
+(:mod:`~hrt_gui.gui.panels.iteration_warm`). Both run in the panel's worker.
 """
 
 from __future__ import annotations
@@ -39,6 +45,8 @@ from hrt_gui.gui import backend
 from hrt_gui.gui.commands import set_setting
 from hrt_gui.gui.crash import inform, show_error
 from hrt_gui.gui.panels.base import Panel
+from hrt_gui.gui.panels.iteration_actions import NextShotActions
+from hrt_gui.gui.panels.iteration_check import shot_check
 from hrt_gui.gui.panels.iteration_plots import IterationPlots
 from hrt_gui.gui.state import IterationRun
 from hrt_gui.learning.methods import METHODS
@@ -108,7 +116,7 @@ _SPINS = [
 ]
 
 
-class IterationPanel(Panel):
+class IterationPanel(NextShotActions, Panel):
     """Target, profiling window, method, runs, prediction, Table-1 errors and export."""
 
     name = "iteration"
@@ -118,6 +126,9 @@ class IterationPanel(Panel):
     def __init__(self, session, undo_stack, parent: QWidget | None = None) -> None:
         super().__init__(session, undo_stack, parent)
         self.prediction: tuple[np.ndarray, np.ndarray] | None = None
+        #: (drive object, model, ShotCheck or None) of the newest check before the shot:
+        #: shown while that drive is the pending one.
+        self.shot: tuple[Any, Any, Any] | None = None
         layout = self.outer_layout()
         splitter = QSplitter(Qt.Orientation.Horizontal)
         left = QWidget()
@@ -167,6 +178,16 @@ class IterationPanel(Panel):
         self.export_button.setToolTip(
             "Safety-check and write the newest drive (CSV, RPC III .drv/.rsp)"
         )
+        self.check_button = QPushButton("Check before the shot")
+        self.check_button.setToolTip(
+            "Redo the model's check of the newest drive: |1 − L·G| per frequency,\n"
+            "the forecast of the next run and warnings (after a model edit)"
+        )
+        self.warm_button = QPushButton("Warm start for a new specimen…")
+        self.warm_button.setToolTip(
+            "The next drive for a specimen of another expected breaking force [kN],\n"
+            "from the last converged drive (safety-checked)"
+        )
         for i, button in enumerate(
             (
                 self.initial_button,
@@ -174,6 +195,8 @@ class IterationPanel(Panel):
                 self.import_button,
                 self.next_button,
                 self.export_button,
+                self.check_button,
+                self.warm_button,
             )
         ):
             buttons.addWidget(button, i // 2, i % 2)
@@ -182,6 +205,8 @@ class IterationPanel(Panel):
         self.import_button.clicked.connect(self.import_record_dialog)
         self.next_button.clicked.connect(self.fit)
         self.export_button.clicked.connect(self.export_dialog)
+        self.check_button.clicked.connect(self.check_pending)
+        self.warm_button.clicked.connect(self.warm_start_dialog)
         left_layout.addLayout(buttons)
         self.safety_label = QLabel("")
         self.safety_label.setWordWrap(True)
@@ -300,10 +325,16 @@ class IterationPanel(Panel):
             lines = [
                 f"newest drive {pending.index}: {pending.settings.get('safety', 'not checked')}"
             ]
-            check = pending.settings.get("check_before_shot") or []
+            # The facts of the check here; its warnings stand out in the banner.
+            check = [
+                line
+                for line in pending.settings.get("check_before_shot") or []
+                if not line.startswith("WARNING")
+            ]
             if check:
                 lines += ["check before the shot:", *check]
             self.safety_label.setText("\n".join(lines))
+        self._show_check(pending)
         base = next((r for r in runs if r.record is not None and np.isfinite(r.e_max_m_s)), None)
         self.table.setRowCount(len(runs))
         for row, run in enumerate(runs):
@@ -322,9 +353,14 @@ class IterationPanel(Panel):
         self.table.resizeColumnsToContents()
 
     def update_overlay(self) -> None:
-        """A model edit changes the prediction of the pending drive: recompute it."""
+        """A model edit changes the prediction of the pending drive: recompute it.
+
+        The check before the shot is not redone here (it takes a worker task, which
+        would cancel a running one); it is marked stale until *Check before the shot*.
+        """
         pending, measured = self.pending(), self.latest_measured()
         if pending is None or measured is None or self.session.model is None or pending.index == 0:
+            self._show_check(pending)
             return
         target = float(self.values()["target_velocity_m_s"])
         c1 = None if self.values()["use_model_c1"] else float(self.values()["c1"])
@@ -332,6 +368,7 @@ class IterationPanel(Panel):
             self.session.model, pending.drive, measured.record, target, c1
         )
         self.plots.set_prediction(pending.drive.time_s, pending.predicted_velocity_m_s)
+        self._show_check(pending)
 
     # -- actions ---------------------------------------------------------------------------
     def make_initial_drive(self) -> None:
@@ -465,12 +502,14 @@ class IterationPanel(Panel):
             )
             cancel.check()
             progress(0.9, "check before the shot")
-            check = backend.shot_check_lines(
+            check = shot_check(
                 model, drive, run.record, result.drive, target, settings, str(result.method)
             )
             return result, predicted, report, check
 
-        self.run_task(work, "Computing the next drive", lambda out: self._apply(run, *out))
+        self.run_task(
+            work, "Computing the next drive", lambda out: self._apply(run, *out, model=model)
+        )
 
     def _apply(
         self,
@@ -478,10 +517,12 @@ class IterationPanel(Panel):
         result: Any,
         predicted: np.ndarray,
         report: Any,
-        check: list[str],
+        check: Any,
+        model: Any = None,
     ) -> None:
         new_drive = result.drive
         new_drive.metadata["iteration"] = str(run.index + 1)
+        self.shot = (new_drive, model, check)
         self.session.add_iteration(
             IterationRun(
                 run.index + 1,
@@ -491,7 +532,7 @@ class IterationPanel(Panel):
                 settings={
                     "safety": report.summary(),
                     "window_s": list(map(float, result.window)),
-                    "check_before_shot": check,
+                    "check_before_shot": [] if check is None else check.summary_lines(),
                 },
             )
         )

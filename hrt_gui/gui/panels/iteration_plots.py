@@ -1,14 +1,21 @@
-"""Plots of the iteration panel: velocity, target, window, prediction, force, drive, errors."""
+"""Plots of the iteration panel: velocity, target, window, prediction, force, drive, errors.
+
+Beside them the check before the shot (:mod:`hrt_gui.gui.panels.iteration_check`): its
+banner above the plots, ``|1 − L·G|`` per frequency under the error history and the
+check's forecast of the next run on the velocity plot.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pyqtgraph as pg
 from PySide6.QtCore import QSignalBlocker, Qt
 from PySide6.QtWidgets import QVBoxLayout, QWidget
 
+from hrt_gui.gui.panels.iteration_check import ConvergencePlot, ShotCheckBanner
 from hrt_gui.gui.plots import PALETTE, configure_plot
 from hrt_gui.gui.state import IterationRun
 
@@ -45,6 +52,13 @@ class IterationPlots(QWidget):
     ----------
     target_curve, predicted_curve
         Target profile and the model's prediction of the next run.
+    forecast_curve
+        The check before the shot's forecast of the next run, drawn when it differs
+        from ``predicted_curve`` (for the model-based update they are the same).
+    convergence
+        The check's ``|1 − L·G|`` plot (:class:`ConvergencePlot`).
+    check_banner
+        Whether the newest drive passed the check (:class:`ShotCheckBanner`).
     run_curves
         Measured velocity of each run (``run_curves[i]`` for ``runs[i]``).
     window_region
@@ -58,6 +72,8 @@ class IterationPlots(QWidget):
         self._on_window = on_window
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
+        self.check_banner = ShotCheckBanner()
+        layout.addWidget(self.check_banner)
         self.graphics = pg.GraphicsLayoutWidget()
         self.graphics.setToolTip(
             "Drag the grey window or its edges; Shift + drag draws a new profiling window.\n"
@@ -79,13 +95,14 @@ class IterationPlots(QWidget):
         lay.setRowStretchFactor(0, 3)
         lay.setRowStretchFactor(1, 1)
         lay.setRowStretchFactor(2, 1)
-        self.error_plot: pg.PlotItem = self.graphics.addPlot(row=0, col=1, rowspan=3)
+        self.error_plot: pg.PlotItem = self.graphics.addPlot(row=0, col=1)
         self.error_plot.setLabel("left", "velocity error", units="m/s")
         self.error_plot.setLabel("bottom", "iteration")
         self.error_plot.getAxis("bottom").setTickSpacing(1, 1)
         self.error_plot.showGrid(x=True, y=True, alpha=0.25)
         self.error_plot.addLegend(offset=(-10, 10), labelTextSize="8pt")
-        lay.setColumnStretchFactor(0, 3)
+        self.convergence = ConvergencePlot(self.graphics.addPlot(row=1, col=1, rowspan=2))
+        lay.setColumnStretchFactor(0, 2)
         lay.setColumnStretchFactor(1, 1)
         self.e_max_curve = self.error_plot.plot(
             pen=pg.mkPen("#d62728", width=2), symbol="o", name="e_max"
@@ -106,9 +123,14 @@ class IterationPlots(QWidget):
         self.predicted_curve = self.velocity_plot.plot(
             pen=pg.mkPen("#ff7f0e", width=2, style=Qt.PenStyle.DotLine), name="predicted next"
         )
+        self.forecast_curve = self.velocity_plot.plot(
+            pen=pg.mkPen("#8c564b", width=2, style=Qt.PenStyle.DashDotLine),
+            name="forecast next (check)",
+        )
         self.run_curves: list[pg.PlotDataItem] = []
         self.force_curves: list[pg.PlotDataItem] = []
         self.drive_curves: list[pg.PlotDataItem] = []
+        self.set_forecast(None, None)
 
     def _region_moved(self) -> None:
         t0, t1 = self.window_region.getRegion()
@@ -173,3 +195,24 @@ class IterationPlots(QWidget):
             self.predicted_curve.setData([], [])
         else:
             self.predicted_curve.setData(time_s, velocity)
+
+    def set_forecast(self, time_s: np.ndarray | None, velocity: np.ndarray | None) -> None:
+        """Show the check's forecast of the next run (or nothing)."""
+        legend = self.velocity_plot.legend
+        if time_s is None or velocity is None:
+            self.forecast_curve.setData([], [])
+            self.forecast_curve.setVisible(False)
+            if legend is not None:
+                legend.removeItem(self.forecast_curve)  # no legend entry for an empty curve
+            return
+        self.forecast_curve.setData(time_s, velocity)
+        self.forecast_curve.setVisible(True)
+        if legend is not None and legend.getLabel(self.forecast_curve) is None:
+            legend.addItem(self.forecast_curve, self.forecast_curve.name())
+
+    def set_shot_check(
+        self, check: Any, *, lines: list[str] | None = None, stale: bool = False, note: str = ""
+    ) -> None:
+        """Show a check before the shot in the banner and the convergence plot."""
+        self.convergence.set_check(check)
+        self.check_banner.set_check(check, lines=lines, stale=stale, note=note)

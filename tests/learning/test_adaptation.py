@@ -1,0 +1,28 @@
+"""The model-based method's re-fit to the last test (hrt_gui.learning.adaptation)."""
+
+from __future__ import annotations
+
+import pytest
+
+from hrt_gui.learning.initial import constant_drive
+from hrt_gui.learning.model_based import model_based_iteration
+from hrt_gui.learning.settings import IterationSettings
+from hrt_gui.learning.table1 import identified_model
+from hrt_gui.machine import VirtualMachine
+from hrt_gui.machine.procedures import slack_for_hit_time, specimen_test, table1_specimen
+
+
+@pytest.mark.parametrize(("velocity", "force"), [(2.5, 50e3), (5.0, 50e3)])
+def test_no_spool_rate_limit_is_read_from_a_constant_drive(velocity, force) -> None:
+    # A constant drive commands no spool motion inside the window, so the test cannot
+    # show a rate limit. Before the candidates were restricted to rates the drive asked
+    # for, the misfit of the run-up picked 30 /s and 45 /s here (the virtual machine's
+    # valve does 150 /s), and the check before the shot warned about a limit no test had
+    # shown.
+    model = identified_model(seed=0)
+    vm = VirtualMachine.default()
+    drive = constant_drive(model, velocity, 0.075, 10_000.0)
+    specimen = table1_specimen(force, slack_for_hit_time(vm, drive, 0.042))
+    record = specimen_test(vm, drive, specimen, seed=1)
+    result = model_based_iteration(model, drive, record, velocity, IterationSettings())
+    assert result.details["adapted_spool_rate_per_s"] == float("inf")
