@@ -63,6 +63,7 @@ from hrt_gui.learning.settings import (
 )
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, FloatArray, Record
+from hrt_gui.signals.metrics import specimen_peak_force
 
 METHOD_NAME = "model-based"
 #: Forecast models of :class:`ModelBasedOptions`.
@@ -120,7 +121,17 @@ class ModelBasedOptions:
     plant
         Forecast model: "linear" (Figure 3, :mod:`~hrt_gui.learning.coupled_model`),
         "nonlinear" (eq. 1–4, 29–31, :mod:`~hrt_gui.learning.coupled_nonlinear`) or
-        "auto": the one that explains the last test better (after adaptation).
+        "auto": the one that explains the last test better (after adaptation), except
+        above ``nonlinear_load_ratio``.
+    nonlinear_load_ratio
+        With ``plant="auto"``: above this share of the stall force ``A(Ps − Pr)`` (the
+        specimen's measured peak, :func:`~hrt_gui.signals.metrics.specimen_peak_force`)
+        the nonlinear plant is used whatever the fit. The linear model's load factor
+        r(c₁F) (eq. 18–19) is fitted where the load changes little between runs; an
+        update that moves the drive under a near-stall load needs the orifice law's
+        square root (eq. 3), and the fit of a constant-drive test cannot tell the two
+        apart (measured on the virtual machine: 100 kN cases, iteration 1, 73 % with the
+        fitted choice, 54 % with the nonlinear plant; held-out cases in docs).
     adapt
         Re-fit c₁ and a spool rate limit to the last test before the update
         (:func:`adapt_to_trial`).
@@ -147,6 +158,7 @@ class ModelBasedOptions:
     event_alignment: bool = True
     adapt: bool = True
     plant: str = "auto"
+    nonlinear_load_ratio: float = 0.5
     robust_strength: float = 0.0
     robust_grip_m: float = 0.0
     robust_elongation: float = 0.0
@@ -370,9 +382,15 @@ def build_problem(
     segment = slice(0, min(drive_V.size, int(rows[-1]) + tail + 1))
     measured_force = np.where(aligned.covered, aligned.force_N, 0.0)
     candidates: list[tuple[str, Any]] = []
-    if options.plant in ("auto", "linear"):
+    plant = options.plant
+    load_ratio = specimen_peak_force(measured_force, 1.0 / dt) / (
+        model.machine.area * model.machine.pressure_drop
+    )
+    if plant == "auto" and load_ratio > options.nonlinear_load_ratio:
+        plant = "nonlinear"
+    if plant in ("auto", "linear"):
         candidates.append(("linear", CoupledModel.build(model, dt, op, specimen, options.c1)))
-    if options.plant in ("auto", "nonlinear"):
+    if plant in ("auto", "nonlinear"):
         start_y = float(aligned.position_m[int(np.flatnonzero(aligned.covered)[0])])
         candidates.append(("nonlinear", CoupledNonlinear.build(model, dt, specimen, start_y)))
     adaptation: dict[str, Any] = {}
@@ -392,7 +410,7 @@ def build_problem(
         if info["adapt_misfit_used"] < best_misfit:
             best_misfit = info["adapt_misfit_used"]
             nominal = fitted
-            adaptation = {**info, "plant": name}
+            adaptation = {**info, "plant": name, "load_ratio": float(load_ratio)}
     open_y, _, _ = nominal.run(drive_V, np.zeros(drive_V.size), prescribed_N=measured_force)
     y_base = np.asarray(aligned.position_m, dtype=np.float64) - open_y
     reference, _, _ = nominal.run(drive_V, y_base, stop=segment.stop)

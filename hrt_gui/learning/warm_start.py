@@ -26,7 +26,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.ndimage import median_filter
 
 from hrt_gui.errors import InputError
 from hrt_gui.learning.full_grid import finish, prepare_full
@@ -40,22 +39,16 @@ from hrt_gui.learning.safety import DriveLimits
 from hrt_gui.learning.settings import IterationResult, IterationSettings, default_limits
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, FloatArray, Record
+from hrt_gui.signals.metrics import specimen_peak_force
 
 MODES = ("model", "scale")
-
-
-#: Length of the running median applied to the load-cell force before its peak is taken
-#: as the specimen's strength, s: a few periods of the grip/load-cell ringing (kHz), short
-#: against the loading; a median keeps the fracture edge (a low-pass overshoots it).
-REFERENCE_FORCE_MEDIAN_S = 1.0e-3
 
 
 def reference_force(record: Record, threshold_N: float = 1000.0) -> float:
     """Peak specimen force of a test, N (the breaking force of a specimen that broke).
 
-    The raw load-cell peak includes the ringing excited by the impact (on the virtual
-    machine 74 kN for a 50 kN specimen), so the peak is taken of the force low-passed
-    by a running median over :data:`REFERENCE_FORCE_MEDIAN_S`.
+    The load-cell ringing after the impact is taken out
+    (:func:`~hrt_gui.signals.metrics.specimen_peak_force`).
     """
     force = np.asarray(record.force_N, dtype=np.float64)
     peak = float(np.max(force))
@@ -63,9 +56,7 @@ def reference_force(record: Record, threshold_N: float = 1000.0) -> float:
         raise InputError(
             f"the converged record has no test (peak force {peak:.4g} N)", record.source
         )
-    width = round(REFERENCE_FORCE_MEDIAN_S * record.sample_rate_Hz) | 1
-    if 3 <= width < force.size:
-        peak = float(np.max(median_filter(force, size=width, mode="nearest")))
+    peak = specimen_peak_force(force, record.sample_rate_Hz)
     return peak
 
 

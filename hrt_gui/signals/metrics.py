@@ -5,11 +5,30 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.ndimage import median_filter
 
 from hrt_gui.errors import RecordContentError
 from hrt_gui.record import FloatArray
 
 DEFAULT_FORCE_THRESHOLD_N = 1000.0
+#: Length of the running median that takes the load cell's ringing out of a force peak,
+#: s: a few periods of the grip/load-cell ringing (kHz), short against the loading; a
+#: median keeps the fracture edge (a low-pass overshoots it).
+SPECIMEN_FORCE_MEDIAN_S = 1.0e-3
+
+
+def specimen_peak_force(force_N: FloatArray, sample_rate_Hz: float) -> float:
+    """Peak force the specimen carried, N: the load-cell peak without its ringing.
+
+    The raw load-cell peak includes the ringing the impact excites (on the virtual
+    machine 68 kN for a 50 kN specimen at 5 m/s), so the peak is taken of a running
+    median over :data:`SPECIMEN_FORCE_MEDIAN_S`.
+    """
+    force = np.asarray(force_N, dtype=np.float64)
+    width = round(SPECIMEN_FORCE_MEDIAN_S * sample_rate_Hz) | 1
+    if 3 <= width < force.size:
+        return float(np.max(median_filter(force, size=width, mode="nearest")))
+    return float(np.max(force))
 
 
 def loading_mask(force_N: FloatArray, threshold_N: float = DEFAULT_FORCE_THRESHOLD_N) -> FloatArray:

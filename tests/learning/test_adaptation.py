@@ -26,3 +26,21 @@ def test_no_spool_rate_limit_is_read_from_a_constant_drive(velocity, force) -> N
     record = specimen_test(vm, drive, specimen, seed=1)
     result = model_based_iteration(model, drive, record, velocity, IterationSettings())
     assert result.details["adapted_spool_rate_per_s"] == float("inf")
+
+
+@pytest.mark.parametrize(("force", "plant"), [(100e3, "nonlinear"), (50e3, None)])
+def test_near_stall_the_nonlinear_plant_forecasts(force, plant) -> None:
+    # Above half the stall force A (Ps - Pr) (100 kN: 0.67 of 148 kN on the datasheet)
+    # "auto" takes the nonlinear plant; at 50 kN (0.34) it keeps the fitted choice.
+    model = identified_model(seed=0)
+    vm = VirtualMachine.default()
+    drive = constant_drive(model, 2.5, 0.075, 10_000.0)
+    specimen = table1_specimen(force, slack_for_hit_time(vm, drive, 0.042))
+    record = specimen_test(vm, drive, specimen, seed=1)
+    result = model_based_iteration(model, drive, record, 2.5, IterationSettings())
+    ratio = force / (model.machine.area * model.machine.pressure_drop)
+    assert result.details["load_ratio"] == pytest.approx(ratio, rel=0.05)
+    if plant is not None:
+        assert result.details["plant"] == plant
+    else:
+        assert result.details["load_ratio"] < 0.5
