@@ -272,6 +272,14 @@ class IterationPanel(NextShotActions, Panel):
             }
         )
 
+    def settings_or_report(self) -> Any:
+        """:meth:`learning_settings`, or None after showing why they are invalid."""
+        try:
+            return self.learning_settings()
+        except InputError as exc:
+            show_error(self, "Invalid settings", exc)
+            return None
+
     # -- history ---------------------------------------------------------------------------
     def latest_measured(self) -> IterationRun | None:
         runs = [r for r in self.session.iterations if r.record is not None]
@@ -475,10 +483,8 @@ class IterationPanel(NextShotActions, Panel):
                 InputError("run the newest drive (or import its record) before computing the next"),
             )
             return
-        try:
-            settings = self.learning_settings()
-        except InputError as exc:
-            show_error(self, "Invalid settings", exc)
+        settings = self.settings_or_report()
+        if settings is None:
             return
         v = self.values()
         target = float(v["target_velocity_m_s"])

@@ -82,10 +82,8 @@ class NextShotActions:
                 InputError("compute a next drive (or a warm start) after a measured run first"),
             )
             return
-        try:
-            settings = self.learning_settings()
-        except InputError as exc:
-            show_error(self, "Invalid settings", exc)
+        settings = self.settings_or_report()
+        if settings is None:
             return
         target = float(self.values()["target_velocity_m_s"])
         method = pending.settings.get("check_method", check_method(pending.method))
@@ -174,10 +172,8 @@ class NextShotActions:
             != QMessageBox.StandardButton.Yes
         ):
             return
-        try:
-            settings = self.learning_settings()
-        except InputError as exc:
-            show_error(self, "Invalid settings", exc)
+        settings = self.settings_or_report()
+        if settings is None:
             return
         v = self.values()
         target = float(v["target_velocity_m_s"])
