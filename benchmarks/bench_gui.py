@@ -8,8 +8,10 @@
   the full identification of Section 4.3 (:func:`hrt_gui.identification.pipeline.identify`)
   runs in the worker. Baseline: the same timer on an idle event loop.
 * ``open + draw 10M samples``: a 10-million-sample HDF5 record is read, added to the
-  calibration step and drawn (measured velocity, model, residual). Baseline: reading the
-  file alone.
+  calibration step and drawn (measured velocity, model, residual; the model simulated
+  at full resolution). Baseline: reading the file alone. The window was created first,
+  as in use, so the compiled overlay code it loads in the background at start-up is
+  loaded (about 0.4 s of numba start-up the first import would otherwise pay).
 
 Run with ``QT_QPA_PLATFORM=offscreen .venv/bin/python -m benchmarks gui``.
 """
@@ -245,6 +247,8 @@ def bench_open_10m() -> list[Result]:
     curves = panel.overlay.measured_curves
     drawn = curves[0].yData.size if curves else 0
     held = curves[0].full_data[0].size if curves else 0
+    models = panel.overlay.model_curves
+    model_held = models[0].full_data[1].size if models else 0
     _dispose(window)
     path.unlink()
     return [
@@ -256,7 +260,8 @@ def bench_open_10m() -> list[Result]:
             read_only,
             "<= 1.5 s",
             total <= 1.5,
-            note=f"record '{name}': {held} samples held, {drawn} handed to pyqtgraph (envelope);"
+            note=f"record '{name}': {held} samples held (model {model_held}), {drawn} handed to"
+            " pyqtgraph (envelope);"
             f" on the GUI thread: add +"
             f" redraw {sum(gui_work):.2f} s, repaint {draw:.2f} s; longest event-loop stall"
             f" {stall:.0f} ms (the rest runs in the worker)",

@@ -25,6 +25,46 @@ FloatArray = NDArray[np.float64]
 UNIFORM_TIME_RTOL = 1e-3
 
 
+#: Samples per block of the validation passes: a block's temporaries stay in the CPU
+#: cache, so a 10-million-sample axis is checked in a few tens of milliseconds.
+_BLOCK = 1 << 16
+
+
+def all_finite(values: FloatArray) -> bool:
+    """Whether every value is finite, in one pass and without a full-size temporary.
+
+    A NaN or an infinity makes the sum non-finite, so a finite sum proves every value
+    finite. A non-finite sum may also be an overflow of finite values: then ``min`` and
+    ``max`` decide (they propagate NaN and expose ±inf).
+    """
+    if values.size == 0:
+        return True
+    with np.errstate(over="ignore", invalid="ignore"):  # inf - inf, overflow: expected here
+        if np.isfinite(values.sum()):
+            return True
+    return bool(np.isfinite(values.min()) and np.isfinite(values.max()))
+
+
+def _steps_ok(time_s: FloatArray, dt: float, tolerance: float) -> bool:
+    """Whether every step is positive and within ``tolerance`` of ``dt``, block by block.
+
+    ``|step - dt|`` is monotone in the step, so its maximum over a block is reached at
+    the block's smallest or largest step: comparing those two is the same test as the
+    element-wise one of :func:`check_time_axis` (``tests/io/test_record_checks.py``
+    compares both).
+    """
+    n = time_s.size
+    steps = np.empty(min(_BLOCK, n - 1))
+    for start in range(0, n - 1, _BLOCK):
+        stop = min(start + _BLOCK, n - 1)
+        block = steps[: stop - start]
+        np.subtract(time_s[start + 1 : stop + 1], time_s[start:stop], out=block)
+        low, high = block.min(), block.max()
+        if not (low > 0 and high - dt <= tolerance and dt - low <= tolerance):
+            return False
+    return True
+
+
 def check_time_axis(time_s: FloatArray, source: str | None = None) -> float:
     """Validate a time axis and return its sample interval.
 
@@ -36,23 +76,26 @@ def check_time_axis(time_s: FloatArray, source: str | None = None) -> float:
     """
     if time_s.ndim != 1 or time_s.size < 2:
         raise InputError("needs at least two samples", source, "column 'time_s'")
-    if not np.all(np.isfinite(time_s)):
+    if not all_finite(time_s):
         row = int(np.flatnonzero(~np.isfinite(time_s))[0])
         raise InputError("time is not finite", source, f"sample {row}")
+    dt = (time_s[-1] - time_s[0]) / (time_s.size - 1)
+    if dt > 0 and _steps_ok(time_s, dt, UNIFORM_TIME_RTOL * dt):
+        return float(dt)
+    # Something is wrong: find the first offending sample with full-size arrays.
     steps = np.diff(time_s)
     if np.any(steps <= 0):
         row = int(np.flatnonzero(steps <= 0)[0]) + 1
         raise InputError("time does not increase", source, f"sample {row}")
-    dt = (time_s[-1] - time_s[0]) / (time_s.size - 1)
     bad = np.abs(steps - dt) > UNIFORM_TIME_RTOL * dt
-    if np.any(bad):
-        row = int(np.flatnonzero(bad)[0]) + 1
-        raise InputError(
-            f"time is not uniformly sampled (step {steps[row - 1]:.6g} s, mean {dt:.6g} s)",
-            source,
-            f"sample {row}",
-        )
-    return float(dt)
+    if not np.any(bad):  # cannot happen (the block test is the same test); be safe
+        return float(dt)
+    row = int(np.flatnonzero(bad)[0]) + 1
+    raise InputError(
+        f"time is not uniformly sampled (step {steps[row - 1]:.6g} s, mean {dt:.6g} s)",
+        source,
+        f"sample {row}",
+    )
 
 
 def _as_channel(name: str, values: object, n: int | None, source: str | None) -> FloatArray:
@@ -61,7 +104,7 @@ def _as_channel(name: str, values: object, n: int | None, source: str | None) ->
         raise InputError("must be one-dimensional", source, f"column '{name}'")
     if n is not None and array.size != n:
         raise InputError(f"has {array.size} samples, time has {n}", source, f"column '{name}'")
-    if not np.all(np.isfinite(array)):
+    if not all_finite(array):
         row = int(np.flatnonzero(~np.isfinite(array))[0])
         raise InputError("value is not finite", source, f"column '{name}', sample {row}")
     return array

@@ -33,9 +33,16 @@ class Overlay:
     time_s: FloatArray
     measured: FloatArray
     model: FloatArray
+    #: ``measured − model``; for long records an on-demand
+    #: :class:`~hrt_gui.signals.compiled.Difference` (array-like, sliceable).
     residual: FloatArray
     fit_percent: float
     unit: str = "m/s"
+
+
+#: Above this many samples an overlay's residual is computed where it is looked at
+#: rather than stored (the plots' level-of-detail threshold).
+LAZY_RESIDUAL_SAMPLES = 250_000
 
 
 def fit_percent(measured: FloatArray, model: FloatArray) -> float:
@@ -55,8 +62,18 @@ def fit_percent(measured: FloatArray, model: FloatArray) -> float:
 
 def make_overlay(name: str, time_s: FloatArray, measured: FloatArray, model: FloatArray) -> Overlay:
     """Bundle a measured and a model signal into an :class:`Overlay`."""
+    from hrt_gui.signals import compiled as overlay_kernels
+
     measured = np.asarray(measured, dtype=np.float64)
     model = np.asarray(model, dtype=np.float64)
+    if overlay_kernels.AVAILABLE and measured.shape == model.shape and measured.ndim == 1:
+        if measured.size > LAZY_RESIDUAL_SAMPLES:
+            residual = overlay_kernels.Difference(measured, model)
+            return Overlay(
+                name, time_s, measured, model, residual, overlay_kernels.fit_only(measured, model)
+            )
+        residual, fit = overlay_kernels.residual_and_fit(measured, model)
+        return Overlay(name, time_s, measured, model, residual, fit)
     return Overlay(name, time_s, measured, model, measured - model, fit_percent(measured, model))
 
 
@@ -71,13 +88,25 @@ def measured_velocity(record: Record) -> FloatArray:
     cached = getattr(record, "_gui_velocity", None)
     if cached is not None:
         return cached
-    from hrt_gui.signals.filters import velocity_from_position
-
-    velocity = velocity_from_position(
-        record.position_m, record.sample_rate_Hz, velocity_cutoff_Hz(record)
-    )
+    velocity = derive_velocity(record.position_m, record.sample_rate_Hz)
     object.__setattr__(record, "_gui_velocity", velocity)
     return velocity
+
+
+def derive_velocity(position_m: FloatArray, sample_rate_Hz: float) -> FloatArray:
+    """Velocity from the LVDT as :func:`~hrt_gui.signals.filters.velocity_from_position`.
+
+    Long signals take the compiled in-place version (the same numbers, one array made).
+    """
+    from hrt_gui.signals import compiled as overlay_kernels
+    from hrt_gui.signals.filters import velocity_from_position
+
+    derive = (
+        overlay_kernels.velocity_from_position_fast
+        if overlay_kernels.fits_fast_filter(np.size(position_m))
+        else velocity_from_position
+    )
+    return derive(position_m, sample_rate_Hz, cutoff_for_rate(sample_rate_Hz))
 
 
 def operating_velocity(record: Record) -> float:
@@ -92,12 +121,26 @@ def operating_velocity(record: Record) -> float:
                 return float(record.metadata[key])
             except ValueError:
                 pass
-    return float(np.mean(np.abs(measured_velocity(record))))
+    return mean_speed(measured_velocity(record))
+
+
+def mean_speed(velocity_m_s: FloatArray, block: int = 1 << 16) -> float:
+    """Mean of ``|velocity|``, block by block (no full-length temporary for long records)."""
+    v = np.asarray(velocity_m_s, dtype=np.float64)
+    if v.size <= block:
+        return float(np.mean(np.abs(v)))
+    total = sum(float(np.abs(v[i : i + block]).sum()) for i in range(0, v.size, block))
+    return total / v.size
 
 
 def velocity_cutoff_Hz(record: Record) -> float:
     """Cut-off of the zero-phase filter deriving velocity from the LVDT (Section 2)."""
-    return min(500.0, 0.45 * record.sample_rate_Hz)  # as hrt_gui.identification does
+    return cutoff_for_rate(record.sample_rate_Hz)
+
+
+def cutoff_for_rate(sample_rate_Hz: float) -> float:
+    """The LVDT velocity filter's cut-off at a sample rate: 500 Hz below 0.45 × rate."""
+    return min(500.0, 0.45 * sample_rate_Hz)  # as hrt_gui.identification does
 
 
 def simulate_model_velocity(
@@ -117,13 +160,33 @@ def simulate_model_velocity(
     compares like with like (the filter costs no delay).
     """
     from hrt_gui.model.linear_plant import simulate_linear
+    from hrt_gui.signals import compiled as overlay_kernels
     from hrt_gui.signals.filters import zero_phase_lowpass
 
-    force = record.force_N if use_force else np.zeros_like(record.force_N)
     if operating_velocity_m_s is None:
         operating_velocity_m_s = operating_velocity(record)
     measured = measured_velocity(record)
     initial_drive = float(model.calibration.drive(float(measured[0])))
+    filtered = record.velocity_m_s is None and record.n_samples > 30
+    if overlay_kernels.fits_fast_filter(record.n_samples):
+        # Compiled single passes with simulate_linear's and zero_phase_lowpass's numbers
+        # (tested to the bit), the model written straight into the filter's buffer: a
+        # tenth of the time and one full-length array, for live edits and long imports.
+        sos, pad = overlay_kernels.lowpass_design(record.sample_rate_Hz, velocity_cutoff_Hz(record))
+        pad = pad if filtered else 0
+        buffer = overlay_kernels.padded_buffer(record.n_samples, pad)
+        velocity = overlay_kernels.simulate_linear_fast(
+            model,
+            record.drive_V,
+            record.force_N if use_force else None,
+            record.dt_s,
+            operating_velocity_m_s,
+            c1=c1,
+            initial_drive_V=initial_drive,
+            out=buffer[pad : pad + record.n_samples],
+        )
+        return overlay_kernels.zero_phase_in_place(buffer, pad, sos) if filtered else velocity
+    force = record.force_N if use_force else np.zeros_like(record.force_N)
     velocity = np.asarray(
         simulate_linear(
             model,
@@ -136,7 +199,7 @@ def simulate_model_velocity(
         ),
         dtype=np.float64,
     )
-    if record.velocity_m_s is None and velocity.size > 30:
+    if filtered:
         velocity = zero_phase_lowpass(velocity, record.sample_rate_Hz, velocity_cutoff_Hz(record))
     return velocity
 
@@ -298,30 +361,6 @@ def iterate(
     from hrt_gui.learning.methods import iterate as learn
 
     return learn(method, model, drive, record, target, settings)
-
-
-def shot_check_lines(
-    model: PlantModel,
-    previous_drive: Any,
-    record: Record,
-    next_drive: Any,
-    target: float,
-    settings: Any,
-    method: str,
-) -> list[str]:
-    """The check before the shot (issue 8) as text lines; empty for the nonlinear methods.
-
-    Only the linear and model-based updates have a learning operator whose per-frequency
-    convergence |1 − L·G| is meaningful (:func:`hrt_gui.learning.forecast.check_before_shot`).
-    """
-    if method not in ("linear", "model-based"):
-        return []
-    from hrt_gui.learning.forecast import check_before_shot
-
-    check = check_before_shot(
-        model, previous_drive, record, next_drive, target, settings, method=method
-    )
-    return list(check.summary_lines())
 
 
 def predicted_velocity(

@@ -55,8 +55,12 @@ def sample_data_dir() -> Path | None:
     return None
 
 
-def read_any_record(path: Path) -> Record:
-    """Read a record file with the IO package's dispatcher (CSV reader as fallback)."""
+def read_any_record(path: Path, observer: Any = None) -> Record:
+    """Read a record file with the IO package's dispatcher (CSV reader as fallback).
+
+    ``observer`` sees the record's channels as they are read
+    (:class:`hrt_gui.io.hdf5.ReadObserver`).
+    """
     try:
         from hrt_gui.io.records import read_record
     except ImportError:
@@ -64,8 +68,8 @@ def read_any_record(path: Path) -> Record:
             raise InputError("only CSV records can be read in this build", path) from None
         from hrt_gui.io.csv_records import read_record_csv
 
-        return read_record_csv(path)
-    return read_record(path)
+        return read_record_csv(path)  # the observer sees nothing; callers allow for that
+    return read_record(path, observer=observer)
 
 
 def role_of(path: Path, record: Record | None = None) -> str:

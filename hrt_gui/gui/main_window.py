@@ -37,8 +37,9 @@ from hrt_gui.gui.panels.parameters import ParametersPanel
 from hrt_gui.gui.panels.shut_valve import ShutValvePanel
 from hrt_gui.gui.panels.square_wave import SquareWavePanel
 from hrt_gui.gui.plots import LOD_SAMPLES, cached_envelope
+from hrt_gui.gui.record_import import NO_OVERLAY_ROLES, PrepareWhileReading
 from hrt_gui.gui.state import Session
-from hrt_gui.gui.workers import TaskBar, TaskRunner
+from hrt_gui.gui.workers import TaskBar, TaskRunner, start_once
 from hrt_gui.model.parameters import load_reference_machine
 
 log = logging.getLogger(__name__)
@@ -82,6 +83,11 @@ class MainWindow(QMainWindow):
         self.ask_before_close = True
         #: False for batch use (screenshots): no autosave, the recovery file is untouched.
         self.use_recovery = True
+        # The compiled overlay code loads in the background while the window builds, so
+        # the first record drawn does not wait for numba's start-up (overlay_kernels).
+        from hrt_gui.signals import compiled as overlay_kernels
+
+        start_once("overlay kernels", overlay_kernels.warm_up)
         self.session = Session(load_reference_machine())
         self.undo_stack = QUndoStack(self)
         self.undo_stack.cleanChanged.connect(lambda clean: None)
@@ -418,22 +424,30 @@ class MainWindow(QMainWindow):
 
         role, model = panel.role, self.session.model
 
+        def envelopes(overlay) -> None:
+            if overlay.time_s.size > LOD_SAMPLES:
+                for values in (overlay.measured, overlay.model, overlay.residual):
+                    cached_envelope(overlay.time_s, values)
+
         def work(progress, cancel):
-            # Reading, differentiating the LVDT and simulating the model for a long
-            # record take seconds: all of it happens here, off the GUI thread.
+            # Reading, differentiating the LVDT, simulating the model and reducing the
+            # curves for the screen take seconds for a long record: all of it happens
+            # off the GUI thread, and all but the read in a helper thread that starts as
+            # soon as the channels it needs are read (record_import).
             progress(0.0, f"reading {path.name}")
-            record = read_any_record(path)
+            prep = PrepareWhileReading(role, path.stem, model, display=envelopes)
+            try:
+                record = read_any_record(path, observer=prep)
+                cancel.check()
+                progress(0.5, "velocity and model overlay")
+                prepared = prep.attach(record)
+            finally:
+                prep.close()
             cancel.check()
-            progress(0.4, "velocity from the LVDT")
             backend.measured_velocity(record)
-            cancel.check()
-            if model is not None and role != "shut_valve":
-                progress(0.6, "model overlay")
-                overlay = backend.step_overlay(role, path.stem, model, record)
-                if overlay.time_s.size > LOD_SAMPLES:
-                    progress(0.9, "display envelopes")
-                    for values in (overlay.measured, overlay.model, overlay.residual):
-                        cached_envelope(overlay.time_s, values)
+            if not prepared and model is not None and role not in NO_OVERLAY_ROLES:
+                progress(0.7, "model overlay")
+                envelopes(backend.step_overlay(role, path.stem, model, record))
             return record
 
         def done(record) -> None:

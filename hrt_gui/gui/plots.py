@@ -49,19 +49,27 @@ def configure_plot(plot: pg.PlotItem, y_label: str, y_unit: str, x_unit: str = "
 LOD_SAMPLES = 250_000
 
 
-def envelope(x: np.ndarray, y: np.ndarray, points: int) -> tuple[np.ndarray, np.ndarray]:
+def envelope(
+    x: np.ndarray, y: np.ndarray, points: int, *, compiled: bool = True
+) -> tuple[np.ndarray, np.ndarray]:
     """Peak-preserving reduction to about ``points`` samples: min and max of each block.
 
     Every extreme of the signal survives (the plot looks the same at any zoom coarser
     than one block), and pyqtgraph's own clip/downsample work then runs on a tenth of
-    the data.
+    the data. ``y`` may be an on-demand residual
+    (:class:`~hrt_gui.signals.compiled.Difference`). ``compiled=False`` forces the
+    NumPy version (the reference the compiled one is tested against).
     """
     n = x.size
     factor = max(1, int(np.ceil(2 * n / points)))
     if factor == 1:
-        return x, y
+        return x, np.asarray(y)
+    from hrt_gui.signals import compiled as overlay_kernels
+
+    if compiled and overlay_kernels.AVAILABLE:  # the same numbers in one pass
+        return overlay_kernels.envelope_fast(x, y, factor)
     m = n // factor
-    blocks = y[: m * factor].reshape(m, factor)
+    blocks = np.asarray(y[: m * factor]).reshape(m, factor)
     xs = np.repeat(x[: m * factor : factor], 2)
     ys = np.empty(2 * m)
     ys[0::2] = blocks.min(axis=1)
@@ -98,7 +106,7 @@ def set_curve(
     """
     curve.full_data = (x, y)
     if x.size <= LOD_SAMPLES:
-        curve.setData(x, y, skipFiniteCheck=True)
+        curve.setData(x, np.asarray(y), skipFiniteCheck=True)
         return
     view = curve.getViewBox() if follow_view else None
     _show_detail(curve, None if view is None else tuple(view.viewRange()[0]))

@@ -64,6 +64,37 @@ class _Job(QRunnable):
                 self._relay.finished.emit(self._id, result)
 
 
+class _Call(QRunnable):
+    """A pool job without result or signals (see :func:`start_once`)."""
+
+    def __init__(self, fn: Callable[[], None]) -> None:
+        super().__init__()
+        self.setAutoDelete(True)
+        self._fn = fn
+
+    def run(self) -> None:  # runs in a pool thread
+        try:
+            self._fn()
+        except Exception:  # a warm-up that fails only means the first real call is slower
+            log.debug("background call failed", exc_info=True)
+
+
+_started_once: set[str] = set()
+
+
+def start_once(key: str, fn: Callable[[], None], pool: QThreadPool | None = None) -> bool:
+    """Run ``fn()`` in the thread pool the first time ``key`` is seen in this process.
+
+    For preparations without a result, such as loading compiled code before the
+    operator's first action needs it. Returns whether it was started now.
+    """
+    if key in _started_once:
+        return False
+    _started_once.add(key)
+    (pool or QThreadPool.globalInstance()).start(_Call(fn))
+    return True
+
+
 class TaskRunner(QObject):
     """Runs one core task at a time in a thread pool for one panel.
 

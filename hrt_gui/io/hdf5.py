@@ -20,7 +20,7 @@ import io
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import h5py
 import numpy as np
@@ -29,7 +29,7 @@ from hrt_gui import __version__
 from hrt_gui.errors import InputError
 from hrt_gui.io.atomic import atomic_write_with
 from hrt_gui.io.mapping import CHANNEL_UNITS, si_factor
-from hrt_gui.record import DriveSignal, FloatArray, Record
+from hrt_gui.record import DriveSignal, FloatArray, Record, all_finite
 
 #: Version of the layout written by this module (root attribute ``format_version``).
 FORMAT_VERSION = 1
@@ -223,8 +223,10 @@ def read_dataset(
         if units is None:
             raise InputError("has no 'units' attribute", source, where)
         factor = si_factor(_attr_text(units), unit_channel, source, where)
-    values = np.asarray(item[()], dtype=np.float64) * factor
-    if not np.all(np.isfinite(values)):
+    values = np.asarray(item[()], dtype=np.float64)
+    if factor != 1.0:  # SI files (all that this program writes) need no scaling pass
+        values *= factor
+    if not all_finite(values):
         raise InputError(
             "value is not finite",
             source,
@@ -240,13 +242,50 @@ def _metadata(entry: h5py.Group) -> dict[str, str]:
     return {k: _attr_text(read_attr(meta, k)) for k in attr_names(meta) if k != "NX_class"}
 
 
-def read_record_group(entry: h5py.Group, source: str, limits: _Limits) -> Record:
-    """Read a record NXentry written by :func:`write_record_group`."""
+#: Order in which channels are read: time and position first, so that a
+#: :class:`ReadObserver` can start deriving velocity while the rest decompresses.
+READ_ORDER = ("time_s", "position_m", "drive_V", "force_N", "velocity_m_s", "acceleration_m_s2")
+assert set(READ_ORDER) == set(RECORD_CHANNELS)
+
+
+class ReadObserver(Protocol):
+    """Watches a record being read, to start work on its channels early.
+
+    ``begin`` comes first, with the metadata and the names of the channels that will
+    follow; then ``channel`` once per channel, in :data:`READ_ORDER`, each as soon as it
+    is read and checked (h5py releases the GIL while it decompresses, so work started
+    in another thread overlaps the rest of the read). The arrays are the ones the record
+    then holds. A record that then fails its checks is not returned: an observer must
+    not treat what it saw as valid before the reader returns.
+    """
+
+    def begin(self, metadata: dict[str, str], channels: tuple[str, ...]) -> None:
+        """The record's metadata and the channels that will be delivered."""
+
+    def channel(self, name: str, values: FloatArray) -> None:
+        """One channel's values (SI units, finite)."""
+
+
+def read_record_group(
+    entry: h5py.Group, source: str, limits: _Limits, observer: ReadObserver | None = None
+) -> Record:
+    """Read a record NXentry written by :func:`write_record_group`.
+
+    ``observer`` (see :class:`ReadObserver`) sees the metadata and then every channel
+    as soon as it is read.
+    """
     data = _group(entry, "data", source)
+    names = tuple(
+        n for n in READ_ORDER if n in data or n in ("time_s", "drive_V", "position_m", "force_N")
+    )
+    metadata = _metadata(entry)
+    if observer is not None:
+        observer.begin(dict(metadata), names)
     channels = {}
-    for name in RECORD_CHANNELS:
-        if name in data or name in ("time_s", "drive_V", "position_m", "force_N"):
-            channels[name] = read_dataset(data, name, source, limits, name)
+    for name in names:
+        channels[name] = read_dataset(data, name, source, limits, name)
+        if observer is not None:
+            observer.channel(name, channels[name])
     return Record(
         time_s=channels["time_s"],
         drive_V=channels["drive_V"],
@@ -254,7 +293,7 @@ def read_record_group(entry: h5py.Group, source: str, limits: _Limits) -> Record
         force_N=channels["force_N"],
         velocity_m_s=channels.get("velocity_m_s"),
         acceleration_m_s2=channels.get("acceleration_m_s2"),
-        metadata=_metadata(entry),
+        metadata=metadata,
         source=source,
     )
 
@@ -325,9 +364,16 @@ def open_h5(
 
 
 def read_record_h5(
-    target: str | Path | bytes, *, name: str | None = None, source: str | None = None
+    target: str | Path | bytes,
+    *,
+    name: str | None = None,
+    source: str | None = None,
+    observer: ReadObserver | None = None,
 ) -> Record:
     """Read a record from an HDF5 record file, or record ``name`` of a project file.
+
+    ``observer`` sees the metadata and each channel as soon as it is read
+    (:class:`ReadObserver`).
 
     Raises
     ------
@@ -339,12 +385,12 @@ def read_record_h5(
         if kind == "project" and name is not None:
             check_root(handle, "project", src)
             entry = _group(_group(handle, "records", src), name, src)
-            return read_record_group(entry, src, limits)
+            return read_record_group(entry, src, limits, observer)
         if kind == "project":
             raise InputError("is a project file; name the record to read (--name)", src)
         check_root(handle, "record", src)
         entry_name = _attr_text(read_attr(handle, "default", "entry"))
-        return read_record_group(_group(handle, entry_name, src), src, limits)
+        return read_record_group(_group(handle, entry_name, src), src, limits, observer)
 
 
 def record_h5_writer(record: Record) -> Any:

@@ -26,7 +26,7 @@ from hrt_gui.errors import InputError
 from hrt_gui.io.atomic import atomic_write_bytes
 from hrt_gui.io.csv_import import CsvImportOptions, import_csv
 from hrt_gui.io.csv_records import RECORD_REQUIRED, read_record_csv, write_record_csv
-from hrt_gui.io.hdf5 import read_record_h5, write_record_h5
+from hrt_gui.io.hdf5 import READ_ORDER, ReadObserver, read_record_h5, write_record_h5
 from hrt_gui.io.mapping import CHANNEL_UNITS, Column, build_record
 from hrt_gui.io.rpc3 import build_header, read_rpc3, rpc3_bytes
 from hrt_gui.record import Record
@@ -65,8 +65,15 @@ def _is_project_csv(path: Path) -> bool:
     return False
 
 
-def read_record(path: str | Path, **import_options: Any) -> Record:
+def read_record(
+    path: str | Path, *, observer: ReadObserver | None = None, **import_options: Any
+) -> Record:
     """Read a record from any supported file (see module docstring).
+
+    ``observer`` (:class:`~hrt_gui.io.hdf5.ReadObserver`), if given, sees the metadata
+    and each channel: for HDF5 as soon as each is read (time and position first, so
+    derived work can overlap the rest of the read), for the other formats once the
+    record is complete.
 
     Raises
     ------
@@ -74,6 +81,26 @@ def read_record(path: str | Path, **import_options: Any) -> Record:
         Unknown extension, unknown option, or any problem in the file.
     """
     path = Path(path)
+    if path.suffix.lower() in (".h5", ".hdf5"):
+        _check_keys(import_options, {"name"}, path)
+        return read_record_h5(path, name=import_options.get("name"), observer=observer)
+    record = _read_other(path, import_options)
+    if observer is not None:
+        observe(record, observer)
+    return record
+
+
+def observe(record: Record, observer: ReadObserver) -> None:
+    """Show a complete record to an observer as a reader would (metadata, then channels)."""
+    channels = record.channels()
+    names = tuple(n for n in READ_ORDER if n in channels)
+    observer.begin(dict(record.metadata), names)
+    for name in names:
+        observer.channel(name, channels[name])
+
+
+def _read_other(path: Path, import_options: dict[str, Any]) -> Record:
+    """Every format but HDF5."""
     suffix = _suffix(path)
     if suffix == ".csv":
         options = import_options.pop("options", None)
@@ -84,9 +111,6 @@ def read_record(path: str | Path, **import_options: Any) -> Record:
             _check_keys(import_options, fields, path)
             options = CsvImportOptions(**import_options)
         return import_csv(path, options)
-    if suffix in (".h5", ".hdf5"):
-        _check_keys(import_options, {"name"}, path)
-        return read_record_h5(path, name=import_options.get("name"))
     if suffix == ".tdms":
         from hrt_gui.io.tdms import read_record_tdms
 

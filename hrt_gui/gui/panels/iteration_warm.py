@@ -54,10 +54,9 @@ def reference_force_N(record: Record, threshold_N: float = 1000.0) -> tuple[floa
 
     A run on the virtual machine records the specimen force the operator set for it
     (metadata ``breaking_force_N``, the nominal strength an operator also knows of a real
-    specimen); otherwise the record's peak force, as ``hrt warm-start`` takes by default.
-    The peak includes the impact spike of the load cell, so it can be well above the
-    breaking force (on the demo about 74 kN for a 50 kN specimen): the dialog lets the
-    operator correct it.
+    specimen); otherwise the record's peak specimen force without the load cell's ringing
+    (:func:`hrt_gui.learning.warm_start.reference_force`, what ``hrt warm-start`` takes by
+    default). The dialog lets the operator correct it.
     """
     from hrt_gui.errors import InputError
     from hrt_gui.learning.warm_start import reference_force
@@ -70,7 +69,7 @@ def reference_force_N(record: Record, threshold_N: float = 1000.0) -> tuple[floa
     if math.isfinite(value) and value > 0:
         return value, "the specimen force set for that run"
     try:
-        return reference_force(record, threshold_N), "the peak force of its record"
+        return reference_force(record, threshold_N), "the peak specimen force of its record"
     except InputError:
         return None, "no test in the record"
 
