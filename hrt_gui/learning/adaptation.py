@@ -48,6 +48,7 @@ def adapt_to_trial(
     *,
     fit_c1: bool = True,
     adapt: bool = True,
+    fit_rate: bool = True,
 ) -> tuple[Any, dict[str, Any]]:
     """Re-fit c₁ (eq. 19) and a spool rate limit to the last test.
 
@@ -61,8 +62,8 @@ def adapt_to_trial(
     measured-velocity image (derivative + the velocity filter) best matches the measured
     velocity over the window (mean offset removed, test samples weighted fully, the rest
     by 0.3) is used if it explains the test at least :data:`ADAPT_MIN_GAIN` better than
-    the identified model. A constant drive does not excite the rate limit, so after the
-    first run only c₁ can change.
+    the identified model. A rate is only tried when ``fit_rate`` is set and the drive
+    asked for a faster spool inside the window (a constant drive cannot show a limit).
     """
     aligned = inputs.aligned
     rows = np.flatnonzero(inputs.mask)
@@ -90,7 +91,9 @@ def adapt_to_trial(
         else np.zeros(1)
     )
     fastest_commanded = float(np.max(commanded)) if commanded.size else 0.0
-    rate_candidates = [r for r in SPOOL_RATE_CANDIDATES if r == np.inf or r < fastest_commanded]
+    rate_candidates = [
+        r for r in SPOOL_RATE_CANDIDATES if r == np.inf or (fit_rate and r < fastest_commanded)
+    ]
     base_c1 = coupled.c1
     best = (misfit(coupled), base_c1, np.inf)
     nominal_cost = best[0]

@@ -133,8 +133,14 @@ class ModelBasedOptions:
         apart (measured on the virtual machine: 100 kN cases, iteration 1, 73 % with the
         fitted choice, 54 % with the nonlinear plant; held-out cases in docs).
     adapt
-        Re-fit c₁ and a spool rate limit to the last test before the update
-        (:func:`adapt_to_trial`).
+        Re-fit c₁ (and with ``adapt_spool_rate`` a spool rate limit) to the last test
+        before the update (:func:`adapt_to_trial`).
+    adapt_spool_rate
+        Also fit a spool rate limit. Off by default: on the virtual machine the fitted
+        limit (30–45 /s against the valve's 150 /s) absorbed other model errors, and
+        without it the worst case was as good or better in every measured scenario
+        (Table 1 nominal after iteration 2: 44 → 39 %; five held-out cases 60 → 36 %;
+        docs/beyond-the-paper.md).
     robust_strength, robust_grip_m, robust_elongation
         Scenario spread for the expected-cost update (0 = nominal only): relative
         strength, grip position (m) and relative elongation at break. The nominal
@@ -157,6 +163,7 @@ class ModelBasedOptions:
     stall_scaling: float = 0.0
     event_alignment: bool = True
     adapt: bool = True
+    adapt_spool_rate: bool = False
     plant: str = "auto"
     nonlinear_load_ratio: float = 0.5
     robust_strength: float = 0.0
@@ -406,6 +413,7 @@ def build_problem(
             segment,
             fit_c1=name == "linear" and options.c1 is None,
             adapt=options.adapt,
+            fit_rate=options.adapt_spool_rate,
         )
         if info["adapt_misfit_used"] < best_misfit:
             best_misfit = info["adapt_misfit_used"]
