@@ -110,8 +110,29 @@ def _as_channel(name: str, values: object, n: int | None, source: str | None) ->
     return array
 
 
+class UniformTime:
+    """``n_samples``, ``dt_s`` and ``sample_rate_Hz`` of anything with a uniform ``time_s``."""
+
+    time_s: FloatArray
+
+    @property
+    def n_samples(self) -> int:
+        """Number of samples."""
+        return int(self.time_s.size)
+
+    @property
+    def dt_s(self) -> float:
+        """Sample interval, s."""
+        return float((self.time_s[-1] - self.time_s[0]) / (self.time_s.size - 1))
+
+    @property
+    def sample_rate_Hz(self) -> float:
+        """Sample rate, Hz."""
+        return 1.0 / self.dt_s
+
+
 @dataclass
-class Record:
+class Record(UniformTime):
     """One test record, uniformly sampled, SI units.
 
     Parameters
@@ -150,21 +171,6 @@ class Record:
             )
         self.metadata = {str(k): str(v) for k, v in self.metadata.items()}
 
-    @property
-    def n_samples(self) -> int:
-        """Number of samples."""
-        return int(self.time_s.size)
-
-    @property
-    def dt_s(self) -> float:
-        """Sample interval, s."""
-        return float((self.time_s[-1] - self.time_s[0]) / (self.time_s.size - 1))
-
-    @property
-    def sample_rate_Hz(self) -> float:
-        """Sample rate, Hz."""
-        return 1.0 / self.dt_s
-
     def channels(self) -> dict[str, FloatArray]:
         """All present channels by their CSV column name, time first."""
         out = {
@@ -185,7 +191,7 @@ class Record:
 
 
 @dataclass
-class DriveSignal:
+class DriveSignal(UniformTime):
     """A drive signal: uniformly sampled time (s) and drive voltage (V)."""
 
     time_s: FloatArray
@@ -198,21 +204,6 @@ class DriveSignal:
         check_time_axis(self.time_s, self.source)
         self.drive_V = _as_channel("drive_V", self.drive_V, self.time_s.size, self.source)
         self.metadata = {str(k): str(v) for k, v in self.metadata.items()}
-
-    @property
-    def n_samples(self) -> int:
-        """Number of samples."""
-        return int(self.time_s.size)
-
-    @property
-    def dt_s(self) -> float:
-        """Sample interval, s."""
-        return float((self.time_s[-1] - self.time_s[0]) / (self.time_s.size - 1))
-
-    @property
-    def sample_rate_Hz(self) -> float:
-        """Sample rate, Hz."""
-        return 1.0 / self.dt_s
 
     @classmethod
     def uniform(

@@ -24,7 +24,7 @@ from typing import Any
 
 from hrt_gui.gui import backend
 from hrt_gui.model.plant_model import PlantModel
-from hrt_gui.record import FloatArray, Record
+from hrt_gui.record import FloatArray, Record, UniformTime
 
 log = logging.getLogger(__name__)
 
@@ -33,7 +33,7 @@ log = logging.getLogger(__name__)
 NO_OVERLAY_ROLES = frozenset({"shut_valve"})
 
 
-class PartialRecord:
+class PartialRecord(UniformTime):
     """The channels of a record being read, with :class:`~hrt_gui.record.Record`'s
     attributes, so the display functions of :mod:`hrt_gui.gui.backend` accept it.
 
@@ -49,21 +49,6 @@ class PartialRecord:
         self.acceleration_m_s2 = arrays.get("acceleration_m_s2")
         self.metadata = metadata
         self.source = None
-
-    @property
-    def n_samples(self) -> int:
-        """Number of samples."""
-        return int(self.time_s.size)
-
-    @property
-    def dt_s(self) -> float:
-        """Sample interval, s (as :attr:`Record.dt_s`)."""
-        return float((self.time_s[-1] - self.time_s[0]) / (self.time_s.size - 1))
-
-    @property
-    def sample_rate_Hz(self) -> float:
-        """Sample rate, Hz (as :attr:`Record.sample_rate_Hz`)."""
-        return 1.0 / self.dt_s
 
 
 class PrepareWhileReading:

@@ -78,16 +78,20 @@ def prepare(
         If the record has no test (force never above the threshold), does not overlap
         the drive, or moves against the target (a sign-convention mismatch).
     """
-    aligned = align_region(
-        record,
-        drive,
-        align=settings.align,
-        time_offset_s=settings.time_offset_s,
-        velocity_cutoff_Hz=settings.velocity_filter_Hz,
-        force_threshold_N=settings.force_threshold_N,
-        before_s=settings.window_before_s,
-        after_s=settings.window_after_s,
-    )
+
+    def aligned_at(cutoff_Hz: float) -> AlignedRegion:
+        return align_region(
+            record,
+            drive,
+            align=settings.align,
+            time_offset_s=settings.time_offset_s,
+            velocity_cutoff_Hz=cutoff_Hz,
+            force_threshold_N=settings.force_threshold_N,
+            before_s=settings.window_before_s,
+            after_s=settings.window_after_s,
+        )
+
+    aligned = aligned_at(settings.velocity_filter_Hz)
     if target_time_s is None and np.ndim(target_velocity_m_s) == 1:
         full = np.asarray(target_velocity_m_s, dtype=np.float64)
         if full.size != drive.n_samples:
@@ -106,16 +110,7 @@ def prepare(
     if settings.velocity_filter_Hz != METRIC_VELOCITY_CUTOFF_HZ:
         # The record's errors are always those of eq. 35 on the paper's 500 Hz velocity,
         # whatever filter feeds the inverse model, so iterations stay comparable.
-        metric_velocity = align_region(
-            record,
-            drive,
-            align=settings.align,
-            time_offset_s=settings.time_offset_s,
-            velocity_cutoff_Hz=METRIC_VELOCITY_CUTOFF_HZ,
-            force_threshold_N=settings.force_threshold_N,
-            before_s=settings.window_before_s,
-            after_s=settings.window_after_s,
-        ).velocity_m_s
+        metric_velocity = aligned_at(METRIC_VELOCITY_CUTOFF_HZ).velocity_m_s
     metrics = error_metrics(aligned.time_s, metric_velocity, target, force, settings, record.source)
     return IterationInputs(
         aligned=aligned,
