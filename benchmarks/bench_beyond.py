@@ -7,7 +7,9 @@ virtual machine's simulated identification records, never its truth. Each scenar
 prints the e_max and e_mean tables (markdown) and returns the worst case over the four
 cases after each iteration, in % of the initial run, for both methods; the baseline of
 each figure is linear c₁ = 1 measured in the same run. Goals (issue 8): nominal ≤ 25 /
-10 / 5 % after iterations 1 / 2 / 3; with variation ≤ 15 % after three.
+10 / 5 % after iterations 1 / 2 / 3; with variation ≤ 15 % after three. A third
+benchmark repeats the variation scenario over several draws of the scatter (one draw per
+shot makes a single run noisy) and reports the median worst case.
 """
 
 from __future__ import annotations
@@ -69,4 +71,39 @@ def bench_table1_variation() -> list[Result]:
     return _scenario(True)
 
 
-BENCHMARKS = [bench_table1_nominal, bench_table1_variation]
+#: Base seeds of the repeated variation scenario (seed 0 is the one above; 10 apart so
+#: that no two draws share a shot: a run uses base seed + 1000 (case + 1) + iteration).
+VARIATION_SEEDS = (0, 10, 20, 30, 40)
+
+
+def bench_table1_variation_seeds() -> list[Result]:
+    """The variation scenario over several draws of the scatter: one draw is noisy."""
+    import numpy as np
+
+    worst = {m: [] for m in ("model-based", "linear_c1_1")}
+    for seed in VARIATION_SEEDS:
+        # Same identified model; only the scatter draws (and sensor noise) change.
+        result = run_beyond(BeyondConfig(variation=True, seed=seed), model=_model())
+        for method in worst:
+            worst[method].append(result.worst_percent(method))
+    ours, base = np.array(worst["model-based"]), np.array(worst["linear_c1_1"])
+    out = []
+    for k in range(1, ours.shape[1]):
+        goal = VARIATION_GOAL_PERCENT if k == 3 else None
+        out.append(
+            Result(
+                name=f"table1 variation, {len(VARIATION_SEEDS)} draws: median worst e_max, it. {k}",
+                value=float(np.median(ours[:, k])),
+                unit="%",
+                baseline_name="linear c1=1 (median)",
+                baseline_value=float(np.median(base[:, k])),
+                goal=None if goal is None else f"<= {goal:g} %",
+                met=None if goal is None else bool(np.median(ours[:, k]) <= goal),
+                note=f"model-based per draw: {', '.join(f'{v:.0f}' for v in ours[:, k])} %;"
+                f" linear c1=1: {', '.join(f'{v:.0f}' for v in base[:, k])} %",
+            )
+        )
+    return out
+
+
+BENCHMARKS = [bench_table1_nominal, bench_table1_variation, bench_table1_variation_seeds]
