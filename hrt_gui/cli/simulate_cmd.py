@@ -25,6 +25,16 @@ from hrt_gui.cli.common import existing_file, non_negative_float, positive_float
 from hrt_gui.errors import InputError
 from hrt_gui.record import DriveSignal, Record
 
+#: Names of the machines shipped with hrt_gui (hrt_gui.machine.truth.SHIPPED_MACHINES).
+SHIPPED_MACHINE_NAMES = ("default", "figure2")
+
+
+def _machine_file(text: str) -> str:
+    """argparse type: an existing truth file or the name of a shipped machine."""
+    if text in SHIPPED_MACHINE_NAMES and not Path(text).exists():
+        return text
+    return str(existing_file(text))
+
 
 def _machine(args: argparse.Namespace):  # -> VirtualMachine (imported lazily: numba start-up)
     from hrt_gui.machine import VirtualMachine
@@ -90,7 +100,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     sub.required = True
 
     def common(p: argparse.ArgumentParser, output_help: str) -> None:
-        p.add_argument("--machine", type=existing_file, help="machine truth file (TOML)")
+        p.add_argument(
+            "--machine",
+            type=_machine_file,
+            help="machine truth file (TOML) or a shipped machine: "
+            + ", ".join(SHIPPED_MACHINE_NAMES)
+            + " (default: default)",
+        )
         p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
         p.add_argument("-o", "--output", type=Path, required=True, help=output_help)
 

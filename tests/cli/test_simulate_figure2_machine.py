@@ -41,3 +41,19 @@ def test_specimen_run_on_the_figure2_machine_file(
     np.testing.assert_allclose(record.position_m, expected.position_m, rtol=0, atol=1e-7)
     np.testing.assert_allclose(record.force_N, expected.force_N, rtol=0, atol=0.1)
     assert record.force_N.max() == pytest.approx(15e3, rel=0.1)
+
+
+def test_shipped_machine_by_name_and_its_keys_match(tmp_path) -> None:
+    from hrt_gui.cli import main
+    from hrt_gui.cli.simulate_cmd import SHIPPED_MACHINE_NAMES
+    from hrt_gui.io.csv_records import read_record_csv
+    from hrt_gui.machine.truth import SHIPPED_MACHINES
+
+    assert set(SHIPPED_MACHINE_NAMES) == set(SHIPPED_MACHINES)
+    out = tmp_path / "r.csv"
+    args = ["simulate", "specimen", "--velocity", "4", "--breaking-force", "15000"]
+    assert main([*args, "--machine", "figure2", "--duration", "0.03", "-o", str(out)]) == 0
+    assert read_record_csv(out).n_samples > 0
+    with pytest.raises(SystemExit) as info:  # argparse usage error: one line, status 2
+        main([*args, "--machine", "no-such-machine", "-o", str(out), "--force"])
+    assert info.value.code == 2
