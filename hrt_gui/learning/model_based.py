@@ -97,6 +97,11 @@ class ModelBasedOptions:
         hit at the target velocity, not just loaded at it.
     timing_margin_s
         The full-weight region is widened by this on both sides (impact timing scatter).
+    post_break_min_s
+        The forecast counts at least this long after its fracture as test time (eq. 35):
+        how long the load cell rings above the threshold changes from shot to shot
+        (1.9–2.7 ms on the virtual machine), and samples the forecast does not count are
+        free for the optimiser — the next e_max then sits there (docs/beyond-the-paper.md).
     gauss_newton_steps
         Number of Gauss–Newton steps (the Jacobian is recomputed for each).
     stall_scaling
@@ -156,6 +161,7 @@ class ModelBasedOptions:
     outside_weight: float = 0.05
     before_weight: float = 1.0
     timing_margin_s: float = 2e-4
+    post_break_min_s: float = 2.5e-3
     gauss_newton_steps: int = 6
     minimax: float = 0.0
     learning_gain: float = 1.0
@@ -270,7 +276,8 @@ class ForecastProblem:
             return weights, None, None
         fs = self.sample_rate_Hz
         first, fracture = int(above[0]), int(above[-1])
-        last = fracture + round(self.specimen.post_break_s * fs)
+        post = max(self.specimen.post_break_s, self.options.post_break_min_s)
+        last = fracture + round(post * fs)
         margin = round(self.options.timing_margin_s * fs)
         lo, hi = max(0, first - margin), min(n, last + margin + 1)
         before = self.rows[self.rows < lo]

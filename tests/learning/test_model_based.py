@@ -182,3 +182,29 @@ def test_robust_selection_keeps_the_candidate_with_the_best_worst_case(model, fi
     chosen = 0 if result.details["selected_q_penalty"] == options.q_penalty else 1
     assert scores[chosen] == min(scores)
     assert result.safety.ok, result.safety.summary()
+
+
+@pytest.mark.parametrize(("floor_s", "rang_s"), [(0.0, 5e-4), (2.5e-3, 5e-4), (2.5e-3, 3e-3)])
+def test_forecast_counts_at_least_post_break_min_after_the_fracture(
+    model, first_run, floor_s, rang_s
+) -> None:
+    """The full-weight region ends max(ringing of the last test, floor) after the fracture.
+
+    Reference: the definition of ``post_break_min_s`` (eq. 35 counts the ringing above the
+    threshold; its duration changes between shots, so a short one is not trusted).
+    """
+    from dataclasses import replace
+
+    drive, record = first_run
+    settings = IterationSettings()
+    options = ModelBasedOptions(plant="linear", post_break_min_s=floor_s)
+    inputs = prepare_full(model, drive, record, TARGET, settings)
+    problem = build_problem(model, drive, inputs, settings, options)
+    problem.specimen = replace(problem.specimen, post_break_s=rang_s)
+    forecast = problem.forecast(problem.drive_V)
+    t = inputs.aligned.time_s
+    counted = t[forecast.weights >= 1.0]
+    assert forecast.break_time_s is not None
+    expected = forecast.break_time_s + max(rang_s, floor_s) + options.timing_margin_s
+    assert counted.max() < t[problem.rows].max(), "the window must not cut the region"
+    assert counted.max() == pytest.approx(expected, abs=1.5 / RATE)
