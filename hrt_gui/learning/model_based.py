@@ -42,18 +42,18 @@ of the *measured* force. This method uses more of what the tool knows:
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from scipy import signal
 
-from hrt_gui.errors import InputError
 from hrt_gui.learning.adaptation import adapt_to_trial, load_regularisation
 from hrt_gui.learning.coupled_model import CoupledModel
 from hrt_gui.learning.coupled_nonlinear import CoupledNonlinear
 from hrt_gui.learning.event_alignment import SpecimenMap, specimen_map
 from hrt_gui.learning.full_grid import FullInputs, finish, prepare_full
+from hrt_gui.learning.model_based_options import ModelBasedOptions
 from hrt_gui.learning.safety import DriveLimits
 from hrt_gui.learning.settings import (
     IterationResult,
@@ -66,134 +66,12 @@ from hrt_gui.record import DriveSignal, FloatArray, Record
 from hrt_gui.signals.metrics import specimen_peak_force
 
 METHOD_NAME = "model-based"
-#: Forecast models of :class:`ModelBasedOptions`.
-PLANTS = ("auto", "linear", "nonlinear")
 #: Samples simulated beyond the window so the velocity filter has no edge there.
 TAIL_SAMPLES_S = 0.005
 #: Gauss–Newton stops when a step lowers the objective by less than this fraction.
 GN_TOLERANCE = 0.02
 #: Drive perturbation for the finite-difference Jacobian, V.
 JACOBIAN_STEP_V = 1e-3
-
-
-@dataclass(frozen=True)
-class ModelBasedOptions:
-    """Tuning of the model-based update (stored in ``result.details``).
-
-    Attributes
-    ----------
-    change_penalty
-        λ_c: weight of the trial-to-trial drive change.
-    effort_penalty
-        λ_e: weight of the drive's distance from the steady drive before the window.
-    q_penalty
-        λ_Q: weight of the change's content above the robustness filter.
-    q_cutoff_factor
-        κ: the robustness filter's cut-off is κ·ω₁ (identified valve eigenfrequency).
-    outside_weight
-        Weight of window samples after the forecast test (the motion after fracture).
-    before_weight
-        Weight of window samples before the forecast impact: the specimen should be
-        hit at the target velocity, not just loaded at it.
-    timing_margin_s
-        The full-weight region is widened by this on both sides (impact timing scatter).
-    post_break_min_s
-        The forecast counts at least this long after its fracture as test time (eq. 35):
-        how long the load cell rings above the threshold changes from shot to shot
-        (1.9–2.7 ms on the virtual machine), and samples the forecast does not count are
-        free for the optimiser — the next e_max then sits there (docs/beyond-the-paper.md).
-    gauss_newton_steps
-        Number of Gauss–Newton steps (the Jacobian is recomputed for each).
-    stall_scaling
-        Exponent ``m`` of the load-dependent regularisation: λ_c and λ_Q are multiplied by
-        ``(F/(A(Ps − Pr)) / 0.5)^m`` (clipped to 0.05–10) with the measured peak force:
-        near stall the square-root orifice law (eq. 3, 18) is far from any linear model
-        and the update must be more cautious; light loads allow a sharper update.
-    select_regularisation
-        Also solve with a much lighter regularisation and keep whichever has the
-        smaller worst-case forecast over perturbed plants
-        (:mod:`hrt_gui.learning.robust_select`).
-    learning_gain
-        Fraction of the optimal change that is applied (1: the full Newton-type step).
-        Below 1 when tests scatter: a full step learns the last specimen's scatter as
-        if it would repeat (stochastic ILC, e.g. Saab 2001, "A discrete-time stochastic
-        learning control algorithm", IEEE TAC 46(6)).
-    minimax
-        Exponent of the Lawson-type reweighting towards the largest forecast errors
-        (0: plain least squares).
-    event_alignment
-        Read the record on the run-up-shifted clock (:func:`runup_shift`).
-    plant
-        Forecast model: "linear" (Figure 3, :mod:`~hrt_gui.learning.coupled_model`),
-        "nonlinear" (eq. 1–4, 29–31, :mod:`~hrt_gui.learning.coupled_nonlinear`) or
-        "auto": the one that explains the last test better (after adaptation), except
-        above ``nonlinear_load_ratio``.
-    nonlinear_load_ratio
-        With ``plant="auto"``: above this share of the stall force ``A(Ps − Pr)`` (the
-        specimen's measured peak, :func:`~hrt_gui.signals.metrics.specimen_peak_force`)
-        the nonlinear plant is used whatever the fit. The linear model's load factor
-        r(c₁F) (eq. 18–19) is fitted where the load changes little between runs; an
-        update that moves the drive under a near-stall load needs the orifice law's
-        square root (eq. 3), and the fit of a constant-drive test cannot tell the two
-        apart (measured on the virtual machine: 100 kN cases, iteration 1, 73 % with the
-        fitted choice, 54 % with the nonlinear plant; held-out cases in docs).
-    adapt
-        Re-fit c₁ (and with ``adapt_spool_rate`` a spool rate limit) to the last test
-        before the update (:func:`adapt_to_trial`).
-    adapt_spool_rate
-        Also fit a spool rate limit. Off by default: on the virtual machine the fitted
-        limit (30–45 /s against the valve's 150 /s) absorbed other model errors, and
-        without it the worst case was as good or better in every measured scenario
-        (Table 1 nominal after iteration 2: 44 → 39 %; five held-out cases 60 → 36 %;
-        docs/beyond-the-paper.md).
-    robust_strength, robust_grip_m, robust_elongation
-        Scenario spread for the expected-cost update (0 = nominal only): relative
-        strength, grip position (m) and relative elongation at break. The nominal
-        specimen and one specimen at ± each spread are forecast.
-    c1
-        Load influence factor of eq. 19 for the forecast model; ``None``: the model's.
-    """
-
-    change_penalty: float = 1e-3
-    effort_penalty: float = 0.0
-    q_penalty: float = 0.3
-    q_cutoff_factor: float = 2.0
-    outside_weight: float = 0.05
-    before_weight: float = 1.0
-    timing_margin_s: float = 2e-4
-    post_break_min_s: float = 2.5e-3
-    gauss_newton_steps: int = 6
-    minimax: float = 0.0
-    learning_gain: float = 1.0
-    select_regularisation: bool = False
-    stall_scaling: float = 0.0
-    event_alignment: bool = True
-    adapt: bool = True
-    adapt_spool_rate: bool = False
-    plant: str = "auto"
-    nonlinear_load_ratio: float = 0.5
-    robust_strength: float = 0.0
-    robust_grip_m: float = 0.0
-    robust_elongation: float = 0.0
-    c1: float | None = None
-
-    def __post_init__(self) -> None:
-        for name, value in asdict(self).items():
-            flags = ("event_alignment", "adapt", "gauss_newton_steps", "plant", "stall_scaling")
-            if name in flags or name == "select_regularisation" or value is None:
-                continue
-            if not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
-                raise InputError(f"must be a finite number >= 0, got {value!r}", location=name)
-        if self.q_cutoff_factor <= 0:
-            raise InputError("must be positive", location="q_cutoff_factor")
-        if self.plant not in PLANTS:
-            raise InputError(f"must be one of {', '.join(PLANTS)}", location="plant")
-        if int(self.gauss_newton_steps) < 1:
-            raise InputError("must be at least 1", location="gauss_newton_steps")
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain dictionary (JSON ready)."""
-        return asdict(self)
 
 
 @dataclass
