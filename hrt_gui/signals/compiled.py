@@ -177,7 +177,10 @@ def simulate_linear_fast(
 
 
 @njit
-def _residual_loop(measured: FloatArray, model: FloatArray, residual: FloatArray) -> FloatArray:
+def _fit_loop(
+    measured: FloatArray, model: FloatArray, residual: FloatArray, store: bool
+) -> FloatArray:
+    """``‖y − mean(y)‖²`` and ``‖y − ŷ‖²``; with ``store`` also ``residual = y − ŷ``."""
     n = measured.size
     total = 0.0
     for i in range(n):
@@ -189,9 +192,20 @@ def _residual_loop(measured: FloatArray, model: FloatArray, residual: FloatArray
         centred = measured[i] - mean
         spread += centred * centred
         r = measured[i] - model[i]
-        residual[i] = r
+        if store:
+            residual[i] = r
         error += r * r
     return np.array([spread, error])
+
+
+def _fit(measured: FloatArray, model: FloatArray, residual: FloatArray, store: bool) -> float:
+    """The fit figure (NaN for an empty or constant measurement) from :func:`_fit_loop`."""
+    if measured.size == 0:
+        return float("nan")
+    spread, error = _fit_loop(measured, model, residual, store)
+    if spread == 0.0:
+        return float("nan")
+    return 100.0 * (1.0 - math.sqrt(error) / math.sqrt(spread))
 
 
 def residual_and_fit(measured: FloatArray, model: FloatArray) -> tuple[FloatArray, float]:
@@ -199,42 +213,14 @@ def residual_and_fit(measured: FloatArray, model: FloatArray) -> tuple[FloatArra
     measured = np.ascontiguousarray(measured, dtype=np.float64)
     model = np.ascontiguousarray(model, dtype=np.float64)
     residual = np.empty_like(measured)
-    if measured.size == 0:
-        return residual, float("nan")
-    spread, error = _residual_loop(measured, model, residual)
-    if spread == 0.0:
-        return residual, float("nan")
-    return residual, 100.0 * (1.0 - math.sqrt(error) / math.sqrt(spread))
-
-
-@njit
-def _fit_sums(measured: FloatArray, model: FloatArray) -> FloatArray:
-    """``‖y − mean(y)‖²`` and ``‖y − ŷ‖²`` without storing the residual."""
-    n = measured.size
-    total = 0.0
-    for i in range(n):
-        total += measured[i]
-    mean = total / n
-    spread = 0.0
-    error = 0.0
-    for i in range(n):
-        centred = measured[i] - mean
-        spread += centred * centred
-        r = measured[i] - model[i]
-        error += r * r
-    return np.array([spread, error])
+    return residual, _fit(measured, model, residual, True)
 
 
 def fit_only(measured: FloatArray, model: FloatArray) -> float:
     """The fit figure of :func:`~hrt_gui.gui.backend.fit_percent` in one pass, no residual."""
     measured = np.ascontiguousarray(measured, dtype=np.float64)
     model = np.ascontiguousarray(model, dtype=np.float64)
-    if measured.size == 0:
-        return float("nan")
-    spread, error = _fit_sums(measured, model)
-    if spread == 0.0:
-        return float("nan")
-    return 100.0 * (1.0 - math.sqrt(error) / math.sqrt(spread))
+    return _fit(measured, model, np.empty(1), False)
 
 
 class Difference(np.lib.mixins.NDArrayOperatorsMixin):
@@ -482,8 +468,7 @@ def warm_up() -> None:
     table = np.array([-1.0, 0.0, 1.0])
     load = np.ones(6)
     _plant_loop(x, x, True, 0.0, 3, state, state, table, table, load, out)
-    _residual_loop(x, x, out)
-    _fit_sums(x, x)
+    _fit_loop(x, x, out, True)
     _difference_envelope_loop(x, x, x, 4, np.empty(200), np.empty(200))
     _envelope_loop(x, x, 4, np.empty(200), np.empty(200))
     sos, _pad = lowpass_design(1000.0, 100.0)
