@@ -10,14 +10,28 @@ its sudden release at fracture), whatever the learning method.
 The search treats the virtual machine as a black box, exactly like shooting a real
 machine: it plays a drive, reads the record (velocity from the LVDT as everywhere, force
 from the load cell) and never looks at the simulator's parameters. It starts from the
-best of the four shots of linear c₁ = 1 (issue 5's method, default settings, the model
-identified from simulated records) and runs a Levenberg–Marquardt search on a cubic
-B-spline correction (0.4 ms knots from 12 ms before to 12 ms after the hit) minimising
-``Σ w_i (e_i/e_0)^8`` (a smooth stand-in for the maximum; ``w`` a sigmoid of the force
-around 1 kN, so the eq. 35 samples count), with a finite-difference Jacobian of 0.05 V
-(smaller steps vanish in the valve's hysteresis). Each case takes a few thousand shots
-(``SHOT_BUDGET_S`` of simulation). The result is an *upper* bound on the best reachable
-e_max: a better search could find lower, never a real learning method with 3 shots.
+constant initial drive (the paper's first run; in a longer study this start reached
+lower e_max than the best of the four shots of linear c₁ = 1, issue 5's method, which
+sits in a bang-bang basin) and corrects it by cubic B-splines from 15 ms before to 15 ms
+after the hit, in rounds until ``SHOT_BUDGET_S`` of simulation is spent:
+
+* Levenberg–Marquardt on ``Σ w_i (e_i/e_0)^p`` (p = 8 or 16, a smooth stand-in for the
+  maximum; ``w`` a sigmoid of the force around 1 kN, so the eq. 35 samples count) with a
+  finite-difference Jacobian (≥ 0.05 V: smaller steps vanish in the valve's hysteresis);
+* the true minimax (eq. 35's maximum itself) by a trust-region sequential linear
+  programme: minimise ``t`` subject to ``|e_i + J_i d| ≤ t`` on the loaded samples, the
+  drive's ±full scale and slew limit as linear constraints, ``|d|∞ ≤ Δ`` (Δ adapted from
+  the ratio of actual to predicted decrease);
+
+each round on another knot grid (0.2–0.8 ms, later rounds shifted by a random fraction of
+a knot), since the cost is rough (hysteresis, fracture instant, the loaded set changing)
+and a search stalls where a change of grid moves on. Every shot is first made safe as
+:func:`hrt_gui.learning.safety.clip_drive` would (±full scale, forward and backward slew
+limiter at the default limit of :func:`hrt_gui.learning.settings.default_limits`; the
+change faded in and out over ``TAPER_S`` at the span edges), so the
+drive found is one the safety check passes; the note says so per case. The result is an
+*upper* bound on the best reachable e_max: a better search could find lower, never a real
+learning method with 3 shots.
 
 Baseline: linear c₁ = 1 after three iterations, measured in the same run.
 
@@ -30,12 +44,16 @@ what even the nominally best drive gives when the specimen changes under it.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import numpy as np
 from scipy.interpolate import BSpline
+from scipy.optimize import linprog
 
 from benchmarks.common import Result
 from hrt_gui.learning.alignment import record_velocity
+from hrt_gui.learning.safety import check_drive
+from hrt_gui.learning.settings import default_limits, edge_taper
 from hrt_gui.learning.table1 import Table1Config, identified_model, run_table1
 from hrt_gui.machine import VirtualMachine
 from hrt_gui.machine.procedures import (
@@ -44,19 +62,40 @@ from hrt_gui.machine.procedures import (
     specimen_test,
     table1_specimen,
 )
+from hrt_gui.model.parameters import load_reference_machine
 from hrt_gui.record import DriveSignal
 
 #: Shots of the best drive on scattered tests (variation bound).
 SCATTER_SHOTS = 12
 #: Simulation time spent searching per case, s.
-SHOT_BUDGET_S = 40.0
+SHOT_BUDGET_S = 60.0
+#: Knot spacing of :func:`_basis` (kept for importers; the rounds use ``ROUNDS``).
 KNOT_SPACING_S = 4e-4
 FD_STEP_V = 0.05
 POWER = 8
+#: Span of the correction around the hit of the initial run, s (before, after).
+SPAN_S = (0.015, 0.015)
+#: Search rounds, cycled: (method, objective power, knot spacing s, finite-difference step V).
+ROUNDS = (
+    ("lm", 8, 4e-4, 0.05),
+    ("minimax", 0, 2e-4, 0.2),
+    ("lm", 16, 8e-4, 0.1),
+    ("minimax", 0, 4e-4, 0.2),
+    ("lm", 8, 3e-4, 0.05),
+    ("minimax", 0, 3e-4, 0.1),
+)
+#: Longest single round, s: a stalled round hands over to the next grid.
+ROUND_S = 30.0
+#: Raised-cosine fade of the change at each span edge, s (as the learning methods' taper),
+#: so that the change enters and leaves without a step (safety check 5).
+TAPER_S = 1e-3
+
+Shot = tuple[np.ndarray, np.ndarray, float]
 
 
-def _basis(time_s: np.ndarray, start_s: float, end_s: float) -> np.ndarray:
-    inner = np.arange(start_s, end_s + 1e-12, KNOT_SPACING_S)
+def _spline_basis(time_s: np.ndarray, start_s: float, end_s: float, spacing_s: float) -> np.ndarray:
+    """Cubic B-splines on knots ``spacing_s`` apart, one row per spline, zero outside."""
+    inner = np.arange(start_s, end_s + 1e-12, spacing_s)
     knots = np.r_[[inner[0]] * 3, inner, [inner[-1]] * 3]
     n = knots.size - 4
     inside = (time_s >= start_s) & (time_s <= end_s)
@@ -69,7 +108,151 @@ def _basis(time_s: np.ndarray, start_s: float, end_s: float) -> np.ndarray:
     return basis[2:-2]
 
 
+def _basis(time_s: np.ndarray, start_s: float, end_s: float) -> np.ndarray:
+    """:func:`_spline_basis` on ``KNOT_SPACING_S`` knots (kept for importers)."""
+    return _spline_basis(time_s, start_s, end_s, KNOT_SPACING_S)
+
+
+def _make_safe(drive_V: np.ndarray, full_scale_V: float, step_V: float) -> np.ndarray:
+    """±full scale, then a forward and a backward slew limiter (as ``clip_drive`` does)."""
+    drive = np.clip(np.asarray(drive_V, dtype=np.float64), -full_scale_V, full_scale_V)
+    if np.max(np.abs(np.diff(drive))) <= step_V:
+        return drive
+    for i in range(1, drive.size):
+        drive[i] = min(max(drive[i], drive[i - 1] - step_V), drive[i - 1] + step_V)
+    for i in range(drive.size - 2, -1, -1):
+        drive[i] = min(max(drive[i], drive[i + 1] - step_V), drive[i + 1] + step_V)
+    return drive
+
+
+def _levenberg_marquardt(
+    shoot: Callable[[np.ndarray], Shot],
+    start_V: np.ndarray,
+    basis: np.ndarray,
+    power: int,
+    fd_step_V: float,
+    e_initial: float,
+    seconds: float,
+) -> tuple[np.ndarray, float]:
+    """LM on ``Σ w_i (e_i/e_0)^power``; returns the drive of the lowest e_max seen."""
+
+    def residual(x: np.ndarray) -> tuple[np.ndarray, float]:
+        error, force, e_max = shoot(start_V + x @ basis)
+        if not np.isfinite(e_max):  # never loaded: a residual no step is kept for
+            return np.full(force.size, 1e6), e_max
+        weight = 1.0 / (1.0 + np.exp(-(force - 1000.0) / 100.0))
+        return np.sqrt(weight) * (np.abs(error) / e_initial) ** (power / 2), e_max
+
+    x = np.zeros(basis.shape[0])
+    r, best = residual(x)
+    best_x, cost, damping = x, r @ r, 1e-2
+    began = time.perf_counter()
+    while time.perf_counter() - began < seconds and damping < 1e3:
+        jacobian = np.empty((r.size, x.size))
+        for j in range(x.size):
+            probe = x.copy()
+            probe[j] += fd_step_V
+            jacobian[:, j] = (residual(probe)[0] - r) / fd_step_V
+        gradient, hessian = jacobian.T @ r, jacobian.T @ jacobian
+        scale = np.trace(hessian) / x.size + 1e-12
+        for _ in range(8):
+            step = np.linalg.solve(hessian + damping * scale * np.eye(x.size), -gradient)
+            trial, e_max = residual(x + step)
+            if trial @ trial < cost:
+                x, r, cost = x + step, trial, trial @ trial
+                if e_max < best:
+                    best, best_x = e_max, x.copy()
+                damping = max(damping / 3.0, 1e-4)
+                break
+            damping *= 4.0
+    return start_V + best_x @ basis, best
+
+
+def _minimax(
+    shoot: Callable[[np.ndarray], Shot],
+    start_V: np.ndarray,
+    basis: np.ndarray,
+    fd_step_V: float,
+    limits: tuple[float, float],
+    seconds: float,
+) -> tuple[np.ndarray, float]:
+    """Trust-region sequential LP on eq. 35's maximum, with the drive limits as constraints.
+
+    ``limits`` is (full scale V, largest step between samples V). A step is kept when the
+    measured e_max falls; after a refused step the samples the trial loaded are added to
+    the constraints (the loaded set moves with the fracture instant) and Δ shrinks.
+    """
+    full_scale, step_limit = limits
+    n = basis.shape[0]
+    columns = np.flatnonzero(np.any(basis != 0, axis=0))
+    lo, hi = max(int(columns[0]) - 1, 0), min(int(columns[-1]) + 1, basis.shape[1] - 1)
+    local = basis[:, lo : hi + 1].T  # drive samples the correction can change
+    slew = np.diff(local, axis=0)
+    zeros = np.zeros((local.shape[0], 1))
+    x = np.zeros(n)
+    error, force, e_max = shoot(start_V)
+    best, best_x, delta = e_max, x, 0.3
+    began = time.perf_counter()
+    while time.perf_counter() - began < seconds and delta > 1e-3:
+        jacobian = np.empty((error.size, n))
+        for j in range(n):
+            probe = x.copy()
+            probe[j] += fd_step_V
+            jacobian[:, j] = (shoot(start_V + probe @ basis)[0] - error) / fd_step_V
+        active = force > 1000.0
+        while time.perf_counter() - began < seconds and delta > 1e-3:
+            rows, r = jacobian[active], error[active]
+            current = (start_V + x @ basis)[lo : hi + 1]
+            step_now = np.diff(current)
+            room = np.maximum(step_limit, np.abs(step_now))  # never worse than now
+            ones = np.ones((rows.shape[0], 1))
+            a_ub = np.vstack(
+                [
+                    np.hstack([rows, -ones]),
+                    np.hstack([-rows, -ones]),
+                    np.hstack([local, zeros]),
+                    np.hstack([-local, zeros]),
+                    np.hstack([slew, zeros[1:]]),
+                    np.hstack([-slew, zeros[1:]]),
+                ]
+            )
+            b_ub = np.concatenate(
+                [
+                    -r,
+                    r,
+                    full_scale - current,
+                    full_scale + current,
+                    room - step_now,
+                    room + step_now,
+                ]
+            )
+            solution = linprog(
+                np.r_[np.zeros(n), 1.0],
+                A_ub=a_ub,
+                b_ub=b_ub,
+                bounds=[(-delta, delta)] * n + [(0.0, None)],
+                method="highs",
+            )
+            if solution.status != 0:
+                delta /= 2.0
+                continue
+            d, predicted = solution.x[:n], solution.x[n]
+            trial_error, trial_force, trial_max = shoot(start_V + (x + d) @ basis)
+            if trial_max < e_max:
+                ratio = (e_max - trial_max) / max(e_max - predicted, 1e-12)
+                x, error, force, e_max = x + d, trial_error, trial_force, trial_max
+                if e_max < best:
+                    best, best_x = e_max, x.copy()
+                delta = min(2.0 * delta, 5.0) if ratio > 0.75 else delta
+                delta = delta / 2.0 if ratio < 0.25 else delta
+                break
+            active |= trial_force > 1000.0
+            delta /= 4.0
+    return start_V + best_x @ basis, best
+
+
 def _search(case_index: int, model) -> tuple[float, float, float, int, DriveSignal, object]:
+    """Best e_max (%), linear c₁ = 1 e_max (%), initial e_max, shots, drive, specimen."""
     velocity, force = TABLE1_CASES[case_index]
     vm = VirtualMachine.default()
     table = run_table1(
@@ -77,51 +260,70 @@ def _search(case_index: int, model) -> tuple[float, float, float, int, DriveSign
     )
     runs = table.runs["linear_c1_1"][0]
     e_initial, e_linear = runs[0].e_max, runs[-1].e_max
-    start_drive = min(runs, key=lambda run: run.e_max).drive
+    start_drive = runs[0].drive
     specimen = table1_specimen(force, slack_for_hit_time(vm, runs[0].drive, 0.042))
     seed = 10_000 + 100 * case_index
     time_s = start_drive.time_s
     hit = runs[0].record.time_s[np.argmax(runs[0].record.force_N > 1000.0)]
-    basis = _basis(time_s, hit - 0.012, hit + 0.012)
+    span = (hit - SPAN_S[0], hit + SPAN_S[1])
+    # The operator's datasheet gives the full scale; the slew limit is the tool's default.
+    limits = default_limits(load_reference_machine().drive_full_scale)
+    step_V = limits.max_slew_V_s * start_drive.dt_s * (1.0 - 1e-9)
     shots = 0
 
-    def shoot(x: np.ndarray) -> tuple[np.ndarray, float]:
+    taper = edge_taper(time_s, span, TAPER_S)
+    initial_V = start_drive.drive_V
+
+    def safe(drive_V: np.ndarray) -> np.ndarray:
+        return _make_safe(initial_V + taper * (drive_V - initial_V), limits.amplitude_V, step_V)
+
+    def shoot(drive_V: np.ndarray) -> Shot:
         nonlocal shots
         shots += 1
-        drive = np.clip(start_drive.drive_V + x @ basis, -10.0, 10.0)
-        record = specimen_test(vm, DriveSignal(time_s, drive), specimen, seed=seed)
+        record = specimen_test(vm, DriveSignal(time_s, safe(drive_V)), specimen, seed=seed)
         measured, _ = record_velocity(record)
-        error = np.abs(measured - velocity) / e_initial
-        weight = 1.0 / (1.0 + np.exp(-(record.force_N - 1000.0) / 100.0))
-        e_max = float(error[record.force_N > 1000.0].max())
-        return np.sqrt(weight) * error ** (POWER / 2), e_max
+        error = measured - velocity
+        loaded = record.force_N > 1000.0
+        # A drive that never loads the specimen has no eq. 35 samples: it counts as worst.
+        e_max = float(np.abs(error[loaded]).max()) if np.any(loaded) else np.inf
+        return error, record.force_N, e_max
 
-    x = np.zeros(basis.shape[0])
-    residual, best = shoot(x)
-    best_x = x
-    cost = residual @ residual
-    damping = 1e-2
+    best_V = safe(start_drive.drive_V)
+    best = shoot(best_V)[2]
+    rng = np.random.default_rng(case_index)
     began = time.perf_counter()
-    while time.perf_counter() - began < SHOT_BUDGET_S and damping < 1e3:
-        jacobian = np.empty((residual.size, x.size))
-        for j in range(x.size):
-            probe = x.copy()
-            probe[j] += FD_STEP_V
-            jacobian[:, j] = (shoot(probe)[0] - residual) / FD_STEP_V
-        gradient, hessian = jacobian.T @ residual, jacobian.T @ jacobian
-        scale = np.trace(hessian) / x.size + 1e-12
-        for _ in range(8):
-            step = np.linalg.solve(hessian + damping * scale * np.eye(x.size), -gradient)
-            trial, e_max = shoot(x + step)
-            if trial @ trial < cost:
-                x, residual, cost = x + step, trial, trial @ trial
-                if e_max < best:
-                    best, best_x = e_max, x.copy()
-                damping = max(damping / 3.0, 1e-4)
-                break
-            damping *= 4.0
-    best_drive = DriveSignal(time_s, np.clip(start_drive.drive_V + best_x @ basis, -10.0, 10.0))
-    return 100.0 * best, 100.0 * e_linear / e_initial, e_initial, shots, best_drive, specimen
+    round_index = 0
+    while (left := SHOT_BUDGET_S - (time.perf_counter() - began)) > 0:
+        method, power, spacing, fd_step = ROUNDS[round_index % len(ROUNDS)]
+        # After one pass over the grids, shift the knots so a stalled search sees new ones.
+        offset = 0.0 if round_index < len(ROUNDS) else rng.uniform(0.0, spacing)
+        basis = _spline_basis(time_s, span[0] + offset, span[1], spacing)
+        seconds = min(ROUND_S, left)
+        if method == "lm":
+            drive, e_max = _levenberg_marquardt(
+                shoot, best_V, basis, power, fd_step, e_initial, seconds
+            )
+        else:
+            drive, e_max = _minimax(
+                shoot, best_V, basis, fd_step, (limits.amplitude_V, step_V), seconds
+            )
+        if e_max < best:
+            best, best_V = e_max, safe(drive)
+        round_index += 1
+    best_drive = DriveSignal(time_s, best_V)
+    # The start is the initial drive, so the search span is the profiling window.
+    window = span
+    safety = check_drive(best_drive, start_drive, window, limits)
+    best_drive.metadata["safety"] = safety.summary()
+    best_drive.metadata["safety_window_s"] = f"{window[0]:.4f}..{window[1]:.4f}"
+    return (
+        100.0 * best / e_initial,
+        100.0 * e_linear / e_initial,
+        e_initial,
+        shots,
+        best_drive,
+        specimen,
+    )
 
 
 def _under_scatter(
@@ -167,7 +369,8 @@ def bench_feedforward_bound() -> list[Result]:
                 "<= 25 % of initial (issue 5)",
                 best <= 25.0,
                 note=f"{shots} shots on the same specimen; initial e_max {e_initial:.2f} m/s;"
-                " an upper bound on what any drive reaches",
+                " an upper bound on what any drive reaches; check_drive against the initial"
+                f" drive in {drive.metadata['safety_window_s']} s: {drive.metadata['safety']}",
             )
         )
         results.append(
