@@ -64,8 +64,8 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import BSpline
 
+from benchmarks.bench_limits import _spline_basis as _basis
 from benchmarks.common import Result
 from hrt_gui.learning.alignment import record_velocity
 from hrt_gui.learning.table1 import Table1Config, identified_model, run_table1
@@ -105,21 +105,6 @@ REFRESH_EVERY = 4
 ES_SIGMA_V = 0.1
 DRIVE_LIMIT_V = 10.0
 FORCE_THRESHOLD_N = 1000.0
-
-
-def _basis(time_s: np.ndarray, start_s: float, end_s: float, spacing_s: float) -> np.ndarray:
-    """Cubic B-splines on knots ``spacing_s`` apart (after ``bench_limits``)."""
-    inner = np.arange(start_s, end_s + 1e-12, spacing_s)
-    knots = np.r_[[inner[0]] * 3, inner, [inner[-1]] * 3]
-    n = knots.size - 4
-    inside = (time_s >= start_s) & (time_s <= end_s)
-    basis = np.zeros((n, time_s.size))
-    for j in range(n):
-        coefficients = np.zeros(n)
-        coefficients[j] = 1.0
-        basis[j, inside] = BSpline(knots, coefficients, 3)(time_s[inside])
-    # The two outermost splines at each end stay zero: the correction fades in smoothly.
-    return basis[2:-2]
 
 
 @dataclass
