@@ -11,9 +11,11 @@ machine's simulated identification records (never its truth):
 
 For each of the four Table 1 cases the initial run uses the identified model's constant
 drive (slack set once so the grips take the specimen at 42 ms on the nominal run); each
-method then iterates three times. e_max/e_mean are eq. 35 on the record (force > 1 kN,
-velocity from the LVDT through the 500 Hz zero-phase filter). Drives that fail the
-safety check are clipped (as ``--clip``) and counted.
+method then iterates three times, each from the latest run (``model_based_base="best"``
+lets the model-based method learn from the best run so far, :mod:`hrt_gui.learning.base_run`).
+e_max/e_mean are eq. 35 on the record (force > 1 kN, velocity from the LVDT through the
+500 Hz zero-phase filter). Drives that fail the safety check are clipped (as ``--clip``)
+and counted.
 
 Goals (issue 8): nominal, worst case over the cases of e_max after iterations 1/2/3 at
 most 25/10/5 % of the initial run; with variation at most 15 % after three iterations.
@@ -27,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from hrt_gui.learning.alignment import record_velocity
+from hrt_gui.learning.base_run import base_run_index
 from hrt_gui.learning.initial import constant_drive
 from hrt_gui.learning.linear import linear_iteration
 from hrt_gui.learning.model_based import ModelBasedOptions, model_based_iteration
@@ -72,6 +75,9 @@ class BeyondConfig:
     hit_time_s: float = 0.042
     settings: IterationSettings = field(default_factory=IterationSettings)
     options: ModelBasedOptions = field(default_factory=ModelBasedOptions)
+    #: Which run the model-based method learns from (:mod:`hrt_gui.learning.base_run`);
+    #: linear c₁ = 1 always learns from the latest run, as in the paper.
+    model_based_base: str = "latest"
 
 
 @dataclass
@@ -221,12 +227,18 @@ def run_beyond(
         first = specimen_test(vm, initial, specimen, seed=base_seed, variation=variation)
         first_errors = _errors(first, velocity)
         for method in config.methods:
-            drive, record = initial, first
+            drives, records = [initial], [first]
             maxima, means, clips = [first_errors[0]], [first_errors[1]], [False]
+            policy = config.model_based_base if method == "model-based" else "latest"
             for k in range(1, config.iterations + 1):
                 check(cancel)
-                drive, was_clipped = _next_drive(method, model, drive, record, velocity, config)
+                base = base_run_index(maxima, policy)
+                drive, was_clipped = _next_drive(
+                    method, model, drives[base], records[base], velocity, config
+                )
                 record = specimen_test(vm, drive, specimen, seed=base_seed + k, variation=variation)
+                drives.append(drive)
+                records.append(record)
                 errors = _errors(record, velocity)
                 maxima.append(errors[0])
                 means.append(errors[1])

@@ -99,3 +99,42 @@ def test_a_new_history_needs_confirmation(window, dialogs):
     panel.make_initial_drive()
     assert any(kind == "question" for kind, _t, _x in dialogs)
     assert len(window.session.iterations) == 1
+
+
+def test_next_drive_learns_from_the_best_run_so_far(window, qtbot, tmp_path, dialogs):
+    panel = window.panels["iteration"]
+    window.tabs.setCurrentWidget(panel)
+    assert panel.values()["learn_from"] == "latest"
+    panel.make_initial_drive()
+    with qtbot.waitSignal(panel.fit_finished, timeout=TIMEOUT_MS):
+        panel.run_on_virtual_machine()
+    with qtbot.waitSignal(panel.fit_finished, timeout=TIMEOUT_MS):
+        panel.fit()
+    with qtbot.waitSignal(panel.fit_finished, timeout=TIMEOUT_MS):
+        panel.run_on_virtual_machine()
+    run0, run1 = window.session.iterations
+    # A shot that came out worse than the first (as a scattered specimen can): the
+    # panel's bookkeeping of run 1 says so.
+    run1.e_max_m_s = 2.0 * run0.e_max_m_s
+    assert panel.base_run() is run1  # the default: the latest run, as in the paper
+
+    panel.base_combo.setCurrentText("best")
+    assert panel.values()["learn_from"] == "best" and panel.base_run() is run0
+    window.undo_stack.undo()
+    assert panel.values()["learn_from"] == "latest" and panel.base_combo.currentText() == "latest"
+    window.undo_stack.redo()
+    assert panel.values()["learn_from"] == "best" and panel.base_combo.currentText() == "best"
+
+    with qtbot.waitSignal(panel.fit_finished, timeout=TIMEOUT_MS) as blocker:
+        panel.fit()
+    result, pending = blocker.args[0], panel.pending()
+    assert pending is not None and pending.index == 2 and pending.settings["learned_from"] == 0
+    assert "learnt from run 0" in panel.status.text()
+    # The new drive is run 0's drive changed inside the window, not run 1's.
+    outside = (pending.drive.time_s < result.window[0]) | (pending.drive.time_s > result.window[1])
+    np.testing.assert_array_equal(pending.drive.drive_V[outside], run0.drive.drive_V[outside])
+    # Learning again from run 0 with the same model gives run 1's drive again (the
+    # replay documented in hrt_gui.learning.base_run).
+    np.testing.assert_array_equal(pending.drive.drive_V, run1.drive.drive_V)
+    # Export checks it against the drive it was learnt from.
+    assert panel.export(tmp_path / "drive_2.csv") is not None

@@ -49,6 +49,8 @@ from hrt_gui.gui.panels.iteration_actions import NextShotActions
 from hrt_gui.gui.panels.iteration_check import shot_check
 from hrt_gui.gui.panels.iteration_plots import IterationPlots
 from hrt_gui.gui.state import IterationRun
+from hrt_gui.learning.base_run import POLICIES as BASE_POLICIES
+from hrt_gui.learning.base_run import base_run_index
 from hrt_gui.learning.methods import METHODS
 
 SETTINGS_KEY = "iteration"
@@ -66,6 +68,8 @@ DEFAULTS: dict[str, Any] = {
     "p": 0.7,
     "window_before_s": 0.010,
     "window_after_s": 0.005,
+    # Learn from the latest run (the paper) or the best so far (hrt_gui.learning.base_run).
+    "learn_from": "latest",
 }
 #: (key, label, unit shown, scale from SI to shown, min, max, decimals, tooltip)
 _SPINS = [
@@ -141,6 +145,15 @@ class IterationPanel(NextShotActions, Panel):
         self.method_combo.setToolTip("linear: eq. 26–28 (Figure 4); nonlinear: eq. 32–34 inverse")
         self.method_combo.currentTextChanged.connect(lambda text: self._set("method", text))
         form.addRow("method", self.method_combo)
+        self.base_combo = QComboBox()
+        self.base_combo.addItems(BASE_POLICIES)
+        self.base_combo.setToolTip(
+            "latest: learn from the newest run (the paper's iteration);\n"
+            "best: learn from the measured run with the smallest e_max so far\n"
+            "(after a worse shot this replays the drive learnt from the best run)"
+        )
+        self.base_combo.currentTextChanged.connect(lambda text: self._set("learn_from", text))
+        form.addRow("learn from", self.base_combo)
         self.spins: dict[str, QDoubleSpinBox] = {}
         for key, label, unit, scale, low, high, decimals, tip in _SPINS:
             spin = QDoubleSpinBox()
@@ -172,7 +185,7 @@ class IterationPanel(NextShotActions, Panel):
         )
         self.next_button = QPushButton("Compute next drive")
         self.next_button.setToolTip(
-            "Learn from the newest run; shows the predicted response (Ctrl+F)"
+            "Learn from the run chosen under 'learn from'; shows the predicted response (Ctrl+F)"
         )
         self.export_button = QPushButton("Export drive…")
         self.export_button.setToolTip(
@@ -251,6 +264,8 @@ class IterationPanel(NextShotActions, Panel):
         values = self.values()
         with QSignalBlocker(self.method_combo):
             self.method_combo.setCurrentText(values["method"])
+        with QSignalBlocker(self.base_combo):
+            self.base_combo.setCurrentText(values["learn_from"])
         with QSignalBlocker(self.model_c1):
             self.model_c1.setChecked(bool(values["use_model_c1"]))
         for key, _l, _u, scale, *_ in _SPINS:
@@ -285,14 +300,34 @@ class IterationPanel(NextShotActions, Panel):
         runs = [r for r in self.session.iterations if r.record is not None]
         return runs[-1] if runs else None
 
+    def base_run(self) -> IterationRun | None:
+        """The measured run the next drive learns from (the ``learn from`` setting)."""
+        runs = self.session.iterations
+        errors = [None if r.record is None else r.e_max_m_s for r in runs]
+        try:
+            return runs[base_run_index(errors, str(self.values()["learn_from"]))]
+        except InputError:  # no run with a test yet: the newest one explains what is missing
+            return self.latest_measured()
+
+    def source_run(self, pending: IterationRun | None) -> IterationRun | None:
+        """The run a pending drive was learnt from (else :meth:`base_run`)."""
+        parent = None if pending is None else pending.settings.get("learned_from")
+        found = [r for r in self.session.iterations if parent is not None and r.index == parent]
+        return found[0] if found else self.base_run()
+
+    def next_index(self) -> int:
+        """Index of a drive appended to the history now."""
+        runs = self.session.iterations
+        return runs[-1].index + 1 if runs else 0
+
     def pending(self) -> IterationRun | None:
         """The newest run if its drive has not been played yet."""
         runs = self.session.iterations
         return runs[-1] if runs and runs[-1].record is None else None
 
     def window(self) -> tuple[float, float] | None:
-        """Profiling window on the latest record: the loading widened by before/after."""
-        run = self.latest_measured()
+        """Profiling window on the record learnt from: the loading widened by before/after."""
+        run = self.base_run()
         span = None if run is None else backend.loading_span(run.record)
         if span is None:
             return None
@@ -300,7 +335,7 @@ class IterationPanel(NextShotActions, Panel):
         return span[0] - float(v["window_before_s"]), span[1] + float(v["window_after_s"])
 
     def _on_window(self, t0: float, t1: float, finished: bool) -> None:
-        run = self.latest_measured()
+        run = self.base_run()
         span = None if run is None else backend.loading_span(run.record)
         if span is None:
             self.status.setText("the profiling window needs a run with loading (force > 1 kN)")
@@ -366,7 +401,8 @@ class IterationPanel(NextShotActions, Panel):
         The check before the shot is not redone here (it takes a worker task, which
         would cancel a running one); it is marked stale until *Check before the shot*.
         """
-        pending, measured = self.pending(), self.latest_measured()
+        pending = self.pending()
+        measured = self.source_run(pending)
         if pending is None or measured is None or self.session.model is None or pending.index == 0:
             self._show_check(pending)
             return
@@ -475,7 +511,7 @@ class IterationPanel(NextShotActions, Panel):
 
     def fit(self) -> None:
         """Compute the next drive in the worker, with the predicted response."""
-        run, model = self.latest_measured(), self.session.model
+        run, model = self.base_run(), self.session.model
         if run is None or model is None or self.pending() is not None:
             show_error(
                 self,
@@ -527,22 +563,27 @@ class IterationPanel(NextShotActions, Panel):
         model: Any = None,
     ) -> None:
         new_drive = result.drive
-        new_drive.metadata["iteration"] = str(run.index + 1)
+        index = self.next_index()
+        new_drive.metadata["iteration"] = str(index)
         self.shot = (new_drive, model, check)
         self.session.add_iteration(
             IterationRun(
-                run.index + 1,
+                index,
                 new_drive,
                 method=str(result.method),
                 predicted_velocity_m_s=np.asarray(predicted),
                 settings={
+                    "learned_from": run.index,
                     "safety": report.summary(),
                     "window_s": list(map(float, result.window)),
                     "check_before_shot": [] if check is None else check.summary_lines(),
                 },
             )
         )
-        self.status.setText(f"drive {run.index + 1} ({result.method}) ready: {report.summary()}")
+        self.status.setText(
+            f"drive {index} ({result.method}, learnt from run {run.index}) ready:"
+            f" {report.summary()}"
+        )
         self.fit_finished.emit(result)
 
     def export_dialog(self) -> None:
@@ -565,7 +606,8 @@ class IterationPanel(NextShotActions, Panel):
         if not runs or self.session.model is None:
             return None
         newest = runs[-1]
-        previous = runs[-2].drive if len(runs) > 1 else None
+        parent = self.source_run(newest) if "learned_from" in newest.settings else None
+        previous = parent.drive if parent is not None else runs[-2].drive if len(runs) > 1 else None
         window = tuple(newest.settings["window_s"]) if "window_s" in newest.settings else None
         try:
             written, report = backend.export_drive(

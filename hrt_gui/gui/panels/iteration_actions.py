@@ -74,7 +74,8 @@ class NextShotActions:
 
     def check_pending(self) -> None:
         """Redo the check before the shot of the pending drive in the worker."""
-        pending, measured, model = self.pending(), self.latest_measured(), self.session.model
+        pending, model = self.pending(), self.session.model
+        measured = self.source_run(pending)
         if pending is None or measured is None or model is None or pending.index == 0:
             show_error(
                 self,
@@ -149,12 +150,13 @@ class NextShotActions:
     ) -> None:
         """The first drive for a specimen of ``expected_force_N`` (N), in the worker.
 
-        It is computed from the newest measured run (the converged drive and its record;
-        ``reference_force_N`` is that specimen's breaking force, default the record's
-        peak force), replaces a drive still waiting to be played (after confirmation) and
-        becomes the pending drive, with its safety report and its check before the shot.
+        It is computed from the run the panel learns from (by default the latest: the
+        converged drive and its record; ``reference_force_N`` is that specimen's breaking
+        force, default the record's peak force), replaces a drive still waiting to be
+        played (after confirmation) and becomes the pending drive, with its safety report
+        and its check before the shot.
         """
-        run, model = self.latest_measured(), self.session.model
+        run, model = self.base_run(), self.session.model
         if run is None or model is None:
             show_error(
                 self,
@@ -236,16 +238,18 @@ class NextShotActions:
             self.session.truncate_iterations(len(self.session.iterations) - 1)
         details = result.details
         new_drive = result.drive
-        new_drive.metadata["iteration"] = str(run.index + 1)
+        index = self.next_index()
+        new_drive.metadata["iteration"] = str(index)
         self.shot = (new_drive, model, check)
         report = result.safety
         self.session.add_iteration(
             IterationRun(
-                run.index + 1,
+                index,
                 new_drive,
                 method="warm-start",
                 predicted_velocity_m_s=np.asarray(predicted),
                 settings={
+                    "learned_from": run.index,
                     "safety": report.summary(),
                     "window_s": list(map(float, result.window)),
                     "check_before_shot": [] if check is None else check.summary_lines(),
@@ -263,7 +267,7 @@ class NextShotActions:
             )
         )
         text = (
-            f"warm start drive {run.index + 1} ({details['warm_start_mode']},"
+            f"warm start drive {index} ({details['warm_start_mode']},"
             f" {details['expected_force_N'] / 1e3:g} kN = {details['force_ratio']:.2f} x"
             f" {details['reference_force_N'] / 1e3:.1f} kN): {report.summary()}"
         )

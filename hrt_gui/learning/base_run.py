@@ -1,0 +1,64 @@
+"""Which earlier run the next iteration learns from.
+
+Every learning method computes the next drive from one measured run and the drive that
+produced it. The paper iterates from the latest run (``"latest"``, the default). When
+tests scatter (specimen strength and elongation, grip and start-position tolerance), a
+later run can be worse than an earlier one only because its specimen was different, and
+learning from it carries that specimen into the next drive. ``"best"`` learns from the
+measured run with the smallest e_max (eq. 35) so far instead.
+
+What ``"best"`` does in effect: the methods are deterministic, so learning again from
+the same run with the same model gives the same drive — after a shot that came out worse,
+the drive that was learnt from the best run is played again on a new specimen. That helps
+when the worse shot was the specimen's scatter and wastes a specimen when it was the
+drive's fault (without scatter the same worse result comes back, and the drive is
+replayed until the operator switches to ``"latest"``).
+
+Measured on the virtual machine (``benchmarks/bench_beyond.py`` scenarios, model-based
+method, worst case over the four Table 1 cases after three iterations, % of the initial
+e_max): with the variation of ``hrt bench table1 --beyond --variation``, five draws of
+scatter, 129/78/77/80/136 % learning from the latest run (median 80 %), 118/73/75/43/64 %
+learning from the best (median 73 %); a variant that halves the step instead of replaying
+it gave 114/102/75/43/120 % (median 102 %). Without scatter the model-based errors fall
+from run to run and both policies give the same 54/31/23 %.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from hrt_gui.errors import InputError
+
+#: Names of the policies (the first is the default: the paper's iteration).
+POLICIES = ("latest", "best")
+
+
+def base_run_index(e_max_m_s: Sequence[float | None], policy: str = "latest") -> int:
+    """Index of the run the next iteration learns from.
+
+    Parameters
+    ----------
+    e_max_m_s
+        e_max (eq. 35, m/s) of each run in order, ``None`` (or NaN) for a run that has no
+        record yet or no test in it.
+    policy
+        ``"best"``: the measured run with the smallest e_max (the latest of equal ones);
+        ``"latest"``: the latest measured run (the paper's iteration).
+
+    Raises
+    ------
+    InputError
+        If the policy is unknown or no run is measured.
+    """
+    if policy not in POLICIES:
+        raise InputError(f"unknown learning base {policy!r} (choose from {', '.join(POLICIES)})")
+    measured = [
+        (float(e), i) for i, e in enumerate(e_max_m_s) if e is not None and math.isfinite(float(e))
+    ]
+    if not measured:
+        raise InputError("no measured run to learn from")
+    if policy == "latest":
+        return measured[-1][1]
+    smallest = min(e for e, _ in measured)
+    return max(i for e, i in measured if e == smallest)
