@@ -11,14 +11,16 @@ What ``"best"`` does in effect: the methods are deterministic, so learning again
 the same run with the same model gives the same drive — after a shot that came out worse,
 the drive that was learnt from the best run is played again on a new specimen. That helps
 when the worse shot was the specimen's scatter and wastes a specimen when it was the
-drive's fault (without scatter the same worse result comes back, and the drive is
-replayed until the operator switches to ``"latest"``).
+drive's fault (without scatter the same worse result comes back). So the drive is
+replayed at most :data:`MAX_REPLAYS` times: when the replay is worse too, the drive is
+the suspect and the latest run is learnt from.
 
 Measured on the virtual machine (``benchmarks/bench_beyond.py`` scenarios, model-based
 method, worst case over the four Table 1 cases after three iterations, % of the initial
 e_max): with the variation of ``hrt bench table1 --beyond --variation``, five draws of
 scatter, 129/78/77/80/136 % learning from the latest run (median 80 %), 118/73/75/43/64 %
-learning from the best (median 73 %); a variant that halves the step instead of replaying
+learning from the best (median 73 %; the replay limit never acted in three iterations
+here); a variant that halves the step instead of replaying
 it gave 114/102/75/43/120 % (median 102 %). Without scatter the model-based errors fall
 from run to run and both policies give the same 54/31/23 %.
 """
@@ -32,9 +34,16 @@ from hrt_gui.errors import InputError
 
 #: Names of the policies (the first is the default: the paper's iteration).
 POLICIES = ("latest", "best")
+#: How often ``"best"`` plays the drive learnt from the best run again after a worse shot.
+MAX_REPLAYS = 1
 
 
-def base_run_index(e_max_m_s: Sequence[float | None], policy: str = "latest") -> int:
+def base_run_index(
+    e_max_m_s: Sequence[float | None],
+    policy: str = "latest",
+    learned_from: Sequence[int | None] | None = None,
+    max_replays: int = MAX_REPLAYS,
+) -> int:
     """Index of the run the next iteration learns from.
 
     Parameters
@@ -45,6 +54,13 @@ def base_run_index(e_max_m_s: Sequence[float | None], policy: str = "latest") ->
     policy
         ``"best"``: the measured run with the smallest e_max (the latest of equal ones);
         ``"latest"``: the latest measured run (the paper's iteration).
+    learned_from
+        For ``"best"``: the index of the run each run's drive was learnt from (``None``
+        for the initial drive). A best run whose drive was already played more than
+        ``max_replays`` times after it, each time worse, is not learnt from again: the
+        drive itself is then the suspect, and the latest run is taken.
+    max_replays
+        How often the drive learnt from the best run may be played again.
 
     Raises
     ------
@@ -61,4 +77,9 @@ def base_run_index(e_max_m_s: Sequence[float | None], policy: str = "latest") ->
     if policy == "latest":
         return measured[-1][1]
     smallest = min(e for e, _ in measured)
-    return max(i for e, i in measured if e == smallest)
+    best = max(i for e, i in measured if e == smallest)
+    if learned_from is not None:
+        tries = sum(1 for _, i in measured if i < len(learned_from) and learned_from[i] == best)
+        if tries > max_replays:
+            return measured[-1][1]
+    return best

@@ -229,10 +229,12 @@ def run_beyond(
         for method in config.methods:
             drives, records = [initial], [first]
             maxima, means, clips = [first_errors[0]], [first_errors[1]], [False]
+            parents: list[int | None] = [None]
             policy = config.model_based_base if method == "model-based" else "latest"
             for k in range(1, config.iterations + 1):
                 check(cancel)
-                base = base_run_index(maxima, policy)
+                base = base_run_index(maxima, policy, parents)
+                parents.append(base)
                 drive, was_clipped = _next_drive(
                     method, model, drives[base], records[base], velocity, config
                 )

@@ -41,3 +41,13 @@ def test_best_is_a_smallest_measured_error(errors: list[float | None]) -> None:
     measured = [e for e in errors if e is not None]
     assert errors[index] == min(measured)
     assert all(e is None or e > errors[index] for e in errors[index + 1 :])
+
+
+def test_best_replays_the_best_runs_drive_once_then_takes_the_latest() -> None:
+    # Run 0 is best; run 1 was learnt from it and came out worse: learn from 0 again.
+    assert base_run_index([1.0, 1.5], "best", [None, 0]) == 0
+    # The replay (run 2, also from run 0) was worse too: the drive is the suspect.
+    assert base_run_index([1.0, 1.5, 1.4], "best", [None, 0, 0]) == 2
+    # Without the lineage there is no limit.
+    assert base_run_index([1.0, 1.5, 1.4], "best") == 0
+    assert base_run_index([1.0, 1.5, 1.4], "best", [None, 0, 0], max_replays=2) == 0

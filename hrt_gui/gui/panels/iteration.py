@@ -304,8 +304,12 @@ class IterationPanel(NextShotActions, Panel):
         """The measured run the next drive learns from (the ``learn from`` setting)."""
         runs = self.session.iterations
         errors = [None if r.record is None else r.e_max_m_s for r in runs]
+        parents = [r.settings.get("learned_from") for r in runs]
+        # Runs are listed in index order; parents name runs by index.
+        position = {r.index: k for k, r in enumerate(runs)}
+        parents = [None if q is None else position.get(int(q)) for q in parents]
         try:
-            return runs[base_run_index(errors, str(self.values()["learn_from"]))]
+            return runs[base_run_index(errors, str(self.values()["learn_from"]), parents)]
         except InputError:  # no run with a test yet: the newest one explains what is missing
             return self.latest_measured()
 
