@@ -13,7 +13,7 @@ from the load cell) and never looks at the simulator's parameters. It starts fro
 constant initial drive (the paper's first run; in a longer study this start reached
 lower e_max than the best of the four shots of linear c₁ = 1, issue 5's method, which
 sits in a bang-bang basin) and corrects it by cubic B-splines from 15 ms before to 15 ms
-after the hit, in rounds until ``SHOT_BUDGET_S`` of simulation is spent:
+after the hit, in rounds until ``SHOT_BUDGET`` shots are spent:
 
 * Levenberg–Marquardt on ``Σ w_i (e_i/e_0)^p`` (p = 8 or 16, a smooth stand-in for the
   maximum; ``w`` a sigmoid of the force around 1 kN, so the eq. 35 samples count) with a
@@ -43,7 +43,6 @@ what even the nominally best drive gives when the specimen changes under it.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 
 import numpy as np
@@ -67,8 +66,9 @@ from hrt_gui.record import DriveSignal
 
 #: Shots of the best drive on scattered tests (variation bound).
 SCATTER_SHOTS = 12
-#: Simulation time spent searching per case, s.
-SHOT_BUDGET_S = 60.0
+#: Shots of the machine per case (a count, not seconds, so the result does not depend on
+#: the host's load; ~60 s of simulation here).
+SHOT_BUDGET = 7500
 #: Knot spacing of :func:`_basis` (kept for importers; the rounds use ``ROUNDS``).
 KNOT_SPACING_S = 4e-4
 FD_STEP_V = 0.05
@@ -84,8 +84,8 @@ ROUNDS = (
     ("lm", 8, 3e-4, 0.05),
     ("minimax", 0, 3e-4, 0.1),
 )
-#: Longest single round, s: a stalled round hands over to the next grid.
-ROUND_S = 30.0
+#: Most shots of a single round: a stalled round hands over to the next grid.
+ROUND_SHOTS = 3750
 #: Raised-cosine fade of the change at each span edge, s (as the learning methods' taper),
 #: so that the change enters and leaves without a step (safety check 5).
 TAPER_S = 1e-3
@@ -132,7 +132,7 @@ def _levenberg_marquardt(
     power: int,
     fd_step_V: float,
     e_initial: float,
-    seconds: float,
+    exhausted: Callable[[], bool],
 ) -> tuple[np.ndarray, float]:
     """LM on ``Σ w_i (e_i/e_0)^power``; returns the drive of the lowest e_max seen."""
 
@@ -146,8 +146,7 @@ def _levenberg_marquardt(
     x = np.zeros(basis.shape[0])
     r, best = residual(x)
     best_x, cost, damping = x, r @ r, 1e-2
-    began = time.perf_counter()
-    while time.perf_counter() - began < seconds and damping < 1e3:
+    while not exhausted() and damping < 1e3:
         jacobian = np.empty((r.size, x.size))
         for j in range(x.size):
             probe = x.copy()
@@ -174,7 +173,7 @@ def _minimax(
     basis: np.ndarray,
     fd_step_V: float,
     limits: tuple[float, float],
-    seconds: float,
+    exhausted: Callable[[], bool],
 ) -> tuple[np.ndarray, float]:
     """Trust-region sequential LP on eq. 35's maximum, with the drive limits as constraints.
 
@@ -192,15 +191,14 @@ def _minimax(
     x = np.zeros(n)
     error, force, e_max = shoot(start_V)
     best, best_x, delta = e_max, x, 0.3
-    began = time.perf_counter()
-    while time.perf_counter() - began < seconds and delta > 1e-3:
+    while not exhausted() and delta > 1e-3:
         jacobian = np.empty((error.size, n))
         for j in range(n):
             probe = x.copy()
             probe[j] += fd_step_V
             jacobian[:, j] = (shoot(start_V + probe @ basis)[0] - error) / fd_step_V
         active = force > 1000.0
-        while time.perf_counter() - began < seconds and delta > 1e-3:
+        while not exhausted() and delta > 1e-3:
             rows, r = jacobian[active], error[active]
             current = (start_V + x @ basis)[lo : hi + 1]
             step_now = np.diff(current)
@@ -291,21 +289,24 @@ def _search(case_index: int, model) -> tuple[float, float, float, int, DriveSign
     best_V = safe(start_drive.drive_V)
     best = shoot(best_V)[2]
     rng = np.random.default_rng(case_index)
-    began = time.perf_counter()
     round_index = 0
-    while (left := SHOT_BUDGET_S - (time.perf_counter() - began)) > 0:
+    while shots < SHOT_BUDGET:
         method, power, spacing, fd_step = ROUNDS[round_index % len(ROUNDS)]
         # After one pass over the grids, shift the knots so a stalled search sees new ones.
         offset = 0.0 if round_index < len(ROUNDS) else rng.uniform(0.0, spacing)
         basis = _spline_basis(time_s, span[0] + offset, span[1], spacing)
-        seconds = min(ROUND_S, left)
+        round_end = min(shots + ROUND_SHOTS, SHOT_BUDGET)
+
+        def exhausted(end: int = round_end) -> bool:
+            return shots >= end
+
         if method == "lm":
             drive, e_max = _levenberg_marquardt(
-                shoot, best_V, basis, power, fd_step, e_initial, seconds
+                shoot, best_V, basis, power, fd_step, e_initial, exhausted
             )
         else:
             drive, e_max = _minimax(
-                shoot, best_V, basis, fd_step, (limits.amplitude_V, step_V), seconds
+                shoot, best_V, basis, fd_step, (limits.amplitude_V, step_V), exhausted
             )
         if e_max < best:
             best, best_V = e_max, safe(drive)
