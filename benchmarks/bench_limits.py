@@ -340,21 +340,30 @@ def _under_scatter(
     return 100.0 * np.asarray(out) / e_initial
 
 
-def bench_feedforward_bound() -> list[Result]:
-    """Best e_max found by direct search per Table 1 case, beside linear c₁ = 1."""
+def scatter_sets():
+    """The benchmark's full variation and the issue's three sources alone.
+
+    The second has no elongation or start-position scatter: strength, run-up timing and
+    grip tolerance only (issue 8).
+    """
     from hrt_gui.learning.table1_beyond import variation_scenario
     from hrt_gui.machine.variation import Variation
 
-    model = identified_model(seed=0)
-    benchmark_variation = variation_scenario()
-    # The issue's three scatter sources alone (no elongation or start-position scatter).
-    issue_variation = Variation(
-        strength_scatter=benchmark_variation.strength_scatter,
+    full = variation_scenario()
+    issue = Variation(
+        strength_scatter=full.strength_scatter,
         elongation_scatter=0.0,
-        runup_jitter_s=benchmark_variation.runup_jitter_s,
-        grip_tolerance_m=benchmark_variation.grip_tolerance_m,
+        runup_jitter_s=full.runup_jitter_s,
+        grip_tolerance_m=full.grip_tolerance_m,
         start_position_tolerance_m=0.0,
     )
+    return full, issue
+
+
+def bench_feedforward_bound() -> list[Result]:
+    """Best e_max found by direct search per Table 1 case, beside linear c₁ = 1."""
+    model = identified_model(seed=0)
+    benchmark_variation, issue_variation = scatter_sets()
     results = []
     for case_index, (velocity, force) in enumerate(TABLE1_CASES):
         best, linear, e_initial, shots, drive, specimen = _search(case_index, model)

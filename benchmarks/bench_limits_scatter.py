@@ -66,6 +66,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from benchmarks.bench_limits import _spline_basis as _basis
+from benchmarks.bench_limits import scatter_sets as _variations
 from benchmarks.common import Result
 from hrt_gui.learning.alignment import record_velocity
 from hrt_gui.learning.table1 import Table1Config, identified_model, run_table1
@@ -251,22 +252,6 @@ def _search(
         else:
             sigma *= 1.5**-0.25
     return drive_of(best_x), best_maxima, steps
-
-
-def _variations():
-    """The benchmark's full variation and the issue's three sources alone."""
-    from hrt_gui.learning.table1_beyond import variation_scenario
-    from hrt_gui.machine.variation import Variation
-
-    full = variation_scenario()
-    issue = Variation(
-        strength_scatter=full.strength_scatter,
-        elongation_scatter=0.0,
-        runup_jitter_s=full.runup_jitter_s,
-        grip_tolerance_m=full.grip_tolerance_m,
-        start_position_tolerance_m=0.0,
-    )
-    return full, issue
 
 
 def _training_seeds(case_index: int) -> list[int]:
