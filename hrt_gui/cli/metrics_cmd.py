@@ -8,7 +8,11 @@ import json
 from hrt_gui.cli.common import existing_file, finite_float, non_negative_float, positive_float
 from hrt_gui.io.csv_records import read_record_csv
 from hrt_gui.signals.filters import DEFAULT_VELOCITY_CUTOFF_HZ, velocity_from_position
-from hrt_gui.signals.metrics import DEFAULT_FORCE_THRESHOLD_N, velocity_errors
+from hrt_gui.signals.metrics import (
+    DEFAULT_FORCE_THRESHOLD_N,
+    errors_to_fracture,
+    velocity_errors,
+)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -16,7 +20,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "metrics",
         help="velocity tracking errors e_max / e_mean of a record (eq. 35)",
-        description="Velocity errors over the samples whose force exceeds the threshold. "
+        description="Velocity errors over the samples whose force exceeds the threshold, "
+        "and the same up to the fracture (the load cell's ringing after it excluded). "
         "Velocity is derived from position by a zero-phase Butterworth filter.",
     )
     parser.add_argument("--record", type=existing_file, required=True, help="record CSV")
@@ -44,6 +49,9 @@ def run(args: argparse.Namespace) -> int:
     metrics = velocity_errors(
         record.time_s, velocity, args.velocity, record.force_N, args.threshold, str(args.record)
     )
+    loading = errors_to_fracture(
+        record.time_s, velocity, args.velocity, record.force_N, args.threshold, str(args.record)
+    )
     if args.json:
         print(
             json.dumps(
@@ -51,6 +59,7 @@ def run(args: argparse.Namespace) -> int:
                     "record": str(args.record),
                     "target_velocity_m_s": args.velocity,
                     **metrics.as_dict(),
+                    "to_fracture": loading.as_dict(),
                 },
                 indent=2,
             )
@@ -65,4 +74,9 @@ def run(args: argparse.Namespace) -> int:
         f" to {metrics.window_end_s * 1e3:.3f} ms"
     )
     print(f"samples used    {metrics.n_samples}")
+    # The paper's "test" ends at the break; eq. 35 also counts the ringing after it.
+    print(
+        f"to fracture     e_max {loading.e_max_m_s:.4f} m/s, e_mean {loading.e_mean_m_s:.4f} m/s"
+        f" up to {loading.window_end_s * 1e3:.3f} ms ({loading.n_samples} samples)"
+    )
     return 0

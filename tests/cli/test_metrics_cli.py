@@ -22,6 +22,10 @@ def test_metrics_json(tmp_path, capsys) -> None:
     assert abs(out["e_max_m_s"] - out["e_mean_m_s"]) < 1e-9
     assert abs(out["e_max_m_s"] - 1.0) < 1e-6
     assert out["n_samples"] == 99
+    # No ringing after this break: the loading figure is eq. 35's.
+    assert out["to_fracture"]["e_max_m_s"] == out["e_max_m_s"]
+    assert main(["metrics", "--record", str(tmp_path / "r.csv"), "--velocity", "4"]) == 0
+    assert "to fracture     e_max 1.0000 m/s" in capsys.readouterr().out
 
 
 def test_bad_file_exits_2_with_one_line(tmp_path, capsys) -> None:

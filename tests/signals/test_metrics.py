@@ -7,7 +7,7 @@ import pytest
 
 from hrt_gui.errors import RecordContentError
 from hrt_gui.signals.filters import complementary_velocity, velocity_from_position
-from hrt_gui.signals.metrics import velocity_errors
+from hrt_gui.signals.metrics import errors_to_fracture, fracture_index, velocity_errors
 
 
 def test_metrics_on_a_hand_computable_signal() -> None:
@@ -45,3 +45,38 @@ def test_complementary_filter_passes_consistent_signals() -> None:
     noisy_position = position + rng.normal(scale=2e-6, size=t.size)
     estimate = complementary_velocity(noisy_position, acceleration, fs, crossover_Hz=100.0)
     np.testing.assert_allclose(estimate[200:-200], velocity[200:-200], atol=0.05)
+
+
+def _ringing_fracture(fs: float = 10_000.0):
+    """A 50 kN ramp that breaks at 50 ms, then 2.6 kHz load-cell ringing decaying over ~3 ms.
+
+    Velocity error: 0.4 m/s during the loading, 1.5 m/s after the break (the surge).
+    """
+    t = np.arange(800) / fs
+    force = np.where((t >= 0.040) & (t < 0.050), 50e3 * (t - 0.040) / 0.010, 0.0)
+    after = t >= 0.050
+    # The specimen lets go within one sample; the grip then rings on the load cell.
+    since = t[after] - 0.050
+    force[after] = -40e3 * np.exp(-since / 0.8e-3) * np.sin(2 * np.pi * 2600 * since)
+    velocity = np.where(after, 6.5, 4.6)
+    return t, force, velocity
+
+
+def test_errors_to_fracture_leave_out_the_ringing_after_the_break() -> None:
+    t, force, velocity = _ringing_fracture()
+    literal = velocity_errors(t, velocity, 5.0, force)
+    loading = errors_to_fracture(t, velocity, 5.0, force)
+    # eq. 35 counts the ringing lobes above 1 kN after the break (error 1.5 m/s) ...
+    assert literal.e_max_m_s == pytest.approx(1.5) and literal.window_end_s > 0.051
+    # ... the loading figure stops at the break (last sample 49.9 ms), error 0.4 m/s.
+    assert loading.e_max_m_s == pytest.approx(0.4) and loading.e_mean_m_s == pytest.approx(0.4)
+    assert loading.window_end_s == pytest.approx(0.0499)
+    # The loading starts where eq. 35's window starts: the first sample above 1 kN.
+    assert loading.window_start_s == pytest.approx(literal.window_start_s)
+    # The running median may hold the edge one sample longer (the first ringing lobes).
+    assert fracture_index(force, 10_000.0) in (499, 500)
+
+
+def test_errors_to_fracture_without_load_names_the_problem() -> None:
+    with pytest.raises(RecordContentError, match="no force above the threshold"):
+        errors_to_fracture(np.arange(3.0), np.zeros(3), 1.0, np.zeros(3), source="r.csv")
