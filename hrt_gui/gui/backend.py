@@ -378,18 +378,18 @@ def predicted_velocity(
     )
 
 
-def errors(record: Record, target: float, threshold_N: float = 1e3) -> tuple[float, float]:
-    """e_max and e_mean of eq. 35 (NaN when the force never exceeds the threshold)."""
+def errors(record: Record, target: float, threshold_N: float = 1e3) -> tuple[float, float, float]:
+    """e_max and e_mean of eq. 35 and e_max up to the fracture (NaN without a test)."""
     from hrt_gui.errors import RecordContentError
-    from hrt_gui.signals.metrics import velocity_errors
+    from hrt_gui.signals.metrics import errors_to_fracture, velocity_errors
 
+    velocity = measured_velocity(record)
     try:
-        metrics = velocity_errors(
-            record.time_s, measured_velocity(record), target, record.force_N, threshold_N
-        )
+        metrics = velocity_errors(record.time_s, velocity, target, record.force_N, threshold_N)
+        loading = errors_to_fracture(record.time_s, velocity, target, record.force_N, threshold_N)
     except (RecordContentError, ValueError):
-        return float("nan"), float("nan")
-    return metrics.e_max_m_s, metrics.e_mean_m_s
+        return float("nan"), float("nan"), float("nan")
+    return metrics.e_max_m_s, metrics.e_mean_m_s, loading.e_max_m_s
 
 
 def loading_span(record: Record, threshold_N: float = 1e3) -> tuple[float, float] | None:

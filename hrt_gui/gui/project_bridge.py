@@ -35,6 +35,7 @@ def session_to_project(session: Session) -> Any:
             metrics={
                 "e_max_m_s": _nan_to_none(run.e_max_m_s),
                 "e_mean_m_s": _nan_to_none(run.e_mean_m_s),
+                "e_max_to_fracture_m_s": _nan_to_none(run.e_max_to_fracture_m_s),
             },
         )
         for run in session.iterations
@@ -83,6 +84,7 @@ def load_project_parts(path: str | Path) -> dict[str, Any]:
                 method=method,
                 e_max_m_s=_none_to_nan(metrics.get("e_max_m_s")),
                 e_mean_m_s=_none_to_nan(metrics.get("e_mean_m_s")),
+                e_max_to_fracture_m_s=_none_to_nan(metrics.get("e_max_to_fracture_m_s")),
                 settings=settings,
             )
         )

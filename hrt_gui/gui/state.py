@@ -69,6 +69,9 @@ class IterationRun:
         Iteration method that produced ``drive`` ("initial" for the first run).
     e_max_m_s, e_mean_m_s
         Errors of eq. 35 over the loading window (NaN if the record has no loading).
+    e_max_to_fracture_m_s
+        e_max over the test samples up to the fracture (the load cell's ringing after the
+        break left out; :func:`hrt_gui.signals.metrics.errors_to_fracture`), NaN if unknown.
     predicted_velocity_m_s
         The model's prediction made before the run, if any.
     """
@@ -79,6 +82,7 @@ class IterationRun:
     method: str = "initial"
     e_max_m_s: float = float("nan")
     e_mean_m_s: float = float("nan")
+    e_max_to_fracture_m_s: float = float("nan")
     predicted_velocity_m_s: Any = None
     settings: dict[str, Any] = field(default_factory=dict)
 

@@ -55,6 +55,8 @@ def test_save_and_load_round_trip(window, qtbot, tmp_path):
     assert b.setting("calibration_windows") == a.setting("calibration_windows")
     assert len(b.iterations) == 1
     assert b.iterations[0].e_max_m_s == pytest.approx(a.iterations[0].e_max_m_s)
+    assert np.isfinite(a.iterations[0].e_max_to_fracture_m_s)
+    assert b.iterations[0].e_max_to_fracture_m_s == a.iterations[0].e_max_to_fracture_m_s
     np.testing.assert_array_equal(b.iterations[0].drive.drive_V, a.iterations[0].drive.drive_V)
     # The loaded project draws: its calibration panel shows the saved table.
     other.tabs.setCurrentWidget(other.panels["calibration"])

@@ -227,8 +227,14 @@ class IterationPanel(NextShotActions, Panel):
             "Safety check of the newest drive (amplitude, slew, window edges)"
         )
         left_layout.addWidget(self.safety_label)
-        self.table = QTableWidget(0, 6)
-        self.table.setHorizontalHeaderLabels(["run", "method", "e_max m/s", "%", "e_mean m/s", "%"])
+        self.table = QTableWidget(0, 7)
+        self.table.setHorizontalHeaderLabels(
+            ["run", "method", "e_max m/s", "%", "e_mean m/s", "%", "to break m/s"]
+        )
+        self.table.horizontalHeaderItem(6).setToolTip(
+            "e_max (m/s) over the test up to the fracture: the load cell's ringing\n"
+            "after the break (counted by eq. 35 while above 1 kN) left out"
+        )
         self.table.setToolTip(
             "Velocity errors of eq. 35 over the loading (F > 1 kN), as in Table 1"
         )
@@ -393,6 +399,8 @@ class IterationPanel(NextShotActions, Panel):
                 ok = np.isfinite(value)
                 cells.append(f"{value:.3f}" if ok else "—")
                 cells.append(f"{100 * value / ref:.1f}" if ok and ref else "—")
+            to_fracture = run.e_max_to_fracture_m_s
+            cells.append(f"{to_fracture:.3f}" if np.isfinite(to_fracture) else "—")
             for col, text in enumerate(cells):
                 item = QTableWidgetItem(text)
                 item.setFlags(item.flags() & ~Qt.ItemFlag.ItemIsEditable)
@@ -486,8 +494,9 @@ class IterationPanel(NextShotActions, Panel):
             )
             return
         target = float(self.values()["target_velocity_m_s"])
-        e_max, e_mean = backend.errors(record, target)
+        e_max, e_mean, to_fracture = backend.errors(record, target)
         pending.record, pending.e_max_m_s, pending.e_mean_m_s = record, e_max, e_mean
+        pending.e_max_to_fracture_m_s = to_fracture
         self.session.update_iteration(len(self.session.iterations) - 1, pending)
         self.status.setText(f"run {pending.index}: e_max {e_max:.3f} m/s, e_mean {e_mean:.3f} m/s")
         self.fit_finished.emit(pending)
