@@ -10,7 +10,6 @@ from hrt_gui.io.csv_records import read_record_csv
 from hrt_gui.signals.filters import DEFAULT_VELOCITY_CUTOFF_HZ, velocity_from_position
 from hrt_gui.signals.metrics import (
     DEFAULT_FORCE_THRESHOLD_N,
-    errors_to_fracture,
     velocity_errors,
 )
 
@@ -49,8 +48,14 @@ def run(args: argparse.Namespace) -> int:
     metrics = velocity_errors(
         record.time_s, velocity, args.velocity, record.force_N, args.threshold, str(args.record)
     )
-    loading = errors_to_fracture(
-        record.time_s, velocity, args.velocity, record.force_N, args.threshold, str(args.record)
+    loading = velocity_errors(
+        record.time_s,
+        velocity,
+        args.velocity,
+        record.force_N,
+        args.threshold,
+        str(args.record),
+        until_fracture=True,
     )
     if args.json:
         print(

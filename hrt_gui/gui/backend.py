@@ -381,12 +381,14 @@ def predicted_velocity(
 def errors(record: Record, target: float, threshold_N: float = 1e3) -> tuple[float, float, float]:
     """e_max and e_mean of eq. 35 and e_max up to the fracture (NaN without a test)."""
     from hrt_gui.errors import RecordContentError
-    from hrt_gui.signals.metrics import errors_to_fracture, velocity_errors
+    from hrt_gui.signals.metrics import velocity_errors
 
     velocity = measured_velocity(record)
     try:
         metrics = velocity_errors(record.time_s, velocity, target, record.force_N, threshold_N)
-        loading = errors_to_fracture(record.time_s, velocity, target, record.force_N, threshold_N)
+        loading = velocity_errors(
+            record.time_s, velocity, target, record.force_N, threshold_N, until_fracture=True
+        )
     except (RecordContentError, ValueError):
         return float("nan"), float("nan"), float("nan")
     return metrics.e_max_m_s, metrics.e_mean_m_s, loading.e_max_m_s

@@ -71,7 +71,7 @@ class IterationRun:
         Errors of eq. 35 over the loading window (NaN if the record has no loading).
     e_max_to_fracture_m_s
         e_max over the test samples up to the fracture (the load cell's ringing after the
-        break left out; :func:`hrt_gui.signals.metrics.errors_to_fracture`), NaN if unknown.
+        break left out; ``velocity_errors(..., until_fracture=True)``), NaN if unknown.
     predicted_velocity_m_s
         The model's prediction made before the run, if any.
     """

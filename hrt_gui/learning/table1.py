@@ -30,7 +30,7 @@ nonlinear_then_linear     nonlinear, nonlinear, linear c₁ = 0.5
 ========================= ==================================================
 
 As diagnostics each run also reports ``e_max_to_fracture``: the maximum error over the test
-samples up to the fracture (:func:`hrt_gui.signals.metrics.errors_to_fracture`: the last
+samples up to the fracture (``velocity_errors(..., until_fracture=True)``: the last
 sample at which the load cell's force, its ringing taken out by a running median, still
 holds half its peak), and ``fracture_s``, its instant. They separate tracking
 during loading from what happens after a fracture that moved in time.
@@ -50,7 +50,7 @@ from hrt_gui.learning.paper_table1 import CASE_LABELS, CASES, METHOD_KEYS, paper
 from hrt_gui.learning.settings import IterationSettings
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, FloatArray, Record
-from hrt_gui.signals.metrics import errors_to_fracture, fracture_index, velocity_errors
+from hrt_gui.signals.metrics import fracture_index, velocity_errors
 from hrt_gui.tasks import CancelToken, ProgressCallback, check, report
 
 #: Per method: (method name, c₁) for iterations 1, 2, 3, ... (the last entry repeats).
@@ -194,7 +194,9 @@ def measure(record: Record, target_m_s: float, drive: DriveSignal, method: str) 
     """e_max, e_mean (eq. 35), and the e_max up to the fracture, of a run."""
     velocity, _ = record_velocity(record)
     metrics = velocity_errors(record.time_s, velocity, target_m_s, record.force_N)
-    loading = errors_to_fracture(record.time_s, velocity, target_m_s, record.force_N)
+    loading = velocity_errors(
+        record.time_s, velocity, target_m_s, record.force_N, until_fracture=True
+    )
     fracture = fracture_index(record.force_N, record.sample_rate_Hz)
     return Run(
         drive,

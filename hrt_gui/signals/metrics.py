@@ -24,11 +24,16 @@ def specimen_peak_force(force_N: FloatArray, sample_rate_Hz: float) -> float:
     machine 68 kN for a 50 kN specimen at 5 m/s), so the peak is taken of a running
     median over :data:`SPECIMEN_FORCE_MEDIAN_S`.
     """
+    return float(np.max(_without_ringing(force_N, sample_rate_Hz)))
+
+
+def _without_ringing(force_N: FloatArray, sample_rate_Hz: float) -> FloatArray:
+    """The force through the running median of :data:`SPECIMEN_FORCE_MEDIAN_S`."""
     force = np.asarray(force_N, dtype=np.float64)
     width = round(SPECIMEN_FORCE_MEDIAN_S * sample_rate_Hz) | 1
     if 3 <= width < force.size:
-        return float(np.max(median_filter(force, size=width, mode="nearest")))
-    return float(np.max(force))
+        return median_filter(force, size=width, mode="nearest")
+    return force
 
 
 def loading_mask(force_N: FloatArray, threshold_N: float = DEFAULT_FORCE_THRESHOLD_N) -> FloatArray:
@@ -87,23 +92,61 @@ def velocity_errors(
     force_N: FloatArray,
     threshold_N: float = DEFAULT_FORCE_THRESHOLD_N,
     source: str | None = None,
+    *,
+    until_fracture: bool = False,
 ) -> ErrorMetrics:
     """e_max and e_mean of eq. 35 over the samples with ``force_N > threshold_N``.
 
     ``e_max = max |U - U_target|`` and ``e_mean = (1/n) Σ |U - U_target|`` over the n
     samples of the test window.
+
+    With ``until_fracture`` only the test samples up to the fracture count
+    (:func:`fracture_index`). Eq. 35 counts every sample whose measured force exceeds the
+    threshold, and after a strong specimen breaks the load cell rings above 1 kN for a
+    few milliseconds while the released piston surges. The paper treats that period as
+    outside the test ("the velocity after the test is irrelevant", Figure 2's shading
+    from hit to break); this figure is eq. 35 restricted to it, shown beside eq. 35,
+    never instead of it.
+
+    Raises
+    ------
+    RecordContentError
+        If the force never exceeds the threshold.
     """
+    time_s = np.asarray(time_s, dtype=np.float64)
+    force = np.asarray(force_N, dtype=np.float64)
+    loading_window(time_s, force, threshold_N, source)  # refuses a record without a test
+    mask = loading_mask(force, threshold_N)
+    if not until_fracture:
+        return _errors_over(time_s, velocity_m_s, target_m_s, mask)
+    rate = (time_s.size - 1) / (time_s[-1] - time_s[0]) if time_s.size > 1 else 1.0
+    last = fracture_index(force, rate)
+    mask &= np.arange(force.size) <= last
+    if not np.any(mask):
+        raise RecordContentError(
+            f"no sample above {threshold_N:g} N before the fracture at {time_s[last]:.4g} s",
+            source,
+        )
+    return _errors_over(time_s, velocity_m_s, target_m_s, mask)
+
+
+def _errors_over(
+    time_s: FloatArray,
+    velocity_m_s: FloatArray,
+    target_m_s: FloatArray | float,
+    mask: FloatArray,
+) -> ErrorMetrics:
+    """e_max, e_mean (eq. 35) over the samples of ``mask`` (at least one)."""
     velocity = np.asarray(velocity_m_s, dtype=np.float64)
     target = np.broadcast_to(np.asarray(target_m_s, dtype=np.float64), velocity.shape)
-    mask = loading_mask(force_N, threshold_N)
-    start, end = loading_window(time_s, force_N, threshold_N, source)
     error = np.abs(velocity[mask] - target[mask])
+    index = np.flatnonzero(mask)
     return ErrorMetrics(
         e_max_m_s=float(error.max()),
         e_mean_m_s=float(error.mean()),
-        n_samples=int(mask.sum()),
-        window_start_s=start,
-        window_end_s=end,
+        n_samples=int(index.size),
+        window_start_s=float(time_s[index[0]]),
+        window_end_s=float(time_s[index[-1]]),
     )
 
 
@@ -115,52 +158,5 @@ def fracture_index(force_N: FloatArray, sample_rate_Hz: float) -> int:
     holds half of its peak. After it the specimen carries nothing; what the load cell
     reads then is its own ringing.
     """
-    force = np.asarray(force_N, dtype=np.float64)
-    width = round(SPECIMEN_FORCE_MEDIAN_S * sample_rate_Hz) | 1
-    smooth = median_filter(force, size=width, mode="nearest") if 3 <= width < force.size else force
+    smooth = _without_ringing(force_N, sample_rate_Hz)
     return int(np.flatnonzero(smooth >= 0.5 * np.max(smooth))[-1])
-
-
-def errors_to_fracture(
-    time_s: FloatArray,
-    velocity_m_s: FloatArray,
-    target_m_s: FloatArray | float,
-    force_N: FloatArray,
-    threshold_N: float = DEFAULT_FORCE_THRESHOLD_N,
-    source: str | None = None,
-) -> ErrorMetrics:
-    """e_max and e_mean of eq. 35 over the loading only: the test samples up to the fracture.
-
-    Eq. 35 counts every sample whose measured force exceeds the threshold, and after a
-    strong specimen breaks the load cell rings above 1 kN for a few milliseconds while
-    the released piston surges. The paper treats that period as outside the test
-    ("the velocity after the test is irrelevant", Figure 2's shading from hit to break);
-    this figure is eq. 35 restricted to it, shown beside eq. 35, never instead of it.
-
-    Raises
-    ------
-    RecordContentError
-        If the force never exceeds the threshold.
-    """
-    time_s = np.asarray(time_s, dtype=np.float64)
-    force = np.asarray(force_N, dtype=np.float64)
-    loading_window(time_s, force, threshold_N, source)  # refuses a record without a test
-    rate = (time_s.size - 1) / (time_s[-1] - time_s[0]) if time_s.size > 1 else 1.0
-    last = fracture_index(force, rate)
-    mask = loading_mask(force, threshold_N) & (np.arange(force.size) <= last)
-    if not np.any(mask):
-        raise RecordContentError(
-            f"no sample above {threshold_N:g} N before the fracture at {time_s[last]:.4g} s",
-            source,
-        )
-    velocity = np.asarray(velocity_m_s, dtype=np.float64)
-    target = np.broadcast_to(np.asarray(target_m_s, dtype=np.float64), velocity.shape)
-    error = np.abs(velocity[mask] - target[mask])
-    index = np.flatnonzero(mask)
-    return ErrorMetrics(
-        e_max_m_s=float(error.max()),
-        e_mean_m_s=float(error.mean()),
-        n_samples=int(mask.sum()),
-        window_start_s=float(time_s[index[0]]),
-        window_end_s=float(time_s[index[-1]]),
-    )

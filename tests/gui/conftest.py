@@ -13,11 +13,17 @@ from PySide6.QtWidgets import QApplication, QMessageBox
 
 
 @pytest.fixture(autouse=True)
-def isolated_settings(tmp_path, qapp):
-    """QSettings and the app-data folder (log, autosave) point into a temporary folder."""
+def isolated_settings(tmp_path, qapp, monkeypatch):
+    """QSettings and the app-data folder (log, autosave) point into a temporary folder.
+
+    Per test, not Qt's shared ``~/.qttest``: two test runs on one machine (a developer's
+    and a CI clone) otherwise share the autosave file and delete each other's.
+    """
     QCoreApplication.setOrganizationName("hrt_gui_tests")
     QCoreApplication.setApplicationName("hrt-gui-tests")
-    QStandardPaths.setTestModeEnabled(True)
+    QStandardPaths.setTestModeEnabled(False)
+    for variable in ("XDG_DATA_HOME", "XDG_CONFIG_HOME", "XDG_CACHE_HOME", "XDG_STATE_HOME"):
+        monkeypatch.setenv(variable, str(tmp_path / "xdg" / variable.lower()))
     QSettings.setDefaultFormat(QSettings.Format.IniFormat)
     QSettings.setPath(
         QSettings.Format.IniFormat, QSettings.Scope.UserScope, str(tmp_path / "settings")

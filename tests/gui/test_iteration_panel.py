@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hrt_gui.io.csv_records import read_drive_csv
-from hrt_gui.signals.metrics import errors_to_fracture, velocity_errors
+from hrt_gui.signals.metrics import velocity_errors
 
 TIMEOUT_MS = 90_000
 
@@ -30,8 +30,12 @@ def test_iteration_loop_shows_errors_prediction_and_exports(window, qtbot, tmp_p
     assert run0.e_max_m_s == pytest.approx(metrics.e_max_m_s)
     assert panel.table.item(0, 2).text() == f"{metrics.e_max_m_s:.3f}"
     # The e_max up to the fracture, recomputed the same way, in the last column.
-    loading = errors_to_fracture(
-        run0.record.time_s, measured_velocity(run0.record), target, run0.record.force_N
+    loading = velocity_errors(
+        run0.record.time_s,
+        measured_velocity(run0.record),
+        target,
+        run0.record.force_N,
+        until_fracture=True,
     )
     assert loading.e_max_m_s <= metrics.e_max_m_s
     assert panel.table.item(0, 6).text() == f"{loading.e_max_m_s:.3f}"

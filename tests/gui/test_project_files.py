@@ -83,7 +83,9 @@ def test_corrupt_project_gives_a_dialog_not_a_crash(window, qtbot, tmp_path, dia
     assert window.session.records == {}
 
 
-def test_autosave_and_recovery(window, qtbot):
+def test_autosave_and_recovery(window, qtbot, tmp_path):
+    # The autosave of a test lives in the test's own folder (no other run can remove it).
+    assert recovery_path().is_relative_to(tmp_path)
     window.session.set_setting("note", "unsaved work")
     window.autosave()
     assert recovery_path().exists()

@@ -7,7 +7,7 @@ import pytest
 
 from hrt_gui.errors import RecordContentError
 from hrt_gui.signals.filters import complementary_velocity, velocity_from_position
-from hrt_gui.signals.metrics import errors_to_fracture, fracture_index, velocity_errors
+from hrt_gui.signals.metrics import fracture_index, velocity_errors
 
 
 def test_metrics_on_a_hand_computable_signal() -> None:
@@ -62,10 +62,10 @@ def _ringing_fracture(fs: float = 10_000.0):
     return t, force, velocity
 
 
-def test_errors_to_fracture_leave_out_the_ringing_after_the_break() -> None:
+def test_errors_until_fracture_leave_out_the_ringing_after_the_break() -> None:
     t, force, velocity = _ringing_fracture()
     literal = velocity_errors(t, velocity, 5.0, force)
-    loading = errors_to_fracture(t, velocity, 5.0, force)
+    loading = velocity_errors(t, velocity, 5.0, force, until_fracture=True)
     # eq. 35 counts the ringing lobes above 1 kN after the break (error 1.5 m/s) ...
     assert literal.e_max_m_s == pytest.approx(1.5) and literal.window_end_s > 0.051
     # ... the loading figure stops at the break (last sample 49.9 ms), error 0.4 m/s.
@@ -77,6 +77,8 @@ def test_errors_to_fracture_leave_out_the_ringing_after_the_break() -> None:
     assert fracture_index(force, 10_000.0) in (499, 500)
 
 
-def test_errors_to_fracture_without_load_names_the_problem() -> None:
+def test_errors_until_fracture_without_load_names_the_problem() -> None:
     with pytest.raises(RecordContentError, match="no force above the threshold"):
-        errors_to_fracture(np.arange(3.0), np.zeros(3), 1.0, np.zeros(3), source="r.csv")
+        velocity_errors(
+            np.arange(3.0), np.zeros(3), 1.0, np.zeros(3), source="r.csv", until_fracture=True
+        )
