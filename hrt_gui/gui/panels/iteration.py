@@ -48,9 +48,9 @@ from hrt_gui.gui.panels.base import Panel
 from hrt_gui.gui.panels.iteration_actions import NextShotActions
 from hrt_gui.gui.panels.iteration_check import shot_check
 from hrt_gui.gui.panels.iteration_plots import IterationPlots
+from hrt_gui.gui.panels.iteration_runs import RunLookups
 from hrt_gui.gui.state import IterationRun
 from hrt_gui.learning.base_run import POLICIES as BASE_POLICIES
-from hrt_gui.learning.base_run import base_run_index
 from hrt_gui.learning.methods import METHODS
 
 SETTINGS_KEY = "iteration"
@@ -120,7 +120,7 @@ _SPINS = [
 ]
 
 
-class IterationPanel(NextShotActions, Panel):
+class IterationPanel(RunLookups, NextShotActions, Panel):
     """Target, profiling window, method, runs, prediction, Table-1 errors and export."""
 
     name = "iteration"
@@ -302,39 +302,6 @@ class IterationPanel(NextShotActions, Panel):
             return None
 
     # -- history ---------------------------------------------------------------------------
-    def latest_measured(self) -> IterationRun | None:
-        runs = [r for r in self.session.iterations if r.record is not None]
-        return runs[-1] if runs else None
-
-    def base_run(self) -> IterationRun | None:
-        """The measured run the next drive learns from (the ``learn from`` setting)."""
-        runs = self.session.iterations
-        errors = [None if r.record is None else r.e_max_m_s for r in runs]
-        parents = [r.settings.get("learned_from") for r in runs]
-        # Runs are listed in index order; parents name runs by index.
-        position = {r.index: k for k, r in enumerate(runs)}
-        parents = [None if q is None else position.get(int(q)) for q in parents]
-        try:
-            return runs[base_run_index(errors, str(self.values()["learn_from"]), parents)]
-        except InputError:  # no run with a test yet: the newest one explains what is missing
-            return self.latest_measured()
-
-    def source_run(self, pending: IterationRun | None) -> IterationRun | None:
-        """The run a pending drive was learnt from (else :meth:`base_run`)."""
-        parent = None if pending is None else pending.settings.get("learned_from")
-        found = [r for r in self.session.iterations if parent is not None and r.index == parent]
-        return found[0] if found else self.base_run()
-
-    def next_index(self) -> int:
-        """Index of a drive appended to the history now."""
-        runs = self.session.iterations
-        return runs[-1].index + 1 if runs else 0
-
-    def pending(self) -> IterationRun | None:
-        """The newest run if its drive has not been played yet."""
-        runs = self.session.iterations
-        return runs[-1] if runs and runs[-1].record is None else None
-
     def window(self) -> tuple[float, float] | None:
         """Profiling window on the record learnt from: the loading widened by before/after."""
         run = self.base_run()
