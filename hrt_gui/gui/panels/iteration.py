@@ -256,6 +256,11 @@ class IterationPanel(RunLookups, NextShotActions, Panel):
         """The panel's settings (defaults filled in)."""
         return {**DEFAULTS, **(self.session.setting(SETTINGS_KEY) or {})}
 
+    def c1_setting(self) -> float | None:
+        """c₁ of the settings, None when the model's c₁(U) is to be used."""
+        v = self.values()
+        return None if v["use_model_c1"] else float(v["c1"])
+
     def _set(self, key: str, value: Any) -> None:
         values = self.values()
         if values.get(key) == value or (
@@ -286,7 +291,7 @@ class IterationPanel(RunLookups, NextShotActions, Panel):
         return backend.iteration_settings(
             {
                 "method": v["method"],
-                "c1": None if v["use_model_c1"] else float(v["c1"]),
+                "c1": self.c1_setting(),
                 "p": float(v["p"]),
                 "window_before_s": float(v["window_before_s"]),
                 "window_after_s": float(v["window_after_s"]),
@@ -386,7 +391,7 @@ class IterationPanel(RunLookups, NextShotActions, Panel):
             self._show_check(pending)
             return
         target = float(self.values()["target_velocity_m_s"])
-        c1 = None if self.values()["use_model_c1"] else float(self.values()["c1"])
+        c1 = self.c1_setting()
         pending.predicted_velocity_m_s = backend.predicted_velocity(
             self.session.model, pending.drive, measured.record, target, c1
         )
@@ -505,7 +510,7 @@ class IterationPanel(RunLookups, NextShotActions, Panel):
         v = self.values()
         target = float(v["target_velocity_m_s"])
         method = str(v["method"])
-        c1 = None if v["use_model_c1"] else float(v["c1"])
+        c1 = self.c1_setting()
         full_scale = model.machine.drive_full_scale
         drive = run.drive.__class__(
             run.drive.time_s, run.drive.drive_V, {**run.drive.metadata, "iteration": str(run.index)}

@@ -181,7 +181,7 @@ class NextShotActions:
         target = float(v["target_velocity_m_s"])
         # The convergence curves describe the update the next iterations will use.
         method = check_method(str(v["method"]), "model-based")
-        c1 = None if v["use_model_c1"] else float(v["c1"])
+        c1 = self.c1_setting()
         drive = run.drive
 
         def work(progress, cancel):
