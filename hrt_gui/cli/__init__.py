@@ -27,6 +27,7 @@ COMMAND_MODULES = (
     "hrt_gui.cli.warm_start_cmd",
     "hrt_gui.cli.bench_cmd",
     "hrt_gui.cli.simulate_cmd",
+    "hrt_gui.cli.report_cmd",
 )
 
 

@@ -1,0 +1,118 @@
+"""The project report: content, HTML and CSV, and the ``hrt report`` command."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hrt_gui.cli import main
+from hrt_gui.io.model_file import read_model
+from hrt_gui.io.project import IterationEntry, Project, save_project
+from hrt_gui.learning import constant_drive, iterate
+from hrt_gui.machine import VirtualMachine, table1_specimen
+from hrt_gui.report import build_report, csv_files, render_html
+from hrt_gui.report.svg import decimate, nice_ticks
+from hrt_gui.signals.filters import velocity_from_position
+from hrt_gui.signals.metrics import velocity_errors
+
+DEMO_MODEL = Path(__file__).resolve().parents[2] / "hrt_gui" / "data" / "demo_model.json"
+TARGET_M_S = 5.0
+
+
+@pytest.fixture(scope="module")
+def project() -> Project:
+    """Two shots on the virtual machine: the constant drive and one linear iteration."""
+    model = read_model(DEMO_MODEL)
+    vm = VirtualMachine.default()
+    specimen = table1_specimen(50e3)
+    drive0 = constant_drive(model, TARGET_M_S, 0.075, 10_000.0)
+    record0 = vm.run(drive0, specimen, seed=0)
+    result = iterate("linear", model, drive0, record0, TARGET_M_S)
+    record1 = vm.run(result.drive, specimen, seed=1)
+    settings = {"target_velocity_m_s": TARGET_M_S}
+    return Project(
+        machine=model.machine,
+        model=model,
+        iterations=[
+            IterationEntry(0, drive0, record0, {"method": "initial", **settings}),
+            IterationEntry(1, result.drive, record1, {"method": "linear", **settings}),
+        ],
+    )
+
+
+def test_shot_rows_carry_both_metrics_computed_from_the_records(project: Project) -> None:
+    content = build_report(project)
+    assert [s.index for s in content.shots] == [0, 1]
+    for shot, entry in zip(content.shots, project.iterations, strict=True):
+        record = entry.record
+        velocity = velocity_from_position(record.position_m, record.sample_rate_Hz, 500.0)
+        # Independent recomputation with the metric functions (eq. 35 as written).
+        eq35 = velocity_errors(record.time_s, velocity, TARGET_M_S, record.force_N)
+        assert shot.e_max_eq35_m_s == pytest.approx(eq35.e_max_m_s, rel=1e-12)
+        # The test (hit to break) is a subset of eq. 35's samples: never a larger maximum.
+        assert shot.e_max_test_m_s <= shot.e_max_eq35_m_s + 1e-12
+        assert shot.hit_s < shot.break_s
+    model_keys = {q.key for q in content.model}
+    assert {"omega2", "zeta20", "c1"} <= model_keys
+    omega2 = next(q for q in content.model if q.key == "omega2")
+    # Displayed in Hz: ω₂ / 2π (closed form).
+    assert omega2.value == pytest.approx(project.model.omega2 / (2 * math.pi))
+    assert omega2.unit == "Hz"
+
+
+def test_html_is_self_contained_with_charts_and_units(project: Project) -> None:
+    html = render_html(build_report(project, title="demo"))
+    assert html.startswith("<!DOCTYPE html>")
+    assert html.count("<svg") == 6  # velocity, force, drive per shot
+    for label in ("time (ms)", "velocity (m/s)", "force (kN)", "drive (V)", "eq. 35"):
+        assert label in html
+    assert "<script" not in html and "http://" not in html.replace(
+        'xmlns="http://www.w3.org/2000/svg"', ""
+    )
+
+
+def test_csv_files_round_trip_the_shot_table(project: Project) -> None:
+    content = build_report(project)
+    files = csv_files(content)
+    assert {"shots.csv", "model.csv", "shot_000_drive.csv", "shot_001_record.csv"} <= set(files)
+    rows = list(csv.DictReader(files["shots.csv"].splitlines()))
+    assert float(rows[1]["e_max_test_m_s"]) == content.shots[1].e_max_test_m_s
+    drive_rows = list(csv.reader(files["shot_001_drive.csv"].splitlines()))[1:]
+    drive = np.array([float(r[1]) for r in drive_rows])
+    np.testing.assert_array_equal(drive, project.iterations[1].drive.drive_V)
+
+
+def test_report_command_writes_html_and_csv_and_refuses_to_overwrite(
+    project: Project, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "p.h5"
+    save_project(path, project)
+    out = tmp_path / "report.html"
+    assert main(["report", str(path), "-o", str(out), "--csv", str(tmp_path / "csv")]) == 0
+    assert out.read_text(encoding="utf-8").count("<svg") == 6
+    assert (tmp_path / "csv" / "shots.csv").is_file()
+    assert main(["report", str(path), "-o", str(out)]) == 2
+    assert "exists" in capsys.readouterr().err
+    assert main(["report", str(path), "-o", str(tmp_path / "r.pdf")]) == 2
+    assert "HTML" in capsys.readouterr().err
+
+
+def test_empty_project_reports_what_is_missing() -> None:
+    content = build_report(Project())
+    assert content.shots == []
+    assert any("no identified model" in note for note in content.notes)
+    assert "<svg" not in render_html(content)
+
+
+def test_nice_ticks_and_peak_preserving_decimation() -> None:
+    assert nice_ticks(0.0, 9.3) == [0.0, 2.0, 4.0, 6.0, 8.0]
+    x = np.arange(100_000, dtype=float)
+    y = np.sin(x / 1000.0)
+    y[54_321] = 7.0  # one spike must survive the thinning
+    xd, yd = decimate(x, y, 1000)
+    assert xd.size <= 1000
+    assert yd.max() == 7.0 and yd.min() == pytest.approx(y.min())
