@@ -43,8 +43,7 @@ from hrt_gui.learning.model_based import (
     forecast_metrics,
 )
 from hrt_gui.learning.settings import IterationSettings
-from hrt_gui.model.discrete import delay_samples, pole_mapped
-from hrt_gui.model.linear import force_factor
+from hrt_gui.model.lti import convergence_factor, drive_to_velocity_tf, frequency_response_Hz
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, FloatArray, Record
 
@@ -65,12 +64,6 @@ FULL_SCALE_WARNING = 0.95
 STALL_WARNING = 0.9
 
 
-def _second_order(omega: float, zeta: float, ts: float, z: FloatArray) -> FloatArray:
-    d = pole_mapped(omega, zeta, ts)
-    zi = 1.0 / z
-    return d.b / (1.0 + d.a1 * zi + d.a2 * zi * zi)
-
-
 def plant_response(
     model: PlantModel,
     frequencies_Hz: FloatArray,
@@ -82,20 +75,14 @@ def plant_response(
 ) -> FloatArray:
     """Frequency response drive → velocity, (m/s)/V, of the linear model (Figure 3).
 
-    ``overrides`` replace model parameters (omega1, zeta1, delay, omega2, zeta20, zeta21)
-    for the perturbed plants of the robustness check.
+    The python-control model :func:`hrt_gui.model.lti.drive_to_velocity_tf` on the unit
+    circle. ``overrides`` replace model parameters (omega1, zeta1, delay, omega2, zeta20,
+    zeta21) for the perturbed plants of the robustness check.
     """
-    values = {**model.parameters(), **overrides}
-    z = np.exp(1j * 2.0 * np.pi * np.asarray(frequencies_Hz, float) * sample_time_s)
-    td = delay_samples(values["delay"], sample_time_s)
-    c1_value = model.c1_at(operating_velocity_m_s) if c1 is None else float(c1)
-    drive0 = float(model.calibration.drive(operating_velocity_m_s))
-    slope = float(model.calibration.slope(drive0))
-    r = float(force_factor(force_N, c1_value, model.machine.area, model.machine.pressure_drop))
-    zeta2 = values["zeta21"] * abs(operating_velocity_m_s) + values["zeta20"]
-    valve = _second_order(values["omega1"], values["zeta1"], sample_time_s, z)
-    actuator = _second_order(values["omega2"], zeta2, sample_time_s, z)
-    return z ** (-td) * valve * slope * r * actuator
+    plant = drive_to_velocity_tf(
+        model, sample_time_s, operating_velocity_m_s, force_N, c1, **overrides
+    )
+    return frequency_response_Hz(plant, frequencies_Hz)
 
 
 def linear_update_response(
@@ -271,14 +258,14 @@ def convergence_curves(
             model, f, sample_time_s, operating_velocity_m_s, options, force_N
         )
     c1_g = c1 if method == "linear" else (options or ModelBasedOptions()).c1
-    g = plant_response(model, f, sample_time_s, operating_velocity_m_s, force_N, c1_g)
-    nominal = np.abs(1.0 - update * g)
+    plant = drive_to_velocity_tf(model, sample_time_s, operating_velocity_m_s, force_N, c1_g)
+    nominal = convergence_factor(update, plant, f)
     worst = nominal.copy()
     for corner in parameter_corners(model):
-        gp = plant_response(
-            model, f, sample_time_s, operating_velocity_m_s, force_N, c1_g, **corner
+        perturbed = drive_to_velocity_tf(
+            model, sample_time_s, operating_velocity_m_s, force_N, c1_g, **corner
         )
-        worst = np.maximum(worst, np.abs(1.0 - update * gp))
+        worst = np.maximum(worst, convergence_factor(update, perturbed, f))
     bad = np.flatnonzero(worst >= 1.0)
     trusted = float(f[bad[0]]) if bad.size else float(nyquist)
     return f, nominal, worst, trusted

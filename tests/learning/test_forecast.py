@@ -12,6 +12,7 @@ from hrt_gui.learning.forecast import (
     convergence_curves,
     linear_update_response,
     model_based_update_response,
+    parameter_corners,
     plant_response,
 )
 from hrt_gui.learning.model_based import ModelBasedOptions, model_based_iteration
@@ -108,3 +109,40 @@ def test_check_before_shot_warns_about_untrusted_frequencies_and_saturation(
         model, drive, record, DriveSignal(t, full, dict(drive.metadata)), TARGET
     ).warnings
     assert any("saturates" in w for w in warnings), warnings
+
+
+def _closed_form_plant(model, f, ts, velocity, force_N=0.0, c1=None, **overrides):
+    """The hand-written D(z)·V(z)·slope·r·A(z) of eq. 22–25 with the fast-path coefficients."""
+    values = {**model.parameters(), **overrides}
+    z = np.exp(1j * 2.0 * np.pi * np.asarray(f, float) * ts)
+    c1_value = model.c1_at(velocity) if c1 is None else c1
+    slope = float(model.calibration.slope(model.calibration.drive(velocity)))
+    r = float(force_factor(force_N, c1_value, model.machine.area, model.machine.pressure_drop))
+    v = pole_mapped(values["omega1"], values["zeta1"], ts)
+    a = pole_mapped(values["omega2"], values["zeta21"] * velocity + values["zeta20"], ts)
+    valve = v.b / (1.0 + v.a1 / z + v.a2 / z**2)
+    actuator = a.b / (1.0 + a.a1 / z + a.a2 / z**2)
+    return z ** (-delay_samples(values["delay"], ts)) * valve * slope * r * actuator
+
+
+@pytest.mark.parametrize("method", ["linear", "model-based"])
+def test_convergence_curves_through_python_control_equal_the_closed_form(
+    model, method, monkeypatch
+) -> None:
+    """|1 − L·G| from python-control's frequency responses = the closed form to 1e-9."""
+    f, nominal, worst, trusted = convergence_curves(model, TS, TARGET, method=method, c1=0.7)
+    c1 = 0.7 if method == "linear" else ModelBasedOptions().c1
+    monkeypatch.setattr("hrt_gui.learning.forecast.plant_response", _closed_form_plant)
+    if method == "linear":
+        update = linear_update_response(model, f, TS, TARGET, c1=c1)
+    else:
+        update = model_based_update_response(model, f, TS, TARGET)
+    expected = np.abs(1.0 - update * _closed_form_plant(model, f, TS, TARGET, c1=c1))
+    expected_worst = expected.copy()
+    for corner in parameter_corners(model):
+        g = _closed_form_plant(model, f, TS, TARGET, c1=c1, **corner)
+        expected_worst = np.maximum(expected_worst, np.abs(1.0 - update * g))
+    np.testing.assert_allclose(nominal, expected, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(worst, expected_worst, rtol=1e-9, atol=1e-12)
+    bad = np.flatnonzero(expected_worst >= 1.0)
+    assert trusted == (f[bad[0]] if bad.size else 0.5 / TS)
