@@ -7,7 +7,9 @@ Before a specimen is spent on a new drive, the identified model answers two ques
    Bristow, Tharayil & Alleyne 2006, "A survey of iterative learning control", eq. 7).
    Per frequency, ``|1 − L·G| < 1`` means the error shrinks there. ``G`` is the linear
    model of Figure 3 at the operating point: ``D(z)·V(z)`` (eq. 23–25), the calibration
-   slope, ``r(c₁F)`` (eq. 18–19) and ``A(z)`` (eq. 22). ``L`` is the update's own
+   slope, ``r(c₁F)`` (eq. 18–19) and ``A(z)`` (eq. 22), a python-control transfer function
+   (:func:`hrt_gui.model.lti.drive_to_velocity_tf`) evaluated on the unit circle by
+   :func:`hrt_gui.model.lti.convergence_factor`. ``L`` is the update's own
    frequency response: for the paper's linear method (Figure 4) the inverse model
    ``z^{T_d}·V⁻¹·(1/(slope·r))·A⁻¹`` times the low-pass of eq. 28; for the model-based
    method the frequency-domain image of its norm-optimal update,

@@ -4,6 +4,13 @@ Each second-order continuous model ``ω²/(s² + 2ζωs + ω²)`` becomes
 ``b / ((1 - e^{s₁T}z⁻¹)(1 - e^{s₂T}z⁻¹))`` with the same poles and unity steady-state
 gain (eq. 22–23). Having no zeros at all, it has no non-minimum-phase zeros, so its
 inverse (eq. 26–27) is a stable FIR filter.
+
+The coefficients are computed here in closed form, as the fast path of everything that
+discretises once per model evaluation (simulation, inverse, fits, compiled kernels). The
+python-control model of the same blocks is :mod:`hrt_gui.model.lti`
+(``control.sample_system(method="matched")``, adapted to eq. 22–23); a test holds both
+equal to 1e-9 on a grid of (ω, ζ, T_s), and ``python -m benchmarks lti`` measures the
+closed form at a few hundred times the speed of the library call (docs/model.md).
 """
 
 from __future__ import annotations
@@ -59,6 +66,9 @@ def continuous_poles(omega_rad_s: float, zeta: float) -> tuple[complex, complex]
 
 def pole_mapped(omega_rad_s: float, zeta: float, sample_time_s: float) -> SecondOrderDiscrete:
     """Pole-mapped, unity-gain discrete second-order model (eq. 22 or 23).
+
+    Fast path of :func:`hrt_gui.model.lti.pole_mapped_tf` (same coefficients; see the
+    module docstring for why both exist).
 
     Parameters
     ----------

@@ -143,6 +143,22 @@ def pole_mapped_tf(
     return matched(second_order_tf(omega_rad_s, zeta), sample_time_s)
 
 
+def series(*systems: control.TransferFunction, gain: float = 1.0) -> control.TransferFunction:
+    """``gain`` times SISO transfer functions in series (all of one sampling time).
+
+    The same as ``gain * systems[0] * systems[1] * ...``, with the polynomials multiplied
+    once: python-control's operators build an intermediate system per product, which made
+    building a plant of the convergence check take about 1.6 times as long.
+    """
+    num, den = np.array([float(gain)]), np.array([1.0])
+    for system in systems:
+        if not system.issiso() or system.dt != systems[0].dt:
+            raise ValueError("series() takes SISO transfer functions of one sampling time")
+        num = np.polymul(num, system.num[0][0])
+        den = np.polymul(den, system.den[0][0])
+    return control.tf(num, den, systems[0].dt)
+
+
 def delay_tf(samples: int, sample_time_s: float) -> control.TransferFunction:
     """``D(z) = z^{−T_d}`` (eq. 24)."""
     return control.tf([1.0], [1.0] + [0.0] * int(samples), sample_time_s)
@@ -153,7 +169,7 @@ def valve_discrete_tf(
 ) -> control.TransferFunction:
     """``D(z)·V(z)``: the valve of eq. 4 discretised, with ``T_d ≈ δ/T_s`` (eq. 23–25)."""
     td = delay_samples(delay_s, sample_time_s)
-    return delay_tf(td, sample_time_s) * pole_mapped_tf(omega1_rad_s, zeta1, sample_time_s)
+    return series(delay_tf(td, sample_time_s), pole_mapped_tf(omega1_rad_s, zeta1, sample_time_s))
 
 
 def force_gain_tf(
@@ -214,9 +230,12 @@ def drive_to_velocity_tf(
     slope = float(model.calibration.slope(drive0))
     r = float(force_factor(force_N, c1_value, model.machine.area, model.machine.pressure_drop))
     zeta2 = values["zeta21"] * abs(operating_velocity_m_s) + values["zeta20"]
-    valve = valve_discrete_tf(values["omega1"], values["zeta1"], values["delay"], sample_time_s)
-    actuator = pole_mapped_tf(values["omega2"], zeta2, sample_time_s)
-    return valve * (slope * r) * actuator
+    return series(
+        delay_tf(delay_samples(values["delay"], sample_time_s), sample_time_s),
+        pole_mapped_tf(values["omega1"], values["zeta1"], sample_time_s),
+        pole_mapped_tf(values["omega2"], zeta2, sample_time_s),
+        gain=slope * r,
+    )
 
 
 def frequency_response_Hz(system: control.LTI, frequencies_Hz: FloatArray) -> np.ndarray:

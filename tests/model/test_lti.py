@@ -30,6 +30,7 @@ from hrt_gui.model.lti import (
     linearisation_tf,
     matched,
     pole_mapped_tf,
+    series,
     valve_discrete_tf,
     valve_tf,
 )
@@ -103,8 +104,8 @@ def _grid(machine):
     z2 = damping(max(actuator_zeta20(machine), 0.05), actuator_zeta21(machine), 5.0)
     # The datasheet machine's valve and actuator (eq. 4, 15 at the 5 m/s of Table 1), the
     # demo model's identified actuator (hrt_gui/data/demo_model.json), and a spread around.
-    omegas = (machine.omega1, w2, 1635.6396633279278, 200.0, 5000.0)
-    zetas = (machine.zeta1, z2, 0.05, 1.0, 1.5)
+    omegas = (machine.omega1, w2, 778.4789945518697, 1635.6396633279278, 200.0, 5000.0)
+    zetas = (machine.zeta1, z2, 0.6888260282396936, 0.05, 1.0, 1.5)
     sample_times = (1e-5, 2e-5, 1e-4, 5e-4)
     return [(w, z, t) for w in omegas for z in zetas for t in sample_times]
 
@@ -216,3 +217,15 @@ def test_convergence_factor_of_the_exact_inverse_and_of_no_update(plant_model) -
     np.testing.assert_allclose(convergence_factor(1.0 / g, system, f), 0.0, atol=1e-12)
     np.testing.assert_allclose(convergence_factor(np.zeros(f.size), system, f), 1.0)
     np.testing.assert_allclose(convergence_factor(0.5 / g, system, f), 0.5, rtol=1e-12)
+
+
+def test_series_is_the_product_of_python_control_operators() -> None:
+    parts = (pole_mapped_tf(880.0, 0.7, TS), pole_mapped_tf(1500.0, 0.3, TS))
+    f = np.array([0.0, 20.0, 700.0, 4500.0])
+    np.testing.assert_allclose(
+        frequency_response_Hz(series(*parts, gain=0.3), f),
+        frequency_response_Hz(0.3 * parts[0] * parts[1], f),
+        rtol=1e-12,
+    )
+    with pytest.raises(ValueError, match="sampling time"):
+        series(parts[0], pole_mapped_tf(880.0, 0.7, 2 * TS))
