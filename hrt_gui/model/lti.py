@@ -65,8 +65,8 @@ def valve_tf(
     pade_order
         Order of the Padé approximant of ``e^{−sδ}`` (``control.pade``). Needed when
         ``delay_s > 0``: a rational transfer function cannot hold the exact delay. For
-        discrete models use :func:`valve_discrete_tf`, which applies the delay exactly as
-        ``z^{−T_d}`` (eq. 24–25).
+        discrete models use :func:`valve_discrete_tf`, which applies the delay as the
+        integer sample delay ``z^{−T_d}``, ``T_d ≈ δ/T_s`` (eq. 24–25).
 
     Raises
     ------
@@ -190,8 +190,11 @@ def actuator_discrete_tf(
     over the same denominator, as in :func:`hrt_gui.model.linear_plant.simulate_linear`.
     """
     a = pole_mapped_tf(omega2_rad_s, zeta2, sample_time_s)
-    force = -a * force_gain_tf(zeta2, omega2_rad_s, mass_kg, sample_time_s)
-    return control.combine_tf([[a, force * (1.0 / omega2_rad_s**2)]])
+    gain = force_gain_tf(zeta2, omega2_rad_s, mass_kg, sample_time_s)
+    force = series(a, gain, gain=-1.0 / omega2_rad_s**2)
+    return control.tf(
+        [[a.num[0][0], force.num[0][0]]], [[a.den[0][0], force.den[0][0]]], sample_time_s
+    )
 
 
 def drive_to_velocity_tf(
