@@ -45,6 +45,14 @@ class UnsafeDriveError(InputError):
     """A drive signal failed the safety check and was not written."""
 
 
+class WriteError(InputError):
+    """A file could not be written (full disk, quota, read-only, permission).
+
+    The message names the file and the cause in one line; the previous file, if any,
+    is unchanged and no temporary file is left behind (:mod:`hrt_gui.io.atomic`).
+    """
+
+
 class RecordContentError(InputError):
     """A record lacks what a processing step needs (no steady state, no impact, ...)."""
 

@@ -1,92 +1,272 @@
-"""Atomic file writes: temp file in the same folder, flush, fsync, rename.
+"""Atomic file writes: temp file in the same folder, write, fsync, rename.
 
 A crash or a kill at any moment leaves either the old file or the new one, never a
 truncated mixture: :func:`os.replace` is atomic on POSIX and Windows when source and
 target are on the same file system, which is why the temp file lives beside the target.
+
+Rules every writer here follows:
+
+* **Regular files only.** A target that is a directory, FIFO, socket or device node is
+  refused even with ``overwrite`` (``--force``): replacing ``/dev/sda`` or a pipe some
+  other program reads from is never what an operator meant.
+* **Symbolic links are replaced, not followed.** A link (live or dangling) counts as an
+  existing file, so it needs ``overwrite``; the rename then replaces the *link itself*
+  with a regular file and leaves whatever it pointed to untouched. Writing through the
+  link instead could put the temp file on another file system, where the rename is no
+  longer atomic.
+* **A failed write changes nothing.** Any :class:`OSError` (no space, quota, read-only
+  file system, permission) becomes one :class:`~hrt_gui.errors.WriteError` naming the
+  file and the cause; the temp file is removed and the previous file is left as it was.
+* **Temp files are recognisable.** They are named ``.<name>.hrt-<pid>-<token>.tmp``
+  (the name shortened so the whole stays within the folder's name limit). One left by a
+  killed process (its PID no longer lives) is removed by :func:`clean_stale_temp_files`,
+  which every write into a folder runs first.
+
+HDF5 content is built in memory and written here as bytes (``hrt_gui.io.hdf5``): libhdf5
+writing to a full disk can crash the process, a ``write()`` of bytes cannot.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
-import tempfile
+import re
+import secrets
+import stat
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import BinaryIO
 
-from hrt_gui.errors import InputError
+from hrt_gui.errors import InputError, WriteError
+
+#: Temp files: ``.<name>.hrt-<pid>-<token>.tmp``; the PID tells a live writer's file from
+#: one a killed process left behind.
+TEMP_PATTERN = re.compile(r"^\..*\.hrt-(?P<pid>\d+)-[0-9a-f]{8}\.tmp$", re.DOTALL)
+_NAME_MAX_FALLBACK = 255
+_CAUSES = {
+    errno.ENOSPC: "no space left on the device",
+    errno.EDQUOT: "disk quota exceeded",
+    errno.EROFS: "the file system is read-only",
+    errno.EACCES: "permission denied",
+    errno.EPERM: "operation not permitted",
+    errno.ENAMETOOLONG: "file name too long",
+    errno.EIO: "input/output error",
+}
 
 
-@contextlib.contextmanager
-def atomic_open(path: str | Path, *, overwrite: bool = True) -> Iterator[BinaryIO]:
-    """Open a temporary binary file that replaces ``path`` when the block exits cleanly.
+def write_error(exc: OSError, path: str | Path) -> WriteError:
+    """The one-line error for a failed write of ``path`` (the old file is unchanged)."""
+    cause = _CAUSES.get(exc.errno or 0, exc.strerror or type(exc).__name__)
+    return WriteError(f"cannot write file ({cause}); any previous file is unchanged", path)
 
-    Parameters
-    ----------
-    path
-        Final destination.
-    overwrite
-        If false and ``path`` exists, refuse with :class:`InputError`.
+
+def check_target(path: str | Path, *, overwrite: bool) -> None:
+    """Refuse a target that is not a regular file, or exists when ``overwrite`` is false.
+
+    Raises
+    ------
+    InputError
+        For a directory, FIFO, socket or device node (whatever ``overwrite`` says), for
+        an existing file or link (live or dangling) without ``overwrite``, and for a
+        missing folder.
     """
     path = Path(path)
-    if not overwrite and path.exists():
-        raise InputError("file exists (use --force to overwrite)", path)
-    directory = path.parent if str(path.parent) else Path(".")
+    try:
+        info = os.lstat(path)
+    except FileNotFoundError:
+        info = None
+    except OSError as exc:
+        raise write_error(exc, path) from None
+    if info is not None:
+        kind = _kind(info.st_mode)
+        if kind is not None:
+            raise InputError(f"is a {kind}, not a regular file; refusing to replace it", path)
+        if not overwrite:
+            what = "a symbolic link" if stat.S_ISLNK(info.st_mode) else "file"
+            raise InputError(f"{what} exists (use --force to overwrite)", path)
+    directory = _directory(path)
     if not directory.is_dir():
         raise InputError("folder does not exist", directory)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
-    _set_mode(tmp_name, path)
+
+
+def _kind(mode: int) -> str | None:
+    if stat.S_ISREG(mode) or stat.S_ISLNK(mode):
+        return None
+    if stat.S_ISDIR(mode):
+        return "folder"
+    if stat.S_ISFIFO(mode):
+        return "FIFO (named pipe)"
+    if stat.S_ISSOCK(mode):
+        return "socket"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "device node"
+    return "special file"
+
+
+def _directory(path: Path) -> Path:
+    return path.parent if str(path.parent) else Path(".")
+
+
+def _name_max(directory: Path) -> int:
     try:
-        with os.fdopen(fd, "wb") as handle:
-            yield handle
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp_name, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp_name)
+        return int(os.pathconf(directory, "PC_NAME_MAX"))
+    except (OSError, ValueError, AttributeError):
+        return _NAME_MAX_FALLBACK
+
+
+def temp_name(path: Path, pid: int | None = None) -> str:
+    """A fresh temp-file name beside ``path`` that fits the folder's name limit."""
+    pid = os.getpid() if pid is None else pid
+    tail = f".hrt-{pid}-{secrets.token_hex(4)}.tmp"
+    budget = _name_max(_directory(path)) - len(tail.encode()) - 1
+    name = path.name.encode("utf-8", "surrogateescape")[: max(budget, 1)]
+    # A cut inside a multi-byte character would leave an undecodable name.
+    return "." + name.decode("utf-8", "ignore") + tail
+
+
+def _pid_alive(pid: int) -> bool:
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True  # another user's process: alive, not ours to judge
+    except OSError:
+        return True
+    return True
+
+
+def clean_stale_temp_files(directory: str | Path) -> list[Path]:
+    """Remove temp files of this module whose writing process no longer lives.
+
+    Files of live processes (including this one) are kept: they may be mid-write.
+    Returns the removed paths; a folder that cannot be listed removes nothing.
+    """
+    removed: list[Path] = []
+    try:
+        entries = list(os.scandir(directory))
+    except OSError:
+        return removed
+    for entry in entries:
+        match = TEMP_PATTERN.match(entry.name)
+        if match is None or _pid_alive(int(match["pid"])):
+            continue
+        with contextlib.suppress(OSError):
+            if entry.is_file(follow_symlinks=False):
+                os.unlink(entry.path)
+                removed.append(Path(entry.path))
+    return removed
+
+
+def _create_temp(path: Path) -> tuple[int, str]:
+    directory = _directory(path)
+    for _ in range(100):
+        tmp = str(directory / temp_name(path))
+        try:
+            return os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600), tmp
+        except FileExistsError:
+            continue
+        except OSError as exc:
+            raise write_error(exc, path) from None
+    raise WriteError("cannot create a temporary file beside it", path)
+
+
+def _write_all(fd: int, data: bytes | memoryview) -> None:
+    view = memoryview(data)
+    while view:
+        written = os.write(fd, view[: 1 << 24])
+        view = view[written:]
+
+
+def atomic_write_bytes(path: str | Path, data: bytes, *, overwrite: bool = True) -> None:
+    """Write ``data`` to ``path`` atomically.
+
+    Raises
+    ------
+    InputError
+        If the target is not a regular file, exists without ``overwrite``, or its folder
+        is missing (:func:`check_target`).
+    WriteError
+        If writing fails (full disk, quota, read-only, permission); nothing is left behind.
+    """
+    path = Path(path)
+    check_target(path, overwrite=overwrite)
+    directory = _directory(path)
+    clean_stale_temp_files(directory)
+    fd, tmp = _create_temp(path)
+    try:
+        try:
+            _set_mode(tmp, path)
+            _write_all(fd, data)
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        check_target(path, overwrite=overwrite)  # nothing special appeared meanwhile
+        os.replace(tmp, path)
+    except BaseException as exc:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        if isinstance(exc, OSError):
+            raise write_error(exc, path) from None
         raise
     _fsync_directory(directory)
 
 
-def atomic_write_bytes(path: str | Path, data: bytes, *, overwrite: bool = True) -> None:
-    """Write ``data`` to ``path`` atomically."""
-    with atomic_open(path, overwrite=overwrite) as handle:
-        handle.write(data)
-
-
 def atomic_write_text(path: str | Path, text: str, *, overwrite: bool = True) -> None:
-    """Write UTF-8 ``text`` to ``path`` atomically."""
+    """Write UTF-8 ``text`` to ``path`` atomically (see :func:`atomic_write_bytes`)."""
     atomic_write_bytes(path, text.encode("utf-8"), overwrite=overwrite)
+
+
+@contextlib.contextmanager
+def atomic_open(path: str | Path, *, overwrite: bool = True) -> Iterator[BinaryIO]:
+    """A binary buffer whose content replaces ``path`` when the block exits cleanly.
+
+    The content is collected in memory and written by :func:`atomic_write_bytes`, so a
+    failure inside the block writes nothing at all.
+    """
+    import io
+
+    check_target(path, overwrite=overwrite)
+    buffer = io.BytesIO()
+    yield buffer
+    atomic_write_bytes(path, buffer.getvalue(), overwrite=overwrite)
 
 
 def atomic_write_with(
     path: str | Path, writer: Callable[[Path], None], *, overwrite: bool = True
 ) -> None:
-    """Let ``writer(tmp_path)`` create a file (e.g. with h5py), then move it into place."""
+    """Let ``writer(tmp_path)`` create a file, then move it into place.
+
+    For libraries that insist on a path. Prefer building bytes in memory and calling
+    :func:`atomic_write_bytes` (libhdf5 on a full disk may crash instead of raising).
+    """
     path = Path(path)
-    if not overwrite and path.exists():
-        raise InputError("file exists (use --force to overwrite)", path)
-    directory = path.parent if str(path.parent) else Path(".")
-    if not directory.is_dir():
-        raise InputError("folder does not exist", directory)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+    check_target(path, overwrite=overwrite)
+    directory = _directory(path)
+    clean_stale_temp_files(directory)
+    fd, tmp = _create_temp(path)
     os.close(fd)
-    _set_mode(tmp_name, path)
     try:
-        writer(Path(tmp_name))
-        with open(tmp_name, "rb+") as handle:
+        _set_mode(tmp, path)
+        writer(Path(tmp))
+        with open(tmp, "rb+") as handle:
             os.fsync(handle.fileno())
-        os.replace(tmp_name, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp_name)
+        check_target(path, overwrite=overwrite)
+        os.replace(tmp, path)
+    except BaseException as exc:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        if isinstance(exc, OSError):
+            raise write_error(exc, path) from None
         raise
     _fsync_directory(directory)
 
 
 def _set_mode(tmp_name: str, path: Path) -> None:
-    # mkstemp creates 0600 files; a replaced file keeps its mode, a new one gets the
+    # The temp file is created 0600; a replaced file keeps its mode, a new one gets the
     # mode an ordinary open() would give (0666 minus the umask), so a drive written here
     # is as readable for the controller's account as one copied by hand.
     try:

@@ -11,13 +11,20 @@ plot the record without knowing this program. Metadata are string attributes of 
 
 Reading checks every structural assumption (version, group and dataset kinds, shapes,
 units, sizes against the file size before reading) and turns any failure, including
-exceptions from h5py on a corrupted file, into one :class:`InputError`.
+exceptions from h5py on a corrupted file, into one :class:`InputError`. An object whose
+link exists but whose header cannot be read (a failed metadata checksum) is an error
+naming that object (:func:`child`), never "absent": h5py's ``Group.get`` would turn the
+checksum error into ``None``, and a damaged model would then load as "no model".
+
+Writing builds the whole file in memory (:func:`h5_bytes`) and hands the bytes to
+:func:`~hrt_gui.io.atomic.atomic_write_bytes`: libhdf5 writing to a full disk can crash
+the process, and a half-written temp file would be left behind.
 """
 
 from __future__ import annotations
 
 import io
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Protocol
@@ -27,7 +34,7 @@ import numpy as np
 
 from hrt_gui import __version__
 from hrt_gui.errors import InputError
-from hrt_gui.io.atomic import atomic_write_with
+from hrt_gui.io.atomic import atomic_write_bytes, check_target
 from hrt_gui.io.mapping import CHANNEL_UNITS, si_factor
 from hrt_gui.record import DriveSignal, FloatArray, Record, all_finite
 
@@ -194,10 +201,50 @@ class _Limits:
         self.max_values = min(MAX_SAMPLES, max(1 << 20, file_bytes * MAX_EXPANSION // 8))
 
 
+def _damage(exc: BaseException) -> str:
+    return f"{type(exc).__name__}: {str(exc)[:100]}"
+
+
+def child(parent: h5py.Group, name: str, source: str, *, required: bool = True) -> Any:
+    """The object ``name`` of ``parent``; ``None`` only if its link is truly absent.
+
+    Raises
+    ------
+    InputError
+        Naming the object, if it is required and absent, or if its link exists but the
+        object cannot be opened (damaged header, failed checksum).
+    """
+    where = f"{parent.name.rstrip('/')}/{name}"
+    try:
+        exists = name in parent
+    except Exception as exc:  # h5py raises many kinds on a damaged link table
+        raise InputError(
+            f"damaged; its link cannot be read ({_damage(exc)})", source, where
+        ) from None
+    if not exists:
+        if required:
+            raise InputError("is missing", source, where)
+        return None
+    try:
+        return parent[name]
+    except Exception as exc:
+        raise InputError(f"damaged; cannot be read ({_damage(exc)})", source, where) from None
+
+
+def child_names(group: h5py.Group, source: str) -> list[str]:
+    """The link names of ``group``, or an error naming it if they cannot be listed."""
+    try:
+        return list(group)
+    except Exception as exc:
+        raise InputError(
+            f"damaged; its members cannot be listed ({_damage(exc)})", source, group.name
+        ) from None
+
+
 def _group(parent: h5py.Group, name: str, source: str) -> h5py.Group:
-    item = parent.get(name)
+    item = child(parent, name, source)
     if not isinstance(item, h5py.Group):
-        raise InputError("group is missing", source, f"{parent.name.rstrip('/')}/{name}")
+        raise InputError("is not a group", source, f"{parent.name.rstrip('/')}/{name}")
     return item
 
 
@@ -206,9 +253,9 @@ def read_dataset(
 ) -> FloatArray:
     """A 1-D real dataset as float64, after checking kind, shape, size and units."""
     where = f"{group.name.rstrip('/')}/{name}"
-    item = group.get(name)
+    item = child(group, name, source)
     if not isinstance(item, h5py.Dataset):
-        raise InputError("dataset is missing", source, where)
+        raise InputError("is not a dataset", source, where)
     if item.dtype.kind not in "fiu" or item.ndim != 1:
         raise InputError(
             f"must be a 1-D real array, found {item.dtype} with shape {item.shape}", source, where
@@ -235,11 +282,19 @@ def read_dataset(
     return values
 
 
-def _metadata(entry: h5py.Group) -> dict[str, str]:
-    meta = entry.get("metadata")
+def _metadata(entry: h5py.Group, source: str) -> dict[str, str]:
+    meta = child(entry, "metadata", source, required=False)
+    if meta is None:
+        return {}  # files of other programs may have none; ours always write one
     if not isinstance(meta, h5py.Group):
-        return {}
-    return {k: _attr_text(read_attr(meta, k)) for k in attr_names(meta) if k != "NX_class"}
+        raise InputError("is not a group", source, f"{entry.name}/metadata")
+    where = f"{entry.name}/metadata"
+    try:
+        return {k: _attr_text(read_attr(meta, k)) for k in attr_names(meta) if k != "NX_class"}
+    except InputError:
+        raise
+    except Exception as exc:
+        raise InputError(f"damaged; cannot be read ({_damage(exc)})", source, where) from None
 
 
 #: Order in which channels are read: time and position first, so that a
@@ -278,7 +333,7 @@ def read_record_group(
     names = tuple(
         n for n in READ_ORDER if n in data or n in ("time_s", "drive_V", "position_m", "force_N")
     )
-    metadata = _metadata(entry)
+    metadata = _metadata(entry, source)
     if observer is not None:
         observer.begin(dict(metadata), names)
     channels = {}
@@ -303,7 +358,7 @@ def read_drive_group(entry: h5py.Group, source: str, limits: _Limits) -> DriveSi
     data = _group(entry, "data", source)
     time = read_dataset(data, "time_s", source, limits, "time_s")
     drive = read_dataset(data, "drive_V", source, limits, "drive_V")
-    return DriveSignal(time, drive, _metadata(entry), source)
+    return DriveSignal(time, drive, _metadata(entry, source), source)
 
 
 def check_root(handle: h5py.File, kind: str, source: str) -> None:
@@ -393,28 +448,37 @@ def read_record_h5(
         return read_record_group(_group(handle, entry_name, src), src, limits, observer)
 
 
-def record_h5_writer(record: Record) -> Any:
-    """A ``writer(path)`` for :func:`~hrt_gui.io.atomic.atomic_write_with`."""
-
-    def writer(path: Path) -> None:
-        with h5py.File(path, "w", libver=LIBVER) as handle:
-            set_root_attributes(handle, "record")
-            set_text(handle, "default", "entry")
-            write_record_group(handle, "entry", record)
-
-    return writer
-
-
-def write_record_h5(path: str | Path, record: Record, *, overwrite: bool = True) -> None:
-    """Write a record as an HDF5 record file, atomically."""
-    atomic_write_with(path, record_h5_writer(record), overwrite=overwrite)
-
-
-def record_h5_bytes(record: Record) -> bytes:
-    """The bytes of an HDF5 record file (for tests and in-memory use)."""
+def h5_bytes(fill: Callable[[h5py.File], None]) -> bytes:
+    """The bytes of an HDF5 file that ``fill(handle)`` writes, built entirely in memory."""
     buffer = io.BytesIO()
     with h5py.File(buffer, "w", libver=LIBVER) as handle:
+        fill(handle)
+    return buffer.getvalue()
+
+
+def _fill_record(record: Record) -> Callable[[h5py.File], None]:
+    def fill(handle: h5py.File) -> None:
         set_root_attributes(handle, "record")
         set_text(handle, "default", "entry")
         write_record_group(handle, "entry", record)
-    return buffer.getvalue()
+
+    return fill
+
+
+def write_record_h5(path: str | Path, record: Record, *, overwrite: bool = True) -> None:
+    """Write a record as an HDF5 record file, atomically (built in memory first).
+
+    Raises
+    ------
+    InputError
+        If the target is not a regular file or exists without ``overwrite``.
+    WriteError
+        If the disk is full or the folder unwritable; the previous file is unchanged.
+    """
+    check_target(path, overwrite=overwrite)  # before the work of building the image
+    atomic_write_bytes(path, record_h5_bytes(record), overwrite=overwrite)
+
+
+def record_h5_bytes(record: Record) -> bytes:
+    """The bytes of an HDF5 record file."""
+    return h5_bytes(_fill_record(record))

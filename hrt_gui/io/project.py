@@ -13,8 +13,16 @@ Layout (``file_kind = "project"``, see ``docs/file-formats.md``)::
     /settings               attr settings_json
 
 Settings, metrics and model are JSON text (data only: never pickle, never eval).
-:func:`save_project` writes a temporary file beside the target and renames it over the
-old one, so a crash leaves the previous project intact.
+:func:`save_project` builds the file in memory, writes it to a temporary file beside the
+target and renames it over the old one, so a crash or a full disk leaves the previous
+project intact (:mod:`hrt_gui.io.atomic`).
+
+Every object is protected by a checksum: HDF5 1.10 object headers (groups, attributes,
+links) carry one, record channels are chunked with Fletcher-32, and the scalar datasets
+use the compact layout so their values live inside the checksummed header. Reading
+treats an object whose link exists but cannot be opened as damage and names it
+(:func:`hrt_gui.io.hdf5.child`), so a damaged model is an error, never "no model" that
+the next save would drop for good.
 """
 
 from __future__ import annotations
@@ -30,13 +38,15 @@ import numpy as np
 
 from hrt_gui.errors import InputError
 from hrt_gui.io import model_file
-from hrt_gui.io.atomic import atomic_write_with
+from hrt_gui.io.atomic import atomic_write_bytes, check_target
 from hrt_gui.io.hdf5 import (
-    LIBVER,
     _attr_text,
     _group,
     _Limits,
     check_root,
+    child,
+    child_names,
+    h5_bytes,
     open_h5,
     read_attr,
     read_drive_group,
@@ -178,7 +188,17 @@ def model_from_dict(data: Any, source: str | None = None) -> PlantModel:
 
 # ------------------------------------------------------------------------- writing
 def _scalar(group: h5py.Group, name: str, value: float, unit: str) -> None:
-    dataset = group.create_dataset(name, data=np.float64(value))
+    # Compact layout: the value sits in the object header, under its checksum (a
+    # contiguous scalar has none, and a flipped bit would silently change A1 or Ps0).
+    # h5py's create_dataset ignores a compact layout request, hence the low-level call.
+    dcpl = h5py.h5p.create(h5py.h5p.DATASET_CREATE)
+    dcpl.set_layout(h5py.h5d.COMPACT)
+    space = h5py.h5s.create(h5py.h5s.SCALAR)
+    dataset_id = h5py.h5d.create(
+        group.id, name.encode("utf-8"), h5py.h5t.IEEE_F64LE, space, dcpl=dcpl
+    )
+    dataset = h5py.Dataset(dataset_id)
+    dataset[()] = np.float64(value)
     set_text(dataset, "units", unit)
 
 
@@ -227,13 +247,16 @@ def _check_name(name: str) -> None:
 
 
 def save_project(path: str | Path, project: Project) -> None:
-    """Save a project atomically (temp file beside ``path``, fsync, rename).
+    """Save a project atomically (built in memory, temp file beside ``path``, rename).
 
     Raises
     ------
     InputError
-        For a record name with ``/``, settings that are not JSON-compatible, or an
-        unwritable folder; the old file is then untouched.
+        For a record name with ``/``, settings that are not JSON-compatible, a target
+        that is not a regular file or a missing folder; the old file is then untouched.
+    WriteError
+        For a full disk, a quota, a read-only or unwritable folder; the old file is then
+        untouched and no temp file is left.
     """
     names = [f"{int(e.index):04d}" for e in project.iterations]
     if len(set(names)) != len(names):
@@ -241,23 +264,25 @@ def save_project(path: str | Path, project: Project) -> None:
     for name in project.records:
         _check_name(name)
 
-    def writer(tmp: Path) -> None:
-        with h5py.File(tmp, "w", libver=LIBVER) as handle:
-            _write(handle, project)
+    check_target(path, overwrite=True)  # a FIFO or folder fails before the work
+    atomic_write_bytes(path, project_bytes(project))
 
-    atomic_write_with(path, writer)
+
+def project_bytes(project: Project) -> bytes:
+    """The bytes of a project file, built in memory."""
+    return h5_bytes(lambda handle: _write(handle, project))
 
 
 # ------------------------------------------------------------------------- reading
 def _read_machine(handle: h5py.File, src: str, limits: _Limits) -> MachineParameters | None:
-    group = handle.get("machine")
+    group = child(handle, "machine", src, required=False)
     if group is None:
         return None
     if not isinstance(group, h5py.Group):
-        raise InputError("'machine' is not a group", src)
+        raise InputError("is not a group", src, "/machine")
     values: dict[str, Any] = {}
-    for key in group:
-        item = group[key]
+    for key in child_names(group, src):
+        item = child(group, key, src)
         if not isinstance(item, h5py.Dataset) or item.shape != () or item.dtype.kind not in "fiu":
             raise InputError("must be a scalar number", src, f"/machine/{key}")
         values[key] = float(item[()])
@@ -265,7 +290,7 @@ def _read_machine(handle: h5py.File, src: str, limits: _Limits) -> MachineParame
 
 
 def _read_model(handle: h5py.File, src: str) -> PlantModel | None:
-    group = handle.get("model")
+    group = child(handle, "model", src, required=False)
     if group is None:
         return None
     text = read_attr(group, "model_json", None) if isinstance(group, h5py.Group) else None
@@ -285,8 +310,11 @@ def _json_attr(group: h5py.Group, key: str, src: str, kind: type) -> Any:
 def _read(handle: h5py.File, src: str, limits: _Limits) -> Project:
     check_root(handle, "project", src)
     project = Project(machine=_read_machine(handle, src, limits), model=_read_model(handle, src))
-    if "records" in handle:
-        for name, entry in _group(handle, "records", src).items():
+    records = child(handle, "records", src, required=False)
+    if records is not None:
+        records = _group(handle, "records", src)
+        for name in child_names(records, src):
+            entry = child(records, name, src)
             if not isinstance(entry, h5py.Group):
                 raise InputError("is not a group", src, f"/records/{name}")
             role = _attr_text(read_attr(entry, "role", ""))
@@ -294,9 +322,11 @@ def _read(handle: h5py.File, src: str, limits: _Limits) -> Project:
                 role,
                 read_record_group(entry, f"{src}:/records/{name}", limits),
             )
-    if "iterations" in handle:
-        for name, group in _group(handle, "iterations", src).items():
+    if child(handle, "iterations", src, required=False) is not None:
+        iterations = _group(handle, "iterations", src)
+        for name in child_names(iterations, src):
             where = f"/iterations/{name}"
+            group = child(iterations, name, src)
             if not isinstance(group, h5py.Group):
                 raise InputError("is not a group", src, where)
             index = read_attr(group, "index", None)
@@ -307,7 +337,7 @@ def _read(handle: h5py.File, src: str, limits: _Limits) -> Project:
                 raise InputError("exports must map paths to SHA-256 text", src, where)
             drive = read_drive_group(_group(group, "drive", src), f"{src}:{where}/drive", limits)
             record = None
-            if "record" in group:
+            if child(group, "record", src, required=False) is not None:
                 record = read_record_group(
                     _group(group, "record", src), f"{src}:{where}/record", limits
                 )
@@ -322,7 +352,7 @@ def _read(handle: h5py.File, src: str, limits: _Limits) -> Project:
                 )
             )
         project.iterations.sort(key=lambda e: e.index)
-    if "settings" in handle:
+    if child(handle, "settings", src, required=False) is not None:
         project.settings = _json_attr(_group(handle, "settings", src), "settings_json", src, dict)
     return project
 

@@ -313,6 +313,107 @@ def test_hdf5_project_mutations(edits, attr, text) -> None:
     _outcome("hdf5", lambda: load_project(bytes(data), source="fuzz.h5"))
 
 
+# ------------------------------------------------- project: complete load or a named error
+def _full_project() -> Project:
+    from hrt_gui.io.project import IterationEntry
+    from hrt_gui.model.parameters import load_reference_machine
+    from tests.io.conftest import make_drive
+
+    model = make_model()
+    return Project(
+        machine=load_reference_machine(),
+        model=model,
+        records={"cal": ("calibration", make_record(n=48)), "t": ("test", make_record(n=40))},
+        iterations=[
+            IterationEntry(0, make_drive(n=64), None, {"method": "initial"}, {"e_max": 0.1}),
+            IterationEntry(
+                1, make_drive(n=64, peak_V=2.0), make_record(n=64), {"gain": 0.5}, {"e": 0.2}
+            ),
+        ],
+        settings={"record_order": ["t", "cal"], "c1": 0.8},
+    )
+
+
+_FULL = _full_project()
+_FULL_BYTES = __import__("hrt_gui.io.project", fromlist=["project_bytes"]).project_bytes(_FULL)
+#: Byte flips and truncations of the project above (deterministic seed).
+PROJECT_CASES = 360
+
+
+def _same_record(a, b) -> None:
+    assert a.channels().keys() == b.channels().keys()
+    for name, values in a.channels().items():
+        np.testing.assert_array_equal(values, b.channels()[name])
+    assert a.metadata == b.metadata
+
+
+def _assert_complete(project: Project) -> None:
+    """Every object of ``_FULL`` is there and equal (none silently missing or altered)."""
+    assert project.machine is not None and project.machine.to_dict() == _FULL.machine.to_dict()
+    assert project.model is not None
+    assert model_to_dict(project.model) == model_to_dict(_FULL.model)
+    assert project.records.keys() == _FULL.records.keys()
+    for name, (role, record) in _FULL.records.items():
+        assert project.records[name][0] == role
+        _same_record(project.records[name][1], record)
+    assert [e.index for e in project.iterations] == [e.index for e in _FULL.iterations]
+    for got, want in zip(project.iterations, _FULL.iterations, strict=True):
+        np.testing.assert_array_equal(got.drive.drive_V, want.drive.drive_V)
+        np.testing.assert_array_equal(got.drive.time_s, want.drive.time_s)
+        assert got.drive.metadata == want.drive.metadata
+        assert (got.record is None) == (want.record is None)
+        if want.record is not None:
+            _same_record(got.record, want.record)
+        assert (got.settings, got.metrics, got.exports) == (
+            want.settings,
+            want.metrics,
+            want.exports,
+        )
+    assert project.settings == _FULL.settings
+
+
+def test_project_flips_and_truncations_load_completely_or_fail_naming_the_file() -> None:
+    rng = np.random.default_rng(20261217)
+    assert load_project(_FULL_BYTES, source="fuzz.h5") is not None
+    _assert_complete(load_project(_FULL_BYTES, source="fuzz.h5"))
+    outcomes = Counter()
+    for case in range(PROJECT_CASES):
+        data = bytearray(_FULL_BYTES)
+        if case % 4 == 3:  # a quarter truncations, the rest single-byte flips
+            data = data[: int(rng.integers(0, len(data)))]
+        else:
+            offset = int(rng.integers(0, len(data)))
+            data[offset] ^= int(rng.integers(1, 256))
+        try:
+            project = load_project(bytes(data), source="fuzz.h5")
+        except InputError as exc:
+            assert exc.source is not None and exc.source.startswith("fuzz.h5"), str(exc)
+            assert exc.reason
+            outcomes["error"] += 1
+            continue
+        _assert_complete(project)  # loaded: then nothing may be missing or changed
+        outcomes["complete"] += 1
+    assert sum(outcomes.values()) == PROJECT_CASES
+    # Both outcomes occur, so the test exercises damage that is caught and damage (in
+    # unused padding, say) that is harmless.
+    assert outcomes["error"] > 0 and outcomes["complete"] > 0, outcomes
+
+
+def test_damaged_model_header_is_an_error_naming_the_model() -> None:
+    # Flip one byte inside the /model object header: found by the header's signature
+    # and the model_json text that lives in it.
+    at = _FULL_BYTES.find(b"model_json")
+    assert at > 0
+    data = bytearray(_FULL_BYTES)
+    data[at + 2] ^= 0x20
+    try:
+        load_project(bytes(data), source="fuzz.h5")
+    except InputError as exc:
+        assert "/model" in str(exc), str(exc)
+    else:
+        raise AssertionError("a damaged /model header loaded")
+
+
 # ---------------------------------------------------------------------------- model JSON
 _MODEL = model_to_dict(make_model())
 json_value = st.recursive(
