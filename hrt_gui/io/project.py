@@ -307,53 +307,98 @@ def _json_attr(group: h5py.Group, key: str, src: str, kind: type) -> Any:
     return value
 
 
-def _read(handle: h5py.File, src: str, limits: _Limits) -> Project:
-    check_root(handle, "project", src)
-    project = Project(machine=_read_machine(handle, src, limits), model=_read_model(handle, src))
-    records = child(handle, "records", src, required=False)
+class _Parts:
+    """Reads the parts of a project: strictly (first error raised) or salvaging.
+
+    Salvaging keeps every part that reads completely and lists the others as problems,
+    each an :class:`InputError` text naming the file and the object.
+    """
+
+    def __init__(self, src: str, salvage: bool) -> None:
+        self.src = src
+        self.salvage = salvage
+        self.problems: list[str] = []
+
+    def read(self, what: str, read: Any) -> Any:
+        if not self.salvage:
+            return read()
+        try:
+            return read()
+        except InputError as exc:
+            self.problems.append(str(exc))
+        except Exception as exc:  # a damaged file can fail anywhere inside h5py
+            self.problems.append(str(InputError(f"damaged ({type(exc).__name__})", self.src, what)))
+        return None
+
+
+def _read_iteration(iterations: h5py.Group, name: str, src: str, limits: _Limits) -> Any:
+    where = f"/iterations/{name}"
+    group = child(iterations, name, src)
+    if not isinstance(group, h5py.Group):
+        raise InputError("is not a group", src, where)
+    index = read_attr(group, "index", None)
+    if not isinstance(index, int | np.integer) or isinstance(index, bool):
+        raise InputError("iteration index is missing or not an integer", src, where)
+    exports = _json_attr(group, "exports_json", src, dict)
+    if not all(isinstance(v, str) for v in exports.values()):
+        raise InputError("exports must map paths to SHA-256 text", src, where)
+    drive = read_drive_group(_group(group, "drive", src), f"{src}:{where}/drive", limits)
+    record = None
+    if child(group, "record", src, required=False) is not None:
+        record = read_record_group(_group(group, "record", src), f"{src}:{where}/record", limits)
+    return IterationEntry(
+        int(index),
+        drive,
+        record,
+        _json_attr(group, "settings_json", src, dict),
+        _json_attr(group, "metrics_json", src, dict),
+        exports,
+    )
+
+
+def _read_record(records: h5py.Group, name: str, src: str, limits: _Limits) -> Any:
+    entry = child(records, name, src)
+    if not isinstance(entry, h5py.Group):
+        raise InputError("is not a group", src, f"/records/{name}")
+    role = _attr_text(read_attr(entry, "role", ""))
+    return role, read_record_group(entry, f"{src}:/records/{name}", limits)
+
+
+def _read(handle: h5py.File, src: str, limits: _Limits, parts: _Parts | None = None) -> Project:
+    parts = parts or _Parts(src, salvage=False)
+    check_root(handle, "project", src)  # not even salvage reads a foreign file
+    project = Project(
+        machine=parts.read("/machine", lambda: _read_machine(handle, src, limits)),
+        model=parts.read("/model", lambda: _read_model(handle, src)),
+    )
+    records = parts.read("/records", lambda: child(handle, "records", src, required=False))
     if records is not None:
-        records = _group(handle, "records", src)
-        for name in child_names(records, src):
-            entry = child(records, name, src)
-            if not isinstance(entry, h5py.Group):
-                raise InputError("is not a group", src, f"/records/{name}")
-            role = _attr_text(read_attr(entry, "role", ""))
-            project.records[name] = (
-                role,
-                read_record_group(entry, f"{src}:/records/{name}", limits),
+        names = parts.read("/records", lambda: child_names(_group(handle, "records", src), src))
+        for name in names or []:
+            found = parts.read(
+                f"/records/{name}", lambda n=name: _read_record(records, n, src, limits)
             )
-    if child(handle, "iterations", src, required=False) is not None:
-        iterations = _group(handle, "iterations", src)
-        for name in child_names(iterations, src):
-            where = f"/iterations/{name}"
-            group = child(iterations, name, src)
-            if not isinstance(group, h5py.Group):
-                raise InputError("is not a group", src, where)
-            index = read_attr(group, "index", None)
-            if not isinstance(index, int | np.integer) or isinstance(index, bool):
-                raise InputError("iteration index is missing or not an integer", src, where)
-            exports = _json_attr(group, "exports_json", src, dict)
-            if not all(isinstance(v, str) for v in exports.values()):
-                raise InputError("exports must map paths to SHA-256 text", src, where)
-            drive = read_drive_group(_group(group, "drive", src), f"{src}:{where}/drive", limits)
-            record = None
-            if child(group, "record", src, required=False) is not None:
-                record = read_record_group(
-                    _group(group, "record", src), f"{src}:{where}/record", limits
-                )
-            project.iterations.append(
-                IterationEntry(
-                    int(index),
-                    drive,
-                    record,
-                    _json_attr(group, "settings_json", src, dict),
-                    _json_attr(group, "metrics_json", src, dict),
-                    exports,
-                )
+            if found is not None:
+                project.records[name] = found
+    iterations = parts.read("/iterations", lambda: child(handle, "iterations", src, required=False))
+    if iterations is not None:
+        names = parts.read(
+            "/iterations", lambda: child_names(_group(handle, "iterations", src), src)
+        )
+        for name in names or []:
+            entry = parts.read(
+                f"/iterations/{name}", lambda n=name: _read_iteration(iterations, n, src, limits)
             )
+            if entry is not None:
+                project.iterations.append(entry)
         project.iterations.sort(key=lambda e: e.index)
-    if child(handle, "settings", src, required=False) is not None:
-        project.settings = _json_attr(_group(handle, "settings", src), "settings_json", src, dict)
+
+    def settings() -> dict[str, Any] | None:
+        if child(handle, "settings", src, required=False) is None:
+            return None
+        return _json_attr(_group(handle, "settings", src), "settings_json", src, dict)
+
+    project.settings = parts.read("/settings", settings) or {}
     return project
 
 
@@ -368,3 +413,22 @@ def load_project(path: str | Path | bytes, *, source: str | None = None) -> Proj
     """
     with open_h5(path, source) as (handle, src, limits):
         return _read(handle, src, limits)
+
+
+def salvage_project(
+    path: str | Path | bytes, *, source: str | None = None
+) -> tuple[Project, list[str]]:
+    """What of a damaged project file reads completely, and what does not.
+
+    Each part (machine, model, every record, every iteration, settings) is read on its
+    own; a part that fails is left out and its error text listed. For a file whose
+    parts all read, the list is empty and the project equals :func:`load_project`'s.
+
+    Raises
+    ------
+    InputError
+        If the file cannot be opened as an HDF5 project at all (nothing to salvage).
+    """
+    with open_h5(path, source) as (handle, src, limits):
+        parts = _Parts(src, salvage=True)
+        return _read(handle, src, limits, parts), parts.problems

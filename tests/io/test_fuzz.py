@@ -29,6 +29,7 @@ from hrt_gui.io.project import (
     load_project,
     model_from_dict,
     model_to_dict,
+    salvage_project,
 )
 from hrt_gui.io.rpc3 import build_header, parse_rpc3, rpc3_bytes
 from tests.io.conftest import make_model, make_record
@@ -372,6 +373,22 @@ def _assert_complete(project: Project) -> None:
     assert project.settings == _FULL.settings
 
 
+def _assert_intact_parts(project: Project) -> None:
+    """What a salvage returns is equal to the original (parts may be missing, not altered)."""
+    if project.machine is not None:
+        assert project.machine.to_dict() == _FULL.machine.to_dict()
+    if project.model is not None:
+        assert model_to_dict(project.model) == model_to_dict(_FULL.model)
+    for name, (role, record) in project.records.items():
+        assert role == _FULL.records[name][0]
+        _same_record(record, _FULL.records[name][1])
+    want = {e.index: e for e in _FULL.iterations}
+    for got in project.iterations:
+        np.testing.assert_array_equal(got.drive.drive_V, want[got.index].drive.drive_V)
+        assert got.settings == want[got.index].settings
+    assert project.settings in ({}, _FULL.settings)
+
+
 def test_project_flips_and_truncations_load_completely_or_fail_naming_the_file() -> None:
     rng = np.random.default_rng(20261217)
     assert load_project(_FULL_BYTES, source="fuzz.h5") is not None
@@ -390,13 +407,24 @@ def test_project_flips_and_truncations_load_completely_or_fail_naming_the_file()
             assert exc.source is not None and exc.source.startswith("fuzz.h5"), str(exc)
             assert exc.reason
             outcomes["error"] += 1
+            # What is intact can be salvaged: nothing altered, and the rest listed.
+            try:
+                salvaged, problems = salvage_project(bytes(data), source="fuzz.h5")
+            except InputError:
+                outcomes["nothing to salvage"] += 1
+                continue
+            assert problems and all("fuzz.h5" in p for p in problems), problems
+            _assert_intact_parts(salvaged)
+            outcomes["salvaged"] += 1
             continue
         _assert_complete(project)  # loaded: then nothing may be missing or changed
         outcomes["complete"] += 1
-    assert sum(outcomes.values()) == PROJECT_CASES
+    assert outcomes["error"] + outcomes["complete"] == PROJECT_CASES
     # Both outcomes occur, so the test exercises damage that is caught and damage (in
     # unused padding, say) that is harmless.
     assert outcomes["error"] > 0 and outcomes["complete"] > 0, outcomes
+    assert outcomes["salvaged"] > 0, outcomes
+    print(dict(outcomes))
 
 
 def test_damaged_model_header_is_an_error_naming_the_model() -> None:
