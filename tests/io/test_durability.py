@@ -2,7 +2,8 @@
 
 A child process saves a project (or a drive) over and over, alternating two versions;
 the parent kills it with SIGKILL after a random delay, many times, and each time
-loads the file: it must be one of the two complete versions, never a mixture.
+loads the file: it must be one of the two complete versions, never a mixture. The temp
+files the kills leave behind are removed by the next cleanup.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hrt_gui.io.atomic import TEMP_PATTERN, clean_stale_temp_files
 from tests.conftest import REPO_ROOT
 
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="needs SIGKILL")
@@ -81,6 +83,8 @@ def test_sigkill_during_save_leaves_a_complete_file(tmp_path, kind) -> None:
     rng = random.Random(1234)
     seen = set()
     kills = 0
+    stale: list[Path] = []
+    stale_total = 0
     # At least ITERATIONS kills; more (up to 4x) if a loaded machine made every kill land
     # in the same part of the save cycle, so the last assertion tests timing, not luck.
     while kills < ITERATIONS or (seen != {1, 2} and kills < 4 * ITERATIONS):
@@ -95,6 +99,8 @@ def test_sigkill_during_save_leaves_a_complete_file(tmp_path, kind) -> None:
         try:
             word, duration = child.stdout.readline().split()
             assert word == b"ready"
+            # The new writer's first save cleaned what the killed one left behind.
+            assert not any(p.exists() for p in stale), stale
             # Up to ~3 save durations: the kill lands at any point of the first few saves.
             time.sleep(rng.uniform(0.0, 3.0 * float(duration)))
             child.send_signal(signal.SIGKILL)
@@ -105,8 +111,16 @@ def test_sigkill_during_save_leaves_a_complete_file(tmp_path, kind) -> None:
                 child.wait()
             child.stdout.close()
         seen.add(_version(kind, path))
+        stale = list(tmp_path.glob(".*.tmp"))
+        stale_total += len(stale)
     # The kills landed at different points of the save cycle.
     assert seen == {1, 2}
-    # Left-over temp files are hidden (.name.*.tmp) and never mistaken for the file.
-    for leftover in tmp_path.glob(".*.tmp"):
-        assert leftover.name.startswith(f".{path.name}.")
+    # Left-over temp files are hidden (.name.hrt-<pid>-*.tmp), never mistaken for the file,
+    # and every one of them (their writers are dead) goes at the next cleanup, which
+    # every save into the folder and the GUI's start run first.
+    leftovers = list(tmp_path.glob(".*.tmp"))
+    for leftover in leftovers:
+        assert leftover.name.startswith(f".{path.name}.hrt-") and TEMP_PATTERN.match(leftover.name)
+    assert sorted(clean_stale_temp_files(tmp_path)) == sorted(leftovers)
+    assert list(tmp_path.glob(".*.tmp")) == []
+    print(f"{kills} kills left {stale_total} temp files; each was gone after the next start")
