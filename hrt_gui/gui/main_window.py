@@ -1,10 +1,11 @@
-"""The main window: panels of Figure 5 as tabs, the parameter dock, menus and project files.
+"""The main window: panels of Figure 5 as tabs, the parameter dock and the menus.
 
 Layout: the model-parameter panel is a dock (left) so its edits are visible next to every
-overlay; the identification steps 2–5 of Section 4.3 and the iteration are tabs. Project
-handling (new/open/save/save-as, recent files, autosave and recovery), drag-and-drop of
-record files and the window's QSettings live here; the computations live in the panels'
-workers and the core.
+overlay; the identification steps 2–5 of Section 4.3 and the iteration are tabs. The
+menus, drag-and-drop of record files and the window's QSettings live here; project files
+(new/open/save/save-as, recent files, autosave and recovery) belong to the window's
+:class:`~hrt_gui.gui.project_controller.ProjectController` (:attr:`MainWindow.projects`),
+and the computations to the panels' workers and the core.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
-from PySide6.QtCore import QSettings, QStandardPaths, Qt, QTimer, QUrl, Signal
+from PySide6.QtCore import QSettings, Qt, QUrl, Signal
 from PySide6.QtGui import QAction, QDesktopServices, QKeySequence, QUndoStack
 from PySide6.QtWidgets import (
     QDockWidget,
@@ -28,7 +29,7 @@ from hrt_gui import __version__
 from hrt_gui.errors import InputError
 from hrt_gui.gui import project_bridge
 from hrt_gui.gui.crash import show_error
-from hrt_gui.gui.demo import RECORD_SUFFIXES, build_demo, read_any_record
+from hrt_gui.gui.demo import RECORD_SUFFIXES, read_any_record
 from hrt_gui.gui.panels.base import Panel
 from hrt_gui.gui.panels.c1 import C1Panel
 from hrt_gui.gui.panels.calibration import CalibrationPanel
@@ -37,24 +38,13 @@ from hrt_gui.gui.panels.parameters import ParametersPanel
 from hrt_gui.gui.panels.shut_valve import ShutValvePanel
 from hrt_gui.gui.panels.square_wave import SquareWavePanel
 from hrt_gui.gui.plots import LOD_SAMPLES, cached_envelope
+from hrt_gui.gui.project_controller import ProjectController
 from hrt_gui.gui.record_import import NO_OVERLAY_ROLES, PrepareWhileReading
 from hrt_gui.gui.state import Session
 from hrt_gui.gui.workers import TaskBar, TaskRunner, start_once
 from hrt_gui.model.parameters import load_reference_machine
 
 log = logging.getLogger(__name__)
-
-PROJECT_FILTER = "hrt_gui project (*.h5 *.hdf5);;All files (*)"
-MAX_RECENT = 8
-AUTOSAVE_MS = 60_000
-
-
-def recovery_path() -> Path:
-    """The autosave file offered for recovery after a crash."""
-    base = QStandardPaths.writableLocation(QStandardPaths.StandardLocation.AppLocalDataLocation)
-    folder = Path(base or Path.home() / ".hrt-gui")
-    folder.mkdir(parents=True, exist_ok=True)
-    return folder / "recovery.h5"
 
 
 class MainWindow(QMainWindow):
@@ -80,9 +70,6 @@ class MainWindow(QMainWindow):
     def __init__(self, parent: QWidget | None = None) -> None:
         super().__init__(parent)
         self.setObjectName("MainWindow")
-        self.ask_before_close = True
-        #: False for batch use (screenshots): no autosave, the recovery file is untouched.
-        self.use_recovery = True
         # The compiled overlay code loads in the background while the window builds, so
         # the first record drawn does not wait for numba's start-up (overlay_kernels).
         from hrt_gui.signals import compiled as overlay_kernels
@@ -93,6 +80,13 @@ class MainWindow(QMainWindow):
         self.undo_stack.cleanChanged.connect(lambda clean: None)
         self.project_runner = TaskRunner(self)
         self.statusBar().addPermanentWidget(TaskBar(self.project_runner), 1)
+        self.projects = ProjectController(
+            self, self.session, self.undo_stack, self.project_runner, self.statusBar().showMessage
+        )
+        self.projects.loaded.connect(self.project_loaded)
+        self.projects.loaded.connect(lambda _name: self._update_title())
+        self.projects.failed.connect(self.project_failed)
+        self.projects.recent_changed.connect(self._rebuild_recent_menu)
 
         self.parameters_panel = ParametersPanel(self.session, self.undo_stack)
         scroll = QScrollArea()
@@ -117,11 +111,50 @@ class MainWindow(QMainWindow):
         self.setAcceptDrops(True)
         self.resize(1400, 860)
         self._restore_settings()
-        self._autosave = QTimer(self)
-        self._autosave.setInterval(AUTOSAVE_MS)
-        self._autosave.timeout.connect(self.autosave)
-        self._autosave.start()
         self._update_title()
+
+    # -- project files (the controller's) ------------------------------------------------
+    @property
+    def ask_before_close(self) -> bool:
+        """Ask before unsaved changes are lost (off in tests and batch use)."""
+        return self.projects.ask_before_close
+
+    @ask_before_close.setter
+    def ask_before_close(self, value: bool) -> None:
+        self.projects.ask_before_close = value
+
+    @property
+    def use_recovery(self) -> bool:
+        """False for batch use (screenshots): no autosave, no recovery files touched."""
+        return self.projects.use_recovery
+
+    @use_recovery.setter
+    def use_recovery(self, value: bool) -> None:
+        self.projects.use_recovery = value
+
+    def new_project(self) -> None:
+        """An empty project (see :meth:`ProjectController.new_project`)."""
+        self.projects.new_project()
+
+    def open_demo(self) -> None:
+        """Build and open the demo project in the background."""
+        self.projects.open_demo()
+
+    def load_demo(self, demo) -> None:
+        """Show a built :class:`~hrt_gui.gui.demo.DemoProject`."""
+        self.projects.load_demo(demo)
+
+    def open_project(self, path: Path, confirm: bool = True) -> None:
+        """Load a project file in the background (see the controller)."""
+        self.projects.open_project(path, confirm)
+
+    def offer_recovery(self) -> bool:
+        """Offer the autosaves of windows that did not close cleanly."""
+        return self.projects.offer_recovery()
+
+    def recent_files(self) -> list[str]:
+        """Recently opened or saved projects, newest first."""
+        return self.projects.recent_files()
 
     # -- menus and shortcuts ---------------------------------------------------------------
     def _action(self, menu, text: str, slot, shortcut=None, tip: str = "") -> QAction:
@@ -137,19 +170,22 @@ class MainWindow(QMainWindow):
     def _build_menus(self) -> None:
         bar = self.menuBar()
         file_menu = bar.addMenu("&File")
-        self._action(file_menu, "&New project", self.new_project, QKeySequence.StandardKey.New)
-        self._action(file_menu, "&Open project…", self.open_dialog, QKeySequence.StandardKey.Open)
+        projects = self.projects
+        self._action(file_menu, "&New project", projects.new_project, QKeySequence.StandardKey.New)
+        self._action(
+            file_menu, "&Open project…", projects.open_dialog, QKeySequence.StandardKey.Open
+        )
         self.recent_menu = file_menu.addMenu("Open &recent")
         self._action(
             file_menu,
             "Open &demo project",
-            self.open_demo,
+            projects.open_demo,
             "Ctrl+D",
             "the virtual machine's sample data",
         )
         file_menu.addSeparator()
-        self._action(file_menu, "&Save", self.save, QKeySequence.StandardKey.Save)
-        self._action(file_menu, "Save &as…", self.save_as, QKeySequence.StandardKey.SaveAs)
+        self._action(file_menu, "&Save", projects.save, QKeySequence.StandardKey.Save)
+        self._action(file_menu, "Save &as…", projects.save_as, QKeySequence.StandardKey.SaveAs)
         file_menu.addSeparator()
         self._action(
             file_menu,
@@ -234,171 +270,26 @@ class MainWindow(QMainWindow):
         settings.setValue("window/state", self.saveState())
         settings.setValue("window/tab", self.tabs.currentIndex())
 
-    def recent_files(self) -> list[str]:
-        """Recently opened or saved projects, newest first."""
-        value = QSettings().value("recent_files", [])
-        if isinstance(value, str):
-            value = [value]
-        return [str(v) for v in (value or [])]
-
-    def add_recent(self, path: Path) -> None:
-        files = [str(path)] + [f for f in self.recent_files() if f != str(path)]
-        QSettings().setValue("recent_files", files[:MAX_RECENT])
-        self._rebuild_recent_menu()
-
     def _rebuild_recent_menu(self) -> None:
         self.recent_menu.clear()
-        files = self.recent_files()
+        files = self.projects.recent_files()
         for path in files:
             action = self.recent_menu.addAction(path)
-            action.triggered.connect(lambda _=False, p=path: self.open_project(Path(p)))
+            action.triggered.connect(lambda _=False, p=path: self.projects.open_project(Path(p)))
         self.recent_menu.setEnabled(bool(files))
 
     def _update_title(self) -> None:
         name = self.session.path.name if self.session.path else "untitled"
         if self.session.setting("demo"):
             name += " (demo)"
+        if self.projects.salvaged_from is not None:
+            name = f"{self.projects.salvaged_from.name} (intact parts, read-only)"
         self.setWindowTitle(f"hrt-gui — {name}[*]")
         self.setWindowModified(self.session.dirty)
 
     # -- project handling --------------------------------------------------------------------
     def current_panel(self) -> Panel:
         return self.tabs.currentWidget()
-
-    def confirm_discard(self) -> bool:
-        """Ask before unsaved changes are lost; True to go on."""
-        if not self.session.dirty or not self.ask_before_close:
-            return True
-        answer = QMessageBox.question(
-            self,
-            "Unsaved changes",
-            "The project has unsaved changes. Save them first?",
-            QMessageBox.StandardButton.Save
-            | QMessageBox.StandardButton.Discard
-            | QMessageBox.StandardButton.Cancel,
-        )
-        if answer == QMessageBox.StandardButton.Save:
-            return self.save()
-        return answer == QMessageBox.StandardButton.Discard
-
-    def new_project(self) -> None:
-        """An empty project on the reference machine with the physical-estimate model."""
-        if not self.confirm_discard():
-            return
-        from hrt_gui.gui.backend import initial_model
-
-        machine = load_reference_machine()
-        self.session.replace(machine, {}, initial_model(machine))
-        self.undo_stack.clear()
-        self.project_loaded.emit("new")
-
-    def open_demo(self) -> None:
-        """Build the demo project in the background and open it."""
-        if not self.confirm_discard():
-            return
-        self.project_runner.start(
-            lambda progress, cancel: build_demo(progress, cancel),
-            "Opening the demo project",
-            on_result=self.load_demo,
-            on_error=lambda exc: self._open_failed("Demo project", exc),
-        )
-
-    def load_demo(self, demo) -> None:
-        """Show a built :class:`~hrt_gui.gui.demo.DemoProject`."""
-        self.session.replace(demo.machine, demo.records, demo.model, settings=demo.settings)
-        self.undo_stack.clear()
-        self.statusBar().showMessage(f"demo project: records {demo.source}", 8000)
-        self.project_loaded.emit("demo")
-
-    def open_dialog(self) -> None:
-        if not self.confirm_discard():
-            return
-        path, _ = QFileDialog.getOpenFileName(self, "Open project", "", PROJECT_FILTER)
-        if path:
-            self.open_project(Path(path), confirm=False)
-
-    def open_project(self, path: Path, confirm: bool = True) -> None:
-        """Load a project file in the background; errors show a dialog."""
-        if confirm and not self.confirm_discard():
-            return
-        path = Path(path)
-        self.project_runner.start(
-            lambda progress, cancel: project_bridge.load_project_parts(path),
-            f"Opening {path.name}",
-            on_result=lambda parts: self._opened(parts, path),
-            on_error=lambda exc: self._open_failed(f"Cannot open {path.name}", exc),
-        )
-
-    def _opened(self, parts: dict, path: Path, recovered: bool = False) -> None:
-        self.session.replace(**parts)
-        if recovered:
-            self.session.path = None
-            self.session.set_dirty(True)
-        else:
-            self.add_recent(path)
-        self.undo_stack.clear()
-        self._update_title()
-        self.project_loaded.emit(str(path))
-
-    def _open_failed(self, title: str, exc: BaseException) -> None:
-        show_error(self, title, exc)
-        self.project_failed.emit(exc)
-
-    def save(self) -> bool:
-        """Save to the project's file (asks for one if it has none)."""
-        if self.session.path is None:
-            return self.save_as()
-        return self._save_to(self.session.path)
-
-    def save_as(self) -> bool:
-        path, _ = QFileDialog.getSaveFileName(self, "Save project", "project.h5", PROJECT_FILTER)
-        return bool(path) and self._save_to(Path(path))
-
-    def _save_to(self, path: Path) -> bool:
-        try:
-            project_bridge.save_session(self.session, path)
-        except (InputError, OSError, ImportError) as exc:
-            show_error(self, "Project not saved", exc)
-            return False
-        self.session.path = path
-        self.session.set_dirty(False)
-        self.add_recent(path)
-        self._update_title()
-        self.statusBar().showMessage(f"saved {path}", 5000)
-        if self.use_recovery:
-            recovery_path().unlink(missing_ok=True)
-        return True
-
-    def autosave(self) -> None:
-        """Write unsaved changes to the recovery file (never over the project itself)."""
-        if not self.session.dirty or not self.use_recovery:
-            return
-        try:
-            project_bridge.save_session(self.session, recovery_path())
-        except Exception as exc:  # autosave must never interrupt the operator
-            log.warning("autosave failed: %s", exc)
-
-    def offer_recovery(self) -> bool:
-        """If an autosave exists from a session that did not end cleanly, offer to open it."""
-        path = recovery_path()
-        if not path.exists():
-            return False
-        answer = QMessageBox.question(
-            self,
-            "Recover unsaved work?",
-            f"hrt-gui did not close cleanly last time. Open the autosaved project?\n{path}",
-        )
-        if answer != QMessageBox.StandardButton.Yes:
-            path.unlink(missing_ok=True)
-            return False
-        try:
-            parts = project_bridge.load_project_parts(path)
-        except Exception as exc:
-            show_error(self, "Recovery failed", exc)
-            path.unlink(missing_ok=True)
-            return False
-        self._opened(parts, path, recovered=True)
-        return True
 
     # -- records -------------------------------------------------------------------------
     def import_dialog(self) -> None:
@@ -574,13 +465,11 @@ class MainWindow(QMainWindow):
         )
 
     def closeEvent(self, event) -> None:
-        if not self.confirm_discard():
+        if not self.projects.confirm_discard():
             event.ignore()
             return
         self.cancel_all()
-        self._autosave.stop()
         self.project_runner.wait(10000)
         self.save_window_settings()
-        if self.use_recovery:
-            recovery_path().unlink(missing_ok=True)  # a clean exit leaves nothing to recover
+        self.projects.shutdown()  # a clean exit leaves nothing to recover
         super().closeEvent(event)

@@ -67,10 +67,30 @@ def load_project_parts(path: str | Path) -> dict[str, Any]:
         For a missing, foreign or malformed file (from :func:`load_project`).
     """
     from hrt_gui.io.project import load_project
-    from hrt_gui.model.parameters import load_reference_machine
 
     path = Path(path)
-    project = load_project(path)
+    return project_parts(load_project(path), path)
+
+
+def salvage_project_parts(path: str | Path) -> tuple[dict[str, Any], list[str]]:
+    """The intact parts of a damaged project file, and what could not be read.
+
+    Raises
+    ------
+    InputError
+        If nothing can be salvaged (not an HDF5 project at all).
+    """
+    from hrt_gui.io.project import salvage_project
+
+    path = Path(path)
+    project, problems = salvage_project(path)
+    return project_parts(project, path), problems
+
+
+def project_parts(project: Any, path: Path) -> dict[str, Any]:
+    """The keyword arguments of :meth:`Session.replace` for a loaded project."""
+    from hrt_gui.model.parameters import load_reference_machine
+
     runs = []
     for entry in project.iterations:
         settings = dict(entry.settings or {})

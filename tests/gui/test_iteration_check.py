@@ -181,7 +181,7 @@ def test_a_saved_check_comes_back_as_text_and_can_be_redrawn(window, qtbot, tmp_
     lines = list(pending.settings["check_before_shot"])
     assert lines
     path = tmp_path / "checked.h5"
-    assert window._save_to(path)
+    assert window.projects.save_to(path)
     with qtbot.waitSignal(window.project_loaded, timeout=TIMEOUT_MS):
         window.open_project(path)
     panel = window.panels["iteration"]

@@ -9,7 +9,7 @@ import pytest
 from PySide6.QtCore import QMimeData, QPointF, QSettings, Qt, QUrl
 from PySide6.QtGui import QDropEvent
 
-from hrt_gui.gui.main_window import MainWindow, recovery_path
+from hrt_gui.gui.main_window import MainWindow
 from hrt_gui.io.csv_records import write_record_csv
 
 TIMEOUT_MS = 60_000
@@ -39,7 +39,7 @@ def test_save_and_load_round_trip(window, qtbot, tmp_path):
     with qtbot.waitSignal(it.fit_finished, timeout=TIMEOUT_MS):
         it.run_on_virtual_machine()
     path = tmp_path / "project.h5"
-    assert window._save_to(path)
+    assert window.projects.save_to(path)
     assert not window.session.dirty and str(path) in window.recent_files()
 
     other = new_window(qtbot)
@@ -83,19 +83,23 @@ def test_corrupt_project_gives_a_dialog_not_a_crash(window, qtbot, tmp_path, dia
     assert window.session.records == {}
 
 
-def test_autosave_and_recovery(window, qtbot, tmp_path):
-    # The autosave of a test lives in the test's own folder (no other run can remove it).
-    assert recovery_path().is_relative_to(tmp_path)
+def test_autosave_and_recovery_after_the_owner_died(window, qtbot, tmp_path):
     window.session.set_setting("note", "unsaved work")
-    window.autosave()
-    assert recovery_path().exists()
+    window.projects.autosave()
+    autosave = window.projects.store.path
+    # The autosave of a test lives in the test's own folder (no other run can remove it).
+    assert autosave.exists() and autosave.is_relative_to(tmp_path)
     other = new_window(qtbot)
+    assert not other.offer_recovery()  # the owner runs: its work is not offered
+    window.projects.store.abandon()  # as a crash would: the lock goes, the file stays
     assert other.offer_recovery()
     assert other.session.setting("note") == "unsaved work"
     assert list(other.session.records) == list(window.session.records)
     assert other.session.dirty and other.session.path is None
+    adopted = other.projects.store.path
+    assert adopted.exists() and not autosave.exists()  # the recovered work is other's now
     other.close()
-    assert not recovery_path().exists()  # a clean exit leaves nothing to recover
+    assert not adopted.exists()  # a clean exit leaves nothing to recover
 
 
 def test_window_state_in_qsettings(window):
