@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from hrt_gui.cli.common import existing_file, finite_float, non_negative_float, positive_float
+from hrt_gui.learning.drive_record_check import DriveRecordCheck, check_drive_record
 from hrt_gui.learning.methods import METHODS, iterate
 from hrt_gui.learning.output import write_checked_drive
 from hrt_gui.learning.safety import DriveLimits
@@ -22,6 +24,8 @@ from hrt_gui.record import DriveSignal, Record
 
 if TYPE_CHECKING:
     from hrt_gui.learning.forecast import ShotCheck
+    from hrt_gui.learning.history import IterationHistory
+    from hrt_gui.learning.safety import SafetyReport
     from hrt_gui.model.plant_model import PlantModel
 
 RPC3_SUFFIXES = (".drv", ".rsp", ".tim", ".rpc")
@@ -145,7 +149,12 @@ def _read_drive(path: Path) -> DriveSignal:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Iterate once, check, write, and print what was done."""
+    """Iterate once, check, store in the history, write, and print what was done.
+
+    Order (nothing half-done on failure): read and validate every input (the history
+    too) and check that the record belongs to the drive; compute; store the new drive in
+    the history; publish the drive file. When publishing fails the history is put back.
+    """
     from hrt_gui.errors import InputError
     from hrt_gui.io.model_file import read_model
     from hrt_gui.learning.initial import read_target_profile
@@ -179,6 +188,13 @@ def run(args: argparse.Namespace) -> int:
     target: float | np.ndarray = 0.0 if args.velocity is None else args.velocity
     if args.profile is not None:
         target_time, target = read_target_profile(args.profile)
+    _check_output(args.output, args.force)
+    history = parent = None
+    if args.history is not None:
+        history, parent = _open_history(args.history, limits, drive)
+    pair = check_drive_record(
+        drive, record, settings, full_scale_V=full_scale, drive_name=str(args.drive)
+    ).raise_if_refused()
     result = iterate(
         args.method,
         model,
@@ -198,18 +214,34 @@ def run(args: argparse.Namespace) -> int:
         )
         else None
     )
-    written, report = write_checked_drive(
-        args.output,
-        result.drive,
-        drive,
-        result.window,
-        limits,
-        clip=args.clip,
-        overwrite=args.force,
-        template=template,
-    )
-    if args.history is not None:
-        _store(args.history, limits, drive, record, written, result, settings)
+    if history is None:
+        written, report = write_checked_drive(
+            args.output,
+            result.drive,
+            drive,
+            result.window,
+            limits,
+            clip=args.clip,
+            overwrite=args.force,
+            template=template,
+        )
+    else:
+        with history.transaction():
+            stored, report = _store(
+                history, parent, drive, record, result, settings, clip=args.clip
+            )
+            # The stored drive passed the gate (clipped if asked): publish exactly it.
+            written, _ = write_checked_drive(
+                args.output,
+                stored,
+                drive,
+                result.window,
+                limits,
+                overwrite=args.force,
+                template=template,
+            )
+    for reason in pair.warnings:
+        print(f"warning: {pair.record_source} with {pair.drive_source}: {reason}", file=sys.stderr)
     change = written.drive_V - drive.drive_V
     shot_check = _shot_check(model, drive, record, written, target, settings, result, target_time)
     summary = {
@@ -221,6 +253,7 @@ def run(args: argparse.Namespace) -> int:
         "max_change_V": float(np.max(np.abs(change))),
         "safety": report.summary(),
         "clipped": report.clipped,
+        "drive_record_check": pair.to_dict(),
         **{k: v for k, v in result.details.items() if isinstance(v, int | float | str)},
     }
     if shot_check is not None:
@@ -236,6 +269,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"max change      {summary['max_change_V']:.4f} V")
     print(f"record offset   {result.details['time_offset_s'] * 1e3:.4f} ms")
     print(f"safety          {report.summary()}")
+    print(f"drive/record    {_pair_summary(pair)}")
     if shot_check is not None:
         print("check before the shot:")
         for line in shot_check.summary_lines():
@@ -274,32 +308,69 @@ def _shot_check(
     )
 
 
-def _store(
-    folder: Path,
-    limits: DriveLimits,
-    drive: DriveSignal,
-    record: Record,
-    written: DriveSignal,
-    result: IterationResult,
-    settings: IterationSettings,
-) -> None:
-    """Record this iteration in a history folder (the parent is the entry holding --drive)."""
+def _pair_summary(pair: DriveRecordCheck) -> str:
+    """One line for the drive/record check."""
+    if pair.max_difference_V is None:
+        return f"{pair.status}: not compared (no drive channel)"
+    return (
+        f"{pair.status}: drive channel within {pair.max_difference_V:.2g} V"
+        f" (tolerance {pair.tolerance_V:.2g} V), record time minus drive time"
+        f" {pair.lag_s * 1e3:.3f} ms"
+    )
+
+
+def _check_output(path: Path, force: bool) -> None:
+    """Refuse an output that cannot be written before anything is stored."""
+    from hrt_gui.errors import InputError
+    from hrt_gui.io.drives import DRIVE_EXTENSIONS
+
+    suffix = path.suffix.lower()
+    if suffix not in DRIVE_EXTENSIONS:
+        raise InputError(
+            f"unknown drive file type {suffix or '(none)'!r};"
+            f" use one of {', '.join(DRIVE_EXTENSIONS)}",
+            path,
+        )
+    if path.exists() and not force:
+        raise InputError("drive file exists (use --force to overwrite)", path)
+
+
+def _open_history(
+    folder: Path, limits: DriveLimits, drive: DriveSignal
+) -> tuple[IterationHistory, int | None]:
+    """The history, validated, and the entry holding ``drive`` (None: not stored yet)."""
     from hrt_gui.learning.history import IterationHistory
 
     history = IterationHistory(folder, limits)
-    parent = None
+    history.validate()
     for entry in reversed(history.entries):
         stored = history.drive(entry.index)
         if stored.n_samples == drive.n_samples and np.array_equal(stored.drive_V, drive.drive_V):
-            parent = entry.index
-            break
+            return history, entry.index
+    return history, None
+
+
+def _store(
+    history: IterationHistory,
+    parent: int | None,
+    drive: DriveSignal,
+    record: Record,
+    result: IterationResult,
+    settings: IterationSettings,
+    *,
+    clip: bool,
+) -> tuple[DriveSignal, SafetyReport]:
+    """Record this iteration in the history: the drive played (if new), its record and
+    the new drive, checked by the drive gate. Returns the new drive as stored."""
     if parent is None:
         parent = history.add_drive(drive, note=f"imported from {drive.source}")[0].index
     history.attach_record(parent, record, result.metrics)
-    history.add_drive(
-        written,
+    entry, report = history.add_drive(
+        result.drive,
         parent=parent,
         settings=settings,
         window=result.window,
         method=result.method,
+        clip=clip,
     )
+    return history.drive(entry.index), report

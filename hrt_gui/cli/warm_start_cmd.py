@@ -8,6 +8,7 @@ model, or by plain force scaling), saves the specimens the first iterations woul
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from hrt_gui.cli.common import existing_file, finite_float, positive_float
@@ -49,7 +50,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Compute, check and write the warm-start drive."""
+    """Compute, check and write the warm-start drive.
+
+    The record must belong to the drive
+    (:mod:`hrt_gui.learning.drive_record_check`): a pair that does not is refused (exit 2)
+    before anything is computed; a record without a drive channel gives a warning.
+    """
     from hrt_gui.io.drives import read_drive
     from hrt_gui.io.model_file import read_model
     from hrt_gui.io.records import read_record
@@ -74,6 +80,9 @@ def run(args: argparse.Namespace) -> int:
     written, report = write_checked_drive(
         args.output, result.drive, drive, result.window, limits, overwrite=args.force
     )
+    pair = result.drive_record
+    for reason in () if pair is None else pair.warnings:
+        print(f"warning: {pair.record_source} with {pair.drive_source}: {reason}", file=sys.stderr)
     print(f"wrote {args.output} ({written.n_samples} samples at {written.sample_rate_Hz:g} Hz)")
     print(f"warm start      {args.mode}, expected force {args.expected_force:g} N")
     print(f"window          {result.window[0] * 1e3:.3f} ms to {result.window[1] * 1e3:.3f} ms")

@@ -12,18 +12,27 @@ Each entry remembers its *parent*: the drive it was computed from. Going back to
 older drive (:meth:`IterationHistory.restore`) and iterating from it again simply adds a
 new entry whose parent is that older drive, so no iteration is ever lost. Every drive
 added passes the safety check against its parent first; files are written atomically.
+
+:meth:`IterationHistory.validate` reads every stored drive and checks the index (run it
+before computing anything that will be stored); :meth:`IterationHistory.transaction`
+makes a group of additions all-or-nothing: when anything inside it fails (for instance
+publishing the drive file after storing it), the index and every file it wrote or
+replaced are put back.
 """
 
 from __future__ import annotations
 
+import copy
 import json
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
 from hrt_gui.errors import InputError
-from hrt_gui.io.atomic import atomic_write_text
+from hrt_gui.io.atomic import atomic_write_bytes, atomic_write_text
 from hrt_gui.io.csv_records import read_drive_csv, read_record_csv, write_record_csv
 from hrt_gui.learning.output import write_checked_drive
 from hrt_gui.learning.safety import DriveLimits, SafetyReport
@@ -133,6 +142,8 @@ class IterationHistory:
         self.folder = Path(folder)
         self.limits = limits or default_limits(10.0)
         self.entries: list[IterationEntry] = []
+        #: Inside :meth:`transaction`: file name -> its bytes before (None: did not exist).
+        self._undo: dict[str, bytes | None] | None = None
         index_path = self.folder / INDEX_FILE
         if index_path.exists():
             self._load(index_path)
@@ -156,7 +167,59 @@ class IterationHistory:
 
     def _save(self) -> None:
         data = {"schema_version": SCHEMA_VERSION, "entries": [e.to_dict() for e in self.entries]}
+        self._remember(INDEX_FILE)
         atomic_write_text(self.folder / INDEX_FILE, json.dumps(data, indent=2) + "\n")
+
+    def _remember(self, name: str) -> None:
+        """Inside a transaction: keep what ``name`` held before it is first written."""
+        if self._undo is None or name in self._undo:
+            return
+        path = self.folder / name
+        self._undo[name] = path.read_bytes() if path.exists() else None
+
+    def validate(self) -> None:
+        """Check the index and read every stored drive; a corrupt history raises here.
+
+        Raises
+        ------
+        InputError
+            Naming the file at fault: an entry out of order, a parent that is not an
+            earlier entry, a drive file that is missing or unreadable, a record file
+            that is missing.
+        """
+        for position, entry in enumerate(self.entries):
+            where = self.folder / INDEX_FILE
+            if entry.index != position:
+                raise InputError(f"entry {position} has index {entry.index}", where)
+            if entry.parent is not None and not 0 <= entry.parent < position:
+                raise InputError(
+                    f"entry {position} has parent {entry.parent}, not an earlier entry", where
+                )
+            self.drive(position)  # raises InputError naming the file
+            record_path = None if entry.record_file is None else self.folder / entry.record_file
+            if record_path is not None and not record_path.is_file():
+                raise InputError("record file of the history is missing", record_path)
+
+    @contextmanager
+    def transaction(self) -> Iterator[IterationHistory]:
+        """All-or-nothing additions (module docstring); nesting is not supported."""
+        if self._undo is not None:
+            raise RuntimeError("history transactions do not nest")
+        entries = copy.deepcopy(self.entries)
+        self._undo = {}
+        try:
+            yield self
+        except BaseException:
+            for name, content in self._undo.items():
+                path = self.folder / name
+                if content is None:
+                    path.unlink(missing_ok=True)
+                else:
+                    atomic_write_bytes(path, content, overwrite=True)
+            self.entries = entries
+            raise
+        finally:
+            self._undo = None
 
     def __len__(self) -> int:
         return len(self.entries)
@@ -210,6 +273,7 @@ class IterationHistory:
         previous = None if parent is None else self.drive(parent)
         index = len(self.entries)
         name = f"drive_{index:03d}.csv"
+        self._remember(name)
         _, report = write_checked_drive(
             self.folder / name, drive, previous, window, self.limits, clip=clip, overwrite=True
         )
@@ -246,6 +310,7 @@ class IterationHistory:
         """Store the record measured with drive ``index`` and its metrics."""
         entry = self.entry(index)
         name = f"record_{entry.index:03d}.csv"
+        self._remember(name)
         write_record_csv(self.folder / name, record)
         entry.record_file = name
         if metrics is not None:

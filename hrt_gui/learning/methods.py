@@ -19,11 +19,17 @@ method                   what it does
                          at 2·ω₁. The default of ``hrt iterate``: it has the lowest
                          worst-case e_max over the Table 1 cases on the virtual machine.
 ======================== ==============================================================
+
+Before any method runs, :func:`~hrt_gui.learning.drive_record_check.check_drive_record`
+makes sure the record was made with the drive (drive channel, metadata, coverage of the
+profiling window); a pair that does not belong together is refused with
+:class:`~hrt_gui.learning.drive_record_check.DriveRecordMismatch`.
 """
 
 from __future__ import annotations
 
 from hrt_gui.errors import InputError
+from hrt_gui.learning.drive_record_check import ensure_drive_record
 from hrt_gui.learning.linear import linear_iteration
 from hrt_gui.learning.safety import DriveLimits
 from hrt_gui.learning.settings import METHOD_NAMES, IterationResult, IterationSettings
@@ -93,9 +99,18 @@ def iterate(
     IterationResult
         ``result.drive`` has the time grid of ``drive``; it is safe to play only if
         ``result.safety.ok`` (the writing functions refuse it otherwise).
+        ``result.drive_record`` is the check that the record belongs to ``drive``
+        (its warnings, if any, are for the caller to show).
+
+    Raises
+    ------
+    DriveRecordMismatch
+        The record was not made with ``drive`` (nothing is computed).
     """
     settings = (settings or IterationSettings()).with_updates(method=method)
     concrete = resolve_method(method, drive, settings)
+    full_scale = None if limits is None else limits.full_scale_V
+    consistency = ensure_drive_record(drive, record, settings, full_scale_V=full_scale)
     if concrete == "model-based":
         from hrt_gui.learning.model_based import model_based_iteration
 
@@ -135,4 +150,5 @@ def iterate(
             target_time_s=target_time_s,
         )
     result.details["requested_method"] = method
+    result.drive_record = consistency
     return result

@@ -218,6 +218,9 @@ class IterationResult:
         Model prediction of the next run's velocity, if the method gives one.
     details
         Method-specific numbers (c₁ used, time offset, samples in the window, ...).
+    drive_record
+        The :class:`~hrt_gui.learning.drive_record_check.DriveRecordCheck` of the drive
+        and record learnt from (set by the entry points that make it).
     """
 
     drive: DriveSignal
@@ -228,6 +231,7 @@ class IterationResult:
     metrics: dict[str, float] = field(default_factory=dict)
     predicted_velocity: FloatArray | None = None
     details: dict[str, Any] = field(default_factory=dict)
+    drive_record: Any = None
 
 
 def profiling_window(

@@ -28,6 +28,7 @@ import math
 import numpy as np
 
 from hrt_gui.errors import InputError
+from hrt_gui.learning.drive_record_check import ensure_drive_record
 from hrt_gui.learning.full_grid import finish, prepare_full
 from hrt_gui.learning.model_based import (
     ModelBasedOptions,
@@ -92,12 +93,18 @@ def warm_start(
     ------
     InputError
         For a non-positive force, an unknown mode, or a record without a test.
+    DriveRecordMismatch
+        The record was not made with ``converged_drive`` (nothing is computed).
     """
     if mode not in MODES:
         raise InputError(f"unknown warm-start mode {mode!r} (choose from {', '.join(MODES)})")
     if not (math.isfinite(expected_force_N) and expected_force_N > 0):
         raise InputError(f"expected force must be positive, got {expected_force_N!r}")
     settings = (settings or IterationSettings()).for_method("model-based")
+    full_scale = None if limits is None else limits.full_scale_V
+    consistency = ensure_drive_record(
+        converged_drive, converged_record, settings, full_scale_V=full_scale
+    )
     options = options or ModelBasedOptions()
     ref = reference_force(converged_record, settings.force_threshold_N)
     if reference_force_N is not None:
@@ -125,9 +132,11 @@ def warm_start(
         steady = float(old[rows[0]])
         change = np.zeros(old.size)
         change[rows] = (factor - 1.0) * (old[rows] - steady)
-        return finish(
+        result = finish(
             converged_drive, change, inputs, settings, "warm-start", limits, clip, details
         )
+        result.drive_record = consistency
+        return result
     problem = build_problem(
         model, converged_drive, inputs, settings, options, specimen_scale=factor
     )
@@ -139,4 +148,5 @@ def warm_start(
     details.update(forecast_metrics(forecast, inputs.target_m_s))
     result = finish(converged_drive, change, inputs, settings, "warm-start", limits, clip, details)
     result.predicted_velocity = forecast.velocity_m_s
+    result.drive_record = consistency
     return result

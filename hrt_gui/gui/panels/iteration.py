@@ -47,6 +47,7 @@ from hrt_gui.gui.crash import inform, show_error
 from hrt_gui.gui.panels.base import Panel
 from hrt_gui.gui.panels.iteration_actions import NextShotActions
 from hrt_gui.gui.panels.iteration_check import shot_check
+from hrt_gui.gui.panels.iteration_consistency import DriveRecordGuard
 from hrt_gui.gui.panels.iteration_plots import IterationPlots
 from hrt_gui.gui.panels.iteration_runs import RunLookups
 from hrt_gui.gui.state import IterationRun
@@ -221,6 +222,8 @@ class IterationPanel(RunLookups, NextShotActions, Panel):
         self.check_button.clicked.connect(self.check_pending)
         self.warm_button.clicked.connect(self.warm_start_dialog)
         left_layout.addLayout(buttons)
+        self.pair_guard = DriveRecordGuard()
+        left_layout.addWidget(self.pair_guard.banner)
         self.safety_label = QLabel("")
         self.safety_label.setWordWrap(True)
         self.safety_label.setToolTip(
@@ -333,6 +336,7 @@ class IterationPanel(RunLookups, NextShotActions, Panel):
 
     def _on_history(self) -> None:
         runs = self.session.iterations
+        self.check_pair()
         target = float(self.values()["target_velocity_m_s"])
         velocities = [
             None if r.record is None else backend.measured_velocity(r.record) for r in runs
@@ -505,7 +509,7 @@ class IterationPanel(RunLookups, NextShotActions, Panel):
             )
             return
         settings = self.settings_or_report()
-        if settings is None:
+        if settings is None or self.pair_refused("Next drive not computed"):
             return
         v = self.values()
         target = float(v["target_velocity_m_s"])
@@ -589,6 +593,8 @@ class IterationPanel(RunLookups, NextShotActions, Panel):
         """Check and write the newest drive; shows the safety summary (or the refusal)."""
         runs = self.session.iterations
         if not runs or self.session.model is None:
+            return None
+        if self.pair_refused("Drive not exported"):
             return None
         newest = runs[-1]
         parent = self.source_run(newest) if "learned_from" in newest.settings else None

@@ -8,7 +8,10 @@
   in the worker (after a model edit, or for a project opened from file);
 * :meth:`~NextShotActions.warm_start` — the first drive for a new specimen from the last
   converged one, safety-checked and checked before the shot, which becomes the pending
-  drive to run or export.
+  drive to run or export;
+* :meth:`~NextShotActions.check_pair` and :meth:`~NextShotActions.pair_refused` — the drive
+  ↔ record check of the run learnt from
+  (:mod:`~hrt_gui.gui.panels.iteration_consistency`), which blocks learning and export.
 
 The iteration history is not on the undo stack (a run cannot be un-run), so the warm start
 is not undoable either, like "Compute next drive"; the settings it changes are.
@@ -125,6 +128,37 @@ class NextShotActions:
             return f"no warning (converges up to {check.trusted_up_to_Hz:.0f} Hz)"
         return f"{len(check.warnings)} warning(s): {check.warnings[0]}"
 
+    # -- drive <-> record ----------------------------------------------------------------
+    def check_pair(self) -> Any:
+        """Check (and show) that the record learnt from was made with its drive."""
+        model = self.session.model
+        try:
+            settings = self.learning_settings()
+        except InputError:
+            settings = None  # invalid settings are reported when they are used
+        check = self.pair_guard.update(
+            self.base_run(), settings, None if model is None else model.machine.drive_full_scale
+        )
+        self.export_button.setEnabled(not self.pair_guard.blocked)
+        self.export_button.setToolTip(
+            "Blocked: the record learnt from was not made with its drive"
+            if self.pair_guard.blocked
+            else "Safety-check and write the newest drive (CSV, RPC III .drv/.rsp)"
+        )
+        return check
+
+    def pair_refused(self, title: str) -> bool:
+        """True (after saying why) when the record learnt from does not belong to its drive."""
+        self.check_pair()
+        if not self.pair_guard.blocked:
+            return False
+        from hrt_gui.learning.drive_record_check import DriveRecordMismatch
+
+        error = DriveRecordMismatch(self.pair_guard.check)
+        self.status.setText(f"{title}: {error}")
+        show_error(self, title, error)
+        return True
+
     # -- warm start --------------------------------------------------------------------
     def warm_start_dialog(self) -> None:
         """Ask for the expected breaking force and mode, then :meth:`warm_start`."""
@@ -175,7 +209,7 @@ class NextShotActions:
         ):
             return
         settings = self.settings_or_report()
-        if settings is None:
+        if settings is None or self.pair_refused("No warm start"):
             return
         v = self.values()
         target = float(v["target_velocity_m_s"])

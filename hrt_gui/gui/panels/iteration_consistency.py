@@ -1,0 +1,148 @@
+"""The iteration panel's drive ↔ record check: a banner that blocks learning and export.
+
+Before the panel learns from a run (*Compute next drive*, the warm start) the run's record
+must have been made with the run's drive
+(:func:`hrt_gui.learning.drive_record_check.check_drive_record`). An imported record of
+another test is the usual way this goes wrong. :class:`DriveRecordGuard` keeps the check
+of the run the panel learns from and shows it in a :class:`DriveRecordBanner`: red when
+the pair is refused — then *Compute next drive*, the warm start and *Export drive* are
+refused until another run is learnt from (a new initial drive, another "learn from"
+choice) — amber when the check could not be made (no drive channel), hidden when the
+pair matches.
+"""
+
+from __future__ import annotations
+
+import html
+from typing import TYPE_CHECKING, Any
+
+from PySide6.QtCore import Qt
+from PySide6.QtWidgets import QFrame, QHBoxLayout, QLabel, QStyle, QWidget
+
+if TYPE_CHECKING:  # the learning package is imported lazily (see backend's docstring)
+    from hrt_gui.learning.drive_record_check import DriveRecordCheck
+
+#: (background, text, border) per state; fixed light colours with dark text read the
+#: same on light and dark themes.
+PAIR_STYLES = {
+    "refused": ("#f8d7da", "#842029", "#f1aeb5"),
+    "warning": ("#fff3cd", "#664d03", "#e0a800"),
+}
+
+#: Settings the check depends on besides alignment and threshold.
+WINDOW_NAMES = ("window_before_s", "window_after_s")
+
+
+def pair_check(
+    drive: Any, record: Any, settings: Any, full_scale_V: float | None, drive_name: str
+) -> DriveRecordCheck:
+    """The Qt-free check of a run's drive and record (fast: no worker needed)."""
+    from hrt_gui.learning.drive_record_check import check_drive_record
+
+    return check_drive_record(
+        drive, record, settings, full_scale_V=full_scale_V, drive_name=drive_name
+    )
+
+
+class DriveRecordBanner(QFrame):
+    """One line that says a record does not belong to its drive.
+
+    Attributes
+    ----------
+    state
+        "empty" (nothing checked), "ok", "warning" or "refused".
+    text_label
+        The message (rich text).
+    """
+
+    def __init__(self, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.setObjectName("driveRecordBanner")
+        layout = QHBoxLayout(self)
+        layout.setContentsMargins(6, 3, 6, 3)
+        self.icon_label = QLabel()
+        self.icon_label.setFixedSize(22, 22)
+        self.text_label = QLabel()
+        self.text_label.setWordWrap(True)
+        self.text_label.setTextFormat(Qt.TextFormat.RichText)
+        layout.addWidget(self.icon_label, 0, Qt.AlignmentFlag.AlignTop)
+        layout.addWidget(self.text_label, 1)
+        self.setToolTip(
+            "Whether the record learnt from was made with its drive: its drive channel,\n"
+            "aligned in time, must match the drive within a few converter steps"
+        )
+        self.state = "empty"
+        self.set_check(None)
+
+    def set_check(self, check: DriveRecordCheck | None) -> None:
+        """Show a check (hidden when there is none or the pair matches)."""
+        self.state = "empty" if check is None else check.status
+        colours = PAIR_STYLES.get(self.state)
+        if check is None or colours is None:
+            self.text_label.setText("")
+            self.setStyleSheet("")
+            self.setVisible(False)
+            return
+        background, text, border = colours
+        self.setStyleSheet(
+            f"#driveRecordBanner {{ background: {background}; border: 1px solid {border};"
+            " border-radius: 3px; }"
+        )
+        self.text_label.setStyleSheet(f"color: {text};")
+        icon = (
+            QStyle.StandardPixmap.SP_MessageBoxCritical
+            if check.refused
+            else QStyle.StandardPixmap.SP_MessageBoxWarning
+        )
+        self.icon_label.setPixmap(self.style().standardIcon(icon).pixmap(20, 20))
+        head = (
+            "<b>Record does not belong to its drive</b> — learning and export are blocked"
+            " until another run is learnt from"
+            if check.refused
+            else "<b>Drive ↔ record check</b>"
+        )
+        self.text_label.setText(f"{head}<br>{html.escape(check.message())}")
+        self.setVisible(True)
+
+
+class DriveRecordGuard:
+    """The check of the run the panel learns from, cached per (drive, record) pair.
+
+    Attributes
+    ----------
+    banner
+        The :class:`DriveRecordBanner` to place in the panel.
+    check
+        The check shown (None when the run has no record or there is no run).
+    """
+
+    def __init__(self) -> None:
+        self.banner = DriveRecordBanner()
+        self.check: DriveRecordCheck | None = None
+        self._key: tuple[Any, ...] | None = None
+
+    @property
+    def blocked(self) -> bool:
+        """True while the pair shown is refused."""
+        return self.check is not None and self.check.refused
+
+    def update(
+        self, run: Any, settings: Any, full_scale_V: float | None
+    ) -> DriveRecordCheck | None:
+        """Check ``run`` (an :class:`~hrt_gui.gui.state.IterationRun` or None) and show it."""
+        if run is None or run.record is None:
+            self.check, self._key = None, None
+        else:
+            names = ("align", "time_offset_s", "force_threshold_N")
+            values = tuple(getattr(settings, n, None) for n in (*names, *WINDOW_NAMES))
+            key = (run.drive, run.record, values, full_scale_V)
+            same = self._key is not None and all(
+                a is b for a, b in zip(key[:2], self._key[:2], strict=True)
+            )
+            if not same or key[2:] != self._key[2:] or self.check is None:
+                self.check = pair_check(
+                    run.drive, run.record, settings, full_scale_V, f"drive {run.index}"
+                )
+                self._key = key
+        self.banner.set_check(self.check)
+        return self.check
