@@ -141,7 +141,7 @@ class DriveRecordGuard:
             )
             if not same or key[2:] != self._key[2:] or self.check is None:
                 self.check = pair_check(
-                    run.drive, run.record, settings, full_scale_V, f"drive {run.index}"
+                    run.drive, run.record, settings, full_scale_V, str(run.index)
                 )
                 self._key = key
         self.banner.set_check(self.check)
