@@ -11,7 +11,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from hrt_gui.cli.common import existing_file, finite_float, non_negative_float, positive_float
-from hrt_gui.learning.drive_record_check import DriveRecordCheck, check_drive_record
 from hrt_gui.learning.methods import METHODS, iterate
 from hrt_gui.learning.output import write_checked_drive
 from hrt_gui.learning.safety import DriveLimits
@@ -23,6 +22,7 @@ from hrt_gui.learning.settings import (
 from hrt_gui.record import DriveSignal, Record
 
 if TYPE_CHECKING:
+    from hrt_gui.learning.drive_record_check import DriveRecordCheck
     from hrt_gui.learning.forecast import ShotCheck
     from hrt_gui.learning.history import IterationHistory
     from hrt_gui.learning.safety import SafetyReport
@@ -192,9 +192,6 @@ def run(args: argparse.Namespace) -> int:
     history = parent = None
     if args.history is not None:
         history, parent = _open_history(args.history, limits, drive)
-    pair = check_drive_record(
-        drive, record, settings, full_scale_V=full_scale, drive_name=str(args.drive)
-    ).raise_if_refused()
     result = iterate(
         args.method,
         model,
@@ -205,7 +202,8 @@ def run(args: argparse.Namespace) -> int:
         limits=limits,
         clip=False,  # clipping, if asked, happens (and is reported) when writing
         target_time_s=target_time,
-    )
+    )  # checks first that the record was made with the drive (refused: exit 2)
+    pair: DriveRecordCheck = result.drive_record
     template = (
         args.drive
         if (

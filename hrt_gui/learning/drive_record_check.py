@@ -175,7 +175,8 @@ def channel_noise_V(values: FloatArray) -> float:
     values = np.asarray(values, dtype=np.float64)
     if values.size < 5:
         return 0.0
-    second = np.diff(values, 2)
+    # Every k-th second difference: a median of 10⁵ values is as good as of 10⁷.
+    second = np.diff(values, 2)[:: max(1, values.size // 100_000)]
     mad = float(np.median(np.abs(second - np.median(second))))
     return mad / 0.6744897501960817 / math.sqrt(6.0)
 
@@ -272,13 +273,41 @@ def _expected(drive: DriveSignal, times_s: FloatArray) -> FloatArray:
     return np.interp(times_s, drive.time_s, d, left=0.0, right=float(d[-1]))
 
 
+#: Record samples the fine lag search uses at most: those where the drive changes most
+#: (a flat stretch says nothing about the lag), so a long record costs no more than a short.
+REFINE_SAMPLES = 20_000
+
+
+def _padded_envelope(drive: DriveSignal) -> tuple[FloatArray, FloatArray]:
+    """Max and min of the drive over one sample either side, on ``[0 V, drive, last]``."""
+    d = np.asarray(drive.drive_V, dtype=np.float64)
+    padded = np.concatenate(([0.0], d, [d[-1]]))
+    high = ndimage.maximum_filter1d(padded, size=3, mode="nearest")
+    low = ndimage.minimum_filter1d(padded, size=3, mode="nearest")
+    return high, low
+
+
+def _positions(drive: DriveSignal, times_s: FloatArray) -> FloatArray:
+    """Fractional indices of drive times into the padded drive of :func:`_padded_envelope`."""
+    return (times_s - float(drive.time_s[0])) / drive.dt_s + 1.0
+
+
 def refine_lag(record: Record, drive: DriveSignal, lag_s: float) -> float:
-    """The lag to a fraction of a sample: bounded least squares within one drive interval."""
+    """The lag to a fraction of a sample: bounded least squares within one drive interval.
+
+    Only the :data:`REFINE_SAMPLES` record samples where the drive changes most enter
+    the sum.
+    """
     dt = drive.dt_s
     aligned = record.time_s - lag_s
-    use = (aligned >= drive.time_s[0] - 2 * dt) & (aligned <= drive.time_s[-1])
-    if np.count_nonzero(use) < 3:
+    use = np.flatnonzero((aligned >= drive.time_s[0] - 2 * dt) & (aligned <= drive.time_s[-1]))
+    if use.size < 3:
         return lag_s
+    high, low = _padded_envelope(drive)
+    index = np.clip(np.rint(_positions(drive, aligned[use])).astype(np.int64), 0, high.size - 1)
+    width = high[index] - low[index]
+    if use.size > REFINE_SAMPLES:
+        use = use[np.argpartition(width, -REFINE_SAMPLES)[-REFINE_SAMPLES:]]
     times = record.time_s[use]
     values = record.drive_V[use]
 
@@ -304,19 +333,16 @@ def compare(record: Record, drive: DriveSignal, lag_s: float) -> tuple[float, fl
     -------
     (max_difference_V, at_drive_time_s, samples_compared)
     """
-    d = np.asarray(drive.drive_V, dtype=np.float64)
-    padded = np.concatenate(([0.0], d, [d[-1]]))
-    high = ndimage.maximum_filter1d(padded, size=3, mode="nearest")
-    low = ndimage.minimum_filter1d(padded, size=3, mode="nearest")
+    high, low = _padded_envelope(drive)
     dt = drive.dt_s
     aligned = record.time_s - lag_s
     tol = 1e-6 * dt
     inside = (aligned >= drive.time_s[0] - tol) & (aligned <= drive.time_s[-1] + tol)
     if not np.any(inside):
         return math.nan, None, 0
-    position = (aligned[inside] - drive.time_s[0]) / dt + 1.0  # index into ``padded``
-    below = np.clip(np.floor(position).astype(np.int64), 0, padded.size - 1)
-    above = np.clip(np.ceil(position).astype(np.int64), 0, padded.size - 1)
+    position = _positions(drive, aligned[inside])
+    below = np.clip(np.floor(position).astype(np.int64), 0, high.size - 1)
+    above = np.clip(np.ceil(position).astype(np.int64), 0, high.size - 1)
     hi = np.maximum(high[below], high[above])
     lo = np.minimum(low[below], low[above])
     values = record.drive_V[inside]
