@@ -4,6 +4,8 @@
 * :mod:`~hrt_gui.learning.methods`: :func:`iterate` with the linear method (Section 4.2),
   the nonlinear inverse (Section 5.2), its velocity-perturbed variant, and the
   nonlinear-then-linear combination.
+* :mod:`~hrt_gui.learning.drive_record_check`: that a record was made with the drive it
+  is learnt with, checked before every learning step.
 * :mod:`~hrt_gui.learning.safety`: the checks every drive passes before it is written.
 * :mod:`~hrt_gui.learning.history`: the folder of iterations (drive, record, settings,
   metrics).

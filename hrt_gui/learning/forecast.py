@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from hrt_gui.learning.drive_record_check import ensure_drive_record
 from hrt_gui.learning.full_grid import prepare_full
 from hrt_gui.learning.model_based import (
     ModelBasedOptions,
@@ -318,8 +319,17 @@ def check_before_shot(
         Strength of the next specimen relative to the measured one (the warm start of
         :mod:`hrt_gui.learning.warm_start`): the forecast and the stall check are made
         for the measured specimen map scaled by this factor.
+
+    Raises
+    ------
+    DriveRecordMismatch
+        The record was not made with ``previous_drive``: a forecast from it would be
+        confidently wrong (:mod:`hrt_gui.learning.drive_record_check`).
     """
     settings = (settings or IterationSettings()).for_method(method)
+    ensure_drive_record(
+        previous_drive, record, settings, full_scale_V=model.machine.drive_full_scale
+    )
     options = options or ModelBasedOptions()
     inputs = prepare_full(
         model,

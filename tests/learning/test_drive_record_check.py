@@ -18,6 +18,7 @@ from hrt_gui.learning.drive_record_check import (
     drive_tolerance,
     lsb_V,
 )
+from hrt_gui.learning.forecast import check_before_shot
 from hrt_gui.learning.initial import constant_drive
 from hrt_gui.learning.methods import iterate
 from hrt_gui.learning.settings import IterationSettings
@@ -90,6 +91,9 @@ def test_a_5_m_s_drive_with_the_record_of_a_2_5_m_s_test_is_refused(model) -> No
         iterate("linear", model, d5, record, 5.0)
     with pytest.raises(DriveRecordMismatch, match=r"R25\.csv was not made with drive D5\.csv"):
         warm_start(model, d5, record, 5.0, 70e3)
+    # Nor is a forecast made from the pair (the probe's "forecast 0.28 m/s, shot 3.21").
+    with pytest.raises(DriveRecordMismatch, match=r"R25\.csv was not made with drive D5\.csv"):
+        check_before_shot(model, d5, record, d5, 5.0)
 
 
 def test_a_record_of_the_previous_iteration_is_refused(model) -> None:
