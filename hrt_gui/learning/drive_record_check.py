@@ -14,9 +14,9 @@ plays 3.2 m/s. :func:`check_drive_record` compares the pair before anything is c
   0 V before it starts, as the valve sees it), bounded to ``±max_lag_s`` around the offset
   the iteration assumes, then refined to a fraction of a sample by a bounded scalar
   minimisation on the record's own samples. Then every record sample inside the drive's
-  span must lie within the range the drive takes over one drive interval either side of
-  the aligned instant (which covers a hold-or-interpolate playback and the residual lag)
-  widened by the tolerance below.
+  span must lie within the range the drive takes over 1½–2 drive intervals either side
+  of the aligned instant (which covers a hold-or-interpolate playback and the residual
+  lag) widened by the tolerance below.
 * **Tolerance** (:func:`drive_tolerance`): ``N_LSB`` steps of a 16-bit converter over
   ±full scale (``LSB = 2·FS / 2¹⁶``, 0.31 mV at 10 V): ½ LSB each for the drive file's
   int16 samples (RPC III), the controller's D/A and the A/D that logs the drive channel,
@@ -32,6 +32,10 @@ plays 3.2 m/s. :func:`check_drive_record` compares the pair before anything is c
 * **Coverage.** The profiling window (the test, force above the threshold, widened by the
   settings' before/after, paper Section 5.2; clipped to the drive) must lie inside the
   part of the drive the record covers.
+
+The lag search runs only when the pair does not match at the offset the iteration
+assumes (``time_offset_s`` for time alignment, 0 otherwise): a matching pair costs one
+pass over the record (about a millisecond for 10⁵ samples).
 
 A mismatch refuses the pair (:class:`DriveRecordMismatch`, an
 :class:`~hrt_gui.errors.InputError`: the CLI exits 2, the GUI shows a red banner). A record
@@ -279,11 +283,11 @@ REFINE_SAMPLES = 20_000
 
 
 def _padded_envelope(drive: DriveSignal) -> tuple[FloatArray, FloatArray]:
-    """Max and min of the drive over one sample either side, on ``[0 V, drive, last]``."""
+    """Max and min of the drive over two samples either side, on ``[0 V, drive, last]``."""
     d = np.asarray(drive.drive_V, dtype=np.float64)
     padded = np.concatenate(([0.0], d, [d[-1]]))
-    high = ndimage.maximum_filter1d(padded, size=3, mode="nearest")
-    low = ndimage.minimum_filter1d(padded, size=3, mode="nearest")
+    high = ndimage.maximum_filter1d(padded, size=5, mode="nearest")
+    low = ndimage.minimum_filter1d(padded, size=5, mode="nearest")
     return high, low
 
 
@@ -324,10 +328,10 @@ def refine_lag(record: Record, drive: DriveSignal, lag_s: float) -> float:
 def compare(record: Record, drive: DriveSignal, lag_s: float) -> tuple[float, float | None, int]:
     """Largest distance of the record's drive channel from the drive's envelope.
 
-    The envelope at a record sample is the range of the drive over one drive interval
-    either side of the aligned instant (0 V before the drive's start included), so a
-    playback that holds rather than interpolates, or a residual lag below a sample, does
-    not count as a difference.
+    The envelope at a record sample is the range of the drive over the two drive samples
+    either side of the one nearest the aligned instant (0 V before the drive's start
+    included), at least 1½ drive intervals either way: a playback that holds rather than
+    interpolates, or a residual lag below a sample, does not count as a difference.
 
     Returns
     -------
@@ -335,20 +339,20 @@ def compare(record: Record, drive: DriveSignal, lag_s: float) -> tuple[float, fl
     """
     high, low = _padded_envelope(drive)
     dt = drive.dt_s
-    aligned = record.time_s - lag_s
+    t0, t1 = float(drive.time_s[0]), float(drive.time_s[-1])
     tol = 1e-6 * dt
-    inside = (aligned >= drive.time_s[0] - tol) & (aligned <= drive.time_s[-1] + tol)
-    if not np.any(inside):
+    # Record times are increasing: the samples inside the drive's span are one slice.
+    k0 = int(np.searchsorted(record.time_s, t0 + lag_s - tol, side="left"))
+    k1 = int(np.searchsorted(record.time_s, t1 + lag_s + tol, side="right"))
+    if k1 <= k0:
         return math.nan, None, 0
-    position = _positions(drive, aligned[inside])
-    below = np.clip(np.floor(position).astype(np.int64), 0, high.size - 1)
-    above = np.clip(np.ceil(position).astype(np.int64), 0, high.size - 1)
-    hi = np.maximum(high[below], high[above])
-    lo = np.minimum(low[below], low[above])
-    values = record.drive_V[inside]
-    excess = np.maximum(np.maximum(values - hi, lo - values), 0.0)
+    times = record.time_s[k0:k1]
+    index = np.rint(_positions(drive, times - lag_s)).astype(np.intp)
+    np.clip(index, 0, high.size - 1, out=index)
+    values = record.drive_V[k0:k1]
+    excess = np.maximum(values - high[index], low[index] - values)
     worst = int(np.argmax(excess))
-    return float(excess[worst]), float(aligned[inside][worst]), int(values.size)
+    return max(float(excess[worst]), 0.0), float(times[worst]) - lag_s, k1 - k0
 
 
 def _coverage_reason(
@@ -434,13 +438,24 @@ def check_drive_record(
         )
         coverage_lag = prior
     else:
-        if tolerance_V is None:
+        # The offset the iteration assumes first: when the pair matches there (the usual
+        # case) no lag search is needed, and the check costs one pass over the record.
+        lag = prior
+        difference, at_time, compared = compare(record, drive, prior)
+        if tolerance_V is None and (compared == 0 or difference > tol):
+            # The noise term only matters once the quantisation budget is exceeded.
             tol = drive_tolerance(fs, channel_noise_V(r))
-        if float(np.ptp(r)) <= tol:
-            lag = prior  # a constant channel has nothing to align on: compare levels only
-        else:
-            lag = refine_lag(record, drive, coarse_lag(record, drive, prior, max_lag_s))
-        difference, at_time, compared = compare(record, drive, lag)
+        if (compared == 0 or difference > tol) and float(np.ptp(r)) > tol:
+            # A constant channel has nothing to align on; otherwise search the lag.
+            found = refine_lag(record, drive, coarse_lag(record, drive, prior, max_lag_s))
+            found_difference, found_at, found_compared = compare(record, drive, found)
+            if found_compared > 0 and (compared == 0 or found_difference < difference):
+                lag, difference, at_time, compared = (
+                    found,
+                    found_difference,
+                    found_at,
+                    found_compared,
+                )
         coverage_lag = lag
         if compared == 0:
             refusals.append(
@@ -452,14 +467,12 @@ def check_drive_record(
                 f"drive channel differs by {difference:.3g} V at t = {at_time * 1e3:.1f} ms"
                 f" (tolerance {tol:.2g} V, record time minus drive time {lag * 1e3:.3f} ms)"
             )
-        elif align == "time" and abs(lag - prior) > 0.5 * drive.dt_s:
-            at_prior, _, n_prior = compare(record, drive, prior)
-            if n_prior == 0 or at_prior > tol:
-                warnings.append(
-                    f"the record matches the drive {(lag - prior) * 1e3:.3f} ms later than the"
-                    " time alignment assumes: align by the drive channel (--align drive) or"
-                    f" give the offset (--time-offset {lag:.6g})"
-                )
+        elif align == "time" and lag != prior:
+            warnings.append(
+                f"the record matches the drive {(lag - prior) * 1e3:.3f} ms later than the"
+                " time alignment assumes: align by the drive channel (--align drive) or"
+                f" give the offset (--time-offset {lag:.6g})"
+            )
     coverage = _coverage_reason(record, drive, coverage_lag, settings)
     if coverage is not None:
         refusals.append(coverage)

@@ -74,6 +74,25 @@ def test_the_matching_pair_passes(model) -> None:
     assert abs(check.lag_s) < drive.dt_s  # the rig's record shares the drive's clock
 
 
+def test_a_noisy_drive_channel_of_the_matching_pair_passes(model) -> None:
+    drive = _drive(model, 3.0, "D0.csv")
+    clean = rig_record(drive, model)
+    sigma = 2e-3  # 2 mV of logging noise, 6.5 LSB at 10 V: beyond the quantisation budget
+    noise = sigma * np.random.default_rng(3).standard_normal(clean.n_samples)
+    record = Record(
+        clean.time_s, clean.drive_V + noise, clean.position_m, clean.force_N, source="noisy"
+    )
+    check = check_drive_record(drive, record)
+    assert check.status == "ok", check.message()
+    assert check.tolerance_V == pytest.approx(N_LSB * lsb_V(10.0) + 6 * sigma, rel=0.1)
+    # The same noise on the 2.5 m/s record does not hide its 1.3 V.
+    other = rig_record(_drive(model, 2.5, "D25.csv"), model)
+    noisy_other = Record(
+        other.time_s, other.drive_V + noise, other.position_m, other.force_N, source="R25"
+    )
+    assert check_drive_record(drive, noisy_other).refused
+
+
 def test_a_5_m_s_drive_with_the_record_of_a_2_5_m_s_test_is_refused(model) -> None:
     d5, d25 = _drive(model, 5.0, "D5.csv"), _drive(model, 2.5, "D25.csv")
     record = rig_record(d25, model)
