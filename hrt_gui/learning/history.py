@@ -132,7 +132,8 @@ class IterationHistory:
     Parameters
     ----------
     folder
-        The history folder; created if missing. An existing ``history.json`` is loaded.
+        The history folder; created with the first file stored. An existing
+        ``history.json`` is loaded.
     limits
         Drive limits applied to every drive added (default ±10 V and the default slew
         limit; pass the machine's).
@@ -147,10 +148,10 @@ class IterationHistory:
         index_path = self.folder / INDEX_FILE
         if index_path.exists():
             self._load(index_path)
-        else:
-            if self.folder.exists() and not self.folder.is_dir():
-                raise InputError("not a folder", self.folder)
-            self.folder.mkdir(parents=True, exist_ok=True)
+        elif self.folder.exists() and not self.folder.is_dir():
+            raise InputError("not a folder", self.folder)
+        # A missing folder is made with the first file stored in it: a history opened for
+        # an iteration that then fails leaves nothing behind.
 
     def _load(self, path: Path) -> None:
         try:
@@ -171,7 +172,8 @@ class IterationHistory:
         atomic_write_text(self.folder / INDEX_FILE, json.dumps(data, indent=2) + "\n")
 
     def _remember(self, name: str) -> None:
-        """Inside a transaction: keep what ``name`` held before it is first written."""
+        """Make the folder; inside a transaction keep what ``name`` held before it is written."""
+        self.folder.mkdir(parents=True, exist_ok=True)
         if self._undo is None or name in self._undo:
             return
         path = self.folder / name

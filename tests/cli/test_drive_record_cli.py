@@ -39,7 +39,7 @@ def test_iterate_refuses_a_record_of_another_test(tmp_path, capsys) -> None:
     assert "drive channel differs by 1.3 V" in err and "target velocity 2.5 m/s" in err
     assert "Traceback" not in err
     assert not out.exists()
-    assert IterationHistory(tmp_path / "h").entries == []  # nothing stored either
+    assert not (tmp_path / "h").exists()  # nothing stored either, not even the folder
 
 
 def test_warm_start_refuses_a_record_of_another_test(tmp_path, capsys) -> None:
@@ -128,4 +128,4 @@ def test_an_existing_output_is_refused_before_the_history_changes(tmp_path, caps
     assert main(_iterate(R50, R50, out, "--history", str(history_dir))) == 2
     assert "--force" in capsys.readouterr().err
     assert out.read_text(encoding="utf-8") == "keep"
-    assert IterationHistory(history_dir).entries == []
+    assert not history_dir.exists()
