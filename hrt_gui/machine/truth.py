@@ -167,6 +167,10 @@ class MachineTruth:
         except tomllib.TOMLDecodeError as exc:
             raise InputError(f"malformed TOML ({exc})", path) from None
         flat: dict[str, Any] = {"name": str(data.pop("name", path.stem))}
+        # Catalogue keys (machine class, held-out flag): read by machine_catalogue_entry,
+        # not physical parameters.
+        for key in CATALOGUE_KEYS:
+            data.pop(key, None)
         for section, table in data.items():
             if section not in SECTIONS or not isinstance(table, dict):
                 raise InputError(
@@ -194,13 +198,28 @@ class MachineTruth:
             raise InputError(exc.reason, path, exc.location) from None
 
 
-#: Truth files shipped in ``hrt_gui/machine/data/``, by machine name: ``"default"`` the
-#: 100 kN / 20 m/s machine calibrated to the paper's Section 6 simulator (Table 1),
-#: ``"figure2"`` a real-machine look-alike of the paper's experimental Figure 2.
+#: Top-level keys of a truth file that describe the machine in the family catalogue
+#: (``class`` a short description, ``held_out`` whether tuning may use it), not its physics.
+CATALOGUE_KEYS = ("class", "held_out")
+
+#: Truth files shipped in ``hrt_gui/machine/data/``, by machine name: ``"table1"`` (alias
+#: ``"default"``) the 100 kN / 20 m/s machine calibrated to the paper's Section 6
+#: simulator (Table 1), ``"figure2"`` a real-machine look-alike of the paper's
+#: experimental Figure 2, and six further members of the machine family
+#: (:mod:`hrt_gui.machine.family`, docs/machine.md).
 SHIPPED_MACHINES: dict[str, str] = {
     "default": "virtual_machine.toml",
+    "table1": "virtual_machine.toml",
     "figure2": "figure2_machine.toml",
+    "compact25": "compact25_machine.toml",
+    "medium50": "medium50_machine.toml",
+    "seal80": "seal80_machine.toml",
+    "slowvalve": "slowvalve_machine.toml",
+    "heavy45": "heavy45_machine.toml",
+    "longhose": "longhose_machine.toml",
 }
+#: Names of :data:`SHIPPED_MACHINES` that are aliases of another name.
+MACHINE_ALIASES: dict[str, str] = {"default": "table1"}
 
 
 def shipped_truth_path(name: str) -> Path:
@@ -211,6 +230,30 @@ def shipped_truth_path(name: str) -> Path:
         known = ", ".join(sorted(SHIPPED_MACHINES))
         raise InputError(f"no shipped machine {name!r} (known: {known})") from None
     return Path(str(resources.files("hrt_gui.machine") / "data" / filename))
+
+
+def machine_catalogue_entry(path: str | Path) -> tuple[str, bool]:
+    """The catalogue keys of a truth file: its machine class and its held-out flag.
+
+    A file without them (an operator's own truth file) is of class ``""`` and not held out.
+
+    Raises
+    ------
+    InputError
+        If ``class`` is not a string or ``held_out`` not a boolean.
+    """
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise InputError(f"cannot read truth file ({exc})", path) from None
+    machine_class = data.get("class", "")
+    held_out = data.get("held_out", False)
+    if not isinstance(machine_class, str):
+        raise InputError("must be a string", path, "key 'class'")
+    if not isinstance(held_out, bool):
+        raise InputError("must be true or false", path, "key 'held_out'")
+    return machine_class, held_out
 
 
 def default_truth_path() -> Path:

@@ -80,7 +80,7 @@ class VirtualMachine:
 
     @classmethod
     def shipped(cls, name: str) -> VirtualMachine:
-        """A machine shipped with hrt_gui, by name (``"default"``, ``"figure2"``).
+        """A machine shipped with hrt_gui, by name (see :func:`hrt_gui.machine.family.members`).
 
         ``"figure2"`` is the look-alike of the real machine of the paper's Figure 2
         (``hrt_gui/machine/data/figure2_machine.toml``); see :meth:`figure2`.
@@ -246,6 +246,44 @@ class VirtualMachine:
             variation=variation,
             start_position_m=start_position_m,
         )
+        return self._record(sim, specimen, seed, variation, start_position_m)
+
+    def run_with_truth(
+        self,
+        drive: DriveSignal,
+        specimen: ElasticPlasticSpecimen,
+        *,
+        seed: int = 0,
+        log_rate_Hz: float | None = None,
+        variation: Variation | None = None,
+        start_position_m: float | None = None,
+    ) -> tuple[Record, SpecimenEvents]:
+        """:meth:`run`, plus the true instants of the specimen's hit and fracture.
+
+        For tests of event detectors only: the instants come from the simulator's
+        specimen state, which a real machine does not report, so learning and
+        identification code never call this (``tests/machine/test_boundary.py``).
+        """
+        sim = self.simulate(
+            drive,
+            specimen,
+            seed=seed,
+            log_rate_Hz=log_rate_Hz,
+            variation=variation,
+            start_position_m=start_position_m,
+        )
+        record = self._record(sim, specimen, seed, variation, start_position_m)
+        return record, specimen_events(sim)
+
+    def _record(
+        self,
+        sim: Simulation,
+        specimen: ElasticPlasticSpecimen | None,
+        seed: int,
+        variation: Variation | None,
+        start_position_m: float | None,
+    ) -> Record:
+        """The record a controller logs of ``sim``: sensor noise and quantisation."""
         truth = self._truth
         nominal_start = truth.start_position if start_position_m is None else start_position_m
         _, noise_rng = _streams(seed)
@@ -347,6 +385,45 @@ class VirtualMachine:
             rate_Hz,
             {"drive": f"constant {level:.6g} V for {velocity_m_s:g} m/s (calibration table)"},
         )
+
+
+@dataclass(frozen=True)
+class SpecimenEvents:
+    """True instants of a specimen test, from the simulator's specimen state (test-only).
+
+    Attributes
+    ----------
+    hit_s
+        First instant the specimen carries force (the grips take it), s; NaN if never.
+    break_s
+        Instant the fracture damage passes one half (the specimen force is then half
+        gone; the collapse takes ``fracture_time_s``, 50 µs by default), s; NaN if the
+        specimen did not break.
+    """
+
+    hit_s: float
+    break_s: float
+
+
+def specimen_events(sim: Simulation) -> SpecimenEvents:
+    """Hit and break instants of a simulated run, interpolated between logged samples."""
+    t = sim.time_s
+    return SpecimenEvents(
+        hit_s=_first_crossing(t, sim.channels["specimen_N"], 0.0),
+        break_s=_first_crossing(t, sim.channels["damage"], 0.5),
+    )
+
+
+def _first_crossing(t: FloatArray, x: FloatArray, level: float) -> float:
+    """First instant ``x`` rises above ``level`` (linear interpolation), NaN if never."""
+    above = np.flatnonzero(x > level)
+    if above.size == 0:
+        return math.nan
+    i = int(above[0])
+    if i == 0:
+        return float(t[0])
+    x0, x1 = float(x[i - 1]), float(x[i])
+    return float(t[i - 1] + (t[i] - t[i - 1]) * (level - x0) / (x1 - x0))
 
 
 def _streams(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
