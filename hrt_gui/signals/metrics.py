@@ -1,7 +1,14 @@
-"""The test window and the velocity error metrics of eq. 35."""
+"""The test window and the velocity error metrics of eq. 35.
+
+:func:`velocity_errors` is eq. 35 as written (every sample above the force threshold);
+:func:`trial_errors` adds the same figures over the test itself, from the hit to the
+break that :func:`hrt_gui.signals.fracture.detect_fracture` finds, and the velocity
+overshoot after the break.
+"""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -9,6 +16,7 @@ from scipy.ndimage import median_filter
 
 from hrt_gui.errors import RecordContentError
 from hrt_gui.record import FloatArray
+from hrt_gui.signals.fracture import FractureEvents, detect_fracture
 
 DEFAULT_FORCE_THRESHOLD_N = 1000.0
 #: Length of the running median that takes the load cell's ringing out of a force peak,
@@ -101,12 +109,12 @@ def velocity_errors(
     samples of the test window.
 
     With ``until_fracture`` only the test samples up to the fracture count
-    (:func:`fracture_index`). Eq. 35 counts every sample whose measured force exceeds the
-    threshold, and after a strong specimen breaks the load cell rings above 1 kN for a
-    few milliseconds while the released piston surges. The paper treats that period as
-    outside the test ("the velocity after the test is irrelevant", Figure 2's shading
-    from hit to break); this figure is eq. 35 restricted to it, shown beside eq. 35,
-    never instead of it.
+    (:func:`fracture_index`; for the window from hit to break see :func:`trial_errors`).
+    Eq. 35 counts every sample whose measured force exceeds the threshold, and after a
+    strong specimen breaks the load cell rings above 1 kN for a few milliseconds while
+    the released piston surges. The paper treats that period as outside the test ("the
+    velocity after the test is irrelevant", Figure 2's shading from hit to break); this
+    figure is eq. 35 restricted to it, shown beside eq. 35, never instead of it.
 
     Raises
     ------
@@ -153,10 +161,99 @@ def _errors_over(
 def fracture_index(force_N: FloatArray, sample_rate_Hz: float) -> int:
     """Index of the last loaded sample before the fracture.
 
-    The last sample at which the running median of the force (:data:`SPECIMEN_FORCE_MEDIAN_S`,
-    which takes the load cell's ringing out and keeps the fracture edge in place) still
-    holds half of its peak. After it the specimen carries nothing; what the load cell
-    reads then is its own ringing.
+    The last sample before the force collapse found by
+    :func:`hrt_gui.signals.fracture.detect_fracture` (robust to the load cell's ringing,
+    noise and the logging rate). After it the specimen carries nothing; what the load
+    cell reads then is its own ringing. Without a collapse (the specimen still carries
+    load at the end), the last sample.
     """
-    smooth = _without_ringing(force_N, sample_rate_Hz)
-    return int(np.flatnonzero(smooth >= 0.5 * np.max(smooth))[-1])
+    force = np.asarray(force_N, dtype=np.float64)
+    time_s = np.arange(force.size) / float(sample_rate_Hz)
+    events = detect_fracture(time_s, force, threshold_N=_hit_threshold(force))
+    return events.break_index if events.broke else force.size - 1
+
+
+def _hit_threshold(force: FloatArray) -> float:
+    """Threshold for :func:`fracture_index`, which has none: eq. 35's, or less for small tests."""
+    peak = float(np.max(force)) if force.size else 0.0
+    return min(DEFAULT_FORCE_THRESHOLD_N, 0.1 * peak) if peak > 0 else DEFAULT_FORCE_THRESHOLD_N
+
+
+#: Time after the break over which the post-break overshoot is taken, s: the released
+#: piston surges within a few ms (the valve's delay and the oil column's quarter period).
+POST_BREAK_WINDOW_S = 10.0e-3
+
+
+@dataclass(frozen=True)
+class TrialErrors:
+    """Velocity errors of one specimen test: eq. 35 as written, and over the test itself.
+
+    Attributes
+    ----------
+    eq35
+        e_max, e_mean of eq. 35 over every sample whose force exceeds the threshold
+        (:func:`velocity_errors`), unchanged.
+    hit_to_break
+        The same figures over the test itself, from the hit to the break of
+        :attr:`fracture` (Figure 2's shading): eq. 35's window also counts the load
+        cell's ringing above the threshold after the break, when the piston surges.
+    post_break_overshoot_m_s
+        Peak velocity within :data:`POST_BREAK_WINDOW_S` after the break minus the
+        target there, m/s (NaN without a break).
+    fracture
+        Hit, break, peak force and confidence (:func:`~hrt_gui.signals.fracture.detect_fracture`).
+    """
+
+    eq35: ErrorMetrics
+    hit_to_break: ErrorMetrics
+    post_break_overshoot_m_s: float
+    fracture: FractureEvents
+
+    def as_dict(self) -> dict[str, object]:
+        """Plain dictionary for JSON output."""
+        return {
+            "eq35": self.eq35.as_dict(),
+            "hit_to_break": self.hit_to_break.as_dict(),
+            "post_break_overshoot_m_s": self.post_break_overshoot_m_s,
+            "fracture": self.fracture.as_dict(),
+        }
+
+
+def trial_errors(
+    time_s: FloatArray,
+    velocity_m_s: FloatArray,
+    target_m_s: FloatArray | float,
+    force_N: FloatArray,
+    threshold_N: float = DEFAULT_FORCE_THRESHOLD_N,
+    source: str | None = None,
+) -> TrialErrors:
+    """Eq. 35's errors, the errors from hit to break and the post-break overshoot.
+
+    Raises
+    ------
+    RecordContentError
+        If the force never exceeds the threshold.
+    """
+    time_s = np.asarray(time_s, dtype=np.float64)
+    velocity = np.asarray(velocity_m_s, dtype=np.float64)
+    target = np.broadcast_to(np.asarray(target_m_s, dtype=np.float64), velocity.shape)
+    eq35 = velocity_errors(time_s, velocity, target, force_N, threshold_N, source)
+    events = detect_fracture(time_s, force_N, threshold_N, source)
+    end = events.break_s if events.broke else float(time_s[-1])
+    mask = (time_s >= events.hit_s) & (time_s <= end)
+    if not np.any(mask):
+        # Hit and break within one sample interval: the sample nearest the test.
+        mask = np.zeros(time_s.size, dtype=bool)
+        mask[min(events.hit_index + 1, time_s.size - 1)] = True
+    overshoot = math.nan
+    if events.broke:
+        after = (time_s > events.break_s) & (time_s <= events.break_s + POST_BREAK_WINDOW_S)
+        if np.any(after):
+            i = np.flatnonzero(after)[int(np.argmax(velocity[after]))]
+            overshoot = float(velocity[i] - target[i])
+    return TrialErrors(
+        eq35=eq35,
+        hit_to_break=_errors_over(time_s, velocity, target, mask),
+        post_break_overshoot_m_s=overshoot,
+        fracture=events,
+    )
