@@ -7,6 +7,7 @@ Sub-commands::
     hrt simulate shut-valve [--velocity 1.0] -o REC.csv
     hrt simulate square-wave [--velocities 1,2.5,5] -o DIR
     hrt simulate sample-data -o sample_data
+    hrt simulate machines
 
 Procedures that produce several records (calibration, square-wave, sample-data) write
 one file per run into the directory given with ``-o`` (created if needed). Records are
@@ -25,8 +26,19 @@ from hrt_gui.cli.common import existing_file, non_negative_float, positive_float
 from hrt_gui.errors import InputError
 from hrt_gui.record import DriveSignal, Record
 
-#: Names of the machines shipped with hrt_gui (hrt_gui.machine.truth.SHIPPED_MACHINES).
-SHIPPED_MACHINE_NAMES = ("default", "figure2")
+#: Names of the machines shipped with hrt_gui (hrt_gui.machine.truth.SHIPPED_MACHINES;
+#: a literal so that argument parsing needs no numba start-up). "default" is "table1".
+SHIPPED_MACHINE_NAMES = (
+    "default",
+    "table1",
+    "figure2",
+    "compact25",
+    "medium50",
+    "seal80",
+    "slowvalve",
+    "heavy45",
+    "longhose",
+)
 
 
 def _machine_file(text: str) -> str:
@@ -105,7 +117,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             type=_machine_file,
             help="machine truth file (TOML) or a shipped machine: "
             + ", ".join(SHIPPED_MACHINE_NAMES)
-            + " (default: default)",
+            + " (default: table1; see 'hrt simulate machines')",
         )
         p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
         p.add_argument("-o", "--output", type=Path, required=True, help=output_help)
@@ -165,6 +177,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     sq.add_argument("--frequency", type=positive_float, default=40.0, help="Hz")
     sq.add_argument("--rate", type=positive_float, default=10_000.0, help="rate, Hz")
     sq.set_defaults(handler=run_square_wave)
+
+    listing = sub.add_parser(
+        "machines", help="list the shipped machines: class, held out or not, specimen cases"
+    )
+    listing.set_defaults(handler=run_list_machines)
 
     sample = sub.add_parser(
         "sample-data", help="regenerate sample_data/ (identification set + Table 1 runs)"
@@ -305,4 +322,21 @@ def run_sample_data(args: argparse.Namespace) -> int:
     vm = _machine(args)
     paths = write_sample_data(_output_dir(args.output), vm, seed=args.seed, progress=print_progress)
     print(f"wrote {len(paths)} files to {args.output}")
+    return 0
+
+
+def run_list_machines(args: argparse.Namespace) -> int:
+    """``hrt simulate machines``: the machine family (hrt_gui.machine.family)."""
+    from hrt_gui.machine.family import members
+
+    print(f"{'name':<10} {'held out':<8}  class / specimen cases (v m/s, F kN, elongation mm)")
+    for m in members():
+        alias = " (alias: default)" if m.name == "table1" else ""
+        print(f"{m.name:<10} {'yes' if m.held_out else 'no':<8}  {m.machine_class}{alias}")
+        cases = ", ".join(
+            f"{c.name} {c.velocity_m_s:g}/{c.breaking_force_N / 1e3:g}/"
+            f"{c.elongation_at_break_m * 1e3:g}"
+            for c in m.cases
+        )
+        print(f"{'':<20}{cases}")
     return 0

@@ -194,6 +194,12 @@ def detect_fracture(
         a, b = f[k - 1], f[k]
         frac = (a - level) / (a - b) if a > level > b else 0.5
     break_s = float(t[k - 1] + frac * dt)
+    # The peak again, from medians whose window lies before the collapse: a window
+    # straddling it mixes loading crests with the free ringing.
+    half_width = round(RINGING_MEDIAN_S * rate) // 2
+    before = smooth[hit_index + 1 : k - half_width]
+    if before.size:
+        peak = float(np.max(before))
     confidence = float(min(max(drop / peak, 0.0), 1.0)) if peak > 0 else 0.0
     return FractureEvents(hit_s, break_s, peak, confidence, hit_index, k - 1, dt)
 

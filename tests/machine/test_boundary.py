@@ -19,11 +19,19 @@ PACKAGE = Path(hrt_gui.__file__).resolve().parent
 #: Modules of hrt_gui.machine that carry the true parameters or the true states.
 PRIVATE = ("hrt_gui.machine.truth", "hrt_gui.machine.plant")
 #: Attributes of the virtual machine that expose the truth (parameters, noise-free states).
-PRIVATE_ATTRIBUTES = {"_truth", "simulate", "pack_machine", "default_truth_path"}
+PRIVATE_ATTRIBUTES = {
+    "_truth",
+    "simulate",
+    "pack_machine",
+    "default_truth_path",
+    # the true hit/break instants of a simulated test (for detector tests only)
+    "run_with_truth",
+    "specimen_events",
+}
 ALLOWED = {Path("cli/simulate_cmd.py")}
 TRUTH_FILE = "virtual_machine.toml"
-#: Every shipped truth file (the default machine and the Figure 2 machine).
-TRUTH_FILES = (TRUTH_FILE, "figure2_machine.toml")
+#: Every shipped truth file (the machine family, hrt_gui.machine.family).
+TRUTH_FILES = tuple(sorted(p.name for p in (PACKAGE / "machine" / "data").glob("*.toml")))
 
 
 def offences(path: Path) -> list[str]:
