@@ -5,14 +5,32 @@ Each sub-command lives in its own module of this package and exposes
 ``handler(args) -> int``. Errors caused by the user's input are
 :class:`~hrt_gui.errors.InputError`: they are printed as one line on stderr and the
 command exits with status 2, without a traceback.
+
+Nothing else escapes as a traceback either:
+
+* an :class:`OSError` while writing (full disk, an I/O error, a folder that became
+  read-only after :func:`~hrt_gui.cli.common.check_output` looked) is one line naming the
+  path, exit status 1: the arguments were fine, the environment failed. Problems that
+  can be seen from the arguments (an existing output without ``--force``, ``-o`` a
+  folder, a read-only or missing folder) are found before any work, as input errors
+  (exit 2);
+* any other exception is a defect of the program: one line
+  ``hrt: internal error: <type>: <message> (details in <log>)``, the traceback written
+  to a log file in the user's state folder (``$XDG_STATE_HOME/hrt_gui/``, default
+  ``~/.local/state/hrt_gui/``), exit status 1.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
+import re
 import sys
+import traceback
 from collections.abc import Sequence
+from datetime import UTC, datetime
+from pathlib import Path
 
 from hrt_gui import __version__
 from hrt_gui.errors import Cancelled, HrtError, InputError
@@ -69,6 +87,44 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("hrt: interrupted", file=sys.stderr)
         return 130
+    except OSError as exc:
+        print(f"hrt: error: {_os_error_path(exc)}: {exc.strerror or exc}", file=sys.stderr)
+        return 1
+    except Exception as exc:  # the last resort: no traceback on the operator's terminal
+        print(f"hrt: internal error: {_internal_error(exc)}", file=sys.stderr)
+        return 1
+
+
+def _os_error_path(exc: OSError) -> str:
+    """The file an OSError is about; the target, not the atomic writer's temp file."""
+    if exc.filename is None:
+        return "(unknown file)"
+    path = Path(os.fsdecode(exc.filename))
+    match = re.fullmatch(r"\.(.+)\.[^.]+\.tmp", path.name)
+    return str(path.with_name(match.group(1))) if match else str(path)
+
+
+def state_dir() -> Path:
+    """The user's state folder of hrt_gui (``$XDG_STATE_HOME/hrt_gui`` or ``~/.local/state``)."""
+    base = os.environ.get("XDG_STATE_HOME") or str(Path.home() / ".local" / "state")
+    return Path(base) / "hrt_gui"
+
+
+def _internal_error(exc: Exception) -> str:
+    """Write the traceback to a log file; the one-line description for stderr."""
+    message = " ".join(str(exc).split())
+    if len(message) > 300:
+        message = message[:297] + "..."
+    line = f"{type(exc).__name__}: {message}" if message else type(exc).__name__
+    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%S")
+    path = state_dir() / f"internal-error-{stamp}-{os.getpid()}.log"
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        text = "".join(traceback.format_exception(exc))
+        path.write_text(f"hrt {__version__}\nargv: {sys.argv!r}\n\n{text}", encoding="utf-8")
+    except OSError as log_exc:
+        return f"{line} (no log written: {log_exc.strerror or log_exc})"
+    return f"{line} (details in {path})"
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -7,7 +7,10 @@ import json
 import sys
 from pathlib import Path
 
-from hrt_gui.cli.common import print_progress
+from hrt_gui.cli.common import check_output, print_progress
+
+#: Most iterations a benchmark run may ask for (the paper shows 3).
+MAX_ITERATIONS = 50
 
 
 def _positive_int(text: str) -> int:
@@ -15,8 +18,8 @@ def _positive_int(text: str) -> int:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {text}")
+    if not 1 <= value <= MAX_ITERATIONS:
+        raise argparse.ArgumentTypeError(f"must be 1 to {MAX_ITERATIONS}, got {text}")
     return value
 
 
@@ -37,6 +40,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     table1.add_argument("--iterations", type=_positive_int, default=3, help="default 3")
     table1.add_argument("--json", action="store_true", help="print JSON instead of tables")
     table1.add_argument("--plot", type=Path, metavar="DIR", help="write Figure 6-like curves")
+    table1.add_argument("--force", action="store_true", help="write into a non-empty --plot folder")
     table1.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
     table1.add_argument(
         "--methods",
@@ -62,6 +66,8 @@ def run(args: argparse.Namespace) -> int:
     from hrt_gui.learning.paper_table1 import METHOD_KEYS
     from hrt_gui.learning.table1 import Table1Config, markdown_table, run_table1
 
+    if args.plot is not None:
+        check_output(args.plot, args.force, folder=True)
     if args.beyond:
         return _run_beyond(args)
     methods = METHOD_KEYS if not args.methods else tuple(m.strip() for m in args.methods.split(","))

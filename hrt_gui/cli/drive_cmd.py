@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from hrt_gui.cli.common import existing_file, finite_float, positive_float
+from hrt_gui.cli.common import bounded_float, check_output, existing_file
 from hrt_gui.learning.initial import constant_drive, profile_drive, read_target_profile
 from hrt_gui.learning.output import write_checked_drive
 from hrt_gui.learning.settings import default_limits
@@ -29,13 +29,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         )
         sub.add_argument("--model", type=existing_file, required=True, help="model JSON")
         target = sub.add_mutually_exclusive_group(required=True)
-        target.add_argument("--velocity", type=finite_float, help="target velocity, m/s")
+        target.add_argument(
+            "--velocity", type=bounded_float("velocity"), help="target velocity, m/s"
+        )
         target.add_argument(
             "--profile", type=existing_file, help="target CSV with columns time_s,velocity_m_s"
         )
-        sub.add_argument("--duration", type=positive_float, help="drive length, s (constant)")
-        sub.add_argument("--rate", type=positive_float, required=True, help="sample rate, Hz")
-        sub.add_argument("--limit", type=positive_float, help="user drive limit, V")
+        sub.add_argument(
+            "--duration", type=bounded_float("duration"), help="drive length, s (constant)"
+        )
+        sub.add_argument(
+            "--rate", type=bounded_float("rate"), required=True, help="sample rate, Hz"
+        )
+        sub.add_argument("--limit", type=bounded_float("voltage"), help="user drive limit, V")
         sub.add_argument("-o", "--output", type=Path, required=True, help="drive file to write")
         sub.add_argument("--force", action="store_true", help="overwrite an existing file")
         sub.set_defaults(handler=run)
@@ -46,6 +52,7 @@ def run(args: argparse.Namespace) -> int:
     from hrt_gui.errors import InputError
     from hrt_gui.io.model_file import read_model
 
+    check_output(args.output, args.force)
     model = read_model(args.model)
     if args.profile is not None:
         time_s, velocity = read_target_profile(args.profile)

@@ -6,11 +6,11 @@ import argparse
 import math
 from pathlib import Path
 
-from hrt_gui.cli.common import existing_file, finite_float, print_progress
+from hrt_gui.cli.common import bounded_float, check_output, existing_file, print_progress
 from hrt_gui.errors import InputError
 from hrt_gui.identification.pipeline import Identification, identify
-from hrt_gui.io.model_file import write_model
-from hrt_gui.model.parameters import MachineParameters, load_reference_machine
+from hrt_gui.io.model_file import read_machine_description, write_model
+from hrt_gui.model.parameters import load_reference_machine
 from hrt_gui.model.plant_model import MODEL_PARAMETER_UNITS
 from hrt_gui.record import Record
 
@@ -73,7 +73,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--specimen-velocity",
-        type=finite_float,
+        type=bounded_float("velocity"),
         nargs="*",
         default=None,
         metavar="V",
@@ -112,11 +112,8 @@ def _metadata_velocity(record: Record) -> float | None:
 
 def run(args: argparse.Namespace) -> int:
     """Read the records, identify, print the table and write the model."""
-    if args.output.exists() and not args.force:
-        raise InputError("file exists (use --force to overwrite)", args.output)
-    machine = (
-        MachineParameters.from_toml(args.machine) if args.machine else load_reference_machine()
-    )
+    check_output(args.output, args.force)
+    machine = read_machine_description(args.machine) if args.machine else load_reference_machine()
     velocities = args.specimen_velocity
     if velocities is not None and len(velocities) not in (0, 1, len(args.specimen)):
         raise InputError(

@@ -17,8 +17,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from hrt_gui.cli.common import existing_file, positive_float
-from hrt_gui.errors import InputError
+from hrt_gui.cli.common import bounded_float, check_output, existing_file
 
 
 def _pair(text: str) -> tuple[str, str]:
@@ -62,7 +61,7 @@ def add_csv_import_arguments(parser: argparse.ArgumentParser) -> None:
     )
     group.add_argument("--time-column", help="time column (name or index)")
     group.add_argument(
-        "--sample-rate", type=positive_float, help="sample rate, Hz (no time column)"
+        "--sample-rate", type=bounded_float("rate"), help="sample rate, Hz (no time column)"
     )
     group.add_argument("--group", help="TDMS group (default: the first)")
     group.add_argument("--name", help="record name inside an HDF5 project file")
@@ -112,7 +111,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("-o", "--output", type=Path, required=True, help="output file")
     parser.add_argument("--drive", action="store_true", help="convert a drive signal")
     parser.add_argument("--template", type=existing_file, help="RPC III drive template")
-    parser.add_argument("--full-scale", type=positive_float, help="RPC III drive full scale, V")
+    parser.add_argument(
+        "--full-scale", type=bounded_float("voltage"), help="RPC III drive full scale, V"
+    )
     parser.add_argument("--float32", action="store_true", help="RPC III float32 samples")
     parser.add_argument("--channel", help="drive channel of a multi-channel RPC III file")
     parser.add_argument("--force", action="store_true", help="overwrite an existing output")
@@ -125,8 +126,7 @@ def run(args: argparse.Namespace) -> int:
     from hrt_gui.io.drives import read_drive, write_drive
     from hrt_gui.io.records import read_record, write_record
 
-    if args.output.exists() and not args.force:
-        raise InputError("output exists (use --force to overwrite)", args.output)
+    check_output(args.output, args.force)
     if args.drive:
         channel = None if args.channel is None else _column_key(args.channel)
         drive = read_drive(args.input, channel=channel)

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from hrt_gui.cli.common import existing_file, finite_float, non_negative_float, positive_float
+from hrt_gui.cli.common import bounded_float, existing_file
 from hrt_gui.learning.methods import METHODS, iterate
 from hrt_gui.learning.output import write_checked_drive
 from hrt_gui.learning.safety import DriveLimits
@@ -41,7 +41,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--drive", type=existing_file, required=True, help="drive D_k played")
     parser.add_argument("--record", type=existing_file, required=True, help="record R_k measured")
     target = parser.add_mutually_exclusive_group(required=True)
-    target.add_argument("--velocity", type=finite_float, help="target velocity, m/s")
+    target.add_argument("--velocity", type=bounded_float("velocity"), help="target velocity, m/s")
     target.add_argument("--profile", type=existing_file, help="target CSV time_s,velocity_m_s")
     parser.add_argument(
         "--method",
@@ -49,34 +49,34 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default="model-based",
         help="default: model-based (beyond the paper; the paper's methods by name)",
     )
-    parser.add_argument("--c1", type=non_negative_float, help="load factor c1 (eq. 19)")
+    parser.add_argument("--c1", type=bounded_float("c1"), help="load factor c1 (eq. 19)")
     parser.add_argument(
         "--window-before",
-        type=non_negative_float,
+        type=bounded_float("window"),
         default=0.010,
         help="profiling window before the test, s (default 0.010)",
     )
     parser.add_argument(
         "--window-after",
-        type=non_negative_float,
+        type=bounded_float("window"),
         default=0.005,
         help="profiling window after the test, s (default 0.005)",
     )
     parser.add_argument(
         "--threshold",
-        type=non_negative_float,
+        type=bounded_float("threshold"),
         default=1000.0,
         help="force threshold of the test, N (default 1000)",
     )
     parser.add_argument(
         "--p",
-        type=non_negative_float,
+        type=bounded_float("pole"),
         default=0.7,
         help="pole of the low-pass L (eq. 28, default 0.7)",
     )
     parser.add_argument(
         "--velocity-fraction",
-        type=finite_float,
+        type=bounded_float("fraction"),
         default=0.5,
         help="nonlinear-velocity: fraction of the error added to the demand",
     )
@@ -88,21 +88,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--time-offset",
-        type=finite_float,
+        type=bounded_float("offset"),
         default=0.0,
         help="record time of the drive's first sample, s (align=time)",
     )
     parser.add_argument(
         "--cutoff",
-        type=positive_float,
+        type=bounded_float("cutoff"),
         default=None,
         help="velocity-from-position filter cut-off, Hz (default: the method's, 300 for the"
         " paper's methods, 500 for model-based)",
     )
-    parser.add_argument("--limit", type=positive_float, help="user drive limit, V")
+    parser.add_argument("--limit", type=bounded_float("voltage"), help="user drive limit, V")
     parser.add_argument(
         "--max-slew",
-        type=positive_float,
+        type=bounded_float("slew"),
         help="slew-rate limit, V/s (default 10000 full scales per second)",
     )
     parser.add_argument(

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from hrt_gui.cli.common import existing_file, finite_float, non_negative_float, positive_float
+from hrt_gui.cli.common import bounded_float, existing_file
 from hrt_gui.io.csv_records import read_record_csv
 from hrt_gui.signals.filters import DEFAULT_VELOCITY_CUTOFF_HZ, velocity_from_position
 from hrt_gui.signals.metrics import (
@@ -24,16 +24,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "Velocity is derived from position by a zero-phase Butterworth filter.",
     )
     parser.add_argument("--record", type=existing_file, required=True, help="record CSV")
-    parser.add_argument("--velocity", type=finite_float, required=True, help="target velocity, m/s")
+    parser.add_argument(
+        "--velocity",
+        type=bounded_float("velocity"),
+        required=True,
+        help="target velocity, m/s",
+    )
     parser.add_argument(
         "--threshold",
-        type=non_negative_float,
+        type=bounded_float("threshold"),
         default=DEFAULT_FORCE_THRESHOLD_N,
         help="force threshold of the test window, N (default 1000)",
     )
     parser.add_argument(
         "--cutoff",
-        type=positive_float,
+        type=bounded_float("cutoff"),
         default=DEFAULT_VELOCITY_CUTOFF_HZ,
         help="velocity filter cut-off, Hz (default 500)",
     )

@@ -11,8 +11,10 @@ Sub-commands::
 Procedures that produce several records (calibration, square-wave, sample-data) write
 one file per run into the directory given with ``-o`` (created if needed). Records are
 CSV (``.csv``); other extensions go through :func:`hrt_gui.io.records.write_record`
-(e.g. ``.h5``). Without ``--drive`` a specimen test plays the constant drive of the
-machine's velocity calibration, as the paper's initial run.
+(e.g. ``.h5``). An existing record file, or a non-empty output folder, is replaced only
+with ``--force``; this is checked before the simulation runs. Without ``--drive`` a
+specimen test plays the constant drive of the machine's velocity calibration, as the
+paper's initial run.
 """
 
 from __future__ import annotations
@@ -21,7 +23,13 @@ import argparse
 import math
 from pathlib import Path
 
-from hrt_gui.cli.common import existing_file, non_negative_float, positive_float, print_progress
+from hrt_gui.cli.common import (
+    ARGUMENT_RANGES,
+    bounded_float,
+    check_output,
+    existing_file,
+    print_progress,
+)
 from hrt_gui.errors import InputError
 from hrt_gui.record import DriveSignal, Record
 
@@ -42,7 +50,8 @@ def _machine(args: argparse.Namespace):  # -> VirtualMachine (imported lazily: n
     return VirtualMachine.from_file(args.machine) if args.machine else VirtualMachine.default()
 
 
-def _float_list(text: str) -> list[float]:
+def _float_list(text: str, kind: str = "velocity") -> list[float]:
+    """argparse type: comma-separated finite numbers, each in ``ARGUMENT_RANGES[kind]``."""
     try:
         values = [float(part) for part in text.split(",") if part.strip()]
     except ValueError:
@@ -51,7 +60,24 @@ def _float_list(text: str) -> list[float]:
         ) from None
     if not values or not all(math.isfinite(v) for v in values):
         raise argparse.ArgumentTypeError(f"needs finite numbers, got {text!r}")
+    low, high, unit = ARGUMENT_RANGES[kind]
+    if len(values) > _MAX_LIST:
+        raise argparse.ArgumentTypeError(f"at most {_MAX_LIST} values, got {len(values)}")
+    for value in values:
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(
+                f"{value:g} {unit} is outside the allowed range [{low:g}, {high:g}] {unit}"
+            )
     return values
+
+
+def _drive_list(text: str) -> list[float]:
+    """argparse type: drive levels, V (checked against the machine's full scale later)."""
+    return _float_list(text, "drive")
+
+
+#: Most runs one procedure may be asked for (each is a simulated test).
+_MAX_LIST = 100
 
 
 def _key_value(text: str) -> tuple[str, str]:
@@ -61,15 +87,15 @@ def _key_value(text: str) -> tuple[str, str]:
     return key.strip(), value.strip()
 
 
-def _write(path: Path, record: Record) -> None:
+def _write(path: Path, record: Record, overwrite: bool) -> None:
     if path.suffix.lower() == ".csv":
         from hrt_gui.io.csv_records import write_record_csv
 
-        write_record_csv(path, record)
+        write_record_csv(path, record, overwrite=overwrite)
     else:
         from hrt_gui.io.records import write_record
 
-        write_record(path, record)
+        write_record(path, record, overwrite=overwrite)
 
 
 def _read_drive(path: Path) -> DriveSignal:
@@ -83,8 +109,6 @@ def _read_drive(path: Path) -> DriveSignal:
 
 
 def _output_dir(path: Path) -> Path:
-    if path.exists() and not path.is_dir():
-        raise InputError("must be a directory for a procedure with several runs", path)
     path.mkdir(parents=True, exist_ok=True)
     return path
 
@@ -109,16 +133,28 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         )
         p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
         p.add_argument("-o", "--output", type=Path, required=True, help=output_help)
+        p.add_argument(
+            "--force", action="store_true", help="overwrite an existing output (file or folder)"
+        )
 
     spec = sub.add_parser("specimen", help="a specimen test (initial run or a given drive)")
     common(spec, "record file (.csv)")
-    spec.add_argument("--velocity", type=positive_float, required=True, help="target velocity, m/s")
     spec.add_argument(
-        "--breaking-force", type=positive_float, required=True, help="specimen breaking force, N"
+        "--velocity", type=bounded_float("speed"), required=True, help="target velocity, m/s"
+    )
+    spec.add_argument(
+        "--breaking-force",
+        type=bounded_float("force"),
+        required=True,
+        help="specimen breaking force, N",
     )
     spec.add_argument("--drive", type=existing_file, help="drive file to play (default: constant)")
-    spec.add_argument("--rate", type=positive_float, help="drive/log rate, Hz (default 10000)")
-    spec.add_argument("--duration", type=positive_float, help="test duration, s (default 0.075)")
+    spec.add_argument(
+        "--rate", type=bounded_float("rate"), help="drive/log rate, Hz (default 10000)"
+    )
+    spec.add_argument(
+        "--duration", type=bounded_float("duration"), help="test duration, s (default 0.075)"
+    )
     spec.add_argument(
         "--specimen-type",
         choices=("elastic-plastic", "rate-sensitive"),
@@ -136,7 +172,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     spec.add_argument(
         "--hit-time",
-        type=positive_float,
+        type=bounded_float("time"),
         default=0.042,
         help="time at which the constant drive's run-up reaches the grips, s (sets the slack)",
     )
@@ -147,23 +183,29 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     cal = sub.add_parser("calibration", help="constant-drive runs without specimen")
     common(cal, "output directory (one CSV per run)")
-    cal.add_argument("--drives", type=_float_list, help="drive levels, V, e.g. 0.5,1,-1")
-    cal.add_argument("--rate", type=positive_float, default=10_000.0, help="rate, Hz")
-    cal.add_argument("--duration", type=positive_float, default=0.08, help="longest run, s")
+    cal.add_argument("--drives", type=_drive_list, help="drive levels, V, e.g. 0.5,1,-1")
+    cal.add_argument("--rate", type=bounded_float("rate"), default=10_000.0, help="rate, Hz")
+    cal.add_argument(
+        "--duration", type=bounded_float("duration"), default=0.08, help="longest run, s"
+    )
     cal.set_defaults(handler=run_calibration)
 
     shut = sub.add_parser("shut-valve", help="accelerate, shut the valve at mid stroke")
     common(shut, "record file (.csv)")
-    shut.add_argument("--velocity", type=positive_float, default=1.0, help="velocity, m/s")
-    shut.add_argument("--rate", type=positive_float, default=10_000.0, help="rate, Hz")
+    shut.add_argument("--velocity", type=bounded_float("speed"), default=1.0, help="velocity, m/s")
+    shut.add_argument("--rate", type=bounded_float("rate"), default=10_000.0, help="rate, Hz")
     shut.set_defaults(handler=run_shut_valve)
 
     sq = sub.add_parser("square-wave", help="square-wave drives around mean velocities")
     common(sq, "output directory (one CSV per run)")
-    sq.add_argument("--velocities", type=_float_list, default=[1.0, 2.5, 5.0], help="m/s")
-    sq.add_argument("--amplitude", type=non_negative_float, default=0.2, help="fraction of mean")
-    sq.add_argument("--frequency", type=positive_float, default=40.0, help="Hz")
-    sq.add_argument("--rate", type=positive_float, default=10_000.0, help="rate, Hz")
+    sq.add_argument(
+        "--velocities", type=_float_list, default=[1.0, 2.5, 5.0], help="mean velocities, m/s"
+    )
+    sq.add_argument(
+        "--amplitude", type=bounded_float("fraction"), default=0.2, help="fraction of mean"
+    )
+    sq.add_argument("--frequency", type=bounded_float("frequency"), default=40.0, help="Hz")
+    sq.add_argument("--rate", type=bounded_float("rate"), default=10_000.0, help="rate, Hz")
     sq.set_defaults(handler=run_square_wave)
 
     sample = sub.add_parser(
@@ -196,6 +238,7 @@ def run_specimen(args: argparse.Namespace) -> int:
     )
     from hrt_gui.machine.specimens import make_specimen
 
+    check_output(args.output, args.force)
     vm = _machine(args)
     if args.drive is not None:
         drive = _read_drive(args.drive)
@@ -232,7 +275,7 @@ def run_specimen(args: argparse.Namespace) -> int:
             "breaking_force_N": f"{args.breaking_force:g}",
         }
     )
-    _write(args.output, record)
+    _write(args.output, record, args.force)
     print(f"wrote {args.output} ({record.n_samples} samples, {specimen.describe()})")
     return 0
 
@@ -241,6 +284,7 @@ def run_calibration(args: argparse.Namespace) -> int:
     """``hrt simulate calibration``."""
     from hrt_gui.machine.procedures import calibration_runs
 
+    check_output(args.output, args.force, folder=True)
     vm = _machine(args)
     if args.drives is not None:
         for level in args.drives:
@@ -261,7 +305,7 @@ def run_calibration(args: argparse.Namespace) -> int:
     out = _output_dir(args.output)
     for i, record in enumerate(records):
         level = float(record.metadata["drive_level_V"])
-        _write(out / f"calibration_{i:02d}_{level:+.3f}V.csv", record)
+        _write(out / f"calibration_{i:02d}_{level:+.3f}V.csv", record, args.force)
     print(f"wrote {len(records)} calibration records to {out}")
     return 0
 
@@ -270,9 +314,10 @@ def run_shut_valve(args: argparse.Namespace) -> int:
     """``hrt simulate shut-valve``."""
     from hrt_gui.machine.procedures import shut_valve_test
 
+    check_output(args.output, args.force)
     vm = _machine(args)
     record = shut_valve_test(vm, velocity_m_s=args.velocity, rate_Hz=args.rate, seed=args.seed)
-    _write(args.output, record)
+    _write(args.output, record, args.force)
     print(f"wrote {args.output} (valve shut at {record.metadata['shut_time_s']} s)")
     return 0
 
@@ -281,6 +326,7 @@ def run_square_wave(args: argparse.Namespace) -> int:
     """``hrt simulate square-wave``."""
     from hrt_gui.machine.procedures import square_wave_tests
 
+    check_output(args.output, args.force, folder=True)
     vm = _machine(args)
     records = square_wave_tests(
         vm,
@@ -293,7 +339,7 @@ def run_square_wave(args: argparse.Namespace) -> int:
     )
     out = _output_dir(args.output)
     for i, (velocity, record) in enumerate(zip(args.velocities, records, strict=True)):
-        _write(out / f"square_wave_{i:02d}_{velocity:+.2f}m_s.csv", record)
+        _write(out / f"square_wave_{i:02d}_{velocity:+.2f}m_s.csv", record, args.force)
     print(f"wrote {len(records)} square-wave records to {out}")
     return 0
 
@@ -302,6 +348,7 @@ def run_sample_data(args: argparse.Namespace) -> int:
     """``hrt simulate sample-data``."""
     from hrt_gui.machine.sample_data import write_sample_data
 
+    check_output(args.output, args.force, folder=True)
     vm = _machine(args)
     paths = write_sample_data(_output_dir(args.output), vm, seed=args.seed, progress=print_progress)
     print(f"wrote {len(paths)} files to {args.output}")

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from hrt_gui.cli.common import existing_file, finite_float, positive_float
+from hrt_gui.cli.common import bounded_float, check_output, existing_file
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -24,17 +24,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--model", type=existing_file, required=True, help="model JSON")
     parser.add_argument("--drive", type=existing_file, required=True, help="converged drive")
     parser.add_argument("--record", type=existing_file, required=True, help="its test record")
-    parser.add_argument("--velocity", type=finite_float, required=True, help="target, m/s")
+    parser.add_argument(
+        "--velocity", type=bounded_float("velocity"), required=True, help="target, m/s"
+    )
     parser.add_argument(
         "--breaking-force",
         dest="expected_force",
-        type=positive_float,
+        type=bounded_float("force"),
         required=True,
         help="expected breaking force of the new specimen, N",
     )
     parser.add_argument(
         "--reference-force",
-        type=positive_float,
+        type=bounded_float("force"),
         help="breaking force of the converged specimen, N (default: the record's peak force)",
     )
     parser.add_argument(
@@ -57,6 +59,7 @@ def run(args: argparse.Namespace) -> int:
     from hrt_gui.learning.settings import default_limits
     from hrt_gui.learning.warm_start import warm_start
 
+    check_output(args.output, args.force)
     model = read_model(args.model)
     drive = read_drive(args.drive)
     record = read_record(args.record)

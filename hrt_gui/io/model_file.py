@@ -17,6 +17,10 @@ Human-readable and schema-versioned; every command that needs a model reads it::
     }
 
 ``format`` and ``units`` are written for the reader's benefit and ignored on reading.
+Every number is checked against the plausible ranges of :mod:`hrt_gui.validation`
+(``omega2 = 1e-300`` is refused by name, not left to fail in a matrix inversion), the
+JSON is parsed with its depth and integer-length limits, and tables are at most
+:data:`MAX_TABLE_POINTS` long.
 """
 
 from __future__ import annotations
@@ -33,11 +37,27 @@ from hrt_gui.io.atomic import atomic_write_text
 from hrt_gui.model.calibration import CalibrationTable
 from hrt_gui.model.parameters import MachineParameters
 from hrt_gui.model.plant_model import MODEL_PARAMETER_UNITS, PlantModel
+from hrt_gui.validation import (
+    PARAMETER_RANGES,
+    QUANTITY_RANGES,
+    check_number,
+    loads_json,
+    loads_toml,
+)
 
 SCHEMA_VERSION = 1
 FORMAT_NAME = "hrt_gui plant model"
 _OPTIONAL = ("c1_by_velocity", "fits", "provenance", "format", "units")
 _KNOWN = ("schema_version", *MODEL_PARAMETER_UNITS, "calibration", "machine", *_OPTIONAL)
+
+#: Longest calibration or c1 table accepted (identification writes a few dozen points).
+MAX_TABLE_POINTS = 10_000
+
+#: Machine keys whose range another check owns (the drive gate checks the full scale).
+_MACHINE_UNCHECKED = {"drive_full_scale"}
+
+#: A machine description is a few dozen lines.
+_MAX_MACHINE_BYTES = 1024**2
 
 
 def model_to_dict(model: PlantModel) -> dict[str, Any]:
@@ -91,6 +111,7 @@ def model_from_dict(data: Any, source: str | Path | None = None) -> PlantModel:
         raise InputError("missing key", source, "key 'machine'")
     if not isinstance(machine_data, dict):
         raise InputError("must be an object of machine parameters", source, "key 'machine'")
+    _check_machine_numbers(machine_data, source, "key 'machine.{}'")
     try:
         machine = MachineParameters.from_dict(machine_data, source)
     except InputError as exc:
@@ -137,28 +158,64 @@ def read_model(path: str | Path) -> PlantModel:
         raise InputError("file not found", path) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"cannot read file ({exc})", path) from None
+    return model_from_dict(loads_json(text, path), path)
+
+
+def read_machine_description(path: str | Path) -> MachineParameters:
+    """Read an operator's machine description TOML, every number range-checked.
+
+    The same keys as :meth:`MachineParameters.from_toml`, parsed with the limits of
+    :mod:`hrt_gui.validation` (huge integers, nesting) and each parameter checked against
+    :data:`~hrt_gui.validation.PARAMETER_RANGES` before the description is built.
+
+    Raises
+    ------
+    InputError
+        Naming the file and the key.
+    """
+    path = Path(path)
     try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError(f"malformed JSON ({exc.msg})", path, f"line {exc.lineno}") from None
-    return model_from_dict(data, path)
+        if path.stat().st_size > _MAX_MACHINE_BYTES:
+            raise InputError(f"file is larger than the {_MAX_MACHINE_BYTES} bytes allowed", path)
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError("file not found", path) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read file ({exc})", path) from None
+    data = loads_toml(text, path)
+    _check_machine_numbers(data, path, "key '{}'")
+    return MachineParameters.from_dict(data, path)
+
+
+def _check_machine_numbers(data: dict[str, Any], source: str | Path | None, where: str) -> None:
+    for key, value in data.items():
+        if key in PARAMETER_RANGES and key not in _MACHINE_UNCHECKED:
+            low, high, unit = PARAMETER_RANGES[key]
+            check_number(value, low, high, unit, source, where.format(key))
 
 
 def _number(data: dict[str, Any], key: str, source: str | Path | None) -> float:
     if key not in data:
         raise InputError("missing key", source, f"key '{key}'")
-    value = data[key]
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise InputError(f"must be a finite number, got {value!r}", source, f"key '{key}'")
-    return float(value)
+    low, high, unit = PARAMETER_RANGES[key]
+    return check_number(data[key], low, high, unit, source, f"key '{key}'")
 
 
-def _number_list(value: Any, source: str | Path | None, location: str) -> np.ndarray:
+def _number_list(
+    value: Any, source: str | Path | None, location: str, kind: str | None = None
+) -> np.ndarray:
+    """A list of finite numbers, each in ``QUANTITY_RANGES[kind]`` (or ``PARAMETER_RANGES``)."""
     if not isinstance(value, list):
         raise InputError("must be a list of numbers", source, location)
-    for item in value:
-        if isinstance(item, bool) or not isinstance(item, int | float) or not math.isfinite(item):
-            raise InputError(f"must hold finite numbers, got {item!r}", source, location)
+    if len(value) > MAX_TABLE_POINTS:
+        raise InputError(
+            f"has {len(value)} values, more than the {MAX_TABLE_POINTS} allowed", source, location
+        )
+    low, high, unit = {**PARAMETER_RANGES, **QUANTITY_RANGES}.get(
+        kind or "", (-math.inf, math.inf, "")
+    )
+    for position, item in enumerate(value):
+        check_number(item, low, high, unit, source, f"{location}, item {position}")
     return np.asarray(value, dtype=np.float64)
 
 
@@ -174,7 +231,8 @@ def _table(data: dict[str, Any], source: str | Path | None) -> CalibrationTable:
     for key in ("drive_V", "velocity_m_s"):
         if key not in table:
             raise InputError("missing key", source, f"key 'calibration.{key}'")
-        arrays.append(_number_list(table[key], source, f"key 'calibration.{key}'"))
+        kind = "drive" if key == "drive_V" else "velocity"
+        arrays.append(_number_list(table[key], source, f"key 'calibration.{key}'", kind))
     try:
         return CalibrationTable(arrays[0], arrays[1])
     except InputError as exc:
@@ -187,8 +245,10 @@ def _c1_table(value: Any, source: str | Path | None) -> dict[float, float]:
     location = "key 'c1_by_velocity'"
     if not isinstance(value, dict) or set(value) != {"velocity_m_s", "c1"}:
         raise InputError("must be an object with velocity_m_s and c1 lists", source, location)
-    speeds = _number_list(value["velocity_m_s"], source, "key 'c1_by_velocity.velocity_m_s'")
-    c1 = _number_list(value["c1"], source, "key 'c1_by_velocity.c1'")
+    speeds = _number_list(
+        value["velocity_m_s"], source, "key 'c1_by_velocity.velocity_m_s'", "velocity"
+    )
+    c1 = _number_list(value["c1"], source, "key 'c1_by_velocity.c1'", "c1")
     if speeds.size != c1.size:
         raise InputError(f"{speeds.size} velocities but {c1.size} c1 values", source, location)
     if np.any(c1 < 0) or np.any(speeds < 0):

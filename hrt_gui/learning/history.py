@@ -12,6 +12,11 @@ Each entry remembers its *parent*: the drive it was computed from. Going back to
 older drive (:meth:`IterationHistory.restore`) and iterating from it again simply adds a
 new entry whose parent is that older drive, so no iteration is ever lost. Every drive
 added passes the safety check against its parent first; files are written atomically.
+
+``history.json`` is validated on loading (:func:`validate_index`): a JSON object with at
+most :data:`MAX_ENTRIES` entries, each an object whose index is its position, whose
+parent is an earlier entry, whose file names are plain names inside the folder, and whose
+metrics and window are finite numbers in the ranges of :mod:`hrt_gui.validation`.
 """
 
 from __future__ import annotations
@@ -29,9 +34,16 @@ from hrt_gui.learning.output import write_checked_drive
 from hrt_gui.learning.safety import DriveLimits, SafetyReport
 from hrt_gui.learning.settings import IterationResult, IterationSettings, default_limits
 from hrt_gui.record import DriveSignal, Record
+from hrt_gui.validation import QUANTITY_RANGES, check_number, loads_json
 
 SCHEMA_VERSION = 1
 INDEX_FILE = "history.json"
+
+#: Most entries an index may hold (an operator iterates a few to a few hundred times).
+MAX_ENTRIES = 100_000
+
+#: Metrics are velocity errors and window times: within ±1e6 in SI units.
+_METRIC_RANGE = (-1e6, 1e6, "")
 
 
 @dataclass
@@ -143,16 +155,21 @@ class IterationHistory:
 
     def _load(self, path: Path) -> None:
         try:
-            data = json.loads(path.read_text(encoding="utf-8"))
-            if int(data.get("schema_version", 0)) > SCHEMA_VERSION:
-                raise InputError(
-                    f"history schema {data['schema_version']} is newer than this program"
-                    f" ({SCHEMA_VERSION})",
-                    path,
-                )
-            self.entries = [IterationEntry.from_dict(item, self.folder) for item in data["entries"]]
-        except (OSError, ValueError, KeyError, TypeError) as exc:
+            text = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
             raise InputError(f"cannot read iteration history ({exc})", path) from None
+        items = validate_index(loads_json(text, path), path)
+        entries = []
+        for position, item in enumerate(items):
+            try:
+                entries.append(IterationEntry.from_dict(item, self.folder))
+            except InputError as exc:
+                raise InputError(
+                    exc.reason, path, f"entries[{position}].settings.{exc.location or ''}"
+                ) from None
+            except (ValueError, KeyError, TypeError) as exc:
+                raise InputError(f"invalid entry ({exc})", path, f"entries[{position}]") from None
+        self.entries = entries
 
     def _save(self) -> None:
         data = {"schema_version": SCHEMA_VERSION, "entries": [e.to_dict() for e in self.entries]}
@@ -268,3 +285,77 @@ class IterationHistory:
             if len(chain) > len(self.entries):
                 raise InputError("iteration history has a parent cycle", self.folder)
         return chain[::-1]
+
+
+def validate_index(data: Any, path: str | Path | None = None) -> list[dict[str, Any]]:
+    """The entries of a parsed ``history.json``, every field checked (see module docstring).
+
+    Raises
+    ------
+    InputError
+        Naming the entry and key of the first problem.
+    """
+    if not isinstance(data, dict):
+        raise InputError(f"must hold a JSON object, not a {type(data).__name__}", path)
+    version = data.get("schema_version", 0)
+    if isinstance(version, bool) or not isinstance(version, int) or version < 0:
+        raise InputError(f"must be an integer, got {version!r}", path, "key 'schema_version'")
+    if version > SCHEMA_VERSION:
+        raise InputError(
+            f"history schema {version} is newer than this program ({SCHEMA_VERSION})", path
+        )
+    items = data.get("entries")
+    if not isinstance(items, list):
+        raise InputError("must be a list of entries", path, "key 'entries'")
+    if len(items) > MAX_ENTRIES:
+        raise InputError(f"more than {MAX_ENTRIES} entries", path, "key 'entries'")
+    for position, item in enumerate(items):
+        where = f"entries[{position}]"
+        if not isinstance(item, dict):
+            raise InputError("must be an object", path, where)
+        index = item.get("index")
+        if isinstance(index, bool) or index != position:
+            raise InputError(f"index must be {position}, got {index!r}", path, f"{where}.index")
+        parent = item.get("parent")
+        if parent is not None and (
+            isinstance(parent, bool) or not isinstance(parent, int) or not 0 <= parent < position
+        ):
+            raise InputError(
+                f"parent must be an earlier entry's index, got {parent!r}", path, f"{where}.parent"
+            )
+        for key, required in (("drive_file", True), ("record_file", False)):
+            name = item.get(key)
+            if name is None and not required:
+                continue
+            if not isinstance(name, str) or not _plain_file_name(name):
+                raise InputError(
+                    f"must be a file name inside the history folder, got {name!r}"[:120],
+                    path,
+                    f"{where}.{key}",
+                )
+        metrics = item.get("metrics") or {}
+        if not isinstance(metrics, dict):
+            raise InputError("must be an object of numbers", path, f"{where}.metrics")
+        for key, value in metrics.items():
+            check_number(value, *_METRIC_RANGE, path, f"{where}.metrics.{key}")
+        window = item.get("window")
+        if window is not None:
+            if not isinstance(window, list) or len(window) != 2:
+                raise InputError("must be [start_s, end_s]", path, f"{where}.window")
+            low, high, unit = QUANTITY_RANGES["time"]
+            start, end = (check_number(v, low, high, unit, path, f"{where}.window") for v in window)
+            if not start < end:
+                raise InputError("start must be before end", path, f"{where}.window")
+        settings = item.get("settings")
+        if settings is not None and not isinstance(settings, dict):
+            raise InputError("must be an object", path, f"{where}.settings")
+        for key in ("method", "created_utc", "note"):
+            if key in item and not isinstance(item[key], str):
+                raise InputError("must be text", path, f"{where}.{key}")
+    return items
+
+
+def _plain_file_name(name: str) -> bool:
+    # Entries name files inside the folder; a path could make the history read or
+    # overwrite a file anywhere.
+    return bool(name) and len(name) <= 255 and Path(name).name == name and name not in (".", "..")

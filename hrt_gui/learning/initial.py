@@ -18,6 +18,7 @@ from hrt_gui.errors import InputError
 from hrt_gui.io.csv_records import parse_csv_columns
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, FloatArray
+from hrt_gui.validation import check_sample_count
 
 
 def _check_rate(rate_Hz: float) -> float:
@@ -48,7 +49,8 @@ def constant_drive(
         raise InputError(f"velocity must be finite, got {velocity_m_s!r}", location="velocity")
     if not (math.isfinite(duration_s) and duration_s > 0):
         raise InputError(f"duration must be positive, got {duration_s!r}", location="duration")
-    n = round(duration_s * rate)
+    # Checked before rounding or allocating: 1e6 s at 1e9 Hz must not reach np.full.
+    n = round(check_sample_count(duration_s * rate, "the drive", "duration"))
     if n < 2:
         raise InputError(
             f"duration {duration_s:g} s at {rate:g} Hz gives fewer than two samples",
@@ -96,7 +98,7 @@ def profile_drive(
 def target_grid(time_s: FloatArray, rate_Hz: float) -> FloatArray:
     """Uniform grid from 0 to the profile's last time at ``rate_Hz``."""
     end = float(np.asarray(time_s)[-1])
-    n = math.floor(end * rate_Hz + 1e-9) + 1
+    n = check_sample_count(math.floor(end * rate_Hz + 1e-9) + 1, "the drive", "rate")
     if n < 2:
         raise InputError("target profile must last at least two samples", location="time_s")
     return np.arange(n, dtype=np.float64) / rate_Hz

@@ -7,12 +7,16 @@ grouped in tables (``[actuator]``, ``[valve]``, ``[supply]``, ``[frame]``, ``[se
 :class:`MachineTruth`. Nothing outside the machine package reads this module or the
 file: identification and learning only see :class:`~hrt_gui.record.Record` objects and
 the operator's datasheet (a test enforces the boundary).
+
+Every number is checked against :data:`TRUTH_RANGES` (SI units), wide enough for any
+servo-hydraulic machine of the high-rate class, narrow enough that a typo like
+``B = 1e-300`` or ``internal_step = 1e-12`` is refused by name before the simulator
+turns it into an overflow or a run that never ends.
 """
 
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import asdict, dataclass, fields
 from importlib import resources
 from pathlib import Path
@@ -22,6 +26,10 @@ import numpy as np
 
 from hrt_gui.errors import InputError
 from hrt_gui.record import FloatArray
+from hrt_gui.validation import check_number, loads_toml
+
+#: A truth file is a few kB; anything much larger is not one.
+_MAX_TOML_BYTES = 1024**2
 
 SECTIONS = ("actuator", "valve", "supply", "frame", "sensors", "test")
 _BOOLEAN = {"accelerometer", "velocity_sensor"}
@@ -46,6 +54,62 @@ _MAY_BE_ZERO = {
     "bump_stop_damping",
 }
 _MAY_BE_NEGATIVE = {"start_position"}
+
+#: ``key -> (low, high, unit)``: plausible range of each truth parameter.
+TRUTH_RANGES: dict[str, tuple[float, float, str]] = {
+    # actuator
+    "A1": (1e-6, 1.0, "m^2"),
+    "A2": (1e-6, 1.0, "m^2"),
+    "M": (1e-3, 1e5, "kg"),
+    "B": (1e6, 1e11, "Pa"),
+    "half_stroke": (1e-3, 10.0, "m"),
+    "V10": (1e-9, 10.0, "m^3"),
+    "V20": (1e-9, 10.0, "m^3"),
+    "cl": (0.0, 1e-6, "m^3/(s Pa)"),
+    "coulomb_friction": (0.0, 1e6, "N"),
+    "viscous_friction": (0.0, 1e8, "N s/m"),
+    "friction_velocity": (1e-6, 10.0, "m/s"),
+    "bump_stop_start": (1e-4, 10.0, "m"),
+    "bump_stop_stiffness": (1.0, 1e12, "N/m"),
+    "bump_stop_damping": (0.0, 1e9, "N s/m"),
+    # valve
+    "Kv": (1e-10, 1.0, "m^3/(s sqrt(Pa))"),
+    "drive_full_scale": (1e-3, 1000.0, "V"),
+    "delay": (0.0, 0.1, "s"),
+    "omega1": (1.0, 1e6, "rad/s"),
+    "zeta1": (1e-3, 100.0, "1"),
+    "slew_rate": (1e-3, 1e6, "1/s"),
+    "hysteresis": (0.0, 0.5, "1"),
+    "overlap": (0.0, 0.5, "1"),
+    "travel_limit": (1e-3, 10.0, "1"),
+    "centre_leakage": (0.0, 1e-6, "m^3/(s Pa)"),
+    "laminar_pressure": (1.0, 1e8, "Pa"),
+    # supply
+    "Ps0": (1e5, 1e9, "Pa"),
+    "Pr": (0.0, 1e8, "Pa"),
+    "gas_volume": (1e-6, 100.0, "m^3"),
+    "polytropic_exponent": (1.0, 2.0, "1"),
+    "pump_flow": (0.0, 10.0, "m^3/s"),
+    "pump_band": (1.0, 1e8, "Pa"),
+    "min_pressure": (0.0, 1e7, "Pa"),
+    # load cell, grip and frame
+    "grip_mass": (1e-3, 1e5, "kg"),
+    "load_cell_stiffness": (1e3, 1e13, "N/m"),
+    "load_cell_damping": (0.0, 1e10, "N s/m"),
+    "frame_mass": (1e-3, 1e7, "kg"),
+    "frame_stiffness": (1e3, 1e13, "N/m"),
+    "frame_damping": (0.0, 1e11, "N s/m"),
+    # sensors
+    "lvdt_noise": (0.0, 0.1, "m"),
+    "lvdt_resolution": (0.0, 0.1, "m"),
+    "load_cell_noise": (0.0, 1e5, "N"),
+    "load_cell_resolution": (0.0, 1e5, "N"),
+    "accelerometer_noise": (0.0, 1e6, "m/s^2"),
+    "velocity_noise": (0.0, 100.0, "m/s"),
+    # test set-up and numerics: the RK4 step bounds the simulation's cost per second
+    "start_position": (-10.0, 10.0, "m"),
+    "internal_step": (1e-7, 1e-3, "s"),
+}
 
 
 @dataclass(frozen=True)
@@ -121,10 +185,12 @@ class MachineTruth:
                 raise InputError(f"must be a number, got {value!r}", location=f"key '{f.name}'")
             if not math.isfinite(value):
                 raise InputError("must be finite", location=f"key '{f.name}'")
-            if f.name in _MAY_BE_NEGATIVE:
-                continue
-            if value < 0 or (value == 0 and f.name not in _MAY_BE_ZERO):
+            if f.name not in _MAY_BE_NEGATIVE and (
+                value < 0 or (value == 0 and f.name not in _MAY_BE_ZERO)
+            ):
                 raise InputError(f"must be positive, got {value}", location=f"key '{f.name}'")
+            low, high, unit = TRUTH_RANGES[f.name]
+            check_number(value, low, high, unit, location=f"key '{f.name}'")
         if self.Ps0 <= self.Pr:
             raise InputError("Ps0 must exceed Pr", location="key 'Ps0'")
         if not 0 < self.bump_stop_start < self.half_stroke:
@@ -159,13 +225,13 @@ class MachineTruth:
         """Load a truth file (tables of :data:`SECTIONS`, unique key names)."""
         path = Path(path)
         try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
+            if path.stat().st_size > _MAX_TOML_BYTES:
+                raise InputError(f"file is larger than the {_MAX_TOML_BYTES} bytes allowed", path)
+            data = loads_toml(path.read_text(encoding="utf-8"), path)
         except FileNotFoundError:
             raise InputError("file not found", path) from None
         except (OSError, UnicodeDecodeError) as exc:
             raise InputError(f"cannot read file ({exc})", path) from None
-        except tomllib.TOMLDecodeError as exc:
-            raise InputError(f"malformed TOML ({exc})", path) from None
         flat: dict[str, Any] = {"name": str(data.pop("name", path.stem))}
         for section, table in data.items():
             if section not in SECTIONS or not isinstance(table, dict):

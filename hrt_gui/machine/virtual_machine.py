@@ -28,6 +28,7 @@ from hrt_gui.machine.truth import (
 from hrt_gui.machine.variation import Realisation, Variation, draw
 from hrt_gui.model.calibration import CalibrationTable
 from hrt_gui.record import DriveSignal, FloatArray, Record
+from hrt_gui.validation import check_sample_count
 
 #: The controller's default logging and drive rate, Hz.
 DEFAULT_RATE_HZ = 10_000.0
@@ -341,7 +342,7 @@ class VirtualMachine:
                 f"velocity {velocity_m_s:g} m/s needs {level:.3g} V, beyond the full scale"
                 f" of ±{self.drive_full_scale_V:g} V"
             )
-        n = round(duration_s * rate_Hz) + 1
+        n = round(check_sample_count(duration_s * rate_Hz, "the drive", "duration")) + 1
         return DriveSignal.uniform(
             np.full(n, level),
             rate_Hz,

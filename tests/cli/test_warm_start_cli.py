@@ -47,4 +47,4 @@ def test_refuses_to_overwrite_and_bad_force(tmp_path, capsys) -> None:
     with pytest.raises(SystemExit) as info:  # argparse usage error: one line, status 2
         main(bad)
     assert info.value.code == 2
-    assert "--breaking-force: must be positive" in capsys.readouterr().err
+    assert "--breaking-force: -5 N is outside the allowed range" in capsys.readouterr().err
