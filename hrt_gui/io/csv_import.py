@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from hrt_gui.errors import InputError
-from hrt_gui.io.csv_records import MAX_CSV_BYTES
+from hrt_gui.io.csv_records import sniff_text_file
 from hrt_gui.io.mapping import Column, auto_mapping, build_record, split_name_unit
 from hrt_gui.record import Record
 
@@ -116,10 +116,10 @@ def _decode(raw: bytes, encoding: str, source: str | None) -> str:
 
 
 def _read(path: Path) -> bytes:
+    # Size and a look at head and tail first: a binary or sparse file is refused
+    # before gigabytes are read.
+    sniff_text_file(path)
     try:
-        size = path.stat().st_size
-        if size > MAX_CSV_BYTES:
-            raise InputError(f"file is {size} bytes, more than the {MAX_CSV_BYTES} allowed", path)
         return path.read_bytes()
     except FileNotFoundError:
         raise InputError("file not found", path) from None

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from hrt_gui.errors import InputError
-from hrt_gui.io.csv_records import parse_csv_columns
+from hrt_gui.io.csv_records import read_csv_columns
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, FloatArray
 from hrt_gui.validation import check_sample_count
@@ -130,13 +130,7 @@ def read_target_profile(path: str | Path) -> tuple[FloatArray, FloatArray]:
         Naming the file and the problem (missing column, non-number, time not increasing).
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise InputError("file not found", path) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read file ({exc})", path) from None
-    names, data, _, _ = parse_csv_columns(text, path)
+    names, data, _, _ = read_csv_columns(path)
     for name in ("time_s", "velocity_m_s"):
         if name not in names:
             raise InputError(f"column '{name}' is missing (need time_s,velocity_m_s)", path)
