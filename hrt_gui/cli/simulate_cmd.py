@@ -224,7 +224,18 @@ def _parse_value(key: str, text: str) -> float | str:
         raise InputError(
             f"not a number: {text!r}", location=f"specimen parameter '{key}'"
         ) from None
+    # Specimen parameters are SI values from ~1e-6 (m) to ~1e10 (N/m); finiteness and
+    # sign are the specimen's own checks.
+    if math.isfinite(value) and abs(value) > _MAX_SPECIMEN_VALUE:
+        raise InputError(
+            f"{value:g} is beyond the plausible magnitude {_MAX_SPECIMEN_VALUE:g} (SI units)",
+            location=f"specimen parameter '{key}'",
+        )
     return value
+
+
+#: Largest magnitude of a --specimen-param value.
+_MAX_SPECIMEN_VALUE = 1e13
 
 
 def run_specimen(args: argparse.Namespace) -> int:

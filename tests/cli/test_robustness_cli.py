@@ -83,6 +83,9 @@ def test_simulate_refuses_to_replace_an_existing_record(tmp_path, capsys) -> Non
     assert code == 2
     assert_one_line(err, "R0.csv", "--force")
     assert existing.read_text() == "keep me\n"
+    code, err = run(["simulate", "shut-valve", "-o", str(existing), "--force"], capsys)
+    assert code == 0, err
+    assert existing.read_text().startswith("# machine: ")
 
 
 @pytest.mark.parametrize("procedure", ["calibration", "square-wave", "sample-data"])
@@ -472,6 +475,8 @@ def _bad_inputs(tmp: Path, files: dict[str, Path]) -> list[list[str]]:
         f"simulate specimen --velocity 0 --breaking-force 5e4 -o {out}",
         f"simulate specimen --velocity 5 --breaking-force 5e4 --drive {garbage} -o {tmp}/n.csv",
         f"simulate calibration --drives 1,1e300 -o {tmp}/cal",
+        f"simulate specimen --velocity 5 --breaking-force 5e4 --specimen-param slack_m=1e300"
+        f" -o {tmp}/n.csv",
         f"simulate calibration --rate 1e12 -o {tmp}/cal",
         f"simulate shut-valve --machine {garbage} -o {tmp}/sv.csv",
         f"simulate square-wave --frequency -3 -o {tmp}/sq",
