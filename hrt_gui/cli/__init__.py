@@ -88,17 +88,22 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("hrt: interrupted", file=sys.stderr)
         return 130
     except OSError as exc:
-        print(f"hrt: error: {_os_error_path(exc)}: {exc.strerror or exc}", file=sys.stderr)
+        where = _os_error_path(exc, getattr(args, "output", None))
+        print(f"hrt: error: {where}: {exc.strerror or exc}", file=sys.stderr)
         return 1
     except Exception as exc:  # the last resort: no traceback on the operator's terminal
         print(f"hrt: internal error: {_internal_error(exc)}", file=sys.stderr)
         return 1
 
 
-def _os_error_path(exc: OSError) -> str:
-    """The file an OSError is about; the target, not the atomic writer's temp file."""
+def _os_error_path(exc: OSError, output: object) -> str:
+    """The file an OSError is about; the target, not the atomic writer's temp file.
+
+    A failed ``write()`` or ``fsync()`` (a full disk) names no file: it is the
+    command's output then, the only file a command writes to at length.
+    """
     if exc.filename is None:
-        return "(unknown file)"
+        return str(output) if output is not None else "(unknown file)"
     path = Path(os.fsdecode(exc.filename))
     match = re.fullmatch(r"\.(.+)\.[^.]+\.tmp", path.name)
     return str(path.with_name(match.group(1))) if match else str(path)
