@@ -17,6 +17,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from hrt_gui.errors import InputError
+from hrt_gui.io.atomic import check_target
 
 #: ``kind -> (low, high, unit)`` of the command-line arguments. Rates cover data
 #: acquisition from 1 Hz to 10 MHz; a high-rate test lasts far less than the 10 s allowed;
@@ -93,13 +94,10 @@ def check_output(path: Path, force: bool, *, folder: bool = False) -> None:
         return
     if path.is_dir():
         raise InputError("is a folder; give a file name", path)
-    if path.exists() and not force:
-        raise InputError("file exists (use --force to overwrite)", path)
-    if path.exists() and not path.is_file():
-        raise InputError("is not a regular file", path)
+    # The same rules as the atomic writer applies at the end (regular files only, links
+    # and existing files need --force, the folder must exist), checked before any work.
+    check_target(path, overwrite=force)
     parent = path.parent if str(path.parent) else Path(".")
-    if not parent.is_dir():
-        raise InputError("folder does not exist", parent)
     _check_writable(parent)
 
 

@@ -87,7 +87,7 @@ def test_a_corrupt_history_is_an_error_before_anything_is_written(tmp_path, caps
     out = tmp_path / "d1.csv"
     assert main(_iterate(R50, R50, out, "--history", str(history_dir))) == 2
     err = capsys.readouterr().err
-    assert str(history_dir / INDEX_FILE) in err and "cannot read iteration history" in err
+    assert str(history_dir / INDEX_FILE) in err and "malformed JSON" in err
     assert not out.exists()
     assert sorted(p.name for p in history_dir.iterdir()) == [INDEX_FILE]
 

@@ -190,7 +190,7 @@ def test_failing_write_is_one_line_naming_the_target(tmp_path, files, capsys, mo
     argv = ["drive", "constant", "--model", str(files["model"]), "--velocity", "3"]
     code, err = run([*argv, "--duration", "0.05", "--rate", "1e4", "-o", str(out)], capsys)
     assert code == 1  # the arguments were fine; the disk was not
-    assert_one_line(err, f"hrt: error: {out}: No space left on device")
+    assert_one_line(err, f"hrt: error: {out}: cannot write file (no space left on the device)")
     assert list(out.parent.iterdir()) == []  # no partial file, no temp file
 
 

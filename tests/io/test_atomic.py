@@ -97,7 +97,7 @@ def test_cli_convert_to_hdf5_and_csv_on_a_full_disk(tmp_path, full_disk, capsys)
         full_disk()
         code = hrt(["convert", str(source), "-o", str(out), "--force"])
         err = capsys.readouterr().err
-        assert code == 2, err
+        assert code == 1, err  # the environment failed, not the arguments
         assert err.count("\n") == 1 and "no space left" in err and "Traceback" not in err
         assert out.read_bytes() == b"previous"
     assert _leftovers(tmp_path) == []
@@ -228,7 +228,7 @@ def test_real_small_filesystem_full_gives_exit_2_not_a_crash(tmp_path) -> None:
         env=env,
     )
     lines = done.stdout.split()
-    assert "rc=2" in lines, (done.stdout, done.stderr)
+    assert "rc=1" in lines, (done.stdout, done.stderr)
     assert "previous" in lines
     assert [n for n in lines if n.endswith(".tmp")] == []
     assert "no space left" in done.stderr and "Traceback" not in done.stderr
