@@ -52,3 +52,17 @@ def print_progress(fraction: float, message: str) -> None:
         f"[{'#' * filled}{'.' * (width - filled)}] {fraction * 100:5.1f}% {message}{end}"
     )
     sys.stderr.flush()
+
+
+def add_confirm_full_scale(parser: argparse.ArgumentParser) -> None:
+    """Add ``--confirm-full-scale VOLTS``: admit a machine full scale above 10 V.
+
+    The value must equal the machine's full scale, so the operator confirms that very
+    number rather than switching the plausibility bound off.
+    """
+    parser.add_argument(
+        "--confirm-full-scale",
+        type=positive_float,
+        metavar="VOLTS",
+        help="confirm a drive full scale above 10 V (the machine's value, V)",
+    )

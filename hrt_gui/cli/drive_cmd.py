@@ -6,7 +6,12 @@ import argparse
 import sys
 from pathlib import Path
 
-from hrt_gui.cli.common import existing_file, finite_float, positive_float
+from hrt_gui.cli.common import (
+    add_confirm_full_scale,
+    existing_file,
+    finite_float,
+    positive_float,
+)
 from hrt_gui.learning.initial import constant_drive, profile_drive, read_target_profile
 from hrt_gui.learning.output import write_checked_drive
 from hrt_gui.learning.settings import default_limits
@@ -38,6 +43,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         sub.add_argument("--limit", type=positive_float, help="user drive limit, V")
         sub.add_argument("-o", "--output", type=Path, required=True, help="drive file to write")
         sub.add_argument("--force", action="store_true", help="overwrite an existing file")
+        add_confirm_full_scale(sub)
         sub.set_defaults(handler=run)
 
 
@@ -46,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
     from hrt_gui.errors import InputError
     from hrt_gui.io.model_file import read_model
 
-    model = read_model(args.model)
+    model = read_model(args.model, confirmed_full_scale_V=args.confirm_full_scale)
     if args.profile is not None:
         time_s, velocity = read_target_profile(args.profile)
         drive = profile_drive(model, time_s, velocity, args.rate)
@@ -56,9 +62,13 @@ def run(args: argparse.Namespace) -> int:
             raise InputError("--duration is required with --velocity", location="--duration")
         drive = constant_drive(model, args.velocity, args.duration, args.rate)
         what = f"constant {args.velocity:g} m/s"
-    limits = default_limits(model.machine.drive_full_scale, args.limit)
+    limits = default_limits(
+        model.machine.drive_full_scale,
+        args.limit,
+        full_scale_confirmed=args.confirm_full_scale is not None,
+    )
     written, report = write_checked_drive(
-        args.output, drive, None, None, limits, overwrite=args.force
+        args.output, drive, None, None, limits, overwrite=args.force, machine_source=args.model
     )
     print(
         f"wrote {args.output}: {what}, {written.n_samples} samples at {args.rate:g} Hz,"

@@ -6,10 +6,15 @@ import argparse
 import math
 from pathlib import Path
 
-from hrt_gui.cli.common import existing_file, finite_float, print_progress
+from hrt_gui.cli.common import (
+    add_confirm_full_scale,
+    existing_file,
+    finite_float,
+    print_progress,
+)
 from hrt_gui.errors import InputError
 from hrt_gui.identification.pipeline import Identification, identify
-from hrt_gui.io.model_file import write_model
+from hrt_gui.io.model_file import check_full_scale, write_model
 from hrt_gui.model.parameters import MachineParameters, load_reference_machine
 from hrt_gui.model.plant_model import MODEL_PARAMETER_UNITS
 from hrt_gui.record import Record
@@ -91,6 +96,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         " only if that improves the specimen fit by more than 2 points (default auto)",
     )
     parser.add_argument("--force", action="store_true", help="overwrite an existing model file")
+    add_confirm_full_scale(parser)
     parser.add_argument("--progress", action="store_true", help="show progress on stderr")
     parser.set_defaults(handler=run)
 
@@ -117,6 +123,10 @@ def run(args: argparse.Namespace) -> int:
     machine = (
         MachineParameters.from_toml(args.machine) if args.machine else load_reference_machine()
     )
+    # Before hours of fitting: the model would be refused by every command reading it.
+    check_full_scale(
+        machine.drive_full_scale, args.machine or "reference machine", args.confirm_full_scale
+    )
     velocities = args.specimen_velocity
     if velocities is not None and len(velocities) not in (0, 1, len(args.specimen)):
         raise InputError(
@@ -139,6 +149,7 @@ def run(args: argparse.Namespace) -> int:
         fit_mass={"auto": None, "fit": True, "datasheet": False}[args.mass],
         progress=print_progress if args.progress else None,
     )
+    check_full_scale(result.model.machine.drive_full_scale, args.output, args.confirm_full_scale)
     write_model(args.output, result.model, overwrite=True)
     print(format_table(result))
     print(f"model written to {args.output}")

@@ -17,7 +17,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from hrt_gui.cli.common import existing_file, positive_float
+from hrt_gui.cli.common import add_confirm_full_scale, existing_file, positive_float
 from hrt_gui.errors import InputError
 
 
@@ -112,39 +112,69 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("-o", "--output", type=Path, required=True, help="output file")
     parser.add_argument("--drive", action="store_true", help="convert a drive signal")
     parser.add_argument("--template", type=existing_file, help="RPC III drive template")
-    parser.add_argument("--full-scale", type=positive_float, help="RPC III drive full scale, V")
+    parser.add_argument(
+        "--full-scale",
+        type=positive_float,
+        help="drive full scale the drive is checked against and RPC III int16 is scaled to, V"
+        " (default: the template's, else 10 V)",
+    )
     parser.add_argument("--float32", action="store_true", help="RPC III float32 samples")
     parser.add_argument("--channel", help="drive channel of a multi-channel RPC III file")
     parser.add_argument("--force", action="store_true", help="overwrite an existing output")
+    add_confirm_full_scale(parser)
     add_csv_import_arguments(parser)
     parser.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Convert and print one summary line."""
-    from hrt_gui.io.drives import read_drive, write_drive
     from hrt_gui.io.records import read_record, write_record
 
     if args.output.exists() and not args.force:
         raise InputError("output exists (use --force to overwrite)", args.output)
     if args.drive:
-        channel = None if args.channel is None else _column_key(args.channel)
-        drive = read_drive(args.input, channel=channel)
-        write_drive(
-            args.output,
-            drive,
-            template=args.template,
-            overwrite=args.force,
-            full_scale_V=args.full_scale,
-            float32=args.float32,
-        )
-        print(f"{args.output}: drive, {drive.n_samples} samples at {drive.sample_rate_Hz:.6g} Hz")
-        return 0
+        return _convert_drive(args)
     record = read_record(args.input, **import_options_from_args(args, args.input))
     write_record(args.output, record, overwrite=args.force)
     channels = ", ".join(record.channels())
     print(
         f"{args.output}: record, {record.n_samples} samples at {record.sample_rate_Hz:.6g} Hz"
         f" ({channels})"
+    )
+    return 0
+
+
+def _convert_drive(args: argparse.Namespace) -> int:
+    """Convert a drive through the writing gate (no previous drive: no window checks)."""
+    from hrt_gui.io.drives import read_drive, template_full_scale_V
+    from hrt_gui.io.model_file import check_full_scale
+    from hrt_gui.io.rpc3 import DEFAULT_DRIVE_FULL_SCALE_V
+    from hrt_gui.learning.output import write_checked_drive
+    from hrt_gui.learning.settings import default_limits
+
+    channel = None if args.channel is None else _column_key(args.channel)
+    drive = read_drive(args.input, channel=channel)
+    full_scale = args.full_scale
+    source = "--full-scale"
+    if full_scale is None and args.template is not None:
+        full_scale, source = template_full_scale_V(args.template), str(args.template)
+    if full_scale is None:
+        full_scale, source = DEFAULT_DRIVE_FULL_SCALE_V, "default full scale"
+    check_full_scale(full_scale, source, args.confirm_full_scale, location=None)
+    limits = default_limits(full_scale, full_scale_confirmed=args.confirm_full_scale is not None)
+    written, report = write_checked_drive(
+        args.output,
+        drive,
+        None,
+        None,
+        limits,
+        overwrite=args.force,
+        template=args.template,
+        float32=args.float32,
+        machine_source=source,
+    )
+    print(
+        f"{args.output}: drive, {written.n_samples} samples at {written.sample_rate_Hz:.6g} Hz,"
+        f" full scale {full_scale:g} V ({report.summary()})"
     )
     return 0

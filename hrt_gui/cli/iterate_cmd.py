@@ -9,7 +9,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from hrt_gui.cli.common import existing_file, finite_float, non_negative_float, positive_float
+from hrt_gui.cli.common import (
+    add_confirm_full_scale,
+    existing_file,
+    finite_float,
+    non_negative_float,
+    positive_float,
+)
 from hrt_gui.learning.methods import METHODS, iterate
 from hrt_gui.learning.output import write_checked_drive
 from hrt_gui.learning.safety import DriveLimits
@@ -125,6 +131,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--json", action="store_true", help="print a JSON summary")
     parser.add_argument("-o", "--output", type=Path, required=True, help="drive D_k+1 to write")
     parser.add_argument("--force", action="store_true", help="overwrite an existing file")
+    add_confirm_full_scale(parser)
     parser.set_defaults(handler=run)
 
 
@@ -150,7 +157,7 @@ def run(args: argparse.Namespace) -> int:
     from hrt_gui.io.model_file import read_model
     from hrt_gui.learning.initial import read_target_profile
 
-    model = read_model(args.model)
+    model = read_model(args.model, confirmed_full_scale_V=args.confirm_full_scale)
     drive = _read_drive(args.drive)
     if args.iteration is not None:
         if args.iteration < 0:
@@ -174,6 +181,7 @@ def run(args: argparse.Namespace) -> int:
         full_scale_V=full_scale,
         user_limit_V=args.limit,
         max_slew_V_s=args.max_slew or DEFAULT_SLEW_FULL_SCALES_PER_S * full_scale,
+        full_scale_confirmed=args.confirm_full_scale is not None,
     )
     target_time = None
     target: float | np.ndarray = 0.0 if args.velocity is None else args.velocity
@@ -207,6 +215,7 @@ def run(args: argparse.Namespace) -> int:
         clip=args.clip,
         overwrite=args.force,
         template=template,
+        machine_source=args.model,
     )
     if args.history is not None:
         _store(args.history, limits, drive, record, written, result, settings)

@@ -10,7 +10,12 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from hrt_gui.cli.common import existing_file, finite_float, positive_float
+from hrt_gui.cli.common import (
+    add_confirm_full_scale,
+    existing_file,
+    finite_float,
+    positive_float,
+)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -45,22 +50,25 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("-o", "--output", type=Path, required=True, help="new drive file")
     parser.add_argument("--force", action="store_true", help="overwrite an existing drive file")
+    add_confirm_full_scale(parser)
     parser.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Compute, check and write the warm-start drive."""
-    from hrt_gui.io.drives import read_drive
+    from hrt_gui.io.drives import RPC3_EXTENSIONS, read_drive
     from hrt_gui.io.model_file import read_model
     from hrt_gui.io.records import read_record
     from hrt_gui.learning.output import write_checked_drive
     from hrt_gui.learning.settings import default_limits
     from hrt_gui.learning.warm_start import warm_start
 
-    model = read_model(args.model)
+    model = read_model(args.model, confirmed_full_scale_V=args.confirm_full_scale)
     drive = read_drive(args.drive)
     record = read_record(args.record)
-    limits = default_limits(model.machine.drive_full_scale)
+    limits = default_limits(
+        model.machine.drive_full_scale, full_scale_confirmed=args.confirm_full_scale is not None
+    )
     result = warm_start(
         model,
         drive,
@@ -71,8 +79,18 @@ def run(args: argparse.Namespace) -> int:
         mode=args.mode,
         limits=limits,
     )
+    # An RPC III drive's header is kept, so the controller accepts the new file.
+    both_rpc3 = {args.output.suffix.lower(), args.drive.suffix.lower()} <= set(RPC3_EXTENSIONS)
+    template = args.drive if both_rpc3 else None
     written, report = write_checked_drive(
-        args.output, result.drive, drive, result.window, limits, overwrite=args.force
+        args.output,
+        result.drive,
+        drive,
+        result.window,
+        limits,
+        overwrite=args.force,
+        template=template,
+        machine_source=args.model,
     )
     print(f"wrote {args.output} ({written.n_samples} samples at {written.sample_rate_Hz:g} Hz)")
     print(f"warm start      {args.mode}, expected force {args.expected_force:g} N")

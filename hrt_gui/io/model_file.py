@@ -17,6 +17,10 @@ Human-readable and schema-versioned; every command that needs a model reads it::
     }
 
 ``format`` and ``units`` are written for the reader's benefit and ignored on reading.
+``machine.drive_full_scale`` is the one source of the drive full scale every drive is
+checked against; above :data:`MAX_PLAUSIBLE_FULL_SCALE_V` it is refused unless the
+operator confirms that very value (``confirmed_full_scale_V``, CLI
+``--confirm-full-scale``).
 """
 
 from __future__ import annotations
@@ -37,6 +41,9 @@ from hrt_gui.model.plant_model import MODEL_PARAMETER_UNITS, PlantModel
 SCHEMA_VERSION = 1
 FORMAT_NAME = "hrt_gui plant model"
 _OPTIONAL = ("c1_by_velocity", "fits", "provenance", "format", "units")
+#: Largest drive full scale accepted without the operator's confirmation: the usual
+#: +-10 V servo-valve command range.
+MAX_PLAUSIBLE_FULL_SCALE_V = 10.0
 _KNOWN = ("schema_version", *MODEL_PARAMETER_UNITS, "calibration", "machine", *_OPTIONAL)
 
 
@@ -60,8 +67,41 @@ def model_to_dict(model: PlantModel) -> dict[str, Any]:
     return _jsonable(data)
 
 
-def model_from_dict(data: Any, source: str | Path | None = None) -> PlantModel:
+def check_full_scale(
+    value: float,
+    source: str | Path | None,
+    confirmed_full_scale_V: float | None = None,
+    location: str | None = "key 'machine.drive_full_scale'",
+) -> None:
+    """Refuse a drive full scale that is not positive and finite, or implausibly large.
+
+    Raises
+    ------
+    InputError
+        ``value`` is not a positive finite number, or above
+        :data:`MAX_PLAUSIBLE_FULL_SCALE_V` and not equal to ``confirmed_full_scale_V``.
+    """
+    if not (math.isfinite(value) and value > 0):
+        raise InputError(f"must be a positive number, got {value!r}", source, location)
+    if value > MAX_PLAUSIBLE_FULL_SCALE_V and not (
+        confirmed_full_scale_V is not None
+        and math.isclose(value, confirmed_full_scale_V, rel_tol=1e-9)
+    ):
+        raise InputError(
+            f"drive full scale {value:g} V is above the plausible {MAX_PLAUSIBLE_FULL_SCALE_V:g} V"
+            f" (confirm with --confirm-full-scale {value:g} if the valve amplifier takes it)",
+            source,
+            location,
+        )
+
+
+def model_from_dict(
+    data: Any, source: str | Path | None = None, *, confirmed_full_scale_V: float | None = None
+) -> PlantModel:
     """Build a model from a model-file dictionary, validating every key.
+
+    ``confirmed_full_scale_V`` admits a drive full scale above
+    :data:`MAX_PLAUSIBLE_FULL_SCALE_V` (see :func:`check_full_scale`).
 
     Raises
     ------
@@ -96,6 +136,7 @@ def model_from_dict(data: Any, source: str | Path | None = None) -> PlantModel:
     except InputError as exc:
         inner = (exc.location or "").removeprefix("key '").removesuffix("'")
         raise InputError(exc.reason, source, f"key 'machine.{inner}'") from None
+    check_full_scale(machine.drive_full_scale, source, confirmed_full_scale_V)
     c1_by_velocity = _c1_table(data.get("c1_by_velocity"), source)
     fits = data.get("fits", {})
     provenance = data.get("provenance", {})
@@ -121,8 +162,8 @@ def write_model(path: str | Path, model: PlantModel, *, overwrite: bool = True) 
     atomic_write_text(path, text + "\n", overwrite=overwrite)
 
 
-def read_model(path: str | Path) -> PlantModel:
-    """Read and validate a model file.
+def read_model(path: str | Path, *, confirmed_full_scale_V: float | None = None) -> PlantModel:
+    """Read and validate a model file (``confirmed_full_scale_V``: see :func:`check_full_scale`).
 
     Raises
     ------
@@ -141,7 +182,7 @@ def read_model(path: str | Path) -> PlantModel:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise InputError(f"malformed JSON ({exc.msg})", path, f"line {exc.lineno}") from None
-    return model_from_dict(data, path)
+    return model_from_dict(data, path, confirmed_full_scale_V=confirmed_full_scale_V)
 
 
 def _number(data: dict[str, Any], key: str, source: str | Path | None) -> float:

@@ -9,7 +9,18 @@ under 100 kN, so nothing is written unless :func:`check_drive` finds it safe:
 4. outside the profiling window the drive is *bit-identical* to the previous drive (the
    paper, Section 2: "outside of this window the signal is left unchanged");
 5. the change ``new - previous`` does not jump at the window edges (the change enters
-   and leaves the window smoothly).
+   and leaves the window smoothly). The window is clipped to the drive, and the edges are
+   checked also where it covers the start or the end of the drive: there the change
+   steps from the previous drive's value at t = 0 (the machine at rest) or the value it
+   holds after the last sample.
+
+The full scale is the machine's (model or machine file), bounded by
+:data:`~hrt_gui.io.model_file.MAX_PLAUSIBLE_FULL_SCALE_V` unless the operator confirms a
+larger one (:class:`DriveLimits` ``full_scale_confirmed``); never a drive file's metadata.
+
+These checks judge a drive in volts. What reaches the disk is judged by the writing gate
+:func:`hrt_gui.learning.output.write_checked_drive`, which runs them again on the drive
+decoded from the encoded bytes (after int16 quantisation, float32 rounding, mV units).
 
 A drive that fails is refused with the reasons (:class:`~hrt_gui.errors.UnsafeDriveError`,
 exit status 2 in the CLI). Only when the user asks is it clipped (:func:`clip_drive`),
@@ -28,6 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hrt_gui.errors import InputError, UnsafeDriveError
+from hrt_gui.io.model_file import MAX_PLAUSIBLE_FULL_SCALE_V
 from hrt_gui.record import DriveSignal, FloatArray
 
 #: Default largest change of the drive difference at a window edge, as a fraction of full
@@ -41,6 +53,10 @@ TIME_AXIS_RTOL = 1e-9
 #: Relative tolerance of the slew check, so that a drive rate-limited to exactly the
 #: limit (by :func:`clip_drive`) is not refused for a rounding error in the last digit.
 SLEW_RTOL = 1e-9
+#: Relative tolerance of the amplitude check: an int16 file's full scale is
+#: ``INT_FULL_SCALE`` counts of a scale written with ten significant digits, so a sample at
+#: exactly full scale decodes within 5e-10 of it.
+AMPLITUDE_RTOL = 1e-9
 
 
 @dataclass(frozen=True)
@@ -58,12 +74,22 @@ class DriveLimits:
     max_edge_step_V
         Largest allowed jump of ``new - previous`` at each profiling-window edge, V;
         ``None`` means :data:`DEFAULT_EDGE_STEP_FRACTION` of full scale.
+    full_scale_confirmed
+        The operator confirmed a full scale above
+        :data:`~hrt_gui.io.model_file.MAX_PLAUSIBLE_FULL_SCALE_V` (CLI
+        ``--confirm-full-scale``); without it such limits are refused.
+
+    Raises
+    ------
+    InputError
+        A limit that is not a positive number, or an unconfirmed implausible full scale.
     """
 
     full_scale_V: float
     user_limit_V: float | None = None
     max_slew_V_s: float | None = None
     max_edge_step_V: float | None = None
+    full_scale_confirmed: bool = False
 
     def __post_init__(self) -> None:
         for name in ("full_scale_V", "user_limit_V", "max_slew_V_s", "max_edge_step_V"):
@@ -72,6 +98,13 @@ class DriveLimits:
                 continue
             if value is None or not math.isfinite(value) or value <= 0:
                 raise InputError(f"must be a positive number, got {value}", location=name)
+        if self.full_scale_V > MAX_PLAUSIBLE_FULL_SCALE_V and not self.full_scale_confirmed:
+            raise InputError(
+                f"drive full scale {self.full_scale_V:g} V is above the plausible"
+                f" {MAX_PLAUSIBLE_FULL_SCALE_V:g} V; confirm it (--confirm-full-scale"
+                f" {self.full_scale_V:g}) if the valve amplifier really takes it",
+                location="full_scale_V",
+            )
 
     @property
     def amplitude_V(self) -> float:
@@ -94,6 +127,7 @@ class DriveLimits:
             "user_limit_V": self.user_limit_V,
             "max_slew_V_s": self.max_slew_V_s,
             "max_edge_step_V": self.max_edge_step_V,
+            "full_scale_confirmed": self.full_scale_confirmed,
         }
 
 
@@ -208,7 +242,7 @@ def check_drive(
     magnitude = np.abs(drive)
     report.max_abs_V = float(magnitude.max(initial=0.0))
     amplitude = limits.amplitude_V
-    over = magnitude > amplitude
+    over = magnitude > amplitude * (1 + AMPLITUDE_RTOL)
     if np.any(over):
         index = int(np.flatnonzero(over)[0])
         which = "full scale" if amplitude == limits.full_scale_V else "the user limit"
@@ -248,21 +282,21 @@ def check_drive(
                     f" {n_changed} samples changed)"
                 )
             if window is not None and last >= first:
-                steps = []
-                # A jump into the window: the change at the first inside sample, relative
-                # to zero change just before it (or at the start of the drive).
-                if first > 0:
-                    steps.append((abs(drive[first] - old[first]), first))
-                if last < drive.size - 1:
-                    steps.append((abs(drive[last] - old[last]), last))
-                if steps:
-                    step, index = max(steps)
-                    report.max_edge_step_V = float(step)
-                    if step > limits.edge_step_V:
-                        problems.append(
-                            f"drive change steps by {step:.4g} V at the profiling-window edge"
-                            f" t = {new.time_s[index]:.6g} s (limit {limits.edge_step_V:g} V)"
-                        )
+                # A jump into the window: the change at the first inside sample relative to
+                # zero change just before it. Where the window covers the start (or the
+                # end) of the drive there is no sample outside it, but the machine still
+                # goes from rest into sample 0 (and holds the last sample), so the edge is
+                # checked all the same.
+                step, index = max(
+                    (abs(drive[first] - old[first]), first),
+                    (abs(drive[last] - old[last]), last),
+                )
+                report.max_edge_step_V = float(step)
+                if step > limits.edge_step_V:
+                    problems.append(
+                        f"drive change steps by {step:.4g} V at the profiling-window edge"
+                        f" t = {new.time_s[index]:.6g} s (limit {limits.edge_step_V:g} V)"
+                    )
     report.problems = problems
     report.ok = not problems
     return report
@@ -346,7 +380,10 @@ def ensure_safe(
     clip: bool = False,
     source: str | None = None,
 ) -> tuple[DriveSignal, SafetyReport]:
-    """Return a safe drive or raise: the one gate every writing path goes through.
+    """Return a safe drive (in volts) or raise.
+
+    This judges the drive as computed; a drive bound for a file goes through
+    :func:`hrt_gui.learning.output.write_checked_drive`, which also judges the bytes.
 
     Parameters
     ----------

@@ -277,10 +277,17 @@ def edge_taper(time_s: FloatArray, window: tuple[float, float], taper_s: float) 
     return weights
 
 
-def default_limits(full_scale_V: float, user_limit_V: float | None = None) -> DriveLimits:
-    """Limits used when the caller gives none: ±full scale and the default slew limit."""
+def default_limits(
+    full_scale_V: float, user_limit_V: float | None = None, *, full_scale_confirmed: bool = False
+) -> DriveLimits:
+    """Limits used when the caller gives none: ±full scale and the default slew limit.
+
+    ``full_scale_confirmed``: the operator confirmed a full scale above 10 V (see
+    :class:`~hrt_gui.learning.safety.DriveLimits`).
+    """
     return DriveLimits(
         full_scale_V=full_scale_V,
         user_limit_V=user_limit_V,
         max_slew_V_s=DEFAULT_SLEW_FULL_SCALES_PER_S * full_scale_V,
+        full_scale_confirmed=full_scale_confirmed,
     )

@@ -7,9 +7,9 @@ import pytest
 
 from hrt_gui.errors import InputError
 from hrt_gui.io.csv_records import (
+    drive_to_csv_text,
     read_drive_csv,
     read_record_csv,
-    write_drive_csv,
     write_record_csv,
 )
 from hrt_gui.record import DriveSignal, Record
@@ -30,7 +30,7 @@ def test_round_trip_is_exact(tmp_path) -> None:
         np.testing.assert_array_equal(back.channels()[name], values)
     assert back.metadata == {"seed": "3"}
     drive = DriveSignal.uniform(np.linspace(0, 1, 7), 1e4)
-    write_drive_csv(tmp_path / "d.csv", drive)
+    (tmp_path / "d.csv").write_text(drive_to_csv_text(drive))
     np.testing.assert_array_equal(read_drive_csv(tmp_path / "d.csv").drive_V, drive.drive_V)
 
 

@@ -40,10 +40,12 @@ _CHILD = textwrap.dedent(
             return Project(records={"r": ("test", rec)}, settings={"version": k})
         save = lambda k: save_project(path, version(k))
     else:
-        from hrt_gui.io.drives import write_drive
+        from hrt_gui.learning.output import write_checked_drive
+        from hrt_gui.learning.safety import DriveLimits
         n = 400_000
         def save(k):
-            write_drive(path, DriveSignal.uniform(np.full(n, k * 0.5), 1e4), overwrite=True)
+            drive = DriveSignal.uniform(np.full(n, k * 0.5), 1e4)
+            write_checked_drive(path, drive, None, None, DriveLimits(10.0), overwrite=True)
     import time
     start = time.perf_counter()
     save(1)

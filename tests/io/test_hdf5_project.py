@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from hrt_gui.errors import InputError
-from hrt_gui.io.drives import write_drive
 from hrt_gui.io.hdf5 import (
     FORMAT_VERSION,
     read_record_h5,
@@ -18,6 +17,8 @@ from hrt_gui.io.hdf5 import (
     write_record_h5,
 )
 from hrt_gui.io.project import IterationEntry, Project, load_project, save_project, sha256_file
+from hrt_gui.learning.output import write_checked_drive
+from hrt_gui.learning.safety import DriveLimits
 from hrt_gui.model.parameters import load_reference_machine
 from tests.io.conftest import make_drive, make_model, make_record
 
@@ -101,7 +102,7 @@ def test_declared_shape_larger_than_file_is_refused() -> None:
 def _project(tmp_path) -> Project:
     drive = make_drive()
     exported = tmp_path / "it0.drv"
-    write_drive(exported, drive)
+    write_checked_drive(exported, drive, None, None, DriveLimits(10.0))
     entry = IterationEntry(
         0, drive, make_record(), {"method": "linear", "p": 0.7}, {"e_max_m_s": 0.5}
     )

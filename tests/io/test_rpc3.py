@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from hrt_gui.errors import InputError, UnsafeDriveError
-from hrt_gui.io.csv_records import read_drive_csv, write_drive_csv
-from hrt_gui.io.drives import drive_header, read_drive, write_drive
+from hrt_gui.io.csv_records import drive_to_csv_text, read_drive_csv
+from hrt_gui.io.drives import drive_header, read_drive
 from hrt_gui.io.rpc3 import (
     DEFAULT_INT_FULL_SCALE,
     build_header,
@@ -17,6 +17,8 @@ from hrt_gui.io.rpc3 import (
     read_rpc3,
     rpc3_bytes,
 )
+from hrt_gui.learning.output import write_checked_drive
+from hrt_gui.learning.safety import DriveLimits
 from hrt_gui.record import DriveSignal
 from tests.io.conftest import make_drive
 
@@ -31,6 +33,12 @@ def set_value(data: bytes, key: str, value: str) -> bytes:
             out[start + 32 : start + 128] = value.encode("latin-1").ljust(96, b"\x00")[:96]
             return bytes(out)
     raise KeyError(key)
+
+
+def write_drive(path, drive, *, full_scale_V=10.0, overwrite=False, **options):
+    """Write a first drive (no previous drive, no window) through the writing gate."""
+    limits = DriveLimits(full_scale_V=full_scale_V)
+    return write_checked_drive(path, drive, None, None, limits, overwrite=overwrite, **options)
 
 
 def _rpc3_package():
@@ -128,7 +136,7 @@ def test_declared_size_beyond_file_is_refused_before_allocation() -> None:
 @pytest.mark.parametrize("dt", [1e-4, 2e-4, 1e-5])
 def test_drive_read_back_by_rpc3_file_within_one_lsb(tmp_path, dt) -> None:
     drive = make_drive(rate_Hz=1 / dt)
-    write_drive_csv(tmp_path / "d.csv", drive)
+    (tmp_path / "d.csv").write_text(drive_to_csv_text(drive))
     csv_drive = read_drive_csv(tmp_path / "d.csv")
     write_drive(tmp_path / "d.drv", drive)
     theirs, params = _rpc3_file_read(tmp_path / "d.drv")
@@ -194,7 +202,7 @@ def test_template_mismatch_and_beyond_full_scale(tmp_path) -> None:
     with pytest.raises(InputError, match="differs from the template"):
         write_drive(tmp_path / "x.drv", other_rate, template=tmp_path / "t.drv")
     too_big = DriveSignal(drive.time_s, drive.drive_V * 4.0)  # 12 V > 10 V full scale
-    with pytest.raises(UnsafeDriveError, match="beyond the full scale"):
+    with pytest.raises(UnsafeDriveError, match="exceeds full scale"):
         write_drive(tmp_path / "y.drv", too_big)
     assert not (tmp_path / "y.drv").exists()
 
@@ -231,7 +239,7 @@ def test_existing_drive_not_overwritten_without_overwrite(tmp_path) -> None:
 def test_multichannel_drive_needs_channel(rpc3_reference) -> None:
     with pytest.raises(InputError, match="say which one"):
         read_drive(rpc3_reference / "test1.rsp")
-    with pytest.raises(InputError, match="not volts"):
+    with pytest.raises(InputError, match="must be in V or mV"):
         read_drive(rpc3_reference / "test1.rsp", channel=1)
 
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from hrt_gui.cli import main
-from hrt_gui.io.csv_records import read_record_csv, write_drive_csv
+from hrt_gui.io.csv_records import drive_to_csv_text, read_record_csv
 from hrt_gui.record import DriveSignal
 
 
@@ -29,7 +29,7 @@ def test_specimen_initial_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]
 
 def test_specimen_with_drive_and_parameters(tmp_path: Path) -> None:
     drive_path = tmp_path / "drive.csv"
-    write_drive_csv(drive_path, DriveSignal.uniform(np.full(701, 1.4), 10_000.0))
+    drive_path.write_text(drive_to_csv_text(DriveSignal.uniform(np.full(701, 1.4), 10_000.0)))
     out = tmp_path / "rec.csv"
     args = ["simulate", "specimen", "--velocity", "2.5", "--breaking-force", "30e3"]
     args += ["--drive", str(drive_path), "--specimen-param", "elongation_at_break_m=0.006"]
@@ -60,7 +60,7 @@ def test_specimen_bad_input_exits_2(
     message: str,
 ) -> None:
     drive_path = tmp_path / "drive.csv"
-    write_drive_csv(drive_path, DriveSignal.uniform(drive_values, rate))
+    drive_path.write_text(drive_to_csv_text(DriveSignal.uniform(drive_values, rate)))
     args = ["simulate", "specimen", "--velocity", "2.5", "--breaking-force", "50e3"]
     code = main([*args, "--drive", str(drive_path), *extra, "-o", str(tmp_path / "r.csv")])
     err = capsys.readouterr().err
