@@ -128,6 +128,20 @@ def _decoded(encoding: DriveEncoding, data: bytes, like: DriveSignal, source: st
     return DriveSignal(like.time_s, decoded.drive_V, dict(like.metadata), source)
 
 
+def _encode_and_check(
+    encoding: DriveEncoding,
+    drive: DriveSignal,
+    reference: DriveSignal | None,
+    window: tuple[float, float] | None,
+    limits: DriveLimits,
+    source: str,
+) -> tuple[bytes, DriveSignal, SafetyReport]:
+    """Encode, decode the bytes again and check what they hold (steps 3–4)."""
+    data = encoding.encode(drive)
+    on_disk = _decoded(encoding, data, drive, source)
+    return data, on_disk, check_drive(on_disk, reference, window, limits)
+
+
 def encode_checked_drive(
     path: str | Path,
     drive: DriveSignal,
@@ -161,18 +175,24 @@ def encode_checked_drive(
                 f"the previous drive cannot be held by this file ({exc.reason})", source
             ) from None
     report = check_drive(drive, previous, window, limits)
-    candidate, clipped = drive, []
-    if not report.ok:
+    if not report.ok and not clip:
+        report.raise_if_unsafe(source)
+    if report.ok:
+        data, on_disk, final = _encode_and_check(encoding, drive, reference, window, limits, source)
+        if final.ok:
+            return data, on_disk, final
         if not clip:
-            report.raise_if_unsafe(source)
-        candidate, clip_report = clip_drive(
-            drive, previous, window, _tightened(limits, encoding, drive.dt_s)
-        )
-        clipped = clip_report.clipped
-    data = encoding.encode(candidate)
-    on_disk = _decoded(encoding, data, candidate, source)
-    final = check_drive(on_disk, reference, window, limits)
-    final.clipped = clipped
+            # Safe in volts, unsafe once rounded to the file's resolution: say so.
+            final.problems.append(
+                f"after rounding to the file's {encoding.data_type.lower()} resolution"
+                " (write it with clipping, or as .csv)"
+            )
+            final.raise_if_unsafe(source)
+    clipped, clip_report = clip_drive(
+        drive, previous, window, _tightened(limits, encoding, drive.dt_s)
+    )
+    data, on_disk, final = _encode_and_check(encoding, clipped, reference, window, limits, source)
+    final.clipped = clip_report.clipped
     final.raise_if_unsafe(source)
     return data, on_disk, final
 

@@ -247,9 +247,9 @@ def check_drive(
         index = int(np.flatnonzero(over)[0])
         which = "full scale" if amplitude == limits.full_scale_V else "the user limit"
         problems.append(
-            f"drive exceeds {which} ±{amplitude:g} V: {drive[index]:.4g} V at"
+            f"drive exceeds {which} ±{amplitude:g} V: {drive[index]:.6g} V at"
             f" t = {new.time_s[index]:.6g} s (sample {index}, {int(over.sum())} samples over,"
-            f" peak {report.max_abs_V:.4g} V)"
+            f" peak {report.max_abs_V:.6g} V)"
         )
     if drive.size > 1:
         slew = np.abs(np.diff(drive)) / new.dt_s

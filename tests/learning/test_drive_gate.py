@@ -365,3 +365,21 @@ def test_drive_to_csv_text_is_no_way_around_the_gate(tmp_path) -> None:
     args = ["convert", "--drive", str(tmp_path / "u.csv"), "-o", str(tmp_path / "u2.csv")]
     assert main(args) == 2
     assert not (tmp_path / "u2.csv").exists()
+
+
+def test_a_drive_at_its_limit_is_judged_after_rounding(tmp_path) -> None:
+    # 7.3 V is 23908.96 counts of 10 V / 32752: int16 rounding makes it 7.30003 V on
+    # disk, over the user limit, although the drive in volts is exactly at it.
+    drive = DriveSignal.uniform(np.full(50, 7.3), 1e4)
+    limits = DriveLimits(10.0, user_limit_V=7.3)
+    assert 7.3 / (10.0 / 32752) == pytest.approx(23908.96, abs=0.01)
+    with pytest.raises(UnsafeDriveError, match="after rounding to the file's short_integer"):
+        write_checked_drive(tmp_path / "d.drv", drive, None, None, limits)
+    assert not (tmp_path / "d.drv").exists()
+    written, report = write_checked_drive(tmp_path / "d.drv", drive, None, None, limits, clip=True)
+    theirs, _ = rpc3_file_values(tmp_path / "d.drv")
+    assert report.ok and np.max(theirs) <= 7.3 and np.max(written.drive_V) <= 7.3
+    assert np.max(theirs) > 7.3 - 10.0 / 32752  # one count below, not clipped further
+    # As CSV the same drive is exact, so nothing needs rounding or clipping.
+    written, report = write_checked_drive(tmp_path / "d.csv", drive, None, None, limits)
+    assert report.ok and not report.clipped and np.all(written.drive_V == 7.3)
