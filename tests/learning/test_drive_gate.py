@@ -7,13 +7,16 @@ rpc3-file package.
 
 from __future__ import annotations
 
+import ast
 import dataclasses
 import json
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+import hrt_gui
 from hrt_gui.cli import main
 from hrt_gui.errors import InputError, UnsafeDriveError
 from hrt_gui.io.csv_records import drive_to_csv_text, read_drive_csv, write_record_csv
@@ -383,3 +386,27 @@ def test_a_drive_at_its_limit_is_judged_after_rounding(tmp_path) -> None:
     # As CSV the same drive is exact, so nothing needs rounding or clipping.
     written, report = write_checked_drive(tmp_path / "d.csv", drive, None, None, limits)
     assert report.ok and not report.clipped and np.all(written.drive_V == 7.3)
+
+
+def test_only_the_gate_puts_drive_files_on_disk() -> None:
+    # Every writer goes through learning.output.write_checked_drive: the raw byte writer is
+    # called nowhere else, and the unchecked writers of old are gone.
+    package = Path(hrt_gui.__file__).resolve().parent
+    callers: dict[str, set[str]] = {}
+    for path in package.rglob("*.py"):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Call):
+                func = node.func
+                name = func.attr if isinstance(func, ast.Attribute) else getattr(func, "id", "")
+                callers.setdefault(name, set()).add(str(path.relative_to(package)))
+    assert callers["write_encoded_drive"] == {"learning/output.py"}
+    assert "write_drive" not in callers and "write_drive_csv" not in callers
+    assert callers["write_checked_drive"] >= {
+        "cli/iterate_cmd.py",
+        "cli/drive_cmd.py",
+        "cli/warm_start_cmd.py",
+        "cli/import_cmd.py",
+        "gui/backend.py",
+        "learning/history.py",
+    }
