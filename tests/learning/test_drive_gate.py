@@ -293,15 +293,11 @@ def test_6_iterate_with_a_window_before_the_drive_start(tmp_path, model_file, ca
     capsys.readouterr()
     out = tmp_path / "d1.csv"
     code = _iterate(path, tmp_path / "d0.csv", tmp_path / "r0.csv", out, "--window-before", "1")
-    captured = capsys.readouterr()
-    if code == 0:
-        summary = json.loads(captured.out)
-        assert summary["window_s"][0] < 0
-        new = read_drive_csv(out)
-        assert abs(new.drive_V[0] - d0.drive_V[0]) <= 0.01 * 10.0
-    else:
-        assert code == 2 and "profiling-window edge t = 0 s" in captured.err
-        assert not out.exists()
+    # The window reaches back to t = 0, where the model-based change is 0.74 V (measured):
+    # a jump from rest that used to pass unchecked because no sample lies before it.
+    err = capsys.readouterr().err
+    assert code == 2 and not out.exists()
+    assert "steps by" in err and "at the profiling-window edge t = 0 s" in err
 
 
 # ------------------------------------------------------------------ quantisation and clip
