@@ -5,6 +5,8 @@
   the nonlinear inverse (Section 5.2), its velocity-perturbed variant, and the
   nonlinear-then-linear combination.
 * :mod:`~hrt_gui.learning.safety`: the checks every drive passes before it is written.
+* :mod:`~hrt_gui.learning.output`: the writing gate, the one way a drive reaches the disk
+  (checks the encoded bytes, then writes them).
 * :mod:`~hrt_gui.learning.history`: the folder of iterations (drive, record, settings,
   metrics).
 * :mod:`~hrt_gui.learning.table1`: the paper's Table 1 on the virtual machine.
