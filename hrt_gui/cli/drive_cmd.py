@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from hrt_gui.cli.common import bounded_float, check_output, existing_file
+from hrt_gui.cli.common import add_confirm_full_scale, bounded_float, check_output, existing_file
 from hrt_gui.learning.initial import constant_drive, profile_drive, read_target_profile
 from hrt_gui.learning.output import write_checked_drive
 from hrt_gui.learning.settings import default_limits
@@ -44,6 +44,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         sub.add_argument("--limit", type=bounded_float("voltage"), help="user drive limit, V")
         sub.add_argument("-o", "--output", type=Path, required=True, help="drive file to write")
         sub.add_argument("--force", action="store_true", help="overwrite an existing file")
+        add_confirm_full_scale(sub)
         sub.set_defaults(handler=run)
 
 
@@ -53,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
     from hrt_gui.io.model_file import read_model
 
     check_output(args.output, args.force)
-    model = read_model(args.model)
+    model = read_model(args.model, confirmed_full_scale_V=args.confirm_full_scale)
     if args.profile is not None:
         time_s, velocity = read_target_profile(args.profile)
         drive = profile_drive(model, time_s, velocity, args.rate)
@@ -63,9 +64,13 @@ def run(args: argparse.Namespace) -> int:
             raise InputError("--duration is required with --velocity", location="--duration")
         drive = constant_drive(model, args.velocity, args.duration, args.rate)
         what = f"constant {args.velocity:g} m/s"
-    limits = default_limits(model.machine.drive_full_scale, args.limit)
+    limits = default_limits(
+        model.machine.drive_full_scale,
+        args.limit,
+        full_scale_confirmed=args.confirm_full_scale is not None,
+    )
     written, report = write_checked_drive(
-        args.output, drive, None, None, limits, overwrite=args.force
+        args.output, drive, None, None, limits, overwrite=args.force, machine_source=args.model
     )
     print(
         f"wrote {args.output}: {what}, {written.n_samples} samples at {args.rate:g} Hz,"

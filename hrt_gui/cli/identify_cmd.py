@@ -6,10 +6,16 @@ import argparse
 import math
 from pathlib import Path
 
-from hrt_gui.cli.common import bounded_float, check_output, existing_file, print_progress
+from hrt_gui.cli.common import (
+    add_confirm_full_scale,
+    bounded_float,
+    check_output,
+    existing_file,
+    print_progress,
+)
 from hrt_gui.errors import InputError
 from hrt_gui.identification.pipeline import Identification, identify
-from hrt_gui.io.model_file import read_machine_description, write_model
+from hrt_gui.io.model_file import check_full_scale, read_machine_description, write_model
 from hrt_gui.model.parameters import load_reference_machine
 from hrt_gui.model.plant_model import MODEL_PARAMETER_UNITS
 from hrt_gui.record import Record
@@ -91,6 +97,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         " only if that improves the specimen fit by more than 2 points (default auto)",
     )
     parser.add_argument("--force", action="store_true", help="overwrite an existing model file")
+    add_confirm_full_scale(parser)
     parser.add_argument("--progress", action="store_true", help="show progress on stderr")
     parser.set_defaults(handler=run)
 
@@ -114,6 +121,10 @@ def run(args: argparse.Namespace) -> int:
     """Read the records, identify, print the table and write the model."""
     check_output(args.output, args.force)
     machine = read_machine_description(args.machine) if args.machine else load_reference_machine()
+    # Before hours of fitting: the model would be refused by every command reading it.
+    check_full_scale(
+        machine.drive_full_scale, args.machine or "reference machine", args.confirm_full_scale
+    )
     velocities = args.specimen_velocity
     if velocities is not None and len(velocities) not in (0, 1, len(args.specimen)):
         raise InputError(
@@ -136,6 +147,7 @@ def run(args: argparse.Namespace) -> int:
         fit_mass={"auto": None, "fit": True, "datasheet": False}[args.mass],
         progress=print_progress if args.progress else None,
     )
+    check_full_scale(result.model.machine.drive_full_scale, args.output, args.confirm_full_scale)
     write_model(args.output, result.model, overwrite=True)
     print(format_table(result))
     print(f"model written to {args.output}")

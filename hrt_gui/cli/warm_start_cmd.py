@@ -11,7 +11,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from hrt_gui.cli.common import bounded_float, check_output, existing_file
+from hrt_gui.cli.common import add_confirm_full_scale, bounded_float, check_output, existing_file
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -48,6 +48,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("-o", "--output", type=Path, required=True, help="new drive file")
     parser.add_argument("--force", action="store_true", help="overwrite an existing drive file")
+    add_confirm_full_scale(parser)
     parser.set_defaults(handler=run)
 
 
@@ -58,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
     (:mod:`hrt_gui.learning.drive_record_check`): a pair that does not is refused (exit 2)
     before anything is computed; a record without a drive channel gives a warning.
     """
-    from hrt_gui.io.drives import read_drive
+    from hrt_gui.io.drives import RPC3_EXTENSIONS, read_drive
     from hrt_gui.io.model_file import read_model
     from hrt_gui.io.records import read_record
     from hrt_gui.learning.output import write_checked_drive
@@ -66,10 +67,12 @@ def run(args: argparse.Namespace) -> int:
     from hrt_gui.learning.warm_start import warm_start
 
     check_output(args.output, args.force)
-    model = read_model(args.model)
+    model = read_model(args.model, confirmed_full_scale_V=args.confirm_full_scale)
     drive = read_drive(args.drive)
     record = read_record(args.record)
-    limits = default_limits(model.machine.drive_full_scale)
+    limits = default_limits(
+        model.machine.drive_full_scale, full_scale_confirmed=args.confirm_full_scale is not None
+    )
     result = warm_start(
         model,
         drive,
@@ -80,8 +83,18 @@ def run(args: argparse.Namespace) -> int:
         mode=args.mode,
         limits=limits,
     )
+    # An RPC III drive's header is kept, so the controller accepts the new file.
+    both_rpc3 = {args.output.suffix.lower(), args.drive.suffix.lower()} <= set(RPC3_EXTENSIONS)
+    template = args.drive if both_rpc3 else None
     written, report = write_checked_drive(
-        args.output, result.drive, drive, result.window, limits, overwrite=args.force
+        args.output,
+        result.drive,
+        drive,
+        result.window,
+        limits,
+        overwrite=args.force,
+        template=template,
+        machine_source=args.model,
     )
     pair = result.drive_record
     for reason in () if pair is None else pair.warnings:

@@ -310,9 +310,10 @@ def machine_catalogue_entry(path: str | Path) -> tuple[str, bool]:
     """
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"cannot read truth file ({exc})", path) from None
+    data = loads_toml(text, path)
     machine_class = data.get("class", "")
     held_out = data.get("held_out", False)
     if not isinstance(machine_class, str):

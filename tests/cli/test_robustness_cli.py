@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from hrt_gui.cli import main
-from hrt_gui.io.csv_records import write_drive_csv, write_record_csv
+from hrt_gui.io.csv_records import drive_to_csv_text, write_record_csv
 from hrt_gui.io.model_file import write_model
 from hrt_gui.learning.initial import constant_drive
 from hrt_gui.record import Record
@@ -58,7 +58,7 @@ def files(tmp_path, model_path) -> dict[str, Path]:
         "record": tmp_path / "r0.csv",
         "profile": tmp_path / "profile.csv",
     }
-    write_drive_csv(paths["drive"], drive)
+    paths["drive"].write_text(drive_to_csv_text(drive), encoding="utf-8")
     write_record_csv(paths["record"], record)
     paths["profile"].write_text("time_s,velocity_m_s\n0,3\n0.05,3\n")
     return paths
