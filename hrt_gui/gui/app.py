@@ -31,7 +31,17 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--screenshot", type=Path, metavar="PATH", help="render offscreen to PATH and exit"
     )
-    parser.add_argument("--panel", choices=PANEL_NAMES, help="with --screenshot: only this panel")
+    parser.add_argument(
+        "--panel",
+        choices=(*PANEL_NAMES, "all"),
+        help="with --screenshot: only this panel; 'all': every panel into the folder PATH",
+    )
+    parser.add_argument(
+        "--size",
+        default="1600x940",
+        metavar="WxH[,WxH…]",
+        help="with --screenshot: window size(s) in pixels (default 1600x940)",
+    )
     parser.add_argument(
         "--no-recovery", action="store_true", help="do not offer to recover an autosave"
     )
@@ -93,24 +103,55 @@ def prepare_showcase(window) -> None:
         wait_for(iteration.runner)
 
 
-def take_screenshot(window, path: Path, panel: str | None) -> int:
-    """Render the window (or one panel) into ``path``."""
+def parse_sizes(text: str) -> list[tuple[int, int]]:
+    """``"1366x768,1920x1080"`` → ``[(1366, 768), (1920, 1080)]``."""
+    sizes = []
+    for part in text.split(","):
+        try:
+            width, height = (int(v) for v in part.lower().split("x"))
+        except ValueError:
+            raise SystemExit(f"hrt-gui: error: --size: expected WxH, got {part!r}") from None
+        sizes.append((width, height))
+    return sizes
+
+
+def take_screenshot(
+    window, path: Path, panel: str | None, sizes: Sequence[tuple[int, int]] = ((1600, 940),)
+) -> int:
+    """Render the window (or one panel, or every panel) into ``path``.
+
+    With ``panel="all"`` ``path`` is a folder and each panel is saved as
+    ``<panel>-<W>x<H>.png`` for every size (``main`` is the whole window); otherwise the
+    first size is used.
+    """
     from PySide6.QtWidgets import QApplication
 
-    window.resize(1600, 940)
+    window.resize(*sizes[0])
     window.show()
     prepare_showcase(window)
-    target = window
-    if panel == "parameters":
-        target = window.parameters_dock
-        window.tabs.setCurrentIndex(0)
-    elif panel is not None:
-        target = window.panels[panel]
-        window.tabs.setCurrentWidget(target)
-    for _ in range(5):
-        QApplication.processEvents()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    ok = target.grab().save(str(path))
+    jobs = (
+        [
+            (name, size, path / f"{name}-{size[0]}x{size[1]}.png")
+            for name in ("main", *PANEL_NAMES)
+            for size in sizes
+        ]
+        if panel == "all"
+        else [(panel, sizes[0], path)]
+    )
+    ok = True
+    for name, size, target_path in jobs:
+        window.resize(*size)
+        target = window
+        if name == "parameters":
+            target = window.parameters_dock
+            window.tabs.setCurrentIndex(0)
+        elif name not in (None, "main"):
+            target = window.panels[name]
+            window.tabs.setCurrentWidget(target)
+        for _ in range(5):
+            QApplication.processEvents()
+        target_path.parent.mkdir(parents=True, exist_ok=True)
+        ok = target.grab().save(str(target_path)) and ok
     window.close()
     return 0 if ok else 1
 
@@ -142,7 +183,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         from hrt_gui.gui.crash import set_interactive
 
         set_interactive(False)
-        return take_screenshot(window, args.screenshot, args.panel)
+        return take_screenshot(window, args.screenshot, args.panel, parse_sizes(args.size))
     window.show()
     settings = QSettings()
     first_start = not settings.value("first_start_done", False, type=bool)

@@ -2,9 +2,9 @@
 
 Every plot uses pyqtgraph's peak downsampling and clip-to-view so that a record of
 millions of samples draws in a fraction of a second (only the visible range, reduced to
-about two points per pixel column, is sent to the painter). Axes carry units and
-pyqtgraph adds SI prefixes (time in ms, velocity in m/s). Time axes of an overlay and its
-residual are linked; panels link further plots to the same axis.
+about two points per pixel column, is sent to the painter). Axes, legends, the zoom to
+the test and the crosshair follow :mod:`hrt_gui.gui.plot_conventions`. Time axes of an
+overlay and its residual are linked; panels link further plots to the same axis.
 """
 
 from __future__ import annotations
@@ -17,10 +17,23 @@ import numpy as np
 import pyqtgraph as pg
 from pyqtgraph import exporters
 from PySide6.QtCore import Qt, QTimer
-from PySide6.QtWidgets import QFileDialog, QGraphicsItem, QVBoxLayout, QWidget
+from PySide6.QtWidgets import (
+    QFileDialog,
+    QGraphicsItem,
+    QHBoxLayout,
+    QToolButton,
+    QVBoxLayout,
+    QWidget,
+)
 
 from hrt_gui.errors import InputError
 from hrt_gui.gui.backend import Overlay
+from hrt_gui.gui.plot_conventions import (
+    Crosshair,
+    TestZoom,
+    outside_legend,
+    set_axis_quantity,
+)
 
 #: Colours of successive overlays (measured, model) — readable on light and dark.
 PALETTE = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf", "#8c564b"]
@@ -29,13 +42,19 @@ MEASURED_COLOUR = "#1f77b4"
 
 
 def configure_plot(plot: pg.PlotItem, y_label: str, y_unit: str, x_unit: str = "s") -> None:
-    """Standard look: labels with units, grid, downsampling and clip-to-view."""
-    plot.setLabel("left", y_label, units=y_unit)
-    plot.setLabel("bottom", "time" if x_unit == "s" else "", units=x_unit)
+    """Standard look (:mod:`~hrt_gui.gui.plot_conventions`): operator units, legend
+    outside the data, crosshair readout, grid, downsampling and clip-to-view.
+
+    ``y_unit`` and ``x_unit`` are the SI units of the data; the axes show them in the
+    display units of :mod:`hrt_gui.gui.units` (time in ms, force in kN).
+    """
+    set_axis_quantity(plot, "left", y_label, y_unit)
+    set_axis_quantity(plot, "bottom", "time" if x_unit == "s" else "", x_unit)
     plot.showGrid(x=True, y=True, alpha=0.25)
     plot.setClipToView(True)
     plot.setDownsampling(auto=True, mode="peak")
-    plot.addLegend(offset=(-10, 10), labelTextSize="8pt")
+    outside_legend(plot)
+    plot.crosshair = Crosshair(plot, y_label, y_unit)
     # Equal left-axis widths keep linked time axes aligned above each other.
     plot.getAxis("left").setWidth(64)
     # Axes (with their grid lines) change only when the range does: draw them from a
@@ -169,7 +188,8 @@ def _export_csv(plot: pg.PlotItem, path: Path) -> None:
     """
     from hrt_gui.io.atomic import atomic_write_text
 
-    unit = plot.getAxis("left").labelUnits or "value"
+    # The data are SI whatever unit the axis shows.
+    unit = getattr(plot, "si_units", {}).get("left") or plot.getAxis("left").labelUnits or "value"
     columns: list[np.ndarray] = []
     header: list[str] = []
     for curve in plot.listDataItems():
@@ -233,6 +253,8 @@ class OverlayPlot(QWidget):
     ----------
     signal_plot, residual_plot
         The two :class:`pyqtgraph.PlotItem`; their time axes are linked.
+    zoom, zoom_button
+        :class:`~hrt_gui.gui.plot_conventions.TestZoom` of the two plots and its button.
     measured_curves, model_curves, residual_curves
         One curve per overlay shown (tests read their data with ``getData()``).
     """
@@ -267,8 +289,16 @@ class OverlayPlot(QWidget):
         font = self.fit_label.textItem.font()
         font.setBold(True)
         self.fit_label.setFont(font)
-        self.fit_label.setParentItem(self.signal_plot.getViewBox())
-        self.fit_label.setPos(8, 4)
+        # Above the data, left of the legend (the plot's readout strip).
+        self.signal_plot.legend.add_readout(self.fit_label, first=True)
+        self.zoom_button = QToolButton()
+        self.zoom = TestZoom([self.signal_plot, self.residual_plot], self.zoom_button)
+        self.zoom.changed.connect(lambda _zoomed: self._refine_timer.start())
+        bar = QHBoxLayout()
+        bar.setContentsMargins(0, 0, 0, 0)
+        bar.addStretch(1)
+        bar.addWidget(self.zoom_button)
+        layout.insertLayout(0, bar)
         self.measured_curves: list[pg.PlotDataItem] = []
         self.model_curves: list[pg.PlotDataItem] = []
         self.residual_curves: list[pg.PlotDataItem] = []
@@ -369,6 +399,15 @@ class OverlayPlot(QWidget):
             if top == bottom:
                 bottom, top = bottom - 1e-3, top + 1e-3
             plot.setRange(xRange=(min(x_low), max(x_high)), yRange=(bottom, top), padding=0.02)
+        if self.zoom.zoomed and self.zoom.span is not None:
+            self.zoom.apply()
+
+    def set_test_span(self, span: tuple[float, float] | None) -> None:
+        """The specimen test's time range of the records shown (None: no test).
+
+        Applied at the next rescale (new records), so a parameter edit keeps the zoom.
+        """
+        self.zoom.set_span(span, apply=False)
 
     def _refine(self) -> None:
         for plot in (self.signal_plot, self.residual_plot):

@@ -37,9 +37,12 @@ def test_every_parameter_control_names_its_unit(window):
     assert spins
     for spin in spins:
         unit = MODEL_PARAMETER_UNITS[spin.key]
-        assert f"unit {unit}" in spin.toolTip()
+        # The SI unit is named in the tooltip (the spin box itself shows the display unit).
+        assert (f"SI unit {unit}" in spin.toolTip() or f"unit {unit}" in spin.toolTip()) or (
+            unit == "1" and "dimensionless" in spin.toolTip()
+        )
     for spin in window.panels["parameters"].spins.values():
-        assert "unit" in spin.toolTip()
+        assert "unit" in spin.toolTip() or "dimensionless" in spin.toolTip()
 
 
 def test_machine_edit_is_undoable_and_updates_estimates(window):

@@ -40,9 +40,14 @@ def test_parameter_panel_shows_eq15_estimates(window):
     # Eq. 15 by hand: ω₂ = sqrt(2 k A² / M), k = B / V at mid stroke (eq. 10).
     k = m.B / (0.5 * (m.V10 + m.V20))
     expected = np.sqrt(2 * k * (0.5 * (m.A1 + m.A2)) ** 2 / m.M)
-    assert panel.estimate_labels["omega2"].text().startswith(f"{expected:.6g}")
+    # Shown as f = ω₂ / 2π in Hz (operator units), ω₂ in rad/s in the tooltip.
+    assert panel.estimate_labels["omega2"].text() == f"{expected / (2 * np.pi):.6g} Hz"
+    assert f"{expected:.6g} rad/s" in panel.estimate_labels["omega2"].toolTip()
     # The spin box shows the model's value to its display precision (0.001 rad/s).
-    assert panel.spins["omega2"].value() == pytest.approx(window.session.model.omega2, abs=1e-3)
+    # The spin box shows Hz to its display precision (0.001 Hz = 2π·0.001 rad/s).
+    assert panel.spins["omega2"].si_value() == pytest.approx(
+        window.session.model.omega2, abs=2 * np.pi * 1e-3
+    )
 
 
 def test_calibration_fit_updates_table_plot_points_and_windows(window, qtbot):
@@ -99,14 +104,15 @@ def test_shut_valve_fit_and_live_hand_adjustment(window, qtbot):
     before = curve(panel.overlay.model_curves[0])[1].copy()
     # Hand adjustment: a 10 % wrong ω₂ must visibly worsen the overlay, at once.
     with qtbot.waitSignal(panel.overlay_updated, timeout=5000):
-        panel.omega2_spin.setValue(fit.omega2 * 1.1)
+        panel.omega2_spin.set_si_value(fit.omega2 * 1.1)
     after = curve(panel.overlay.model_curves[0])[1]
     assert not np.allclose(after, before)
     assert panel.overlay.overlays[0].fit_percent < fit.fit_percent - 10
     window.undo_stack.undo()
     np.testing.assert_allclose(curve(panel.overlay.model_curves[0])[1], before)
     window.undo_stack.redo()
-    assert window.session.model.omega2 == pytest.approx(fit.omega2 * 1.1)
+    # Within the spin box's display precision (0.001 Hz).
+    assert window.session.model.omega2 == pytest.approx(fit.omega2 * 1.1, abs=2 * np.pi * 1e-3)
 
 
 def test_square_wave_fit_overlays_every_record(window, qtbot):
@@ -164,7 +170,8 @@ def test_identify_all_runs_the_pipeline_in_the_background(window, qtbot):
     assert window.session.model is result.model
     assert {"calibration", "shut_valve", "square_wave", "c1"} <= set(window.session.fits)
     panel = show(window, "shut-valve")
-    assert panel.result_box.labels["omega2"].text().startswith(f"{result.model.omega2:.5g}")
+    hz = result.model.omega2 / (2 * np.pi)  # shown in Hz, 3 decimals (gui.units)
+    assert panel.result_box.labels["omega2"].text().startswith(f"{hz:.3f} Hz")
     window.undo_stack.undo()
     assert window.session.model is not result.model
 
@@ -174,5 +181,5 @@ def test_a_parameter_edit_keeps_the_zoom(window, qtbot):
     plot = panel.overlay.signal_plot
     plot.setXRange(0.02, 0.03, padding=0)
     with qtbot.waitSignal(panel.overlay_updated, timeout=5000):
-        window.panels["parameters"].spins["omega1"].setValue(700.0)
+        window.panels["parameters"].spins["omega1"].set_si_value(700.0)
     assert plot.getViewBox().viewRange()[0] == pytest.approx([0.02, 0.03])

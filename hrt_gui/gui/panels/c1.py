@@ -29,6 +29,7 @@ from hrt_gui.gui.crash import show_error
 from hrt_gui.gui.panels.base import Panel
 from hrt_gui.gui.panels.widgets import ModelParameterSpin, RecordList, ResultBox
 from hrt_gui.gui.plots import PALETTE, OverlayPlot, configure_plot
+from hrt_gui.gui.zoom_span import union, zoom_to_test_s
 
 _SLIDER_STEPS = 200  # c₁ from 0 to 2 in steps of 0.01
 
@@ -116,6 +117,9 @@ class C1Panel(Panel):
         overlays = [
             backend.step_overlay(self.role, name, model, record) for name, record in selected
         ]
+        self.overlay.set_test_span(
+            union([zoom_to_test_s(record.time_s, record.force_N) for _n, record in selected])
+        )
         self.overlay.update_models(overlays)
         if len(self.force_curves) != len(selected):
             for curve in self.force_curves:

@@ -25,7 +25,6 @@ from PySide6.QtCore import QSignalBlocker, Qt
 from PySide6.QtWidgets import (
     QCheckBox,
     QComboBox,
-    QDoubleSpinBox,
     QFileDialog,
     QFormLayout,
     QGridLayout,
@@ -41,15 +40,17 @@ from PySide6.QtWidgets import (
 )
 
 from hrt_gui.errors import InputError
-from hrt_gui.gui import backend
+from hrt_gui.gui import backend, units
 from hrt_gui.gui.commands import set_setting
 from hrt_gui.gui.crash import inform, show_error
 from hrt_gui.gui.panels.base import Panel
 from hrt_gui.gui.panels.iteration_actions import NextShotActions
 from hrt_gui.gui.panels.iteration_check import shot_check
+from hrt_gui.gui.panels.iteration_method import c1_in_use, ignored_settings
 from hrt_gui.gui.panels.iteration_plots import IterationPlots
 from hrt_gui.gui.panels.iteration_runs import RunLookups
 from hrt_gui.gui.state import IterationRun
+from hrt_gui.gui.units import UnitSpinBox
 from hrt_gui.learning.base_run import POLICIES as BASE_POLICIES
 from hrt_gui.learning.methods import METHODS
 
@@ -71,49 +72,37 @@ DEFAULTS: dict[str, Any] = {
     # Learn from the latest run (the paper) or the best so far (hrt_gui.learning.base_run).
     "learn_from": "latest",
 }
-#: (key, label, unit shown, scale from SI to shown, min, max, decimals, tooltip)
-_SPINS = [
-    (
-        "target_velocity_m_s",
-        "target velocity",
-        "m/s",
-        1.0,
-        -20.0,
-        20.0,
-        3,
-        "constant target velocity",
-    ),
+#: (key, label, quantity of :mod:`hrt_gui.gui.units`, SI min, SI max, decimals, tooltip)
+_SPINS: list[tuple[str, str, str, float, float, int | None, str]] = [
+    ("target_velocity_m_s", "target velocity", "velocity", -20.0, 20.0, 3, "constant target"),
     (
         "breaking_force_N",
         "specimen (virtual)",
-        "kN",
-        1e-3,
+        "force",
         0.0,
-        500.0,
+        500e3,
         1,
         "breaking force of the virtual machine's specimen",
     ),
-    ("duration_s", "drive length", "ms", 1e3, 5.0, 2000.0, 1, "length of the initial drive"),
-    ("rate_Hz", "drive rate", "kHz", 1e-3, 1.0, 200.0, 2, "drive sample rate"),
-    ("c1", "c₁", "", 1.0, 0.0, 2.0, 3, "load influence factor of the linear method (eq. 19)"),
-    ("p", "p of L", "", 1.0, 0.0, 0.99, 3, "pole of the phase-compensated low-pass L (eq. 28)"),
+    ("duration_s", "drive length", "time", 5e-3, 2.0, 1, "length of the initial drive"),
+    ("rate_Hz", "drive rate", "sample_rate", 1e3, 200e3, 2, "drive sample rate"),
+    ("c1", "c₁", "dimensionless", 0.0, 2.0, 3, "load influence factor of the linear method"),
+    ("p", "p of L", "dimensionless", 0.0, 0.99, 3, "pole of the phase-compensated low-pass L"),
     (
         "window_before_s",
         "window before test",
-        "ms",
-        1e3,
+        "time",
         0.0,
-        200.0,
+        0.2,
         2,
         "profiling window start before the loading",
     ),
     (
         "window_after_s",
         "window after test",
-        "ms",
-        1e3,
+        "time",
         0.0,
-        200.0,
+        0.2,
         2,
         "profiling window end after the loading",
     ),
@@ -154,23 +143,21 @@ class IterationPanel(RunLookups, NextShotActions, Panel):
         )
         self.base_combo.currentTextChanged.connect(lambda text: self._set("learn_from", text))
         form.addRow("learn from", self.base_combo)
-        self.spins: dict[str, QDoubleSpinBox] = {}
-        for key, label, unit, scale, low, high, decimals, tip in _SPINS:
-            spin = QDoubleSpinBox()
-            spin.setRange(low, high)
-            spin.setDecimals(decimals)
-            spin.setKeyboardTracking(False)
-            spin.setSuffix(f" {unit}" if unit else "")
-            spin.setToolTip(f"{tip}" + (f" [{unit}]" if unit else ""))
-            spin.valueChanged.connect(lambda v, k=key, s=scale: self._set(k, v / s))
+        self.spins: dict[str, UnitSpinBox] = {}
+        self.spin_labels: dict[str, QLabel] = {}
+        for key, label, quantity, low, high, decimals, tip in _SPINS:
+            spin = UnitSpinBox(quantity, (low, high), decimals=decimals, tooltip=tip)
+            spin.si_value_changed.connect(lambda v, k=key: self._set(k, v))
             self.spins[key] = spin
-            form.addRow(label, spin)
+            self.spin_labels[key] = QLabel(label)
+            form.addRow(self.spin_labels[key], spin)
         self.model_c1 = QCheckBox("use the model's c₁(U)")
-        self.model_c1.setToolTip(
-            "Use the c₁ fitted for the target velocity instead of the value above"
-        )
         self.model_c1.toggled.connect(lambda on: self._set("use_model_c1", bool(on)))
         form.addRow(self.model_c1)
+        self.c1_used = QLabel("")
+        self.c1_used.setWordWrap(True)
+        self.c1_used.setToolTip("The c₁ of eq. 19 the chosen method uses for the next drive")
+        form.addRow("c₁ in use", self.c1_used)
         left_layout.addWidget(box)
         buttons = QGridLayout()
         self.initial_button = QPushButton("Initial drive")
@@ -212,7 +199,7 @@ class IterationPanel(RunLookups, NextShotActions, Panel):
                 self.warm_button,
             )
         ):
-            buttons.addWidget(button, i // 2, i % 2)
+            buttons.addWidget(button, i // 2, i % 2, 1, 2 if i == 6 else 1)
         self.initial_button.clicked.connect(self.make_initial_drive)
         self.run_button.clicked.connect(self.run_on_virtual_machine)
         self.import_button.clicked.connect(self.import_record_dialog)
@@ -229,8 +216,11 @@ class IterationPanel(RunLookups, NextShotActions, Panel):
         left_layout.addWidget(self.safety_label)
         self.table = QTableWidget(0, 7)
         self.table.setHorizontalHeaderLabels(
-            ["run", "method", "e_max m/s", "%", "e_mean m/s", "%", "to break m/s"]
+            # Two-line headers: every column fits beside the plots at 1366 × 768.
+            ["run", "method", "e_max\n(m/s)", "(%)", "e_mean\n(m/s)", "(%)", "to break\n(m/s)"]
         )
+        for col in (3, 5):
+            self.table.horizontalHeaderItem(col).setToolTip("percent of the first measured run")
         self.table.horizontalHeaderItem(6).setToolTip(
             "e_max (m/s) over the test up to the fracture: the load cell's ringing\n"
             "after the break (counted by eq. 35 while above 1 kN) left out"
@@ -244,7 +234,7 @@ class IterationPanel(RunLookups, NextShotActions, Panel):
         self.plots = IterationPlots(self._on_window)
         splitter.addWidget(self.plots)
         splitter.setStretchFactor(1, 3)
-        splitter.setSizes([440, 860])
+        splitter.setSizes([340, 960])
         layout.addWidget(splitter, 1)
         self.finish_layout(layout)
         session.iterations_changed.connect(self._on_history)
@@ -279,11 +269,34 @@ class IterationPanel(RunLookups, NextShotActions, Panel):
             self.base_combo.setCurrentText(values["learn_from"])
         with QSignalBlocker(self.model_c1):
             self.model_c1.setChecked(bool(values["use_model_c1"]))
-        for key, _l, _u, scale, *_ in _SPINS:
-            with QSignalBlocker(self.spins[key]):
-                self.spins[key].setValue(float(values[key]) * scale)
-        self.spins["c1"].setEnabled(not values["use_model_c1"])
+        for key, *_ in _SPINS:
+            self.spins[key].show_si_value(float(values[key]))
+        self.show_method_settings()
         self.plots.set_window(self.window())
+
+    def show_method_settings(self) -> None:
+        """Disable what the chosen method ignores (tooltip: why); show the c₁ it uses."""
+        values = self.values()
+        method = str(values["method"])
+        ignored = ignored_settings(method)
+        widgets = {"c1": self.spins["c1"], "p": self.spins["p"], "use_model_c1": self.model_c1}
+        tips = {key: spin.base_tooltip for key, spin in self.spins.items()}
+        for key, widget in widgets.items():
+            reason = ignored.get(key)
+            enabled = reason is None and not (key == "c1" and values["use_model_c1"])
+            widget.setEnabled(enabled)
+            if key in self.spin_labels:
+                self.spin_labels[key].setEnabled(enabled)
+            lines = [tips.get(key, "Use the c₁ fitted for the target velocity instead")]
+            if key in self.spins:
+                lines.append(units.tooltip_note("dimensionless"))
+            if reason is not None:
+                lines.append(f"Not used by {method}: {reason}")
+            elif key == "c1" and values["use_model_c1"]:
+                lines.append("Not used: the model's c₁(U) is ticked below")
+            widget.setToolTip("\n".join(lines))
+        c1, source = c1_in_use(method, self.session.model, values)
+        self.c1_used.setText(f"{c1:.3f} ({source})" if c1 is not None else source)
 
     def learning_settings(self) -> Any:
         """:class:`IterationSettings` from the panel."""
@@ -378,6 +391,11 @@ class IterationPanel(RunLookups, NextShotActions, Panel):
                 item.setFlags(item.flags() & ~Qt.ItemFlag.ItemIsEditable)
                 self.table.setItem(row, col, item)
         self.table.resizeColumnsToContents()
+        # Every column in view (the splitter cannot make the left side narrower).
+        header = self.table.horizontalHeader()
+        width = header.length() + 2 * self.table.frameWidth()
+        width += self.table.verticalScrollBar().sizeHint().width()
+        self.table.setMinimumWidth(width)
 
     def update_overlay(self) -> None:
         """A model edit changes the prediction of the pending drive: recompute it.
@@ -385,6 +403,7 @@ class IterationPanel(RunLookups, NextShotActions, Panel):
         The check before the shot is not redone here (it takes a worker task, which
         would cancel a running one); it is marked stale until *Check before the shot*.
         """
+        self.show_method_settings()  # the model's c₁(U) may have changed
         pending = self.pending()
         measured = self.source_run(pending)
         if pending is None or measured is None or self.session.model is None or pending.index == 0:

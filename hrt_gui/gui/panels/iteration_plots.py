@@ -13,11 +13,19 @@ from typing import Any
 import numpy as np
 import pyqtgraph as pg
 from PySide6.QtCore import QSignalBlocker, Qt
-from PySide6.QtWidgets import QVBoxLayout, QWidget
+from PySide6.QtWidgets import QHBoxLayout, QToolButton, QVBoxLayout, QWidget
 
 from hrt_gui.gui.panels.iteration_check import ConvergencePlot, ShotCheckBanner
+from hrt_gui.gui.plot_conventions import (
+    TestZoom,
+    count_axis,
+    outside_legend,
+    set_axis_quantity,
+    show_counts,
+)
 from hrt_gui.gui.plots import PALETTE, configure_plot
 from hrt_gui.gui.state import IterationRun
+from hrt_gui.gui.zoom_span import zoom_to_test_s
 
 
 class WindowDrawingViewBox(pg.ViewBox):
@@ -63,6 +71,9 @@ class IterationPlots(QWidget):
         Measured velocity of each run (``run_curves[i]`` for ``runs[i]``).
     window_region
         The profiling window, draggable; Shift + drag on the plot draws a new one.
+    zoom, test_span
+        Zoom to the newest measured test (:class:`~hrt_gui.gui.plot_conventions.TestZoom`)
+        over the linked velocity, force and drive plots, and that test's time range.
     """
 
     def __init__(
@@ -74,6 +85,12 @@ class IterationPlots(QWidget):
         layout.setContentsMargins(0, 0, 0, 0)
         self.check_banner = ShotCheckBanner()
         layout.addWidget(self.check_banner)
+        bar = QHBoxLayout()
+        bar.setContentsMargins(0, 0, 0, 0)
+        bar.addStretch(1)
+        self.zoom_button = QToolButton()
+        bar.addWidget(self.zoom_button)
+        layout.addLayout(bar)
         self.graphics = pg.GraphicsLayoutWidget()
         self.graphics.setToolTip(
             "Drag the grey window or its edges; Shift + drag draws a new profiling window.\n"
@@ -91,17 +108,25 @@ class IterationPlots(QWidget):
         configure_plot(self.drive_plot, "drive", "V")
         for plot in (self.force_plot, self.drive_plot):
             plot.setXLink(self.velocity_plot)
+        for plot in (self.velocity_plot, self.force_plot, self.drive_plot):
+            plot.setAutoVisible(y=True)  # zoomed to the test, y fits what is shown
+        self.zoom = TestZoom(
+            [self.velocity_plot, self.force_plot, self.drive_plot], self.zoom_button
+        )
+        self.test_span: tuple[float, float] | None = None
         lay = self.graphics.ci.layout
         lay.setRowStretchFactor(0, 3)
         lay.setRowStretchFactor(1, 1)
         lay.setRowStretchFactor(2, 1)
         self.error_plot: pg.PlotItem = self.graphics.addPlot(row=0, col=1)
-        self.error_plot.setLabel("left", "velocity error", units="m/s")
-        self.error_plot.setLabel("bottom", "iteration")
-        self.error_plot.getAxis("bottom").setTickSpacing(1, 1)
+        set_axis_quantity(self.error_plot, "left", "velocity error", "m/s")
+        count_axis(self.error_plot, "bottom", "iteration")
         self.error_plot.showGrid(x=True, y=True, alpha=0.25)
-        self.error_plot.addLegend(offset=(-10, 10), labelTextSize="8pt")
+        outside_legend(self.error_plot)
         self.convergence = ConvergencePlot(self.graphics.addPlot(row=1, col=1, rowspan=2))
+        outside_legend(self.convergence.plot)
+        # A long title must not take the width the time plots need on a small screen.
+        self.convergence.plot.titleLabel.setMinimumWidth(0)
         lay.setColumnStretchFactor(0, 2)
         lay.setColumnStretchFactor(1, 1)
         self.e_max_curve = self.error_plot.plot(
@@ -131,6 +156,17 @@ class IterationPlots(QWidget):
         self.force_curves: list[pg.PlotDataItem] = []
         self.drive_curves: list[pg.PlotDataItem] = []
         self.set_forecast(None, None)
+
+    def resizeEvent(self, event: Any) -> None:
+        super().resizeEvent(event)
+        # The time plots get two thirds: the right column's titles and legends would
+        # otherwise claim their preferred width first on a small screen.
+        width = self.graphics.viewport().width()
+        right = max(250.0, 0.4 * width)
+        for plot in (self.error_plot, self.convergence.plot):
+            plot.setMaximumWidth(right)
+        for plot in (self.velocity_plot, self.force_plot, self.drive_plot):
+            plot.setMinimumWidth(max(0.0, width - right - 24))
 
     def _region_moved(self) -> None:
         t0, t1 = self.window_region.getRegion()
@@ -188,6 +224,17 @@ class IterationPlots(QWidget):
         done = [r for r in runs if r.record is not None and np.isfinite(r.e_max_m_s)]
         self.e_max_curve.setData([r.index for r in done], [r.e_max_m_s for r in done])
         self.e_mean_curve.setData([r.index for r in done], [r.e_mean_m_s for r in done])
+        show_counts(self.error_plot, [r.index for r in done])
+        measured = [r for r in runs if r.record is not None]
+        span = (
+            None
+            if not measured
+            else zoom_to_test_s(measured[-1].record.time_s, measured[-1].record.force_N)
+        )
+        # A new test (or the first) re-zooms; redrawing the same runs keeps the view.
+        if span != self.test_span or not runs:
+            self.test_span = span
+            self.zoom.set_span(span)
 
     def set_prediction(self, time_s: np.ndarray | None, velocity: np.ndarray | None) -> None:
         """Show the model's prediction of the next run (or nothing)."""

@@ -1,8 +1,10 @@
 """Panel 1: machine description, eq. 15 estimates and the editable model parameters.
 
 Step 1 of Section 4.3 ("estimate model parameters from known physical values of the
-machine"). Every identified parameter is a spin box with its unit; an edit is an undoable
-command and every overlay on screen follows it at once. Uncertainties of the last fits
+machine"). Every identified parameter is a spin box in its display unit (ω in Hz, δ in ms;
+:mod:`hrt_gui.gui.units`); an edit is an undoable command and every overlay on screen
+follows it at once. The machine description shows pressures in the preferred unit (bar,
+MPa or psi) and converts edits back to SI. Uncertainties of the last fits
 are shown beside the values.
 """
 
@@ -13,8 +15,7 @@ from dataclasses import replace
 
 from PySide6.QtCore import QSignalBlocker, Qt
 from PySide6.QtWidgets import (
-    QAbstractSpinBox,
-    QDoubleSpinBox,
+    QComboBox,
     QFormLayout,
     QGroupBox,
     QHBoxLayout,
@@ -22,16 +23,18 @@ from PySide6.QtWidgets import (
     QPushButton,
     QTableWidget,
     QTableWidgetItem,
+    QVBoxLayout,
     QWidget,
 )
 
 from hrt_gui.errors import InputError
-from hrt_gui.gui import backend
+from hrt_gui.gui import backend, units
 from hrt_gui.gui.commands import SetValueCommand, set_model, set_model_parameter
 from hrt_gui.gui.crash import show_error
 from hrt_gui.gui.panels.base import Panel
-from hrt_gui.gui.panels.widgets import SPIN_RANGES
+from hrt_gui.gui.panels.widgets import model_parameter_spin
 from hrt_gui.gui.state import MODEL_PARAMETER_LABELS
+from hrt_gui.gui.units import MACHINE_QUANTITIES, MODEL_QUANTITIES, SYMBOLS, UnitSpinBox
 from hrt_gui.model.parameters import PARAMETER_DESCRIPTIONS, PARAMETER_UNITS
 from hrt_gui.model.plant_model import MODEL_PARAMETER_UNITS
 
@@ -59,18 +62,11 @@ class ParametersPanel(Panel):
 
         model_box = QGroupBox("Model parameters (Figure 3)")
         form = QFormLayout(model_box)
-        self.spins: dict[str, QDoubleSpinBox] = {}
+        self.spins: dict[str, UnitSpinBox] = {}
         self.uncertainty_labels: dict[str, QLabel] = {}
-        for key, unit in MODEL_PARAMETER_UNITS.items():
-            low, high, decimals = SPIN_RANGES[key]
-            spin = QDoubleSpinBox()
-            spin.setRange(low, high)
-            spin.setDecimals(decimals)
-            spin.setStepType(QAbstractSpinBox.StepType.AdaptiveDecimalStepType)
-            spin.setKeyboardTracking(False)  # one command per finished entry, not per digit
-            spin.setSuffix("" if unit == "1" else f" {unit}")
-            spin.setToolTip(f"{MODEL_PARAMETER_LABELS[key]}, unit {unit}")
-            spin.valueChanged.connect(lambda value, k=key: self._on_spin(k, value))
+        for key in MODEL_PARAMETER_UNITS:
+            spin = model_parameter_spin(key)
+            spin.si_value_changed.connect(lambda value, k=key: self._on_spin(k, value))
             self.spins[key] = spin
             unc = QLabel("")
             unc.setToolTip("one-sigma uncertainty of the last fit of this parameter")
@@ -96,11 +92,19 @@ class ParametersPanel(Panel):
         est_layout.addRow(self.use_estimates)
         layout.addWidget(est_box)
 
-        machine_box = QGroupBox("Machine description (SI units)")
-        machine_layout = QHBoxLayout(machine_box)
+        machine_box = QGroupBox("Machine description")
+        machine_layout = QVBoxLayout(machine_box)
+        self.pressure_combo = QComboBox()
+        self.pressure_combo.addItems(list(units.PRESSURE_UNITS))
+        self.pressure_combo.setCurrentText(units.pressure_unit_name())
+        self.pressure_combo.setToolTip("Unit in which pressures are shown (kept between starts)")
+        self.pressure_combo.currentTextChanged.connect(self.set_pressure_unit)
+        pressure_row = QFormLayout()
+        pressure_row.addRow("pressures in", self.pressure_combo)
+        machine_layout.addLayout(pressure_row)
         self.machine_table = QTableWidget(len(PARAMETER_UNITS), 2)
         self.machine_table.setHorizontalHeaderLabels(["value", "unit"])
-        self.machine_table.setVerticalHeaderLabels(list(PARAMETER_UNITS))
+        self.machine_table.setVerticalHeaderLabels([SYMBOLS.get(k, k) for k in PARAMETER_UNITS])
         self.machine_table.horizontalHeader().setStretchLastSection(True)
         self.machine_table.itemChanged.connect(self._on_machine_item)
         machine_layout.addWidget(self.machine_table)
@@ -115,10 +119,14 @@ class ParametersPanel(Panel):
         machine = self.session.machine
         with QSignalBlocker(self.machine_table):
             for row, key in enumerate(PARAMETER_UNITS):
-                item = QTableWidgetItem(f"{getattr(machine, key):.6g}")
-                item.setToolTip(f"{PARAMETER_DESCRIPTIONS[key]} [{PARAMETER_UNITS[key]}]")
+                quantity = MACHINE_QUANTITIES[key]
+                value = float(getattr(machine, key))
+                item = QTableWidgetItem(f"{units.to_display(quantity, value):.6g}")
+                item.setToolTip(
+                    f"{PARAMETER_DESCRIPTIONS[key]}; {units.tooltip_note(quantity, value)}"
+                )
                 self.machine_table.setItem(row, 0, item)
-                unit = QTableWidgetItem(PARAMETER_UNITS[key])
+                unit = QTableWidgetItem(units.unit(quantity).label or "–")
                 unit.setFlags(unit.flags() & ~Qt.ItemFlag.ItemIsEditable)
                 self.machine_table.setItem(row, 1, unit)
         try:
@@ -128,9 +136,15 @@ class ParametersPanel(Panel):
             self.status.setText(f"no estimates: {exc}")
         for key, label in self.estimate_labels.items():
             value = estimates.get(key)
-            unit = _ESTIMATE_UNITS.get(key, "")
-            unit = "" if unit == "1" else f" {unit}"
-            label.setText("—" if value is None else f"{value:.6g}{unit}")
+            if value is None:
+                label.setText("—")
+            elif key in MODEL_QUANTITIES:
+                quantity = MODEL_QUANTITIES[key]
+                shown = units.unit(quantity)
+                label.setText(f"{shown.to_display(value):.6g} {shown.label}".strip())
+                label.setToolTip(units.tooltip_note(quantity, value))
+            else:
+                label.setText(f"{value:.6g} {_ESTIMATE_UNITS[key]}")
         self.update_overlay()
 
     def update_overlay(self) -> None:
@@ -139,8 +153,7 @@ class ParametersPanel(Panel):
         for key, spin in self.spins.items():
             spin.setEnabled(model is not None)
             if model is not None:
-                with QSignalBlocker(spin):
-                    spin.setValue(float(getattr(model, key)))
+                spin.show_si_value(float(getattr(model, key)))
         self._show_uncertainties()
 
     def _show_uncertainties(self) -> None:
@@ -154,7 +167,8 @@ class ParametersPanel(Panel):
             if value is None:
                 label.setText("")
             elif math.isfinite(value):
-                label.setText(f"± {value:.3g}")
+                shown = units.unit(MODEL_QUANTITIES[key])
+                label.setText(f"± {abs(shown.to_display(value)):.3g} {shown.label}".rstrip())
             else:
                 label.setText("± undetermined")
 
@@ -174,7 +188,8 @@ class ParametersPanel(Panel):
         key = list(PARAMETER_UNITS)[item.row()]
         old = self.session.machine
         try:
-            new = replace(old, **{key: float(item.text())})
+            si = units.to_si(MACHINE_QUANTITIES[key], float(item.text()))
+            new = replace(old, **{key: si})
         except (ValueError, InputError) as exc:
             show_error(self, "Invalid machine value", InputError(str(exc), location=f"key '{key}'"))
             self.rebuild()
@@ -182,6 +197,13 @@ class ParametersPanel(Panel):
         self.undo_stack.push(
             SetValueCommand(f"set machine {key}", self.session.set_machine, old, new)
         )
+
+    def set_pressure_unit(self, name: str) -> None:
+        """Show pressures in ``name`` (bar, MPa or psi) from now on (a user preference)."""
+        units.set_pressure_unit(name)
+        with QSignalBlocker(self.pressure_combo):
+            self.pressure_combo.setCurrentText(name)
+        self.rebuild()
 
     def reset_to_estimates(self) -> None:
         """Replace the model by the physical estimates, undoably."""

@@ -24,7 +24,12 @@ from hrt_gui.gui import backend
 from hrt_gui.gui.commands import set_model, set_setting
 from hrt_gui.gui.crash import show_error
 from hrt_gui.gui.panels.base import Panel
-from hrt_gui.gui.panels.widgets import ModelParameterSpin, RecordList, ResultBox
+from hrt_gui.gui.panels.widgets import (
+    ModelParameterSpin,
+    RecordList,
+    ResultBox,
+    parameter_text,
+)
 from hrt_gui.gui.plots import OverlayPlot
 
 SHUT_KEY = "shut_times"
@@ -174,9 +179,9 @@ class ShutValvePanel(Panel):
             )
         self.undo_stack.endMacro()
         self.status.setText(
-            "ω₂ = {:.1f} rad/s, ζ₂₀ = {:.4g}, fit {:.1f} %".format(
-                params.get("omega2", float("nan")),
-                params.get("zeta20", float("nan")),
+            "ω₂ = {}, ζ₂₀ = {}, fit {:.1f} %".format(
+                parameter_text("omega2", params.get("omega2", float("nan"))),
+                parameter_text("zeta20", params.get("zeta20", float("nan"))),
                 fit.fit_percent,
             )
         )

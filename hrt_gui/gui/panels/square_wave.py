@@ -15,8 +15,14 @@ from hrt_gui.gui import backend
 from hrt_gui.gui.commands import set_model
 from hrt_gui.gui.crash import show_error
 from hrt_gui.gui.panels.base import Panel
-from hrt_gui.gui.panels.widgets import ModelParameterSpin, RecordList, ResultBox
+from hrt_gui.gui.panels.widgets import (
+    ModelParameterSpin,
+    RecordList,
+    ResultBox,
+    parameter_text,
+)
 from hrt_gui.gui.plots import OverlayPlot
+from hrt_gui.gui.units import SYMBOLS
 
 FIT_KEYS = ["zeta21", "omega1", "zeta1", "delay"]
 
@@ -40,7 +46,7 @@ class SquareWavePanel(Panel):
         form = QFormLayout(adjust)
         self.spins = {key: ModelParameterSpin(session, undo_stack, key) for key in FIT_KEYS}
         for key, spin in self.spins.items():
-            form.addRow(key, spin)
+            form.addRow(SYMBOLS[key], spin)
         left_layout.addWidget(adjust)
         self.fit_button = QPushButton("Fit ζ₂₁ and valve")
         self.fit_button.setToolTip("Fit ζ₂₁, ω₁, ζ₁ and δ to the checked records (Ctrl+F)")
@@ -109,7 +115,7 @@ class SquareWavePanel(Panel):
                 "fit square waves",
             )
         self.status.setText(
-            ", ".join(f"{k} = {v:.4g}" for k, v in params.items())
+            ", ".join(f"{SYMBOLS[k]} = {parameter_text(k, v)}" for k, v in params.items())
             + f"; fit {fit.fit_percent:.1f} %"
         )
         self.refresh_model_overlay()

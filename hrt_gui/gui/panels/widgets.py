@@ -8,8 +8,6 @@ from typing import Any
 from PySide6.QtCore import QSignalBlocker, Qt
 from PySide6.QtGui import QUndoStack
 from PySide6.QtWidgets import (
-    QAbstractSpinBox,
-    QDoubleSpinBox,
     QFormLayout,
     QGroupBox,
     QLabel,
@@ -21,37 +19,58 @@ from PySide6.QtWidgets import (
 from hrt_gui.errors import InputError
 from hrt_gui.gui.commands import set_model_parameter
 from hrt_gui.gui.state import MODEL_PARAMETER_LABELS, Session
-from hrt_gui.model.plant_model import MODEL_PARAMETER_UNITS
+from hrt_gui.gui.units import (
+    MODEL_QUANTITIES,
+    SYMBOLS,
+    UnitSpinBox,
+    format_value,
+    tooltip_note,
+    unit,
+)
 
-#: Spin-box range and decimals per model parameter (wide: the operator decides).
-SPIN_RANGES = {
-    "omega1": (1.0, 1e5, 3),
+#: Spin-box range (SI) and decimals per model parameter (wide: the operator decides);
+#: ``None`` takes the decimals of the display unit (:mod:`hrt_gui.gui.units`).
+SPIN_RANGES: dict[str, tuple[float, float, int | None]] = {
+    "omega1": (1.0, 1e5, None),
     "zeta1": (0.01, 10.0, 4),
-    "delay": (0.0, 0.05, 7),
-    "omega2": (1.0, 1e5, 3),
+    "delay": (0.0, 0.05, None),
+    "omega2": (1.0, 1e5, None),
     "zeta20": (0.0, 10.0, 5),
     "zeta21": (0.0, 10.0, 6),
     "c1": (0.0, 2.0, 3),
 }
 
 
-class ModelParameterSpin(QDoubleSpinBox):
-    """A spin box bound to one scalar model parameter; edits are undoable commands."""
+def model_parameter_spin(key: str, tooltip: str = "") -> UnitSpinBox:
+    """A spin box for one model parameter in its display unit (ω in Hz, δ in ms)."""
+    low, high, decimals = SPIN_RANGES[key]
+    return UnitSpinBox(
+        MODEL_QUANTITIES[key],
+        (low, high),
+        decimals=decimals,
+        tooltip=tooltip or MODEL_PARAMETER_LABELS[key],
+    )
+
+
+class ModelParameterSpin(UnitSpinBox):
+    """A spin box bound to one scalar model parameter; edits are undoable commands.
+
+    Shows the display unit (ω₂ in Hz, δ in ms); the model gets SI.
+    """
 
     def __init__(
         self, session: Session, undo_stack: QUndoStack, key: str, parent: QWidget | None = None
     ):
-        super().__init__(parent)
-        self.session, self.undo_stack, self.key = session, undo_stack, key
         low, high, decimals = SPIN_RANGES[key]
-        self.setRange(low, high)
-        self.setDecimals(decimals)
-        self.setStepType(QAbstractSpinBox.StepType.AdaptiveDecimalStepType)
-        self.setKeyboardTracking(False)
-        unit = MODEL_PARAMETER_UNITS[key]
-        self.setSuffix("" if unit == "1" else f" {unit}")
-        self.setToolTip(f"{MODEL_PARAMETER_LABELS[key]}, unit {unit}; the overlay follows at once")
-        self.valueChanged.connect(self._on_value)
+        super().__init__(
+            MODEL_QUANTITIES[key],
+            (low, high),
+            decimals=decimals,
+            tooltip=f"{MODEL_PARAMETER_LABELS[key]}; the overlay follows at once",
+            parent=parent,
+        )
+        self.session, self.undo_stack, self.key = session, undo_stack, key
+        self.si_value_changed.connect(self._on_value)
         session.model_changed.connect(lambda _m: self.sync())
         session.replaced.connect(self.sync)
         self.sync()
@@ -61,8 +80,7 @@ class ModelParameterSpin(QDoubleSpinBox):
         model = self.session.model
         self.setEnabled(model is not None)
         if model is not None:
-            with QSignalBlocker(self):
-                self.setValue(float(getattr(model, self.key)))
+            self.show_si_value(float(getattr(model, self.key)))
 
     def _on_value(self, value: float) -> None:
         if self.session.model is None:
@@ -74,7 +92,7 @@ class ModelParameterSpin(QDoubleSpinBox):
 
 
 class ResultBox(QGroupBox):
-    """Fitted parameters with ± uncertainty and the fit figure."""
+    """Fitted parameters with ± uncertainty and the fit figure, in display units."""
 
     def __init__(self, title: str, keys: list[str], parent: QWidget | None = None) -> None:
         super().__init__(title, parent)
@@ -83,10 +101,9 @@ class ResultBox(QGroupBox):
         for key in [*keys, "fit"]:
             label = QLabel("—")
             label.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
-            unit = MODEL_PARAMETER_UNITS.get(key, "%" if key == "fit" else "")
-            label.setToolTip(f"{MODEL_PARAMETER_LABELS.get(key, 'normalised RMS fit')} [{unit}]")
+            label.setToolTip(MODEL_PARAMETER_LABELS.get(key, "normalised RMS fit [%]"))
             self.labels[key] = label
-            self.form.addRow(key, label)
+            self.form.addRow(SYMBOLS.get(key, key), label)
 
     def show_result(self, result: Any) -> None:
         """Fill in a result's parameters, uncertainties and fit figure."""
@@ -104,13 +121,26 @@ class ResultBox(QGroupBox):
             if key not in params:
                 label.setText("—")
                 continue
-            unit = MODEL_PARAMETER_UNITS.get(key, "")
-            unit = "" if unit == "1" else f" {unit}"
-            sigma = unc.get(key)
-            text = f"{params[key]:.5g}{unit}"
-            if sigma is not None:
-                text += f" ± {sigma:.2g}" if math.isfinite(sigma) else " ± undetermined"
-            label.setText(text)
+            label.setText(parameter_text(key, params[key], unc.get(key)))
+            quantity = MODEL_QUANTITIES.get(key, "dimensionless")
+            label.setToolTip(
+                f"{MODEL_PARAMETER_LABELS.get(key, key)}; {tooltip_note(quantity, params[key])}"
+            )
+
+
+def parameter_text(key: str, value: float, sigma: float | None = None) -> str:
+    """A model parameter with its ± 1σ as the screen writes it (``158.3 Hz ± 0.2``)."""
+    quantity = MODEL_QUANTITIES.get(key, "dimensionless")
+    shown = unit(quantity)
+    text = format_value(quantity, value)
+    if shown.label == "" and math.isfinite(value):
+        text = f"{value:.4g}"
+    if sigma is not None:
+        if math.isfinite(sigma):
+            text += f" ± {abs(shown.to_display(sigma)):.2g}"
+        else:
+            text += " ± undetermined"
+    return text
 
 
 class RecordList(QListWidget):
