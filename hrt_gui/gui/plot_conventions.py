@@ -116,7 +116,7 @@ class OutsideLegend(pg.LegendItem):
         """As many columns as fit beside the readouts (fewer rows, a lower strip)."""
         if self._fitting or not self.items or room <= 0:
             return
-        widest = max(label.boundingRect().width() for _s, label in self.items) + 30
+        widest = max(label.item.boundingRect().width() for _s, label in self.items) + 30
         columns = max(1, min(len(self.items), int(room // max(widest, 60.0))))
         if columns != self.columnCount:
             self._fitting = True
@@ -132,10 +132,13 @@ class OutsideLegend(pg.LegendItem):
             return
         box = plot.vb.geometry()  # in the plot's coordinates
         readout_width = sum(item.boundingRect().width() + 12 for item in self.readouts)
-        self._fit_columns(box.width() - min(readout_width, 0.5 * box.width()) - 8)
+        self._fit_columns(box.width() - 8)
         shown = bool(self.items)
         self.setVisible(shown)
-        height = max(int(np.ceil(self.height())) + 2 if shown else 0, STRIP_PX)
+        # Beside the readouts when there is room, else on its own line below them.
+        below = shown and self.readouts and self.width() + readout_width > box.width()
+        legend_height = int(np.ceil(self.height())) + 2 if shown else 0
+        height = max(legend_height + (STRIP_PX if below else 0), STRIP_PX)
         plot.layout.setRowFixedHeight(1, height)
         if shown:
             self.setPos(QPointF(box.right() - self.width(), box.top() - self.height() - 1))

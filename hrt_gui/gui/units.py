@@ -240,7 +240,7 @@ class UnitSpinBox(QDoubleSpinBox):
         self.setSuffix(f" {u.label}" if u.label else "")
         self.setStepType(QAbstractSpinBox.StepType.AdaptiveDecimalStepType)
         self.setKeyboardTracking(False)  # one edit per finished entry, not per digit
-        self.valueChanged.connect(self._on_value)
+        self.valueChanged.connect(self._on_display_value)
         self._update_tooltip()
 
     def si_value(self) -> float:
@@ -260,7 +260,7 @@ class UnitSpinBox(QDoubleSpinBox):
             self.blockSignals(blocked)
         self._update_tooltip()
 
-    def _on_value(self, _value: float) -> None:
+    def _on_display_value(self, _value: float) -> None:
         self._update_tooltip()
         self.si_value_changed.emit(self.si_value())
 

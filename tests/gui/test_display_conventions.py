@@ -94,6 +94,11 @@ def test_spin_boxes_convert_at_their_boundary_only(window):
     spin.set_si_value(0.0021)
     assert spin.value() == pytest.approx(2.1)
     assert window.session.model.delay == pytest.approx(0.0021)
+    # A typed 200 Hz reaches the model as 2π·200 rad/s, from a bound spin box too.
+    bound = window.panels["shut-valve"].omega2_spin
+    bound.setValue(200.0)
+    assert window.session.model.omega2 == pytest.approx(2 * math.pi * 200.0)
+    assert "rad/s" in bound.toolTip()
     omega = window.panels["parameters"].spins["omega2"]
     assert omega.suffix() == " Hz"
     assert omega.value() == pytest.approx(window.session.model.omega2 / (2 * math.pi), abs=1e-3)

@@ -125,7 +125,7 @@ def test_square_wave_fit_overlays_every_record(window, qtbot):
     assert len(panel.overlay.overlays) == len(records) == len(panel.overlay.model_curves)
     for key in ("zeta21", "omega1", "zeta1", "delay"):
         assert getattr(window.session.model, key) == pytest.approx(fit.parameters[key])
-        assert panel.spins[key].value() == pytest.approx(fit.parameters[key], rel=1e-3)
+        assert panel.spins[key].si_value() == pytest.approx(fit.parameters[key], rel=1e-3)
     after = [o.fit_percent for o in panel.overlay.overlays]
     assert np.mean(after) >= np.mean(before) - 1.0  # the fit does not make the match worse
     assert "fit" in panel.overlay.fit_text

@@ -67,7 +67,8 @@ def test_save_and_load_round_trip(window, qtbot, tmp_path):
     # The fit summaries travel in the model file and are shown again after loading.
     assert b.model.fits["shut_valve"]["parameters"]["omega2"] == pytest.approx(shut_fit.omega2)
     label = other.panels["shut-valve"].result_box.labels["omega2"].text()
-    assert label.startswith(f"{shut_fit.omega2:.5g}")
+    # Shown as f = ω₂ / 2π in Hz to 3 decimals (gui.units).
+    assert label.startswith(f"{shut_fit.omega2 / (2 * np.pi):.3f} Hz")
     other.close()
 
 
