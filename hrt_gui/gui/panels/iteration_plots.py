@@ -125,8 +125,6 @@ class IterationPlots(QWidget):
         outside_legend(self.error_plot)
         self.convergence = ConvergencePlot(self.graphics.addPlot(row=1, col=1, rowspan=2))
         outside_legend(self.convergence.plot)
-        # A long title must not take the width the time plots need on a small screen.
-        self.convergence.plot.titleLabel.setMinimumWidth(0)
         lay.setColumnStretchFactor(0, 2)
         lay.setColumnStretchFactor(1, 1)
         self.e_max_curve = self.error_plot.plot(
@@ -161,12 +159,15 @@ class IterationPlots(QWidget):
         super().resizeEvent(event)
         # The time plots get two thirds: the right column's titles and legends would
         # otherwise claim their preferred width first on a small screen.
-        width = self.graphics.viewport().width()
-        right = max(250.0, 0.4 * width)
+        width = event.size().width() - 4  # the graphics view fills this widget
+        # At least the width of the check's title (pyqtgraph keeps a label's minimum
+        # at its text width), else that plot is clipped at the right edge.
+        title = self.convergence.plot.titleLabel
+        right = max(title.effectiveSizeHint(Qt.SizeHint.MinimumSize).width() + 8, 0.4 * width)
         for plot in (self.error_plot, self.convergence.plot):
             plot.setMaximumWidth(right)
-        for plot in (self.velocity_plot, self.force_plot, self.drive_plot):
-            plot.setMinimumWidth(max(0.0, width - right - 24))
+        # Only a maximum on the right: a minimum on the left would feed back into this
+        # widget's own minimum size and keep it from ever shrinking again.
 
     def _region_moved(self) -> None:
         t0, t1 = self.window_region.getRegion()
