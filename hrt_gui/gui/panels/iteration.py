@@ -86,8 +86,24 @@ _SPINS: list[tuple[str, str, str, float, float, int | None, str]] = [
     ),
     ("duration_s", "drive length", "time", 5e-3, 2.0, 1, "length of the initial drive"),
     ("rate_Hz", "drive rate", "sample_rate", 1e3, 200e3, 2, "drive sample rate"),
-    ("c1", "c₁", "dimensionless", 0.0, 2.0, 3, "load influence factor of the linear method"),
-    ("p", "p of L", "dimensionless", 0.0, 0.99, 3, "pole of the phase-compensated low-pass L"),
+    (
+        "c1",
+        "c₁",
+        "dimensionless",
+        0.0,
+        2.0,
+        3,
+        "load influence factor of the linear method (eq. 19)",
+    ),
+    (
+        "p",
+        "p of L",
+        "dimensionless",
+        0.0,
+        0.99,
+        3,
+        "pole of the phase-compensated low-pass L (eq. 28)",
+    ),
     (
         "window_before_s",
         "window before test",
@@ -156,7 +172,6 @@ class IterationPanel(RunLookups, NextShotActions, Panel):
         form.addRow(self.model_c1)
         self.c1_used = QLabel("")
         self.c1_used.setWordWrap(True)
-        self.c1_used.setToolTip("The c₁ of eq. 19 the chosen method uses for the next drive")
         form.addRow("c₁ in use", self.c1_used)
         left_layout.addWidget(box)
         buttons = QGridLayout()
@@ -297,6 +312,14 @@ class IterationPanel(RunLookups, NextShotActions, Panel):
             widget.setToolTip("\n".join(lines))
         c1, source = c1_in_use(method, self.session.model, values)
         self.c1_used.setText(f"{c1:.3f} ({source})" if c1 is not None else source)
+        self.c1_used.setToolTip(
+            "The c₁ of eq. 19 the chosen method uses for the next drive"
+            + (
+                "\n(the starting value: the update refines it against the measured run)"
+                if method == "model-based"
+                else ""
+            )
+        )
 
     def learning_settings(self) -> Any:
         """:class:`IterationSettings` from the panel."""

@@ -71,13 +71,15 @@ def c1_in_use(method: str, model: Any, values: dict[str, Any]) -> tuple[float | 
     -------
     (c1, source)
         ``c1`` is None when the method uses none (nonlinear inverse) or no model exists.
+        For the model-based update it is the starting value; the update refines it
+        against the measured run (:func:`hrt_gui.learning.adaptation.adapt_to_trial`).
     """
     target = float(values["target_velocity_m_s"])
     model_c1 = None if model is None else float(model.c1_at(abs(target)))
     if method in ("nonlinear", "nonlinear-velocity"):
         return None, "not used (nonlinear inverse)"
     if method == "model-based":
-        return model_c1, "model's c₁(U), refined on the run"
+        return model_c1, "model's c₁(U)"
     if values.get("use_model_c1"):
         return model_c1, "model's c₁(U)"
     source = "typed above"
