@@ -302,7 +302,8 @@ class TestZoom(QObject):
         button.setChecked(self.zoomed)
         button.blockSignals(blocked)
         button.setEnabled(self.span is not None)
-        button.setText("Whole record (Z)" if self.zoomed else "Zoom to test (Z)")
+        showing_test = self.zoomed and self.span is not None
+        button.setText("Whole record (Z)" if showing_test else "Zoom to test (Z)")
         button.setToolTip(
             "No specimen test (force above 1 kN) in the records shown"
             if self.span is None
