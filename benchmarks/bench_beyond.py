@@ -1,6 +1,6 @@
 """Issue 8: the model-based method beside linear c₁ = 1 on the virtual machine's Table 1.
 
-Two scenarios (:mod:`hrt_gui.learning.table1_beyond`): nominal (the paper's Section 6
+Two scenarios (:mod:`hrt_gui.experiments.beyond`): nominal (the paper's Section 6
 conditions) and with test-to-test variation (±5 % specimen strength, ±1 ms run-up jitter,
 the virtual machine's grip and start tolerances). The model is identified from the
 virtual machine's simulated identification records, never its truth. Each scenario
@@ -15,14 +15,14 @@ shot makes a single run noisy) and reports the median worst case.
 from __future__ import annotations
 
 from benchmarks.common import Result
-from hrt_gui.learning.table1_beyond import (
+from hrt_gui.experiments.beyond import (
     NOMINAL_GOAL_PERCENT,
     VARIATION_GOAL_PERCENT,
     BeyondConfig,
-    identified_model,
     run_beyond,
     worst_case_summary,
 )
+from hrt_gui.experiments.identified import identified_model
 
 _MODEL = []
 

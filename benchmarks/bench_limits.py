@@ -50,10 +50,11 @@ from scipy.interpolate import BSpline
 from scipy.optimize import linprog
 
 from benchmarks.common import Result
-from hrt_gui.learning.alignment import record_velocity
+from hrt_gui.experiments.identified import identified_model
+from hrt_gui.experiments.table1 import Table1Config, run_table1
+from hrt_gui.learning.alignment.grid import record_velocity
 from hrt_gui.learning.safety import check_drive
 from hrt_gui.learning.settings import default_limits, edge_taper
-from hrt_gui.learning.table1 import Table1Config, identified_model, run_table1
 from hrt_gui.machine import VirtualMachine
 from hrt_gui.machine.procedures import (
     TABLE1_CASES,
@@ -346,7 +347,7 @@ def scatter_sets():
     The second has no elongation or start-position scatter: strength, run-up timing and
     grip tolerance only (issue 8).
     """
-    from hrt_gui.learning.table1_beyond import variation_scenario
+    from hrt_gui.experiments.beyond import variation_scenario
     from hrt_gui.machine.variation import Variation
 
     full = variation_scenario()

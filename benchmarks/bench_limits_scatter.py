@@ -11,7 +11,7 @@ What is measured, per Table 1 case:
 
 * **start** — the same as :mod:`benchmarks.bench_limits`: the best of the four shots of
   linear c₁ = 1 (issue 5's method, default settings) with the model identified from the
-  virtual machine's simulated records (:func:`hrt_gui.learning.table1.identified_model`),
+  virtual machine's simulated records (:func:`hrt_gui.experiments.identified.identified_model`),
   never the machine's truth. e_max is given in % of the nominal initial run (constant
   drive, no scatter), as in :mod:`benchmarks.bench_limits`.
 * **search** — a Levenberg–Marquardt search on a cubic B-spline correction of that drive
@@ -29,7 +29,7 @@ What is measured, per Table 1 case:
   budget on the true objective (mean e_max). The budget is a number of shots
   (``SHOT_BUDGET`` per search), so the result does not depend on the machine's load.
   Two robust drives are searched per case: one on (a) the variation of ``hrt bench
-  table1 --beyond --variation`` (:func:`hrt_gui.learning.table1_beyond.variation_scenario`:
+  table1 --beyond --variation`` (:func:`hrt_gui.experiments.beyond.variation_scenario`:
   ±5 % strength and elongation, ±1 ms run-up jitter, default grip and start-position
   tolerances, one sigma) and one on (b) the issue's three sources alone (strength ±5 %,
   run-up jitter ±1 ms, the default grip tolerance), so each set's figure is that set's
@@ -44,7 +44,7 @@ What is measured, per Table 1 case:
 
 The machine is a black box throughout: the search plays drives with
 :func:`hrt_gui.machine.procedures.specimen_test` and reads only the records (velocity from
-the LVDT via :func:`hrt_gui.learning.alignment.record_velocity`, force from the load cell).
+the LVDT via :func:`hrt_gui.learning.alignment.grid.record_velocity`, force from the load cell).
 
 What the figure means: an **upper bound** on what the best fixed drive reaches under
 this scatter, found with a few thousand shots of the machine. The truly best fixed drive
@@ -68,8 +68,9 @@ import numpy as np
 from benchmarks.bench_limits import _spline_basis as _basis
 from benchmarks.bench_limits import scatter_sets as _variations
 from benchmarks.common import Result
-from hrt_gui.learning.alignment import record_velocity
-from hrt_gui.learning.table1 import Table1Config, identified_model, run_table1
+from hrt_gui.experiments.identified import identified_model
+from hrt_gui.experiments.table1 import Table1Config, run_table1
+from hrt_gui.learning.alignment.grid import record_velocity
 from hrt_gui.machine import VirtualMachine
 from hrt_gui.machine.procedures import (
     TABLE1_CASES,

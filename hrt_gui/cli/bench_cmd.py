@@ -63,8 +63,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the benchmark and print the result."""
-    from hrt_gui.learning.paper_table1 import METHOD_KEYS
-    from hrt_gui.learning.table1 import Table1Config, markdown_table, run_table1
+    from hrt_gui.experiments.paper_table1 import METHOD_KEYS
+    from hrt_gui.experiments.table1 import Table1Config, markdown_table, run_table1
 
     if args.plot is not None:
         check_output(args.plot, args.force, folder=True)
@@ -74,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
     config = Table1Config(iterations=args.iterations, methods=methods, seed=args.seed)
     result = run_table1(config, progress=None if args.quiet else print_progress)
     if args.plot is not None:
-        from hrt_gui.learning.plots import write_figures
+        from hrt_gui.experiments.plots import write_figures
 
         written, message = write_figures(result, args.plot)
         print(f"wrote {len(written)} files to {args.plot}", file=sys.stderr)
@@ -93,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _run_beyond(args: argparse.Namespace) -> int:
     """The issue-8 benchmark: model-based iteration vs linear c1 = 1, optionally with scatter."""
-    from hrt_gui.learning.table1_beyond import BeyondConfig, run_beyond, worst_case_summary
+    from hrt_gui.experiments.beyond import BeyondConfig, run_beyond, worst_case_summary
 
     config = BeyondConfig(iterations=args.iterations, variation=args.variation, seed=args.seed)
     result = run_beyond(config, progress=None if args.quiet else print_progress)

@@ -7,8 +7,8 @@ import sys
 from pathlib import Path
 
 from hrt_gui.cli.common import add_confirm_full_scale, bounded_float, check_output, existing_file
-from hrt_gui.learning.initial import constant_drive, profile_drive, read_target_profile
 from hrt_gui.learning.output import write_checked_drive
+from hrt_gui.learning.paper.initial import constant_drive, profile_drive, read_target_profile
 from hrt_gui.learning.settings import default_limits
 
 

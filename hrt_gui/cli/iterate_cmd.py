@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from hrt_gui.cli.common import add_confirm_full_scale, bounded_float, existing_file
-from hrt_gui.learning.methods import METHODS, iterate
+from hrt_gui.learning.methods import CHECKED_METHODS, METHODS, iterate
 from hrt_gui.learning.output import write_checked_drive
 from hrt_gui.learning.safety import DriveLimits
 from hrt_gui.learning.settings import (
@@ -23,12 +23,14 @@ from hrt_gui.record import DriveSignal, Record
 
 if TYPE_CHECKING:
     from hrt_gui.learning.drive_record_check import DriveRecordCheck
-    from hrt_gui.learning.forecast import ShotCheck
     from hrt_gui.learning.history import IterationHistory
+    from hrt_gui.learning.model_based.forecast import ShotCheck
     from hrt_gui.learning.safety import SafetyReport
     from hrt_gui.model.plant_model import PlantModel
 
 RPC3_SUFFIXES = (".drv", ".rsp", ".tim", ".rpc")
+#: The defaults of every option below: the API's (one source for CLI, GUI and API).
+DEFAULTS = IterationSettings()
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -50,56 +52,56 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--method",
         choices=METHODS,
-        default="model-based",
-        help="default: model-based (beyond the paper; the paper's methods by name)",
+        default=DEFAULTS.method,
+        help=f"default: {DEFAULTS.method} (beyond the paper; the paper's methods by name)",
     )
     parser.add_argument("--c1", type=bounded_float("c1"), help="load factor c1 (eq. 19)")
     parser.add_argument(
         "--window-before",
         type=bounded_float("window"),
-        default=0.010,
-        help="profiling window before the test, s (default 0.010)",
+        default=DEFAULTS.window_before_s,
+        help=f"profiling window before the test, s (default {DEFAULTS.window_before_s:.3f})",
     )
     parser.add_argument(
         "--window-after",
         type=bounded_float("window"),
-        default=0.005,
-        help="profiling window after the test, s (default 0.005)",
+        default=DEFAULTS.window_after_s,
+        help=f"profiling window after the test, s (default {DEFAULTS.window_after_s:.3f})",
     )
     parser.add_argument(
         "--threshold",
         type=bounded_float("threshold"),
-        default=1000.0,
-        help="force threshold of the test, N (default 1000)",
+        default=DEFAULTS.force_threshold_N,
+        help=f"force threshold of the test, N (default {DEFAULTS.force_threshold_N:g})",
     )
     parser.add_argument(
         "--p",
         type=bounded_float("pole"),
-        default=0.7,
-        help="pole of the low-pass L (eq. 28, default 0.7)",
+        default=DEFAULTS.p,
+        help=f"pole of the low-pass L (eq. 28, default {DEFAULTS.p:g})",
     )
     parser.add_argument(
         "--velocity-fraction",
         type=bounded_float("fraction"),
-        default=0.5,
+        default=DEFAULTS.velocity_fraction,
         help="nonlinear-velocity: fraction of the error added to the demand",
     )
     parser.add_argument(
         "--align",
         choices=("time", "drive"),
-        default="time",
+        default=DEFAULTS.align,
         help="time: record shares the drive's clock; drive: match drive channel",
     )
     parser.add_argument(
         "--time-offset",
         type=bounded_float("offset"),
-        default=0.0,
+        default=DEFAULTS.time_offset_s,
         help="record time of the drive's first sample, s (align=time)",
     )
     parser.add_argument(
         "--cutoff",
         type=bounded_float("cutoff"),
-        default=None,
+        default=DEFAULTS.velocity_cutoff_Hz,
         help="velocity-from-position filter cut-off, Hz (default: the method's, 300 for the"
         " paper's methods, 500 for model-based)",
     )
@@ -158,7 +160,7 @@ def run(args: argparse.Namespace) -> int:
     """
     from hrt_gui.errors import InputError
     from hrt_gui.io.model_file import read_model
-    from hrt_gui.learning.initial import read_target_profile
+    from hrt_gui.learning.paper.initial import read_target_profile
 
     model = read_model(args.model, confirmed_full_scale_V=args.confirm_full_scale)
     drive = _read_drive(args.drive)
@@ -294,9 +296,9 @@ def _shot_check(
     Only the linear and model-based updates have a per-frequency learning operator L
     whose |1 - L·G| means something; the nonlinear methods get no check.
     """
-    from hrt_gui.learning.forecast import check_before_shot
+    from hrt_gui.learning.model_based.forecast import check_before_shot
 
-    if result.method not in ("linear", "model-based"):
+    if result.method not in CHECKED_METHODS:
         return None
     return check_before_shot(
         model,

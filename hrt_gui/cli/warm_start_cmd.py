@@ -62,9 +62,9 @@ def run(args: argparse.Namespace) -> int:
     from hrt_gui.io.drives import RPC3_EXTENSIONS, read_drive
     from hrt_gui.io.model_file import read_model
     from hrt_gui.io.records import read_record
+    from hrt_gui.learning.model_based.warm_start import warm_start
     from hrt_gui.learning.output import write_checked_drive
     from hrt_gui.learning.settings import default_limits
-    from hrt_gui.learning.warm_start import warm_start
 
     check_output(args.output, args.force)
     model = read_model(args.model, confirmed_full_scale_V=args.confirm_full_scale)

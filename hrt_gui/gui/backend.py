@@ -326,7 +326,7 @@ def iteration_settings(values: dict[str, Any]) -> Any:
 
 def initial_drive(model: PlantModel, velocity_m_s: float, duration_s: float, rate_Hz: float) -> Any:
     """The first run's constant drive from the calibration table (Section 5.2)."""
-    from hrt_gui.learning.initial import constant_drive
+    from hrt_gui.learning.paper.initial import constant_drive
 
     return constant_drive(model, velocity_m_s, duration_s, rate_Hz)
 

@@ -1,23 +1,39 @@
 """Learning control: iterated drive signals (Sections 4–6 of the paper).
 
-* :mod:`~hrt_gui.learning.initial`: the first run's drive from the calibration table.
-* :mod:`~hrt_gui.learning.methods`: :func:`iterate` with the linear method (Section 4.2),
-  the nonlinear inverse (Section 5.2), its velocity-perturbed variant, and the
-  nonlinear-then-linear combination.
+Method families, one subpackage each:
+
+* :mod:`~hrt_gui.learning.paper`: the paper's methods — the linear method (Section 4.2),
+  the nonlinear inverse (Section 5.2) and its velocity-perturbed variant, and the first
+  run's drive from the calibration table.
+* :mod:`~hrt_gui.learning.model_based`: the model-based method (beyond the paper): a
+  regularised update through the identified model coupled to the measured specimen, the
+  check before the shot and the warm start.
+* :mod:`~hrt_gui.learning.alignment`: a record from any source onto the drive's grid, on
+  the clock or on the test's events.
+
+Shared by all of them:
+
+* :mod:`~hrt_gui.learning.settings`: :class:`IterationSettings`, the one source of the
+  iteration defaults; the default method is "model-based"
+  (:data:`~hrt_gui.learning.settings.DEFAULT_METHOD`).
+* :mod:`~hrt_gui.learning.methods`: the :class:`~hrt_gui.learning.methods.IterationMethod`
+  registry and :func:`iterate` ("model-based", "linear", "nonlinear",
+  "nonlinear-velocity", "nonlinear-then-linear").
 * :mod:`~hrt_gui.learning.drive_record_check`: that a record was made with the drive it
   is learnt with, checked before every learning step.
 * :mod:`~hrt_gui.learning.safety`: the checks every drive passes before it is written.
 * :mod:`~hrt_gui.learning.output`: the writing gate, the one way a drive reaches the disk
   (checks the encoded bytes, then writes them).
 * :mod:`~hrt_gui.learning.history`: the folder of iterations (drive, record, settings,
-  metrics).
-* :mod:`~hrt_gui.learning.table1`: the paper's Table 1 on the virtual machine.
+  metrics); :mod:`~hrt_gui.learning.base_run`: which earlier run to learn from.
 
-Sign conventions and how records from other sources are aligned: ``docs/learning.md``.
+The paper's Table 1 and the other experiments on the virtual machine are in
+:mod:`hrt_gui.experiments`. Sign conventions and how records from other sources are
+aligned: ``docs/learning.md``.
 """
 
-from hrt_gui.learning.initial import constant_drive, profile_drive
 from hrt_gui.learning.methods import METHODS, iterate
+from hrt_gui.learning.paper.initial import constant_drive, profile_drive
 from hrt_gui.learning.safety import DriveLimits, SafetyReport, check_drive, clip_drive
 from hrt_gui.learning.settings import IterationResult, IterationSettings
 

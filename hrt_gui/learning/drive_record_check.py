@@ -249,7 +249,7 @@ def coarse_lag(record: Record, drive: DriveSignal, prior_s: float, max_lag_s: fl
 
     Minimises ``Σ (w_record(t) - w_drive(t - lag))²`` with the drive 0 V outside its span
     (the cost expanded into FFT cross-correlations, as
-    :func:`hrt_gui.learning.alignment.estimate_offset`), over lags with at least a quarter
+    :func:`hrt_gui.learning.alignment.grid.estimate_offset`), over lags with at least a quarter
     of the shorter signal in common.
     """
     rate = drive.sample_rate_Hz

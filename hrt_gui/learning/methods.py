@@ -1,8 +1,19 @@
-"""One entry point for all learning methods: :func:`iterate`.
+"""One entry point for all learning methods: :func:`iterate`, and the method registry.
+
+Every method is an :class:`IterationMethod`: a name, a one-line description, its own
+velocity-filter default and an ``iterate`` that computes the next drive. :data:`REGISTRY`
+maps each name to its method; the CLI's ``--method`` choices, the GUI's method list and
+:func:`iterate` all read it, so there is no dispatch on method names anywhere else.
 
 ======================== ==============================================================
 method                   what it does
 ======================== ==============================================================
+"model-based"            **The default** (:data:`~hrt_gui.learning.settings.DEFAULT_METHOD`;
+                         beyond the paper, docs/beyond-the-paper.md): event-aligned,
+                         regularised Gauss–Newton update through the identified model
+                         coupled to the measured specimen, with a robustness filter
+                         at 2·ω₁. It has the lowest worst-case e_max over the Table 1
+                         cases on the virtual machine.
 "linear"                 Section 4.2 / Figure 4: the velocity error through the linear
                          inverse model, added to the previous drive (c₁ of eq. 19).
 "nonlinear"              Section 5.2: the nonlinear inverse model (eq. 29–34) driven by
@@ -13,11 +24,6 @@ method                   what it does
 "nonlinear-then-linear"  "nonlinear" while the drive's iteration index is below
                          ``settings.nonlinear_iterations`` (default 2), "linear" after
                          (Section 6: two nonlinear iterations, then linear c₁ = 0.5).
-"model-based"            Beyond the paper (docs/beyond-the-paper.md): event-aligned,
-                         regularised Gauss–Newton update through the identified model
-                         coupled to the measured specimen, with a robustness filter
-                         at 2·ω₁. The default of ``hrt iterate``: it has the lowest
-                         worst-case e_max over the Table 1 cases on the virtual machine.
 ======================== ==============================================================
 
 Before any method runs, :func:`~hrt_gui.learning.drive_record_check.check_drive_record`
@@ -28,15 +34,259 @@ profiling window); a pair that does not belong together is refused with
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Protocol
+
 from hrt_gui.errors import InputError
 from hrt_gui.learning.drive_record_check import ensure_drive_record
-from hrt_gui.learning.linear import linear_iteration
+from hrt_gui.learning.model_based.iteration import model_based_iteration
+from hrt_gui.learning.model_based.options import ModelBasedOptions
+from hrt_gui.learning.paper.linear import linear_iteration
+from hrt_gui.learning.paper.nonlinear import nonlinear_iteration
 from hrt_gui.learning.safety import DriveLimits
-from hrt_gui.learning.settings import METHOD_NAMES, IterationResult, IterationSettings
+from hrt_gui.learning.settings import (
+    DEFAULT_VELOCITY_CUTOFF_HZ,
+    IterationResult,
+    IterationSettings,
+)
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, FloatArray, Record
 
-METHODS = METHOD_NAMES
+
+class IterationMethod(Protocol):
+    """What every learning method offers: the same call, its own defaults."""
+
+    #: Name in settings, histories, ``--method`` and the GUI.
+    name: str
+    #: One line for help texts and tooltips.
+    description: str
+
+    @property
+    def velocity_cutoff_Hz(self) -> float:
+        """The method's velocity-filter cut-off when the settings leave it open, Hz."""
+        ...
+
+    @property
+    def shot_check(self) -> bool:
+        """Whether the update has a per-frequency learning operator ``L`` whose ``|1 − L·G|``
+        the check before the shot (:mod:`~hrt_gui.learning.model_based.forecast`) evaluates."""
+        ...
+
+    def concrete(self, drive: DriveSignal, settings: IterationSettings) -> IterationMethod:
+        """The method that really computes the next drive from ``drive`` (itself, or a phase)."""
+        ...
+
+    def iterate(
+        self,
+        model: PlantModel,
+        drive: DriveSignal,
+        record: Record,
+        target_velocity_m_s: FloatArray | float,
+        settings: IterationSettings,
+        *,
+        limits: DriveLimits | None = None,
+        clip: bool = False,
+        target_time_s: FloatArray | None = None,
+    ) -> IterationResult:
+        """The next drive from the previous drive and the record measured with it."""
+        ...
+
+
+@dataclass(frozen=True)
+class _Method:
+    """Common part of the registered methods."""
+
+    name: str
+    description: str
+
+    @property
+    def velocity_cutoff_Hz(self) -> float:
+        return DEFAULT_VELOCITY_CUTOFF_HZ[self.name]
+
+    @property
+    def shot_check(self) -> bool:
+        return False
+
+    def concrete(self, drive: DriveSignal, settings: IterationSettings) -> IterationMethod:
+        return self
+
+
+@dataclass(frozen=True)
+class LinearMethod(_Method):
+    """The linear method of Section 4.2 (:func:`~.paper.linear.linear_iteration`)."""
+
+    @property
+    def shot_check(self) -> bool:
+        return True
+
+    def iterate(
+        self,
+        model: PlantModel,
+        drive: DriveSignal,
+        record: Record,
+        target_velocity_m_s: FloatArray | float,
+        settings: IterationSettings,
+        *,
+        limits: DriveLimits | None = None,
+        clip: bool = False,
+        target_time_s: FloatArray | None = None,
+    ) -> IterationResult:
+        return linear_iteration(
+            model,
+            drive,
+            record,
+            target_velocity_m_s,
+            settings,
+            limits=limits,
+            clip=clip,
+            target_time_s=target_time_s,
+        )
+
+
+@dataclass(frozen=True)
+class NonlinearMethod(_Method):
+    """The nonlinear inverse of Section 5.2 (:func:`~.paper.nonlinear.nonlinear_iteration`)."""
+
+    perturb_velocity: bool = False
+
+    def iterate(
+        self,
+        model: PlantModel,
+        drive: DriveSignal,
+        record: Record,
+        target_velocity_m_s: FloatArray | float,
+        settings: IterationSettings,
+        *,
+        limits: DriveLimits | None = None,
+        clip: bool = False,
+        target_time_s: FloatArray | None = None,
+    ) -> IterationResult:
+        return nonlinear_iteration(
+            model,
+            drive,
+            record,
+            target_velocity_m_s,
+            settings,
+            perturb_velocity=self.perturb_velocity,
+            limits=limits,
+            clip=clip,
+            target_time_s=target_time_s,
+        )
+
+
+@dataclass(frozen=True)
+class PhasedMethod(_Method):
+    """``first`` while the drive's iteration index is below ``nonlinear_iterations``, then
+    ``then``."""
+
+    first: IterationMethod
+    then: IterationMethod
+
+    def concrete(self, drive: DriveSignal, settings: IterationSettings) -> IterationMethod:
+        index = drive_iteration_index(drive)
+        return self.first if index < settings.nonlinear_iterations else self.then
+
+    def iterate(
+        self,
+        model: PlantModel,
+        drive: DriveSignal,
+        record: Record,
+        target_velocity_m_s: FloatArray | float,
+        settings: IterationSettings,
+        *,
+        limits: DriveLimits | None = None,
+        clip: bool = False,
+        target_time_s: FloatArray | None = None,
+    ) -> IterationResult:
+        return self.concrete(drive, settings).iterate(
+            model,
+            drive,
+            record,
+            target_velocity_m_s,
+            settings,
+            limits=limits,
+            clip=clip,
+            target_time_s=target_time_s,
+        )
+
+
+@dataclass(frozen=True)
+class ModelBasedMethod(_Method):
+    """The model-based update (:func:`~.model_based.iteration.model_based_iteration`).
+
+    ``options`` are passed to every call (default :class:`ModelBasedOptions`).
+    """
+
+    options: ModelBasedOptions | None = None
+
+    @property
+    def shot_check(self) -> bool:
+        return True
+
+    def iterate(
+        self,
+        model: PlantModel,
+        drive: DriveSignal,
+        record: Record,
+        target_velocity_m_s: FloatArray | float,
+        settings: IterationSettings,
+        *,
+        limits: DriveLimits | None = None,
+        clip: bool = False,
+        target_time_s: FloatArray | None = None,
+    ) -> IterationResult:
+        return model_based_iteration(
+            model,
+            drive,
+            record,
+            target_velocity_m_s,
+            settings,
+            limits=limits,
+            clip=clip,
+            target_time_s=target_time_s,
+            options=self.options,
+        )
+
+
+_LINEAR = LinearMethod("linear", "Section 4.2: velocity error through the linear inverse model")
+_NONLINEAR = NonlinearMethod("nonlinear", "Section 5.2: nonlinear inverse of demand motion")
+
+#: Name → method, the default first.
+REGISTRY: dict[str, IterationMethod] = {
+    m.name: m
+    for m in (
+        ModelBasedMethod(
+            "model-based", "beyond the paper: regularised update through the coupled model"
+        ),
+        _LINEAR,
+        _NONLINEAR,
+        NonlinearMethod(
+            "nonlinear-velocity",
+            "Section 5.2: nonlinear inverse with the demand perturbed by the error",
+            perturb_velocity=True,
+        ),
+        PhasedMethod(
+            "nonlinear-then-linear",
+            "Section 6: nonlinear for the first iterations, then linear",
+            first=_NONLINEAR,
+            then=_LINEAR,
+        ),
+    )
+}
+#: Method names, the default first (CLI choices, GUI list).
+METHODS = tuple(REGISTRY)
+#: Methods the check before the shot applies to (the nonlinear ones have no operator L).
+CHECKED_METHODS = tuple(name for name, method in REGISTRY.items() if method.shot_check)
+
+
+def get_method(name: str) -> IterationMethod:
+    """The registered method called ``name``; :class:`InputError` naming the choices if none."""
+    try:
+        return REGISTRY[name]
+    except KeyError:
+        raise InputError(
+            f"unknown method {name!r} (choose from {', '.join(METHODS)})", location="method"
+        ) from None
 
 
 def drive_iteration_index(drive: DriveSignal) -> int:
@@ -48,16 +298,13 @@ def drive_iteration_index(drive: DriveSignal) -> int:
 
 
 def resolve_method(method: str, drive: DriveSignal, settings: IterationSettings) -> str:
-    """The concrete method ("linear", "nonlinear", "nonlinear-velocity") for a drive."""
-    if method not in METHOD_NAMES:
-        raise InputError(
-            f"unknown method {method!r} (choose from {', '.join(METHOD_NAMES)})",
-            location="method",
-        )
-    if method == "nonlinear-then-linear":
-        index = drive_iteration_index(drive)
-        return "nonlinear" if index < settings.nonlinear_iterations else "linear"
-    return method
+    """The name of the method that computes the next drive from ``drive``.
+
+    "model-based" (the default), "linear", "nonlinear" and "nonlinear-velocity" are
+    themselves; "nonlinear-then-linear" is "nonlinear" or "linear" by the drive's
+    iteration index (:func:`drive_iteration_index`).
+    """
+    return get_method(method).concrete(drive, settings).name
 
 
 def iterate(
@@ -77,7 +324,8 @@ def iterate(
     Parameters
     ----------
     method
-        One of :data:`METHODS` (see the module docstring).
+        One of :data:`METHODS` (see the module docstring; the default of
+        :class:`IterationSettings` is :data:`~hrt_gui.learning.settings.DEFAULT_METHOD`).
     model
         Identified plant model (never the virtual machine's truth).
     drive
@@ -107,48 +355,20 @@ def iterate(
     DriveRecordMismatch
         The record was not made with ``drive`` (nothing is computed).
     """
+    chosen = get_method(method)
     settings = (settings or IterationSettings()).with_updates(method=method)
-    concrete = resolve_method(method, drive, settings)
     full_scale = None if limits is None else limits.full_scale_V
     consistency = ensure_drive_record(drive, record, settings, full_scale_V=full_scale)
-    if concrete == "model-based":
-        from hrt_gui.learning.model_based import model_based_iteration
-
-        result = model_based_iteration(
-            model,
-            drive,
-            record,
-            target_velocity_m_s,
-            settings,
-            limits=limits,
-            clip=clip,
-            target_time_s=target_time_s,
-        )
-    elif concrete == "linear":
-        result = linear_iteration(
-            model,
-            drive,
-            record,
-            target_velocity_m_s,
-            settings,
-            limits=limits,
-            clip=clip,
-            target_time_s=target_time_s,
-        )
-    else:
-        from hrt_gui.learning.nonlinear import nonlinear_iteration
-
-        result = nonlinear_iteration(
-            model,
-            drive,
-            record,
-            target_velocity_m_s,
-            settings,
-            perturb_velocity=concrete == "nonlinear-velocity",
-            limits=limits,
-            clip=clip,
-            target_time_s=target_time_s,
-        )
+    result = chosen.iterate(
+        model,
+        drive,
+        record,
+        target_velocity_m_s,
+        settings,
+        limits=limits,
+        clip=clip,
+        target_time_s=target_time_s,
+    )
     result.details["requested_method"] = method
     result.drive_record = consistency
     return result

@@ -1,5 +1,9 @@
 """Settings and results of one learning iteration, and the profiling window.
 
+:class:`IterationSettings` is the one source of the iteration defaults (method, window,
+threshold, ``p``, filters): the CLI's options and the GUI's iteration panel take their
+defaults from it.
+
 The profiling window of the paper spans "from 10 ms before to 5 ms after the test"
 (Section 2), where the test is the period in which the measured force exceeds 1 kN
 (eq. 35). Outside it the new drive equals the previous one bit for bit; inside it the
@@ -21,13 +25,18 @@ from hrt_gui.learning.safety import DriveLimits, SafetyReport, window_mask
 from hrt_gui.record import DriveSignal, FloatArray
 from hrt_gui.signals.metrics import DEFAULT_FORCE_THRESHOLD_N, loading_window
 
-#: Method names accepted by :func:`hrt_gui.learning.methods.iterate`.
+#: The method of :class:`IterationSettings`, ``hrt iterate`` and the GUI unless one is
+#: chosen: the model-based update, which has the lowest worst-case e_max over the Table 1
+#: cases on the virtual machine (docs/beyond-the-paper.md); the paper's methods by name.
+DEFAULT_METHOD = "model-based"
+#: Method names accepted by :func:`hrt_gui.learning.methods.iterate` (the registry,
+#: :data:`hrt_gui.learning.methods.REGISTRY`, implements exactly these), the default first.
 METHOD_NAMES = (
+    "model-based",
     "linear",
     "nonlinear",
     "nonlinear-velocity",
     "nonlinear-then-linear",
-    "model-based",
 )
 
 #: Default slew limit as full scales per second: one full scale in 0.1 ms (100 kV/s on a
@@ -63,7 +72,7 @@ class IterationSettings:
     Attributes
     ----------
     method
-        One of :data:`METHOD_NAMES`.
+        One of :data:`METHOD_NAMES`; default :data:`DEFAULT_METHOD`.
     c1
         Load influence factor of eq. 19 for the linear method; ``None`` uses the model's
         ``c1_at(target velocity)``.
@@ -95,7 +104,7 @@ class IterationSettings:
         it (1 = the paper's method; below 1 trades speed for robustness).
     calibrate_level
         Map the nonlinear inverse's drive through the identified calibration table
-        (see :mod:`hrt_gui.learning.nonlinear`).
+        (see :mod:`hrt_gui.learning.paper.nonlinear`).
     align
         "time": record and drive share a clock (record t = 0 is the drive's first
         sample, plus ``time_offset_s``); "drive": the offset is found by correlating the
@@ -104,7 +113,7 @@ class IterationSettings:
         Record time minus drive time, s (used with ``align="time"``).
     """
 
-    method: str = "linear"
+    method: str = DEFAULT_METHOD
     c1: float | None = None
     window_before_s: float = 0.010
     window_after_s: float = 0.005

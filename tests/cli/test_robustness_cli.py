@@ -18,7 +18,7 @@ import pytest
 from hrt_gui.cli import main
 from hrt_gui.io.csv_records import drive_to_csv_text, write_record_csv
 from hrt_gui.io.model_file import write_model
-from hrt_gui.learning.initial import constant_drive
+from hrt_gui.learning.paper.initial import constant_drive
 from hrt_gui.record import Record
 from tests.learning.helpers import make_model, rig_record
 
@@ -383,7 +383,7 @@ def test_generated_drive_sample_count_is_checked_before_allocating(tmp_path, fil
 def test_constant_drive_api_refuses_before_allocating() -> None:
     # Allocating 1e15 float64 samples would fail with MemoryError, not InputError.
     from hrt_gui.errors import InputError
-    from hrt_gui.learning.initial import constant_drive
+    from hrt_gui.learning.paper.initial import constant_drive
     from hrt_gui.machine import VirtualMachine
 
     with pytest.raises(InputError, match="samples"):

@@ -1,7 +1,7 @@
 """Iteration panel, issue 8: the check before the shot (convergence plot, forecast, warning).
 
 Reference values are recomputed in the test with the core functions of
-:mod:`hrt_gui.learning.forecast` called directly on the panel's inputs, not read back
+:mod:`hrt_gui.learning.model_based.forecast` called directly on the panel's inputs, not read back
 from the panel's own bookkeeping.
 """
 
@@ -16,7 +16,7 @@ import pytest
 from hrt_gui.gui.commands import set_model_parameter
 from hrt_gui.gui.panels.iteration_check import BANNER_STYLES
 from hrt_gui.gui.state import IterationRun
-from hrt_gui.learning.forecast import check_before_shot, convergence_curves
+from hrt_gui.learning.model_based.forecast import check_before_shot, convergence_curves
 from hrt_gui.record import DriveSignal
 
 TIMEOUT_MS = 90_000

@@ -7,9 +7,9 @@ import pytest
 from PySide6.QtWidgets import QDialog
 
 from hrt_gui.gui.panels import iteration_actions
+from hrt_gui.learning.model_based.warm_start import reference_force
 from hrt_gui.learning.safety import check_drive, window_mask
 from hrt_gui.learning.settings import default_limits
-from hrt_gui.learning.warm_start import reference_force
 
 TIMEOUT_MS = 90_000
 

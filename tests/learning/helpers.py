@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from hrt_gui.learning.alignment import record_velocity
+from hrt_gui.learning.alignment.grid import record_velocity
 from hrt_gui.model.calibration import CalibrationTable
 from hrt_gui.model.linear import calibration_gain
 from hrt_gui.model.parameters import load_reference_machine

@@ -1,13 +1,13 @@
-"""The model-based method's re-fit to the last test (hrt_gui.learning.adaptation)."""
+"""The model-based method's re-fit to the last test (hrt_gui.learning.model_based.adaptation)."""
 
 from __future__ import annotations
 
 import pytest
 
-from hrt_gui.learning.initial import constant_drive
-from hrt_gui.learning.model_based import model_based_iteration
+from hrt_gui.experiments.identified import identified_model
+from hrt_gui.learning.model_based.iteration import model_based_iteration
+from hrt_gui.learning.paper.initial import constant_drive
 from hrt_gui.learning.settings import IterationSettings
-from hrt_gui.learning.table1 import identified_model
 from hrt_gui.machine import VirtualMachine
 from hrt_gui.machine.procedures import slack_for_hit_time, specimen_test, table1_specimen
 

@@ -18,11 +18,11 @@ from hrt_gui.learning.drive_record_check import (
     drive_tolerance,
     lsb_V,
 )
-from hrt_gui.learning.forecast import check_before_shot
-from hrt_gui.learning.initial import constant_drive
 from hrt_gui.learning.methods import iterate
+from hrt_gui.learning.model_based.forecast import check_before_shot
+from hrt_gui.learning.model_based.warm_start import warm_start
+from hrt_gui.learning.paper.initial import constant_drive
 from hrt_gui.learning.settings import IterationSettings
-from hrt_gui.learning.warm_start import warm_start
 from hrt_gui.machine import procedures
 from hrt_gui.machine.virtual_machine import VirtualMachine
 from hrt_gui.record import Record

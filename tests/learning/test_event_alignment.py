@@ -14,8 +14,7 @@ import pytest
 
 from hrt_gui.errors import RecordContentError
 from hrt_gui.learning import IterationSettings, constant_drive
-from hrt_gui.learning.alignment import align_record
-from hrt_gui.learning.event_alignment import (
+from hrt_gui.learning.alignment.events import (
     detect_impact,
     event_aligned_change,
     predict_impact_time,
@@ -23,8 +22,9 @@ from hrt_gui.learning.event_alignment import (
     shift_correction,
     specimen_map,
 )
-from hrt_gui.learning.linear import linear_iteration
-from hrt_gui.learning.model_based import model_based_iteration
+from hrt_gui.learning.alignment.grid import align_record
+from hrt_gui.learning.model_based.iteration import model_based_iteration
+from hrt_gui.learning.paper.linear import linear_iteration
 from hrt_gui.record import DriveSignal
 from tests.learning.helpers import rig_record
 

@@ -7,7 +7,7 @@ import pytest
 from scipy import signal
 
 from hrt_gui.learning import IterationSettings, constant_drive
-from hrt_gui.learning.forecast import (
+from hrt_gui.learning.model_based.forecast import (
     check_before_shot,
     convergence_curves,
     linear_update_response,
@@ -15,7 +15,8 @@ from hrt_gui.learning.forecast import (
     parameter_corners,
     plant_response,
 )
-from hrt_gui.learning.model_based import ModelBasedOptions, model_based_iteration
+from hrt_gui.learning.model_based.iteration import model_based_iteration
+from hrt_gui.learning.model_based.options import ModelBasedOptions
 from hrt_gui.model.discrete import delay_samples, pole_mapped
 from hrt_gui.model.linear import force_factor
 from hrt_gui.record import DriveSignal

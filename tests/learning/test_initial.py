@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hrt_gui.errors import InputError
-from hrt_gui.learning.initial import (
+from hrt_gui.learning.paper.initial import (
     constant_drive,
     profile_drive,
     read_target_profile,

@@ -7,16 +7,14 @@ import pytest
 
 from hrt_gui.errors import InputError
 from hrt_gui.learning import IterationSettings, constant_drive
-from hrt_gui.learning.alignment import align_record
-from hrt_gui.learning.coupled_model import CoupledModel
-from hrt_gui.learning.coupled_nonlinear import CoupledNonlinear
-from hrt_gui.learning.event_alignment import specimen_map
-from hrt_gui.learning.full_grid import prepare_full
-from hrt_gui.learning.model_based import (
-    ModelBasedOptions,
-    build_problem,
-    model_based_iteration,
-)
+from hrt_gui.learning.alignment.events import specimen_map
+from hrt_gui.learning.alignment.grid import align_record
+from hrt_gui.learning.model_based.coupled_linear import CoupledModel
+from hrt_gui.learning.model_based.coupled_nonlinear import CoupledNonlinear
+from hrt_gui.learning.model_based.full_grid import prepare_full
+from hrt_gui.learning.model_based.iteration import model_based_iteration
+from hrt_gui.learning.model_based.options import ModelBasedOptions
+from hrt_gui.learning.model_based.problem import build_problem
 from hrt_gui.learning.safety import window_mask
 from hrt_gui.model.linear_plant import simulate_linear
 from tests.learning.helpers import e_max, rig_record
@@ -81,7 +79,7 @@ def test_coupled_nonlinear_model_reaches_the_steady_velocity_of_eq_7(model) -> N
 
 
 def specimen_map_stub():
-    from hrt_gui.learning.event_alignment import SpecimenMap
+    from hrt_gui.learning.alignment.events import SpecimenMap
 
     return SpecimenMap(
         position_m=np.array([1.0, 1.001]),
@@ -151,7 +149,7 @@ def test_options_are_validated() -> None:
 @pytest.fixture(scope="module")
 def identified():
     """The model identified from the virtual machine's standard records (never its truth)."""
-    from hrt_gui.learning.table1_beyond import identified_model
+    from hrt_gui.experiments.identified import identified_model
 
     return identified_model(seed=0)
 

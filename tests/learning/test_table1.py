@@ -2,7 +2,7 @@
 
 The model is identified from the virtual machine's simulated identification tests
 (never its truth). Reference values come from the paper's Table 1 (packaged in
-``hrt_gui.learning.paper_table1`` and, independently, in ``shared/reference/table1.json``).
+``hrt_gui.experiments.paper_table1`` and, independently, in ``shared/reference/table1.json``).
 """
 
 from __future__ import annotations
@@ -14,9 +14,10 @@ import pytest
 
 from hrt_gui.cli import main
 from hrt_gui.errors import Cancelled
-from hrt_gui.learning.paper_table1 import CASES, E_MAX, E_MEAN, paper_value
-from hrt_gui.learning.plots import write_figures
-from hrt_gui.learning.table1 import Table1Config, identified_model, markdown_table, run_table1
+from hrt_gui.experiments.identified import identified_model
+from hrt_gui.experiments.paper_table1 import CASES, E_MAX, E_MEAN, paper_value
+from hrt_gui.experiments.plots import write_figures
+from hrt_gui.experiments.table1 import Table1Config, markdown_table, run_table1
 from hrt_gui.tasks import CancelToken
 
 

@@ -9,18 +9,19 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hrt_gui.learning.alignment import record_velocity
+from hrt_gui.experiments.identified import identified_model
+from hrt_gui.experiments.table1 import Table1Config, run_table1
+from hrt_gui.learning.alignment.grid import record_velocity
 from hrt_gui.learning.settings import (
     DEFAULT_VELOCITY_CUTOFF_HZ,
     METRIC_VELOCITY_CUTOFF_HZ,
     IterationSettings,
 )
-from hrt_gui.learning.table1 import Table1Config, identified_model, run_table1
 from hrt_gui.signals.metrics import velocity_errors
 
 
 def test_each_method_resolves_its_own_filter() -> None:
-    assert IterationSettings().velocity_filter_Hz == 300.0
+    assert IterationSettings(method="linear").velocity_filter_Hz == 300.0
     assert IterationSettings(method="model-based").velocity_filter_Hz == 500.0
     assert IterationSettings().for_method("model-based").velocity_cutoff_Hz == 500.0
     assert IterationSettings().for_method("linear").velocity_cutoff_Hz == 300.0
@@ -52,11 +53,11 @@ def runs():
 def test_record_metrics_are_measured_on_the_metric_velocity(runs) -> None:
     # The linear method filters at 300 Hz, but the e_max it reports for the record is
     # eq. 35 on the 500 Hz velocity: the same figure `hrt metrics` gives.
-    from hrt_gui.learning.linear import prepare
+    from hrt_gui.learning.paper.linear import prepare
 
     default, _ = runs
     run = default.runs["linear_c1_1"][0][1]
-    inputs = prepare(run.drive, run.record, 2.5, IterationSettings())
+    inputs = prepare(run.drive, run.record, 2.5, IterationSettings(method="linear"))
     velocity, _ = record_velocity(run.record, METRIC_VELOCITY_CUTOFF_HZ)
     expected = velocity_errors(run.record.time_s, velocity, 2.5, run.record.force_N)
     assert inputs.metrics["e_max_m_s"] == pytest.approx(expected.e_max_m_s, rel=0.02)

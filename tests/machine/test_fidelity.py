@@ -6,7 +6,7 @@ initial runs of the four Table 1 cases must give e_max within ±20 % and e_mean 
 zero-phase Butterworth on the LVDT) and metric (force > 1 kN, eq. 35). The reference
 figures are read from ``shared/reference/table1.json`` (Table 1 of the paper) when it is
 beside the checkout, else from the package's cited copy of the same table
-(:mod:`hrt_gui.learning.paper_table1`, checked against the JSON by
+(:mod:`hrt_gui.experiments.paper_table1`, checked against the JSON by
 ``tests/learning/test_table1.py``), so the fidelity check never silently skips.
 
 Figure 2 is an experiment on a real, different machine; it is checked on the Figure 2
@@ -21,7 +21,7 @@ import json
 import numpy as np
 import pytest
 
-from hrt_gui.learning.paper_table1 import CASE_LABELS, paper_value
+from hrt_gui.experiments.paper_table1 import CASE_LABELS, paper_value
 from hrt_gui.machine import TABLE1_CASES, VirtualMachine, initial_specimen_test
 from hrt_gui.machine.procedures import FIGURE2_VELOCITY_M_S, figure2_test
 from hrt_gui.signals.filters import velocity_from_position

@@ -53,22 +53,22 @@ from hrt_gui.gui.panels.iteration_runs import RunLookups
 from hrt_gui.gui.state import IterationRun
 from hrt_gui.learning.base_run import POLICIES as BASE_POLICIES
 from hrt_gui.learning.methods import METHODS
+from hrt_gui.learning.settings import IterationSettings
 
 SETTINGS_KEY = "iteration"
-# The default is the event-aligned model-based update (issue 8): on the virtual machine
-# it has the lowest worst-case e_max over the Table 1 cases; the paper's methods stay
-# available by name.
+#: The learning defaults are the API's (one source for CLI, GUI and API).
+_LEARNING = IterationSettings()
 DEFAULTS: dict[str, Any] = {
     "target_velocity_m_s": 5.0,
     "breaking_force_N": 50e3,
     "duration_s": 0.075,
     "rate_Hz": 10e3,
-    "method": "model-based",
+    "method": _LEARNING.method,
     "c1": 1.0,
     "use_model_c1": False,
-    "p": 0.7,
-    "window_before_s": 0.010,
-    "window_after_s": 0.005,
+    "p": _LEARNING.p,
+    "window_before_s": _LEARNING.window_before_s,
+    "window_after_s": _LEARNING.window_after_s,
     # Learn from the latest run (the paper) or the best so far (hrt_gui.learning.base_run).
     "learn_from": "latest",
 }

@@ -1,8 +1,8 @@
 """The check before the shot in the iteration panel (issue 8): convergence plot and banner.
 
-Before a specimen is spent on the next drive, :func:`hrt_gui.learning.forecast.check_before_shot`
-tells from the identified model where the update converges and what the next test will
-look like. This module shows it:
+Before a specimen is spent on the next drive,
+:func:`hrt_gui.learning.model_based.forecast.check_before_shot` tells from the identified
+model where the update converges and what the next test will look like. This module shows it:
 
 * :class:`ConvergencePlot` draws ``|1 − L·G|`` against frequency (log axis, Hz) for the
   identified model and the worst corner of its uncertainty box, the line at 1 above which
@@ -28,13 +28,13 @@ import pyqtgraph as pg
 from PySide6.QtCore import Qt
 from PySide6.QtWidgets import QFrame, QHBoxLayout, QLabel, QStyle, QWidget
 
+from hrt_gui.learning.methods import CHECKED_METHODS
+
 if TYPE_CHECKING:  # the learning package is imported lazily (see backend's docstring)
-    from hrt_gui.learning.forecast import ShotCheck
+    from hrt_gui.learning.model_based.forecast import ShotCheck
     from hrt_gui.model.plant_model import PlantModel
     from hrt_gui.record import DriveSignal, Record
 
-#: Updates with a per-frequency learning operator L (the nonlinear methods have none).
-CHECKED_METHODS = ("linear", "model-based")
 #: Upper end of the y axis: enough to see where the worst corner crosses 1, without a
 #: diverging corner squashing the nominal curve.
 Y_MAX_LIMIT = 3.0
@@ -85,7 +85,7 @@ def shot_check(
     """
     if method not in CHECKED_METHODS:
         return None
-    from hrt_gui.learning.forecast import check_before_shot
+    from hrt_gui.learning.model_based.forecast import check_before_shot
 
     return check_before_shot(
         model,

@@ -2,7 +2,7 @@
 
 A new specimen of similar strength need not start from the constant drive: the last
 converged drive, adapted to the expected breaking force by
-:func:`hrt_gui.learning.warm_start.warm_start`, becomes the next drive. The dialog asks
+:func:`hrt_gui.learning.model_based.warm_start.warm_start`, becomes the next drive. The dialog asks
 for that force (kN) and the mode; :func:`warm_start_drive` and
 :func:`reference_force_N` are the Qt-free calls the panel makes (in its worker for the
 former). They sit here rather than in :mod:`hrt_gui.gui.backend` only because that module
@@ -32,7 +32,8 @@ if TYPE_CHECKING:
     from hrt_gui.model.plant_model import PlantModel
     from hrt_gui.record import DriveSignal, Record
 
-#: (mode, label in the dialog, tooltip) of :func:`hrt_gui.learning.warm_start.warm_start`.
+#: (mode, label in the dialog, tooltip) of
+#: :func:`hrt_gui.learning.model_based.warm_start.warm_start`.
 MODES = (
     (
         "model",
@@ -55,11 +56,11 @@ def reference_force_N(record: Record, threshold_N: float = 1000.0) -> tuple[floa
     A run on the virtual machine records the specimen force the operator set for it
     (metadata ``breaking_force_N``, the nominal strength an operator also knows of a real
     specimen); otherwise the record's peak specimen force without the load cell's ringing
-    (:func:`hrt_gui.learning.warm_start.reference_force`, what ``hrt warm-start`` takes by
-    default). The dialog lets the operator correct it.
+    (:func:`hrt_gui.learning.model_based.warm_start.reference_force`, what ``hrt warm-start``
+    takes by default). The dialog lets the operator correct it.
     """
     from hrt_gui.errors import InputError
-    from hrt_gui.learning.warm_start import reference_force
+    from hrt_gui.learning.model_based.warm_start import reference_force
 
     nominal = record.metadata.get("breaking_force_N")
     try:
@@ -94,8 +95,8 @@ def warm_start_drive(
     InputError
         For a non-positive force, an unknown mode or a record without a test.
     """
+    from hrt_gui.learning.model_based.warm_start import warm_start
     from hrt_gui.learning.settings import default_limits
-    from hrt_gui.learning.warm_start import warm_start
 
     return warm_start(
         model,

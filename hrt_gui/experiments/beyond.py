@@ -28,11 +28,13 @@ from typing import Any
 
 import numpy as np
 
-from hrt_gui.learning.alignment import record_velocity
+from hrt_gui.experiments.identified import identified_model
+from hrt_gui.learning.alignment.grid import record_velocity
 from hrt_gui.learning.base_run import base_run_index
-from hrt_gui.learning.initial import constant_drive
-from hrt_gui.learning.linear import linear_iteration
-from hrt_gui.learning.model_based import ModelBasedOptions, model_based_iteration
+from hrt_gui.learning.model_based.iteration import model_based_iteration
+from hrt_gui.learning.model_based.options import ModelBasedOptions
+from hrt_gui.learning.paper.initial import constant_drive
+from hrt_gui.learning.paper.linear import linear_iteration
 from hrt_gui.learning.settings import IterationSettings
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, Record
@@ -153,24 +155,6 @@ class BeyondResult:
             "goals": {m: self.goals(m) for m in self.config.methods},
             "model": self.model.parameters(),
         }
-
-
-def identified_model(seed: int = 0) -> PlantModel:
-    """The model identified from the virtual machine's simulated standard tests."""
-    from hrt_gui.identification.pipeline import identify
-    from hrt_gui.machine import VirtualMachine
-    from hrt_gui.machine.procedures import TABLE1_CASES, standard_identification_set
-    from hrt_gui.model.parameters import load_reference_machine
-
-    tests = standard_identification_set(VirtualMachine.default(), seed)
-    return identify(
-        load_reference_machine(),
-        tests["calibration"],
-        tests["shut_valve"],
-        tests["square_wave"],
-        tests["specimen"],
-        specimen_velocities_m_s=[v for v, _ in TABLE1_CASES],
-    ).model
 
 
 def _errors(record: Record, target: float) -> tuple[float, float]:

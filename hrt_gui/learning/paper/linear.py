@@ -1,6 +1,6 @@
 """The linear learning method of Section 4.2 (Figure 4) and what all methods share.
 
-One iteration: put the record on the drive's grid (:mod:`hrt_gui.learning.alignment`),
+One iteration: put the record on the drive's grid (:mod:`hrt_gui.learning.alignment.grid`),
 find the profiling window around the test, pass demand and measured velocity and the
 measured force through the linear inverse model
 (:func:`hrt_gui.model.inverse.linear_inverse_correction`: eq. 26 → inverse calibration
@@ -18,8 +18,8 @@ from typing import Protocol
 import numpy as np
 
 from hrt_gui.errors import RecordContentError
-from hrt_gui.learning.alignment import AlignedRecord, AlignedRegion, align_region
-from hrt_gui.learning.initial import target_on_grid
+from hrt_gui.learning.alignment.grid import AlignedRecord, AlignedRegion, align_region
+from hrt_gui.learning.paper.initial import target_on_grid
 from hrt_gui.learning.safety import (
     DriveLimits,
     SafetyReport,
@@ -46,7 +46,7 @@ class IterationInputs:
     """The previous test on the drive's grid around its test, with target and window.
 
     All arrays cover ``aligned.region`` of the drive grid (see
-    :class:`~hrt_gui.learning.alignment.AlignedRegion`).
+    :class:`~hrt_gui.learning.alignment.grid.AlignedRegion`).
     """
 
     aligned: AlignedRegion
@@ -312,7 +312,7 @@ def linear_iteration(
     drive
         The drive the record was measured with.
     record
-        The measured test (any rate, length or start; see :mod:`~hrt_gui.learning.alignment`).
+        The measured test (any rate, length or start; see :mod:`~hrt_gui.learning.alignment.grid`).
     target_velocity_m_s
         Target velocity: a constant, an array on the drive's grid, or a profile with
         ``target_time_s``.

@@ -19,7 +19,7 @@ Before a specimen is spent on a new drive, the identified model answers two ques
    least :data:`UNCERTAINTY_FLOOR`); the update is *trusted* up to the first frequency
    where the worst of them reaches 1.
 2. **What will the next test do?** The model-corrected forecast of the model-based method
-   (:class:`hrt_gui.learning.model_based.ForecastProblem`): the last record plus the
+   (:class:`hrt_gui.learning.model_based.problem.ForecastProblem`): the last record plus the
    coupled model's change under the new drive, with the specimen force following the
    forecast position.
 
@@ -39,12 +39,9 @@ from typing import Any
 import numpy as np
 
 from hrt_gui.learning.drive_record_check import ensure_drive_record
-from hrt_gui.learning.full_grid import prepare_full
-from hrt_gui.learning.model_based import (
-    ModelBasedOptions,
-    build_problem,
-    forecast_metrics,
-)
+from hrt_gui.learning.model_based.full_grid import prepare_full
+from hrt_gui.learning.model_based.options import ModelBasedOptions
+from hrt_gui.learning.model_based.problem import build_problem, forecast_metrics
 from hrt_gui.learning.settings import IterationSettings
 from hrt_gui.model.lti import convergence_factor, drive_to_velocity_tf, frequency_response_Hz
 from hrt_gui.model.plant_model import PlantModel
@@ -119,7 +116,7 @@ def model_based_update_response(
     """Frequency-domain image of the norm-optimal update of the model-based method.
 
     ``L = conj(G)/(|G|² + g²(λ_c + λ_Q |1 − Q|²)/w)`` with the penalties of
-    :class:`~hrt_gui.learning.model_based.ModelBasedOptions`, ``Q`` the robustness filter's
+    :class:`~hrt_gui.learning.model_based.options.ModelBasedOptions`, ``Q`` the robustness filter's
     zero-phase response (2nd-order Butterworth at κ·ω₁, run forward and backward),
     ``g`` the calibration slope and ``w`` the share of window samples with full weight
     (taken as 1/3: the test is about a third of the profiling window).
@@ -306,7 +303,7 @@ def check_before_shot(
         "model-based" or "linear": which update's ``L`` the convergence curves describe.
     specimen_scale
         Strength of the next specimen relative to the measured one (the warm start of
-        :mod:`hrt_gui.learning.warm_start`): the forecast and the stall check are made
+        :mod:`hrt_gui.learning.model_based.warm_start`): the forecast and the stall check are made
         for the measured specimen map scaled by this factor.
 
     Raises

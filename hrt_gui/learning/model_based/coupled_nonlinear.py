@@ -1,6 +1,6 @@
 """The nonlinear model (eq. 1–4, 29–31) coupled with a displacement-indexed specimen.
 
-The same role as :mod:`hrt_gui.learning.coupled_model`, with the physics of Section 3.1
+The same role as :mod:`hrt_gui.learning.model_based.coupled_linear`, with the physics of Section 3.1
 instead of the linearisation of Figure 3: under a 100 kN load the square-root orifice law
 (eq. 3) takes most of the pressure drop away from the valve, which the load factor
 ``r(c₁F)`` of eq. 18 only approximates, and when the specimen breaks the pressure built
@@ -30,8 +30,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from hrt_gui._jit import njit
-from hrt_gui.learning.coupled_model import _map_force, _table, run_buffers
-from hrt_gui.learning.event_alignment import SpecimenMap
+from hrt_gui.learning.alignment.events import SpecimenMap
+from hrt_gui.learning.model_based.coupled_linear import _map_force, _table, run_buffers
 from hrt_gui.model.nonlinear import pressure_rates, valve_flows
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import FloatArray
@@ -175,7 +175,7 @@ def simulate_nonlinear_coupled(
 
 @dataclass(frozen=True)
 class CoupledNonlinear:
-    """Nonlinear counterpart of :class:`~hrt_gui.learning.coupled_model.CoupledModel`."""
+    """Nonlinear counterpart of :class:`~.coupled_linear.CoupledModel`."""
 
     td: int
     parameters: FloatArray

@@ -52,7 +52,7 @@ class ModelBasedOptions:
     select_regularisation
         Also solve with a much lighter regularisation and keep whichever has the
         smaller worst-case forecast over perturbed plants
-        (:mod:`hrt_gui.learning.robust_select`).
+        (:mod:`hrt_gui.learning.model_based.robust`).
     learning_gain
         Fraction of the optimal change that is applied (1: the full Newton-type step).
         Below 1 when tests scatter: a full step learns the last specimen's scatter as
@@ -64,8 +64,8 @@ class ModelBasedOptions:
     event_alignment
         Read the record on the run-up-shifted clock (:func:`runup_shift`).
     plant
-        Forecast model: "linear" (Figure 3, :mod:`~hrt_gui.learning.coupled_model`),
-        "nonlinear" (eq. 1–4, 29–31, :mod:`~hrt_gui.learning.coupled_nonlinear`) or
+        Forecast model: "linear" (Figure 3, :mod:`~hrt_gui.learning.model_based.coupled_linear`),
+        "nonlinear" (eq. 1–4, 29–31, :mod:`~hrt_gui.learning.model_based.coupled_nonlinear`) or
         "auto": the one that explains the last test better (after adaptation), except
         above ``nonlinear_load_ratio``.
     nonlinear_load_ratio

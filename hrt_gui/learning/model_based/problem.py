@@ -4,12 +4,12 @@ The paper's linear method (Section 4.2) inverts a model linearised at the target
 and applies it to the velocity error; the load enters only as the factor ``1/r(c₁F)``
 of the *measured* force. This method uses more of what the tool knows:
 
-1. **Event alignment** (:mod:`hrt_gui.learning.event_alignment`): the record is read on
+1. **Event alignment** (:mod:`hrt_gui.learning.alignment.events`): the record is read on
    the drive's clock shifted by the measured run-up delay, so the update is learnt for
    the instant the plant really responded.
 2. **A forecast of the next test.** The identified model of Figure 3 (eq. 16, 18–25) is
    coupled to the specimen *as a function of position*
-   (:class:`~hrt_gui.learning.event_alignment.SpecimenMap`, measured in the last test):
+   (:class:`~hrt_gui.learning.alignment.events.SpecimenMap`, measured in the last test):
    a drive that changes the run-up moves the impact, changes how fast the force rises
    and when the specimen breaks — the forecast knows. The model is corrected by the
    measurement: ``v̂(w) = v_measured + V[Y(w) − Y(w_k)]`` where ``Y`` is the coupled
@@ -35,8 +35,10 @@ of the *measured* force. This method uses more of what the tool knows:
    specimens ``1 ± robust_strength`` as strong and grips ``± robust_grip_m`` off, an
    expected-cost (stochastic) ILC.
 
-:func:`model_based_iteration` has the signature and result of
-:func:`hrt_gui.learning.linear.linear_iteration`.
+This module sets the problem up; :mod:`.solver` solves it, :mod:`.robust` chooses its
+regularisation and :func:`hrt_gui.learning.model_based.iteration.model_based_iteration`
+runs one iteration with the signature and result of
+:func:`hrt_gui.learning.paper.linear.linear_iteration`.
 """
 
 from __future__ import annotations
@@ -48,28 +50,19 @@ from typing import Any
 import numpy as np
 from scipy import signal
 
-from hrt_gui.learning.adaptation import adapt_to_trial, load_regularisation
-from hrt_gui.learning.coupled_model import CoupledModel
-from hrt_gui.learning.coupled_nonlinear import CoupledNonlinear
-from hrt_gui.learning.event_alignment import SpecimenMap, specimen_map
-from hrt_gui.learning.full_grid import FullInputs, finish, prepare_full
-from hrt_gui.learning.model_based_options import ModelBasedOptions
-from hrt_gui.learning.safety import DriveLimits
-from hrt_gui.learning.settings import (
-    IterationResult,
-    IterationSettings,
-    default_limits,
-    edge_taper,
-)
+from hrt_gui.learning.alignment.events import SpecimenMap, specimen_map
+from hrt_gui.learning.model_based.adaptation import adapt_to_trial, load_regularisation
+from hrt_gui.learning.model_based.coupled_linear import CoupledModel
+from hrt_gui.learning.model_based.coupled_nonlinear import CoupledNonlinear
+from hrt_gui.learning.model_based.full_grid import FullInputs
+from hrt_gui.learning.model_based.options import ModelBasedOptions
+from hrt_gui.learning.settings import IterationSettings, edge_taper
 from hrt_gui.model.plant_model import PlantModel
-from hrt_gui.record import DriveSignal, FloatArray, Record
+from hrt_gui.record import DriveSignal, FloatArray
 from hrt_gui.signals.metrics import specimen_peak_force
 
-METHOD_NAME = "model-based"
 #: Samples simulated beyond the window so the velocity filter has no edge there.
 TAIL_SAMPLES_S = 0.005
-#: Gauss–Newton stops when a step lowers the objective by less than this fraction.
-GN_TOLERANCE = 0.02
 #: Drive perturbation for the finite-difference Jacobian, V.
 JACOBIAN_STEP_V = 1e-3
 
@@ -261,7 +254,7 @@ def build_problem(
     """Set up the forecast of the next test from the last one (see the module docstring).
 
     ``specimen_scale`` forecasts a specimen that many times as strong as the measured
-    one (the warm start, :mod:`hrt_gui.learning.warm_start`); the model-error correction
+    one (the warm start, :mod:`hrt_gui.learning.model_based.warm_start`); the model-error correction
     is still taken from the measured test with its own specimen.
     """
     aligned = inputs.aligned
@@ -353,65 +346,6 @@ def build_problem(
     return problem
 
 
-def solve_update(problem: ForecastProblem) -> tuple[FloatArray, dict[str, Any]]:
-    """Gauss–Newton with backtracking on the objective of the module docstring.
-
-    Returns
-    -------
-    (p, info)
-        Window parameters (the change before the edge taper) and diagnostics.
-    """
-    n = problem.rows.size
-    p = np.zeros(n)
-    cost, forecasts = problem.cost(p)
-    start_cost = cost
-    matrix, vector = problem._penalty_matrix()
-    target = problem.inputs.target_m_s[problem.rows]
-    steps_taken = 0
-    for _ in range(int(problem.options.gauss_newton_steps)):
-        if problem.options.minimax > 0:
-            # Lawson-type reweighting towards the largest errors: e_max (eq. 35a) is a
-            # max norm, the least-squares objective a mean; weighting each test sample
-            # by its share of the largest forecast error moves the optimum towards the
-            # minimax one.
-            err = np.abs(target - forecasts[0].velocity_m_s[problem.rows])
-            top = float(err.max()) if err.size else 0.0
-            if top > 0:
-                problem.emphasis = (0.25 + err / top) ** problem.options.minimax
-            cost, forecasts = problem.cost(p)
-        normal = matrix.copy()
-        rhs = -(matrix @ p + vector)
-        for s, (weight, fc) in enumerate(zip(problem.scenario_weights, forecasts, strict=True)):
-            q = problem.row_weights(fc)
-            norm = weight / max(float(q.sum()), 1e-12)
-            jac = problem.jacobian(p, s)
-            e = target - fc.velocity_m_s[problem.rows]
-            normal += norm * (jac.T * q) @ jac
-            rhs += norm * jac.T @ (q * e)
-        previous_cost = cost
-        normal += 1e-12 * np.trace(normal) / n * np.eye(n)
-        delta = np.linalg.solve(normal, rhs)
-        accepted = False
-        for alpha in (1.0, 0.5, 0.25, 0.125):
-            trial = p + alpha * delta
-            trial_cost, trial_forecasts = problem.cost(trial)
-            if trial_cost < cost:
-                p, cost, forecasts = trial, trial_cost, trial_forecasts
-                accepted = True
-                steps_taken += 1
-                break
-        if not accepted or trial_cost > (1.0 - GN_TOLERANCE) * previous_cost:
-            break
-    nominal = forecasts[0]
-    info = {
-        "objective_start": start_cost,
-        "objective_end": cost,
-        "gauss_newton_steps_taken": steps_taken,
-        "forecast": nominal,
-    }
-    return p, info
-
-
 def forecast_metrics(forecast: Forecast, target: FloatArray) -> dict[str, float]:
     """Forecast e_max/e_mean over the samples the forecast counts as test (eq. 35)."""
     mask = forecast.weights >= 1.0
@@ -419,69 +353,3 @@ def forecast_metrics(forecast: Forecast, target: FloatArray) -> dict[str, float]
         return {"forecast_e_max_m_s": float("nan"), "forecast_e_mean_m_s": float("nan")}
     err = np.abs(forecast.velocity_m_s[mask] - target[mask])
     return {"forecast_e_max_m_s": float(err.max()), "forecast_e_mean_m_s": float(err.mean())}
-
-
-def model_based_iteration(
-    model: PlantModel,
-    drive: DriveSignal,
-    record: Record,
-    target_velocity_m_s: FloatArray | float,
-    settings: IterationSettings,
-    *,
-    limits: DriveLimits | None = None,
-    clip: bool = False,
-    target_time_s: FloatArray | None = None,
-    options: ModelBasedOptions | None = None,
-) -> IterationResult:
-    """One model-based iteration (see the module docstring).
-
-    Parameters are those of :func:`hrt_gui.learning.linear.linear_iteration` (``settings``
-    gives the window, taper, threshold, velocity filter and clock alignment; its
-    ``method`` and ``p`` are not used); ``options`` tunes the update.
-
-    Returns
-    -------
-    IterationResult
-        ``method`` is ``"model-based"``; ``predicted_velocity`` is the forecast of the
-        next test; ``details`` holds the forecast e_max/e_mean, the run-up shift and the
-        options.
-    """
-    options = options or ModelBasedOptions()
-    settings = settings.for_method("model-based")
-    inputs = prepare_full(
-        model,
-        drive,
-        record,
-        target_velocity_m_s,
-        settings,
-        target_time_s,
-        event_alignment=options.event_alignment,
-    )
-    problem = build_problem(model, drive, inputs, settings, options)
-    if options.select_regularisation:
-        from hrt_gui.learning.robust_select import select_update
-
-        p, info, options = select_update(model, problem)
-    else:
-        p, info = solve_update(problem)
-    forecast = info.pop("forecast")
-    if options.learning_gain != 1.0:
-        p = options.learning_gain * p
-        drive_part = problem.drive_V.copy()
-        drive_part[problem.rows] += problem.taper[problem.rows] * p
-        forecast = problem.forecast(drive_part)
-    change = np.zeros(problem.drive_V.size)
-    change[problem.rows] = p
-    details: dict[str, Any] = {
-        **{k: v for k, v in problem.details.items() if not k.startswith("_")},
-        **info,
-        **forecast_metrics(forecast, inputs.target_m_s),
-        "forecast_impact_s": forecast.impact_time_s,
-        "forecast_break_s": forecast.break_time_s,
-        "c1": options.c1 if options.c1 is not None else model.c1_at(inputs.operating_velocity_m_s),
-        "options": options.to_dict(),
-    }
-    limits = limits or default_limits(model.machine.drive_full_scale)
-    result = finish(drive, change, inputs, settings, METHOD_NAME, limits, clip, details)
-    result.predicted_velocity = forecast.velocity_m_s
-    return result

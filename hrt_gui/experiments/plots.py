@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from hrt_gui.experiments.table1 import METHOD_LABELS, Table1Result, case_label, curves
 from hrt_gui.io.atomic import atomic_write_bytes, atomic_write_text
-from hrt_gui.learning.table1 import METHOD_LABELS, Table1Result, case_label, curves
 
 
 def _slug(text: str) -> str:

@@ -43,10 +43,11 @@ from typing import Any
 
 import numpy as np
 
-from hrt_gui.learning.alignment import record_velocity
-from hrt_gui.learning.initial import constant_drive
+from hrt_gui.experiments.identified import identified_model
+from hrt_gui.experiments.paper_table1 import CASE_LABELS, CASES, METHOD_KEYS, paper_value
+from hrt_gui.learning.alignment.grid import record_velocity
 from hrt_gui.learning.methods import iterate
-from hrt_gui.learning.paper_table1 import CASE_LABELS, CASES, METHOD_KEYS, paper_value
+from hrt_gui.learning.paper.initial import constant_drive
 from hrt_gui.learning.settings import IterationSettings
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, FloatArray, Record
@@ -174,8 +175,8 @@ class Table1Result:
                 **self.model.parameters(),
                 "c1_by_velocity": {str(k): v for k, v in self.model.c1_by_velocity.items()},
             },
-            "source": "hrt_gui.learning.table1 on the virtual machine; paper values from"
-            " Table 1 of the seed paper (hrt_gui.learning.paper_table1)",
+            "source": "hrt_gui.experiments.table1 on the virtual machine; paper values from"
+            " Table 1 of the seed paper (hrt_gui.experiments.paper_table1)",
         }
 
 
@@ -209,35 +210,6 @@ def measure(record: Record, target_m_s: float, drive: DriveSignal, method: str) 
         [],
         method,
     )
-
-
-def identified_model(
-    seed: int = 0,
-    *,
-    progress: ProgressCallback | None = None,
-    cancel: CancelToken | None = None,
-) -> PlantModel:
-    """The model identified from the virtual machine's simulated identification tests."""
-    from hrt_gui.identification.pipeline import identify
-    from hrt_gui.machine import VirtualMachine, standard_identification_set
-    from hrt_gui.machine.procedures import TABLE1_CASES
-    from hrt_gui.model.parameters import load_reference_machine
-
-    vm = VirtualMachine.default()
-    report(progress, 0.0, "simulating identification tests")
-    tests = standard_identification_set(vm, seed)
-    check(cancel)
-    result = identify(
-        load_reference_machine(),
-        tests["calibration"],
-        tests["shut_valve"],
-        tests["square_wave"],
-        tests["specimen"],
-        specimen_velocities_m_s=[v for v, _ in TABLE1_CASES],
-        progress=None if progress is None else lambda f, m: report(progress, f, m),
-        cancel=cancel,
-    )
-    return result.model
 
 
 def run_table1(
@@ -380,7 +352,6 @@ __all__ = [
     "Table1Config",
     "Table1Result",
     "curves",
-    "identified_model",
     "markdown_table",
     "measure",
     "run_table1",

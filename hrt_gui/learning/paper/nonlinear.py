@@ -24,14 +24,14 @@ How the whole-record inverse becomes a drive that changes only inside the window
   method's and the steady run before the test is not disturbed by a gain mismatch.
 * **Blend.** The new drive is the previous drive plus the faded difference
   ``w · (W_inverse − W_previous)`` inside the window, the previous drive bit for bit
-  outside it (:func:`hrt_gui.learning.linear.blend`).
+  outside it (:func:`hrt_gui.learning.paper.linear.blend`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from hrt_gui.learning.linear import IterationInputs, blend, prepare
+from hrt_gui.learning.paper.linear import IterationInputs, blend, prepare
 from hrt_gui.learning.safety import DriveLimits
 from hrt_gui.learning.settings import (
     IterationResult,
@@ -123,7 +123,7 @@ def nonlinear_iteration(
 ) -> IterationResult:
     """One iteration of the nonlinear method (Section 5.2), optionally velocity-perturbed.
 
-    Parameters are those of :func:`hrt_gui.learning.linear.linear_iteration`;
+    Parameters are those of :func:`hrt_gui.learning.paper.linear.linear_iteration`;
     ``perturb_velocity`` selects the "nonlinear-velocity" variant (fraction
     ``settings.velocity_fraction`` of the velocity error added to the demand).
     """

@@ -1,23 +1,21 @@
 """Re-fitting the forecast model to the last test, and load-dependent regularisation.
 
-Used by :mod:`hrt_gui.learning.model_based` before each update (see
+Used by :func:`hrt_gui.learning.model_based.problem.build_problem` before each update (see
 :func:`adapt_to_trial`).
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from scipy import signal
 
-from hrt_gui.learning.full_grid import FullInputs
+from hrt_gui.learning.model_based.full_grid import FullInputs
+from hrt_gui.learning.model_based.options import ModelBasedOptions
 from hrt_gui.learning.settings import IterationSettings
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import FloatArray
-
-if TYPE_CHECKING:
-    from hrt_gui.learning.model_based import ModelBasedOptions
 
 
 def load_regularisation(

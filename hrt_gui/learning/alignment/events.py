@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hrt_gui.errors import RecordContentError
-from hrt_gui.learning.alignment import AlignedRecord
+from hrt_gui.learning.alignment.grid import AlignedRecord
 from hrt_gui.model.linear_plant import simulate_linear
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import FloatArray

@@ -13,7 +13,7 @@ drive passed :func:`~hrt_gui.learning.safety.check_drive`:
 * ``mode="model"`` (default): the model-based forecast
   (:mod:`hrt_gui.learning.model_based`) of the converged test with the measured specimen
   map scaled by ``expected_force / reference_force``
-  (:meth:`~hrt_gui.learning.event_alignment.SpecimenMap.scaled`), and one norm-optimal
+  (:meth:`~hrt_gui.learning.alignment.events.SpecimenMap.scaled`), and one norm-optimal
   update against that forecast. What the model got wrong about the converged test is
   kept (model-error correction); only the stronger or weaker specimen is new.
 * ``mode="scale"``: inside the profiling window the converged drive's deviation from the
@@ -29,13 +29,10 @@ import numpy as np
 
 from hrt_gui.errors import InputError
 from hrt_gui.learning.drive_record_check import ensure_drive_record
-from hrt_gui.learning.full_grid import finish, prepare_full
-from hrt_gui.learning.model_based import (
-    ModelBasedOptions,
-    build_problem,
-    forecast_metrics,
-    solve_update,
-)
+from hrt_gui.learning.model_based.full_grid import finish, prepare_full
+from hrt_gui.learning.model_based.options import ModelBasedOptions
+from hrt_gui.learning.model_based.problem import build_problem, forecast_metrics
+from hrt_gui.learning.model_based.solver import solve_update
 from hrt_gui.learning.safety import DriveLimits
 from hrt_gui.learning.settings import IterationResult, IterationSettings, default_limits
 from hrt_gui.model.plant_model import PlantModel

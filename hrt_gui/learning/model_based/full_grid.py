@@ -1,11 +1,11 @@
 """The last test on the drive's whole grid, event-aligned, and the finishing of a new drive.
 
 The paper's methods work on the region around the test only
-(:func:`hrt_gui.learning.alignment.align_region`). The methods of
+(:func:`hrt_gui.learning.alignment.grid.align_region`). The methods of
 :mod:`hrt_gui.learning.model_based` need the run-up as well — to measure its timing
-(:func:`~hrt_gui.learning.event_alignment.runup_shift`) and to run the model from rest —
+(:func:`~hrt_gui.learning.alignment.events.runup_shift`) and to run the model from rest —
 so they read the record onto the whole drive grid
-(:func:`~hrt_gui.learning.alignment.align_record`). The window, taper and safety check
+(:func:`~hrt_gui.learning.alignment.grid.align_record`). The window, taper and safety check
 are the shared ones (:mod:`hrt_gui.learning.settings`, :mod:`hrt_gui.learning.safety`),
 so a drive from here passes exactly the checks every other drive passes.
 """
@@ -17,10 +17,10 @@ from typing import Any
 
 import numpy as np
 
-from hrt_gui.learning.alignment import AlignedRecord, align_record
-from hrt_gui.learning.event_alignment import runup_shift
-from hrt_gui.learning.initial import target_on_grid
-from hrt_gui.learning.linear import (
+from hrt_gui.learning.alignment.events import runup_shift
+from hrt_gui.learning.alignment.grid import AlignedRecord, align_record
+from hrt_gui.learning.paper.initial import target_on_grid
+from hrt_gui.learning.paper.linear import (
     check_direction,
     checked_drive,
     common_details,
@@ -111,7 +111,7 @@ def prepare_full(
     """Align the record on the whole drive grid; with ``event_alignment`` on the run-up clock.
 
     The run-up shift (record run-up minus model run-up,
-    :func:`~hrt_gui.learning.event_alignment.runup_shift`) is added to the clock offset
+    :func:`~hrt_gui.learning.alignment.events.runup_shift`) is added to the clock offset
     of ``settings`` and the record is read again; without a run-up from rest in the
     record the settings' clock is used unchanged.
     """

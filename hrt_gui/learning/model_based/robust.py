@@ -25,13 +25,10 @@ from typing import Any
 
 import numpy as np
 
-from hrt_gui.learning.coupled_model import CoupledModel
-from hrt_gui.learning.model_based import (
-    ForecastProblem,
-    ModelBasedOptions,
-    forecast_metrics,
-    solve_update,
-)
+from hrt_gui.learning.model_based.coupled_linear import CoupledModel
+from hrt_gui.learning.model_based.options import ModelBasedOptions
+from hrt_gui.learning.model_based.problem import ForecastProblem, forecast_metrics
+from hrt_gui.learning.model_based.solver import solve_update
 from hrt_gui.model.linear_plant import valve_output
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import FloatArray
@@ -121,7 +118,7 @@ def select_update(
     Returns
     -------
     (p, info, options)
-        As :func:`~hrt_gui.learning.model_based.solve_update`, plus the options used;
+        As :func:`~hrt_gui.learning.model_based.solver.solve_update`, plus the options used;
         ``info["robust_forecast_e_max_m_s"]`` lists the worst-case forecast per candidate.
     """
     variants = [problem] + [variant_problem(problem, v) for v in plant_variants(model, problem)]
@@ -129,10 +126,15 @@ def select_update(
     best: tuple[float, FloatArray, dict[str, Any], ModelBasedOptions] | None = None
     scores = []
     for options in candidate_options(problem.options):
-        problem.options = options
-        problem.details.pop("_penalty", None)
-        problem.emphasis = None
-        p, info = solve_update(problem)
+        # Each candidate solves its own copy: the penalty cache and the minimax emphasis
+        # belong to the options they were computed with.
+        candidate = dataclasses.replace(
+            problem,
+            options=options,
+            details={k: v for k, v in problem.details.items() if k != "_penalty"},
+            emphasis=None,
+        )
+        p, info = solve_update(candidate)
         drive = problem.drive_V.copy()
         drive[problem.rows] += problem.taper[problem.rows] * p
         score = worst_forecast(variants, drive, target)
@@ -141,8 +143,6 @@ def select_update(
             best = (score, p, info, options)
     assert best is not None
     score, p, info, options = best
-    problem.options = options
-    problem.details.pop("_penalty", None)
     info["robust_forecast_e_max_m_s"] = scores
     info["selected_q_penalty"] = options.q_penalty
     info["selected_change_penalty"] = options.change_penalty

@@ -4,7 +4,7 @@
 forecast of the *next* test the force is not known: it depends on where the piston is
 (the grips take the specimen at a position, the specimen breaks at an elongation). This
 module runs the same discrete model sample by sample with the force taken from a
-:class:`~hrt_gui.learning.event_alignment.SpecimenMap` at the forecast position:
+:class:`~hrt_gui.learning.alignment.events.SpecimenMap` at the forecast position:
 
 * ``D(z) = z^{-T_d}`` (eq. 24–25), valve ``V(z)`` (eq. 23), calibration table (eq. 13),
   load factor ``r(c₁F)`` (eq. 18–19), force path (eq. 16, 21), actuator ``A(z)`` (eq. 22)
@@ -27,7 +27,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from hrt_gui._jit import njit
-from hrt_gui.learning.event_alignment import SpecimenMap
+from hrt_gui.learning.alignment.events import SpecimenMap
 from hrt_gui.model.discrete import delay_samples, pole_mapped
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import FloatArray

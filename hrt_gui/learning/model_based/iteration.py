@@ -1,0 +1,90 @@
+"""One model-based iteration: the method of :mod:`hrt_gui.learning.model_based` end to end.
+
+Reads the last test onto the drive's whole grid (:mod:`.full_grid`), sets up the forecast
+problem (:mod:`.problem`), solves it (:mod:`.solver`, or the robust choice of
+regularisation, :mod:`.robust`) and finishes the drive with the shared window, taper and
+safety check. It has the signature and result of
+:func:`hrt_gui.learning.paper.linear.linear_iteration`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from hrt_gui.learning.model_based.full_grid import finish, prepare_full
+from hrt_gui.learning.model_based.options import ModelBasedOptions
+from hrt_gui.learning.model_based.problem import build_problem, forecast_metrics
+from hrt_gui.learning.model_based.robust import select_update
+from hrt_gui.learning.model_based.solver import solve_update
+from hrt_gui.learning.safety import DriveLimits
+from hrt_gui.learning.settings import IterationResult, IterationSettings, default_limits
+from hrt_gui.model.plant_model import PlantModel
+from hrt_gui.record import DriveSignal, FloatArray, Record
+
+METHOD_NAME = "model-based"
+
+
+def model_based_iteration(
+    model: PlantModel,
+    drive: DriveSignal,
+    record: Record,
+    target_velocity_m_s: FloatArray | float,
+    settings: IterationSettings,
+    *,
+    limits: DriveLimits | None = None,
+    clip: bool = False,
+    target_time_s: FloatArray | None = None,
+    options: ModelBasedOptions | None = None,
+) -> IterationResult:
+    """One model-based iteration (see the module docstring).
+
+    Parameters are those of :func:`hrt_gui.learning.paper.linear.linear_iteration` (``settings``
+    gives the window, taper, threshold, velocity filter and clock alignment; its
+    ``method`` and ``p`` are not used); ``options`` tunes the update.
+
+    Returns
+    -------
+    IterationResult
+        ``method`` is ``"model-based"``; ``predicted_velocity`` is the forecast of the
+        next test; ``details`` holds the forecast e_max/e_mean, the run-up shift and the
+        options.
+    """
+    options = options or ModelBasedOptions()
+    settings = settings.for_method("model-based")
+    inputs = prepare_full(
+        model,
+        drive,
+        record,
+        target_velocity_m_s,
+        settings,
+        target_time_s,
+        event_alignment=options.event_alignment,
+    )
+    problem = build_problem(model, drive, inputs, settings, options)
+    if options.select_regularisation:
+        p, info, options = select_update(model, problem)
+    else:
+        p, info = solve_update(problem)
+    forecast = info.pop("forecast")
+    if options.learning_gain != 1.0:
+        p = options.learning_gain * p
+        drive_part = problem.drive_V.copy()
+        drive_part[problem.rows] += problem.taper[problem.rows] * p
+        forecast = problem.forecast(drive_part)
+    change = np.zeros(problem.drive_V.size)
+    change[problem.rows] = p
+    details: dict[str, Any] = {
+        **{k: v for k, v in problem.details.items() if not k.startswith("_")},
+        **info,
+        **forecast_metrics(forecast, inputs.target_m_s),
+        "forecast_impact_s": forecast.impact_time_s,
+        "forecast_break_s": forecast.break_time_s,
+        "c1": options.c1 if options.c1 is not None else model.c1_at(inputs.operating_velocity_m_s),
+        "options": options.to_dict(),
+    }
+    limits = limits or default_limits(model.machine.drive_full_scale)
+    result = finish(drive, change, inputs, settings, METHOD_NAME, limits, clip, details)
+    result.predicted_velocity = forecast.velocity_m_s
+    return result
