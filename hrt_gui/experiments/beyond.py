@@ -17,8 +17,9 @@ e_max/e_mean are eq. 35 on the record (force > 1 kN, velocity from the LVDT thro
 500 Hz zero-phase filter). Drives that fail the safety check are clipped (as ``--clip``)
 and counted.
 
-Goals (issue 8): nominal, worst case over the cases of e_max after iterations 1/2/3 at
-most 25/10/5 % of the initial run; with variation at most 15 % after three iterations.
+Goals of the model-based method: nominal, worst case over the cases of e_max after
+iterations 1/2/3 at most 25/10/5 % of the initial run; with variation at most 15 % after
+three iterations.
 """
 
 from __future__ import annotations
@@ -43,8 +44,9 @@ from hrt_gui.tasks import CancelToken, ProgressCallback, check, report
 
 #: Method keys of the comparison.
 METHODS = ("model-based", "linear_c1_1")
-METHOD_LABELS = {"model-based": "model-based (this issue)", "linear_c1_1": "linear, c1 = 1"}
-#: Goals of issue 8: worst-case e_max in % of the initial run after iterations 1, 2, 3.
+METHOD_LABELS = {"model-based": "model-based", "linear_c1_1": "linear, c1 = 1"}
+#: Goals of the model-based method: worst-case e_max in % of the initial run after
+#: iterations 1, 2, 3.
 NOMINAL_GOAL_PERCENT = (25.0, 10.0, 5.0)
 VARIATION_GOAL_PERCENT = 15.0
 #: The paper's best (linear c₁ = 1, Table 1a) worst case over the four cases, % per iteration.
@@ -103,7 +105,7 @@ class BeyondResult:
         return [max(r[k] for r in rows) for k in range(len(rows[0]))]
 
     def goals(self, method: str = "model-based") -> list[tuple[str, float, float, bool]]:
-        """``(name, measured %, goal %, met)`` of issue 8's goals for a method."""
+        """``(name, measured %, goal %, met)`` of the model-based method's goals for a method."""
         worst = self.worst_percent(method)
         if self.config.variation:
             k = min(3, len(worst) - 1)
