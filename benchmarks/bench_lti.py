@@ -16,9 +16,9 @@ Each figure is printed beside a baseline measured in the same run:
 from __future__ import annotations
 
 import numpy as np
-from hrt_gui.learning.forecast import convergence_curves, parameter_corners
 
 from benchmarks.common import Result, best_time, ms_result
+from hrt_gui.learning.model_based.forecast import convergence_curves, parameter_corners
 from hrt_gui.model.calibration import CalibrationTable
 from hrt_gui.model.discrete import delay_samples, pole_mapped
 from hrt_gui.model.linear import (

@@ -26,7 +26,7 @@ What python-control does here:
   (:mod:`hrt_gui.model.linear_plant`).
 * **Frequency responses.** :func:`frequency_response_Hz` evaluates any of these on the unit
   circle with ``control.frequency_response``; :func:`convergence_factor` is ``|1 − L·G|`` of
-  the check before the shot (:mod:`hrt_gui.learning.forecast`).
+  the check before the shot (:mod:`hrt_gui.learning.model_based.forecast`).
 
 What stays hand-written: :func:`hrt_gui.model.discrete.pole_mapped` computes the same
 coefficients in closed form. It is the fast path of every sample-by-sample simulation,

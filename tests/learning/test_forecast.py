@@ -133,7 +133,7 @@ def test_convergence_curves_through_python_control_equal_the_closed_form(
     """|1 − L·G| from python-control's frequency responses = the closed form to 1e-9."""
     f, nominal, worst, trusted = convergence_curves(model, TS, TARGET, method=method, c1=0.7)
     c1 = 0.7 if method == "linear" else ModelBasedOptions().c1
-    monkeypatch.setattr("hrt_gui.learning.forecast.plant_response", _closed_form_plant)
+    monkeypatch.setattr("hrt_gui.learning.model_based.forecast.plant_response", _closed_form_plant)
     if method == "linear":
         update = linear_update_response(model, f, TS, TARGET, c1=c1)
     else:
