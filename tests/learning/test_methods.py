@@ -18,6 +18,7 @@ from hrt_gui.learning.methods import (
 )
 from hrt_gui.learning.paper.initial import constant_drive
 from hrt_gui.learning.settings import DEFAULT_METHOD, METHOD_NAMES, IterationSettings
+from tests.learning.helpers import rig_record
 
 
 def test_registry_implements_exactly_the_settings_method_names() -> None:
@@ -68,8 +69,8 @@ def test_iterate_goes_through_the_registered_method(model, monkeypatch) -> None:
             return types.SimpleNamespace(details={})
 
     monkeypatch.setitem(REGISTRY, "linear", Recorder())
-    drive = constant_drive(model, 3.0, 0.05, 10e3)
-    result = iterate("linear", model, drive, None, 3.0, clip=True)
+    drive = constant_drive(model, 3.0, 0.08, 10e3)
+    result = iterate("linear", model, drive, rig_record(drive, model), 3.0, clip=True)
     assert calls == [("linear", True)] and result.details["requested_method"] == "linear"
 
 
