@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from benchmarks.common import Result, best_time, ms_result
-from hrt_gui.learning.forecast import convergence_curves, parameter_corners
+from hrt_gui.learning.model_based.forecast import convergence_curves, parameter_corners
 from hrt_gui.model.calibration import CalibrationTable
 from hrt_gui.model.discrete import delay_samples, pole_mapped
 from hrt_gui.model.linear import (

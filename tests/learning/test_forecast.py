@@ -7,7 +7,7 @@ import pytest
 from scipy import signal
 
 from hrt_gui.learning import IterationSettings, constant_drive
-from hrt_gui.learning.forecast import (
+from hrt_gui.learning.model_based.forecast import (
     check_before_shot,
     convergence_curves,
     linear_update_response,
@@ -15,7 +15,8 @@ from hrt_gui.learning.forecast import (
     parameter_corners,
     plant_response,
 )
-from hrt_gui.learning.model_based import ModelBasedOptions, model_based_iteration
+from hrt_gui.learning.model_based.iteration import model_based_iteration
+from hrt_gui.learning.model_based.options import ModelBasedOptions
 from hrt_gui.model.discrete import delay_samples, pole_mapped
 from hrt_gui.model.linear import force_factor
 from hrt_gui.record import DriveSignal
@@ -132,7 +133,7 @@ def test_convergence_curves_through_python_control_equal_the_closed_form(
     """|1 − L·G| from python-control's frequency responses = the closed form to 1e-9."""
     f, nominal, worst, trusted = convergence_curves(model, TS, TARGET, method=method, c1=0.7)
     c1 = 0.7 if method == "linear" else ModelBasedOptions().c1
-    monkeypatch.setattr("hrt_gui.learning.forecast.plant_response", _closed_form_plant)
+    monkeypatch.setattr("hrt_gui.learning.model_based.forecast.plant_response", _closed_form_plant)
     if method == "linear":
         update = linear_update_response(model, f, TS, TARGET, c1=c1)
     else:

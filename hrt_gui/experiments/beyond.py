@@ -17,8 +17,9 @@ e_max/e_mean are eq. 35 on the record (force > 1 kN, velocity from the LVDT thro
 500 Hz zero-phase filter). Drives that fail the safety check are clipped (as ``--clip``)
 and counted.
 
-Goals (issue 8): nominal, worst case over the cases of e_max after iterations 1/2/3 at
-most 25/10/5 % of the initial run; with variation at most 15 % after three iterations.
+Goals of the model-based method: nominal, worst case over the cases of e_max after
+iterations 1/2/3 at most 25/10/5 % of the initial run; with variation at most 15 % after
+three iterations.
 """
 
 from __future__ import annotations
@@ -28,11 +29,13 @@ from typing import Any
 
 import numpy as np
 
-from hrt_gui.learning.alignment import record_velocity
+from hrt_gui.experiments.identified import identified_model
+from hrt_gui.learning.alignment.grid import record_velocity
 from hrt_gui.learning.base_run import base_run_index
-from hrt_gui.learning.initial import constant_drive
-from hrt_gui.learning.linear import linear_iteration
-from hrt_gui.learning.model_based import ModelBasedOptions, model_based_iteration
+from hrt_gui.learning.model_based.iteration import model_based_iteration
+from hrt_gui.learning.model_based.options import ModelBasedOptions
+from hrt_gui.learning.paper.initial import constant_drive
+from hrt_gui.learning.paper.linear import linear_iteration
 from hrt_gui.learning.settings import IterationSettings
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, Record
@@ -41,8 +44,9 @@ from hrt_gui.tasks import CancelToken, ProgressCallback, check, report
 
 #: Method keys of the comparison.
 METHODS = ("model-based", "linear_c1_1")
-METHOD_LABELS = {"model-based": "model-based (this issue)", "linear_c1_1": "linear, c1 = 1"}
-#: Goals of issue 8: worst-case e_max in % of the initial run after iterations 1, 2, 3.
+METHOD_LABELS = {"model-based": "model-based", "linear_c1_1": "linear, c1 = 1"}
+#: Goals of the model-based method: worst-case e_max in % of the initial run after
+#: iterations 1, 2, 3.
 NOMINAL_GOAL_PERCENT = (25.0, 10.0, 5.0)
 VARIATION_GOAL_PERCENT = 15.0
 #: The paper's best (linear c₁ = 1, Table 1a) worst case over the four cases, % per iteration.
@@ -101,7 +105,7 @@ class BeyondResult:
         return [max(r[k] for r in rows) for k in range(len(rows[0]))]
 
     def goals(self, method: str = "model-based") -> list[tuple[str, float, float, bool]]:
-        """``(name, measured %, goal %, met)`` of issue 8's goals for a method."""
+        """``(name, measured %, goal %, met)`` of the model-based method's goals for a method."""
         worst = self.worst_percent(method)
         if self.config.variation:
             k = min(3, len(worst) - 1)
@@ -153,24 +157,6 @@ class BeyondResult:
             "goals": {m: self.goals(m) for m in self.config.methods},
             "model": self.model.parameters(),
         }
-
-
-def identified_model(seed: int = 0) -> PlantModel:
-    """The model identified from the virtual machine's simulated standard tests."""
-    from hrt_gui.identification.pipeline import identify
-    from hrt_gui.machine import VirtualMachine
-    from hrt_gui.machine.procedures import TABLE1_CASES, standard_identification_set
-    from hrt_gui.model.parameters import load_reference_machine
-
-    tests = standard_identification_set(VirtualMachine.default(), seed)
-    return identify(
-        load_reference_machine(),
-        tests["calibration"],
-        tests["shut_valve"],
-        tests["square_wave"],
-        tests["specimen"],
-        specimen_velocities_m_s=[v for v, _ in TABLE1_CASES],
-    ).model
 
 
 def _errors(record: Record, target: float) -> tuple[float, float]:
