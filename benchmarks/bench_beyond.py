@@ -1,4 +1,4 @@
-"""Issue 8: the model-based method beside linear c₁ = 1 on the virtual machine's Table 1.
+"""The model-based method beside linear c₁ = 1 on the virtual machine's Table 1.
 
 Two scenarios (:mod:`hrt_gui.experiments.beyond`): nominal (the paper's Section 6
 conditions) and with test-to-test variation (±5 % specimen strength, ±1 ms run-up jitter,
@@ -6,7 +6,7 @@ the virtual machine's grip and start tolerances). The model is identified from t
 virtual machine's simulated identification records, never its truth. Each scenario
 prints the e_max and e_mean tables (markdown) and returns the worst case over the four
 cases after each iteration, in % of the initial run, for both methods; the baseline of
-each figure is linear c₁ = 1 measured in the same run. Goals (issue 8): nominal ≤ 25 /
+each figure is linear c₁ = 1 measured in the same run. Goals: nominal ≤ 25 /
 10 / 5 % after iterations 1 / 2 / 3; with variation ≤ 15 % after three. A third
 benchmark repeats the variation scenario over several draws of the scatter (one draw per
 shot makes a single run noisy) and reports the median worst case.

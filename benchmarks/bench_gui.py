@@ -1,4 +1,4 @@
-"""GUI responsiveness (issue 6), offscreen.
+"""GUI responsiveness, offscreen.
 
 * ``edit → repainted overlay``: a model parameter is edited through its spin box on a
   100k-sample square-wave record; timed until the overlay widget has repainted

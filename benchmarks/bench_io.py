@@ -1,4 +1,4 @@
-"""File layer speed (issue 7).
+"""File layer speed.
 
 * ``RPC III read``: the 76,800 x 6 reference file ``acc_belgium_road_half_20kph.rsp``
   (all checks included). Baseline: the independent rpc3-file package reading the same

@@ -1,6 +1,6 @@
-"""How far can any feed-forward drive go on the virtual machine? A bound for issues 5 and 8.
+"""How far can any feed-forward drive go on the virtual machine? A bound for the learning methods.
 
-The learning methods (issues 5 and 8) must improve a drive from one destroyed specimen
+The learning methods must improve a drive from one destroyed specimen
 to the next with a model identified from records. This benchmark asks a different
 question: with *unlimited* shots on the *same* specimen, what e_max (eq. 35) does the
 best drive found reach? If even that misses a goal, the goal is beyond what a
@@ -11,7 +11,7 @@ The search treats the virtual machine as a black box, exactly like shooting a re
 machine: it plays a drive, reads the record (velocity from the LVDT as everywhere, force
 from the load cell) and never looks at the simulator's parameters. It starts from the
 constant initial drive (the paper's first run; in a longer study this start reached
-lower e_max than the best of the four shots of linear c₁ = 1, issue 5's method, which
+lower e_max than the best of the four shots of linear c₁ = 1, the paper's method, which
 sits in a bang-bang basin) and corrects it by cubic B-splines from 15 ms before to 15 ms
 after the hit, in rounds until ``SHOT_BUDGET`` shots are spent:
 
@@ -36,7 +36,7 @@ learning method with 3 shots.
 Baseline: linear c₁ = 1 after three iterations, measured in the same run.
 
 Second figure per case: that best drive played on tests *with* scatter (the variation
-of ``hrt bench table1 --beyond --variation``, and the issue's three sources alone:
+of ``hrt bench table1 --beyond --variation``, and three sources alone (strength, run-up, grip):
 strength, run-up timing, grip). A fixed drive cannot know the next specimen, so this is
 what even the nominally best drive gives when the specimen changes under it.
 """
@@ -342,34 +342,34 @@ def _under_scatter(
 
 
 def scatter_sets():
-    """The benchmark's full variation and the issue's three sources alone.
+    """The benchmark's full variation and three sources alone.
 
     The second has no elongation or start-position scatter: strength, run-up timing and
-    grip tolerance only (issue 8).
+    grip tolerance only.
     """
     from hrt_gui.experiments.beyond import variation_scenario
     from hrt_gui.machine.variation import Variation
 
     full = variation_scenario()
-    issue = Variation(
+    three_sources = Variation(
         strength_scatter=full.strength_scatter,
         elongation_scatter=0.0,
         runup_jitter_s=full.runup_jitter_s,
         grip_tolerance_m=full.grip_tolerance_m,
         start_position_tolerance_m=0.0,
     )
-    return full, issue
+    return full, three_sources
 
 
 def bench_feedforward_bound() -> list[Result]:
     """Best e_max found by direct search per Table 1 case, beside linear c₁ = 1."""
     model = identified_model(seed=0)
-    benchmark_variation, issue_variation = scatter_sets()
+    benchmark_variation, three_sources = scatter_sets()
     results = []
     for case_index, (velocity, force) in enumerate(TABLE1_CASES):
         best, linear, e_initial, shots, drive, specimen = _search(case_index, model)
         scattered = _under_scatter(drive, specimen, velocity, e_initial, benchmark_variation)
-        issue_only = _under_scatter(drive, specimen, velocity, e_initial, issue_variation)
+        sources_only = _under_scatter(drive, specimen, velocity, e_initial, three_sources)
         results.append(
             Result(
                 f"limits: best feed-forward e_max, {velocity:g} m/s {force / 1e3:g} kN",
@@ -377,7 +377,7 @@ def bench_feedforward_bound() -> list[Result]:
                 "%",
                 "linear c1=1 after 3 iterations",
                 linear,
-                "<= 25 % of initial (issue 5)",
+                "<= 25 % of initial (the paper's iterated level)",
                 best <= 25.0,
                 note=f"{shots} shots on the same specimen; initial e_max {e_initial:.2f} m/s;"
                 " an upper bound on what any drive reaches; check_drive against the initial"
@@ -389,12 +389,12 @@ def bench_feedforward_bound() -> list[Result]:
                 f"limits: that drive under scatter, {velocity:g} m/s {force / 1e3:g} kN",
                 float(np.median(scattered)),
                 "%",
-                goal="<= 15 % (issue 8, with variation)",
+                goal="<= 15 % (with variation)",
                 met=bool(np.max(scattered) <= 15.0),
                 note=f"median of {SCATTER_SHOTS} scattered tests (the benchmark's variation:"
                 f" {benchmark_variation.describe()}), max {np.max(scattered):.0f} %; strength,"
-                f" run-up and grip scatter only: median {np.median(issue_only):.0f} %,"
-                f" max {np.max(issue_only):.0f} %",
+                f" run-up and grip scatter only: median {np.median(sources_only):.0f} %,"
+                f" max {np.max(sources_only):.0f} %",
             )
         )
     return results

@@ -1,6 +1,6 @@
-"""Can any *fixed* drive meet issue 8's goal with variation? A scatter-robust bound.
+"""Can any *fixed* drive meet the goal with variation? A scatter-robust bound.
 
-Issue 8 asks for e_max (eq. 35) at most 15 % of the initial run after three iterations
+The goal is e_max (eq. 35) at most 15 % of the initial run after three iterations
 when every test draws specimen strength, run-up timing and grip scatter. A feed-forward
 drive is written before the next specimen is mounted, so its scatter is unknown then:
 whatever learning method writes the drive, the run it gets is one fixed drive played on a
@@ -10,7 +10,7 @@ tests; this benchmark searches for the drive that is best *on average over scatt
 What is measured, per Table 1 case:
 
 * **start** — the same as :mod:`benchmarks.bench_limits`: the best of the four shots of
-  linear c₁ = 1 (issue 5's method, default settings) with the model identified from the
+  linear c₁ = 1 (the paper's method, default settings) with the model identified from the
   virtual machine's simulated records (:func:`hrt_gui.experiments.identified.identified_model`),
   never the machine's truth. e_max is given in % of the nominal initial run (constant
   drive, no scatter), as in :mod:`benchmarks.bench_limits`.
@@ -31,7 +31,7 @@ What is measured, per Table 1 case:
   Two robust drives are searched per case: one on (a) the variation of ``hrt bench
   table1 --beyond --variation`` (:func:`hrt_gui.experiments.beyond.variation_scenario`:
   ±5 % strength and elongation, ±1 ms run-up jitter, default grip and start-position
-  tolerances, one sigma) and one on (b) the issue's three sources alone (strength ±5 %,
+  tolerances, one sigma) and one on (b) three sources alone (strength ±5 %,
   run-up jitter ±1 ms, the default grip tolerance), so each set's figure is that set's
   own bound.
 * **held-out** — each robust drive is played on ``HELD_OUT_DRAWS`` *other* draws of its
@@ -270,7 +270,7 @@ def bench_scatter_robust_drive(cases: tuple[int, ...] | None = None) -> list[Res
     ``cases`` selects Table 1 cases by index (default all four), for quick experiments.
     """
     model = identified_model(seed=0)
-    variations = dict(zip(("full", "issue"), _variations(), strict=True))
+    variations = dict(zip(("full", "three"), _variations(), strict=True))
     held_out = list(range(HELD_OUT_SEED, HELD_OUT_SEED + HELD_OUT_DRAWS))
     results = []
     for case_index in range(len(TABLE1_CASES)) if cases is None else cases:
@@ -307,7 +307,7 @@ def bench_scatter_robust_drive(cases: tuple[int, ...] | None = None) -> list[Res
             }
         held = scores["full"]["robust"]
         notes = [f"held-out {HELD_OUT_DRAWS} draws"]
-        for label, title in (("full", "full variation"), ("issue", "three sources only")):
+        for label, title in (("full", "full variation"), ("three", "three sources only")):
             got = scores[label]
             notes.append(
                 f"{title}: robust {_stats(got['robust'])}; start {_stats(got['start'])};"
@@ -325,7 +325,7 @@ def bench_scatter_robust_drive(cases: tuple[int, ...] | None = None) -> list[Res
                 "%",
                 "starting drive (linear c1=1 best shot), same held-out draws",
                 float(np.median(scores["full"]["start"])),
-                "<= 15 % (issue 8, with variation)",
+                "<= 15 % (with variation)",
                 bool(np.max(held) <= 15.0),
                 note=" | ".join(notes),
             )

@@ -1,6 +1,6 @@
 """Virtual machine speed: one 70 ms specimen test at 10 kHz logging.
 
-Goal (issue 3): one test in at most 20 ms, and at least 30x faster than
+Goal: one test in at most 20 ms, and at least 30x faster than
 ``scipy.integrate.solve_ivp(method="LSODA")`` on the same right-hand side at matched
 accuracy. "Matched accuracy": both are compared with a reference run of the fixed-step
 integrator at a 20x smaller step; LSODA's tolerance is tightened (rtol 1e-3, 1e-4, ...)

@@ -4,7 +4,7 @@ Every benchmark module ``benchmarks/bench_*.py`` defines ``BENCHMARKS``, a list 
 zero-argument callables each returning a :class:`Result`. A result compares the
 measured figure with a *baseline measured in the same run* (an independent library call
 doing comparable work), so the ratio holds on any machine; the absolute figure is also
-printed and compared with the issue's goal where one is given.
+printed and compared with its goal where one is given.
 """
 
 from __future__ import annotations

@@ -92,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run_beyond(args: argparse.Namespace) -> int:
-    """The issue-8 benchmark: model-based iteration vs linear c1 = 1, optionally with scatter."""
+    """Model-based iteration beside linear c1 = 1 on Table 1, optionally with scatter."""
     from hrt_gui.experiments.beyond import BeyondConfig, run_beyond, worst_case_summary
 
     config = BeyondConfig(iterations=args.iterations, variation=args.variation, seed=args.seed)

@@ -291,7 +291,7 @@ def _shot_check(
     result: IterationResult,
     target_time: np.ndarray | None,
 ) -> ShotCheck | None:
-    """The model's convergence check and forecast for the drive just written (issue 8).
+    """The model's convergence check and forecast for the drive just written.
 
     Only the linear and model-based updates have a per-frequency learning operator L
     whose |1 - L·G| means something; the nonlinear methods get no check.

@@ -1,4 +1,4 @@
-"""``hrt warm-start``: a first drive for a new specimen from the last converged one (issue 8).
+"""``hrt warm-start``: a first drive for a new specimen from the last converged one.
 
 A new specimen of similar strength should not start from the constant drive again: the
 last converged drive, adapted to the expected breaking force (through the identified

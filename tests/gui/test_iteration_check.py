@@ -1,4 +1,4 @@
-"""Iteration panel, issue 8: the check before the shot (convergence plot, forecast, warning).
+"""Iteration panel: the check before the shot (convergence plot, forecast, warning).
 
 Reference values are recomputed in the test with the core functions of
 :mod:`hrt_gui.learning.model_based.forecast` called directly on the panel's inputs, not read back

@@ -1,4 +1,4 @@
-"""Iteration panel, issue 8: warm start for a new specimen from the last converged drive."""
+"""Iteration panel: warm start for a new specimen from the last converged drive."""
 
 from __future__ import annotations
 

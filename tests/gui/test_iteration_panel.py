@@ -53,7 +53,7 @@ def test_iteration_loop_shows_errors_prediction_and_exports(window, qtbot, tmp_p
     assert len(px) == len(pending.drive.time_s) and np.all(np.isfinite(py))
     assert "safe" in panel.safety_label.text() or "unsafe" not in panel.safety_label.text()
     # The default (model-based) update shows the model's check before the shot: the
-    # convergence band and the forecast of the next run (issue 8).
+    # convergence band and the forecast of the next run.
     assert result.method == "model-based"
     assert "check before the shot" in panel.safety_label.text()
     assert "forecast next run" in panel.safety_label.text()

@@ -78,7 +78,8 @@ def test_linear_c1_1_learns_in_every_case(linear_c1_1) -> None:
 
 @pytest.mark.xfail(
     strict=False,
-    reason="issue 5 goal not reached on the virtual machine: the fracture moves earlier once"
+    reason="the paper's iterated level (<= 25 %, decreasing) not reached on the virtual machine:"
+    " the fracture moves earlier once"
     " the velocity is held, so the time-indexed correction learnt for the longer loading of"
     " the previous run over-speeds the piston after the new fracture while the load cell"
     " still rings above 1 kN; at 100 kN the released oil column surges the piston after the"
@@ -87,7 +88,7 @@ def test_linear_c1_1_learns_in_every_case(linear_c1_1) -> None:
     " cases; the best drive a direct search finds with 7500 shots on the same specimen"
     " reaches 3.1/6.8/2.9/11.2 % (benchmarks/bench_limits.py)",
 )
-def test_issue_goal_linear_c1_1_below_25_percent_decreasing(linear_c1_1) -> None:
+def test_linear_c1_1_reaches_the_papers_iterated_level(linear_c1_1) -> None:
     e_max = np.array(linear_c1_1.values("linear_c1_1", "e_max"))
     for case in range(len(CASES)):
         assert np.all(np.diff(e_max[:, case]) < 0), e_max[:, case]

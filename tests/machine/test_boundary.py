@@ -1,4 +1,4 @@
-"""The simulator's truth stays inside hrt_gui.machine (issue 3, "Boundaries").
+"""The simulator's truth stays inside hrt_gui.machine .
 
 Identification and learning only ever see records and the operator's datasheet. They may
 *run* the virtual machine through its public API (``VirtualMachine.run``, the procedures,

@@ -1,6 +1,6 @@
 """Fidelity: the virtual machines reproduce the paper's initial runs (Table 1) and Figure 2.
 
-Issue 3: with the constant initial drive (from the machine's velocity calibration), the
+With the constant initial drive (from the machine's velocity calibration), the
 initial runs of the four Table 1 cases must give e_max within ±20 % and e_mean within
 ±30 % of Table 1's initial run, measured with the core's own velocity filter (500 Hz
 zero-phase Butterworth on the LVDT) and metric (force > 1 kN, eq. 35). The reference

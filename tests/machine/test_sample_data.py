@@ -1,4 +1,4 @@
-"""sample_data/ is what ``hrt simulate sample-data`` regenerates (issue 3)."""
+"""sample_data/ is what ``hrt simulate sample-data`` regenerates."""
 
 from __future__ import annotations
 
