@@ -50,18 +50,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Build, check and write the drive."""
+    from hrt_gui.cli.plausibility_checks import print_warnings
     from hrt_gui.errors import InputError
     from hrt_gui.io.model_file import read_model
+    from hrt_gui.learning.plausibility import check_constant_target, check_profile_target
 
     check_output(args.output, args.force)
     model = read_model(args.model, confirmed_full_scale_V=args.confirm_full_scale)
     if args.profile is not None:
         time_s, velocity = read_target_profile(args.profile)
+        print_warnings(args.model, check_profile_target(model, time_s, velocity, args.model))
         drive = profile_drive(model, time_s, velocity, args.rate)
         what = f"profile {args.profile}"
     else:
         if args.duration is None:
             raise InputError("--duration is required with --velocity", location="--duration")
+        found = check_constant_target(model, args.velocity, args.duration, args.model)
+        print_warnings(args.model, found)
         drive = constant_drive(model, args.velocity, args.duration, args.rate)
         what = f"constant {args.velocity:g} m/s"
     limits = default_limits(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from pathlib import Path
 
 from hrt_gui.cli.common import (
@@ -148,6 +149,8 @@ def run(args: argparse.Namespace) -> int:
         progress=print_progress if args.progress else None,
     )
     check_full_scale(result.model.machine.drive_full_scale, args.output, args.confirm_full_scale)
+    for message in result.warnings:
+        print(f"warning: {args.output}: {message}", file=sys.stderr)
     write_model(args.output, result.model, overwrite=True)
     print(format_table(result))
     print(f"model written to {args.output}")

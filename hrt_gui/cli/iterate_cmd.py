@@ -158,11 +158,12 @@ def run(args: argparse.Namespace) -> int:
     too) and check that the record belongs to the drive; compute; store the new drive in
     the history; publish the drive file. When publishing fails the history is put back.
     """
+    from hrt_gui.cli.plausibility_checks import read_model_for_learning
     from hrt_gui.errors import InputError
-    from hrt_gui.io.model_file import read_model
     from hrt_gui.learning.paper.initial import read_target_profile
+    from hrt_gui.learning.plausibility import check_target_in_table
 
-    model = read_model(args.model, confirmed_full_scale_V=args.confirm_full_scale)
+    model = read_model_for_learning(args.model, confirmed_full_scale_V=args.confirm_full_scale)
     drive = _read_drive(args.drive)
     if args.iteration is not None:
         if args.iteration < 0:
@@ -192,6 +193,7 @@ def run(args: argparse.Namespace) -> int:
     target: float | np.ndarray = 0.0 if args.velocity is None else args.velocity
     if args.profile is not None:
         target_time, target = read_target_profile(args.profile)
+    check_target_in_table(model, target, "--profile" if args.profile else "--velocity")
     _check_output(args.output, args.force)
     history = parent = None
     if args.history is not None:

@@ -59,15 +59,17 @@ def run(args: argparse.Namespace) -> int:
     (:mod:`hrt_gui.learning.drive_record_check`): a pair that does not is refused (exit 2)
     before anything is computed; a record without a drive channel gives a warning.
     """
+    from hrt_gui.cli.plausibility_checks import read_model_for_learning
     from hrt_gui.io.drives import RPC3_EXTENSIONS, read_drive
-    from hrt_gui.io.model_file import read_model
     from hrt_gui.io.records import read_record
     from hrt_gui.learning.model_based.warm_start import warm_start
     from hrt_gui.learning.output import write_checked_drive
+    from hrt_gui.learning.plausibility import check_target_in_table
     from hrt_gui.learning.settings import default_limits
 
     check_output(args.output, args.force)
-    model = read_model(args.model, confirmed_full_scale_V=args.confirm_full_scale)
+    model = read_model_for_learning(args.model, confirmed_full_scale_V=args.confirm_full_scale)
+    check_target_in_table(model, args.velocity, "--velocity")
     drive = read_drive(args.drive)
     record = read_record(args.record)
     limits = default_limits(

@@ -23,6 +23,7 @@ from hrt_gui.errors import InputError
 from hrt_gui.identification._records import record_sha256
 from hrt_gui.identification.calibration import CalibrationFit, fit_calibration
 from hrt_gui.identification.physical import initial_model, physical_estimates
+from hrt_gui.identification.plausibility import check_identification_records, model_findings
 from hrt_gui.identification.results import FitResult
 from hrt_gui.identification.shut_valve import ShutValveFit, fit_shut_valve
 from hrt_gui.identification.specimen import C1Fit, fit_c1
@@ -54,11 +55,15 @@ class Identification:
         "shut_valve", "square_wave", "specimen").
     initial
         The physical-estimate model of step 1.
+    warnings
+        Plausibility doubts about the model (:func:`~.plausibility.model_findings`), also
+        in its ``provenance["plausibility_warnings"]``.
     """
 
     model: PlantModel
     fits: dict[str, FitResult] = field(default_factory=dict)
     initial: PlantModel | None = None
+    warnings: list[str] = field(default_factory=list)
 
 
 def _sub_progress(progress: ProgressCallback | None, step: str) -> ProgressCallback | None:
@@ -118,6 +123,9 @@ def identify(
 
     Raises
     ------
+    ImplausibleInputError
+        When a record does not look like its step's procedure (the message names the
+        record and the reason), checked before any fit.
     RecordContentError
         When a record lacks what its step needs (the message names the record).
     """
@@ -131,6 +139,15 @@ def identify(
     # Each record list is used twice (fit, provenance): iterables become lists.
     calibration, square_wave, specimen = list(calibration), list(square_wave), list(specimen)
     fits: dict[str, FitResult] = {}
+    check_identification_records(
+        machine,
+        calibration,
+        shut_record,
+        square_wave,
+        specimen,
+        calibration_windows=calibration_windows,
+        shut_time_given=shut_time_s is not None,
+    )
 
     # Step 1: physical estimates (eq. 4, 7, 13, 15).
     report(progress, 0.0, "physical estimates")
@@ -210,5 +227,15 @@ def identify(
             },
         },
     )
+    # Every doubt is a warning here: the fit is what the records say, and the operator
+    # may know the datasheet is wrong. Learning refuses what is beyond the factors.
+    doubts = [
+        f.message + (" (learning will refuse this model)" if f.severity == "refusal" else "")
+        for f in model_findings(model)
+    ]
+    if doubts:
+        model = model.with_updates(
+            provenance={**model.provenance, "plausibility_warnings": doubts}
+        )
     report(progress, 1.0, "identification done")
-    return Identification(model=model, fits=fits, initial=initial)
+    return Identification(model=model, fits=fits, initial=initial, warnings=doubts)

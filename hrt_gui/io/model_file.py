@@ -16,7 +16,11 @@ Human-readable and schema-versioned; every command that needs a model reads it::
       "provenance": {"records": {...SHA-256...}, "date": ..., "software": ...}
     }
 
-``format`` and ``units`` are written for the reader's benefit and ignored on reading.
+``format`` is written for the reader's benefit and ignored on reading; ``units``, if
+given, must name the parameters in this software's units. An unknown key anywhere
+(top level, ``units``, ``calibration``, ``machine``) is refused with the nearest known
+one (:mod:`hrt_gui.keys`).
+
 Every number is checked against the plausible ranges of :mod:`hrt_gui.validation`
 (``omega2 = 1e-300`` is refused by name, not left to fail in a matrix inversion), the
 JSON is parsed with its depth and integer-length limits, and tables are at most
@@ -38,6 +42,7 @@ import numpy as np
 
 from hrt_gui.errors import InputError
 from hrt_gui.io.atomic import atomic_write_text
+from hrt_gui.keys import check_known_keys
 from hrt_gui.model.calibration import CalibrationTable
 from hrt_gui.model.parameters import MachineParameters
 from hrt_gui.model.plant_model import MODEL_PARAMETER_UNITS, PlantModel
@@ -141,9 +146,8 @@ def model_from_dict(
             source,
             "key 'schema_version'",
         )
-    unknown = sorted(set(data) - set(_KNOWN))
-    if unknown:
-        raise InputError("unknown key", source, f"key '{unknown[0]}'")
+    check_known_keys(data, _KNOWN, "the model file", source)
+    _check_units(data.get("units"), source)
     values = {key: _number(data, key, source) for key in MODEL_PARAMETER_UNITS}
     calibration = _table(data, source)
     machine_data = data.get("machine")
@@ -155,7 +159,9 @@ def model_from_dict(
     try:
         machine = MachineParameters.from_dict(machine_data, source)
     except InputError as exc:
-        inner = (exc.location or "").removeprefix("key '").removesuffix("'")
+        if exc.location is None:  # an unknown key: the reason names it
+            raise InputError(exc.reason, source, "key 'machine'") from None
+        inner = exc.location.removeprefix("key '").removesuffix("'")
         raise InputError(exc.reason, source, f"key 'machine.{inner}'") from None
     check_full_scale(machine.drive_full_scale, source, confirmed_full_scale_V)
     c1_by_velocity = _c1_table(data.get("c1_by_velocity"), source)
@@ -270,6 +276,7 @@ def _table(data: dict[str, Any], source: str | Path | None) -> CalibrationTable:
         raise InputError(
             "must be an object with drive_V and velocity_m_s lists", source, "key 'calibration'"
         )
+    check_known_keys(table, ("drive_V", "velocity_m_s"), "calibration", source)
     arrays = []
     for key in ("drive_V", "velocity_m_s"):
         if key not in table:
@@ -280,6 +287,27 @@ def _table(data: dict[str, Any], source: str | Path | None) -> CalibrationTable:
         return CalibrationTable(arrays[0], arrays[1])
     except InputError as exc:
         raise InputError(exc.reason, source, "key 'calibration'") from None
+
+
+def _check_units(units: Any, source: str | Path | None) -> None:
+    """``units`` may be left out; if given, its keys and units must be this software's.
+
+    A unit other than the one the values are read in (``"omega2": "Hz"``) is refused:
+    the file's author meant something this reader would silently take otherwise.
+    """
+    if units is None:
+        return
+    if not isinstance(units, dict):
+        raise InputError("must be an object of parameter units", source, "key 'units'")
+    check_known_keys(units, MODEL_PARAMETER_UNITS, "units", source)
+    for key, unit in units.items():
+        if unit != MODEL_PARAMETER_UNITS[key]:
+            raise InputError(
+                f"unit {unit!r} of {key} differs from the {MODEL_PARAMETER_UNITS[key]!r}"
+                " this software reads (convert the value and the unit)",
+                source,
+                f"key 'units.{key}'",
+            )
 
 
 def _c1_table(value: Any, source: str | Path | None) -> dict[float, float]:

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from hrt_gui.errors import InputError
+from hrt_gui.keys import check_known_keys
 from hrt_gui.record import FloatArray
 from hrt_gui.validation import check_number, loads_toml
 
@@ -249,9 +250,7 @@ class MachineTruth:
                     raise InputError("key given twice", path, f"key '{key}'")
                 flat[key] = value
         names = {f.name for f in fields(cls)}
-        unknown = sorted(set(flat) - names)
-        if unknown:
-            raise InputError("unknown machine parameter", path, f"key '{unknown[0]}'")
+        check_known_keys(flat, sorted(names), "the machine truth file", path)
         missing = sorted(names - set(flat))
         if missing:
             raise InputError("missing machine parameter", path, f"key '{missing[0]}'")

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from hrt_gui.errors import InputError
+from hrt_gui.keys import check_known_keys
 
 #: Unit of every machine-description key, for messages, tables and the GUI.
 PARAMETER_UNITS: dict[str, str] = {
@@ -133,13 +134,7 @@ class MachineParameters:
     def from_dict(cls, data: dict[str, Any], source: str | Path | None = None) -> MachineParameters:
         """Build from a mapping, naming the offending key on any problem."""
         names = [f.name for f in fields(cls)]
-        unknown = sorted(set(data) - set(names))
-        if unknown:
-            raise InputError(
-                f"unknown key (expected one of {', '.join(names)})",
-                source,
-                f"key '{unknown[0]}'",
-            )
+        check_known_keys(data, names, "the machine description", source)
         missing = [n for n in names if n not in data]
         if missing:
             raise InputError("missing key", source, f"key '{missing[0]}'")

@@ -82,13 +82,13 @@ def test_record_lacking_what_its_step_needs_exits_2(sample_dir, tmp_path, capsys
     args = [*args[:cut], str(calibration_file), *args[cut + 4 :]]
     assert main(args) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and calibration_file.name in err and "no force above" in err
-    # ... and as a square wave: its drive never switches.
+    assert err.count("\n") == 1 and calibration_file.name in err and "no force pulse" in err
+    # ... and as a square wave: its drive is constant.
     args = _args(sample_dir, tmp_path / "m2.json")
     cut = args.index("--square-wave") + 1
     args = [*args[:cut], str(calibration_file), *args[cut + 3 :]]
     assert main(args) == 2
-    assert "never switches" in capsys.readouterr().err
+    assert "not a square wave (the drive is constant" in capsys.readouterr().err
 
 
 def test_identify_reports_progress_and_can_be_cancelled(standard_set) -> None:

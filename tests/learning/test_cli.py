@@ -105,7 +105,13 @@ def test_drive_profile_follows_a_time_varying_target(tmp_path, model_file) -> No
 
 
 def test_drive_beyond_full_scale_is_refused(tmp_path, model_file, capsys) -> None:
-    _, path = model_file
+    # A table measured beyond full scale: a target inside its range reaches the gate.
+    from hrt_gui.model.calibration import CalibrationTable
+
+    model, _ = model_file
+    wide = CalibrationTable(np.array([-40.0, 0.0, 40.0]), np.array([-80.0, 0.0, 80.0]))
+    path = tmp_path / "wide.json"
+    write_model(path, model.with_updates(calibration=wide))
     out = tmp_path / "d0.csv"
     code = main(
         [
@@ -116,7 +122,7 @@ def test_drive_beyond_full_scale_is_refused(tmp_path, model_file, capsys) -> Non
             "--velocity",
             "60",
             "--duration",
-            "0.01",
+            "0.005",
             "--rate",
             "1000",
             "-o",
