@@ -20,13 +20,26 @@ SUGGESTION_CUTOFF = 0.6
 
 
 def nearest_key(name: str, known: Iterable[str]) -> str | None:
-    """The known key closest to ``name`` (case-insensitive first), or ``None``."""
+    """The known key closest to ``name``, or ``None``.
+
+    In order: the same key in other case, the closest by :mod:`difflib` similarity
+    (at least :data:`SUGGESTION_CUTOFF`), the longest key that begins the name or that
+    the name begins.
+    """
     candidates = list(known)
     for candidate in candidates:
         if candidate.lower() == name.lower():
             return candidate
     close = difflib.get_close_matches(name, candidates, n=1, cutoff=SUGGESTION_CUTOFF)
-    return close[0] if close else None
+    if close:
+        return close[0]
+    # Short keys are too short for a similarity ratio: "Mass" or "Mas" for "M", "Ps" for
+    # "Ps0". The longest key that one name begins with wins.
+    lowered = name.lower()
+    prefixed = [
+        c for c in candidates if lowered.startswith(c.lower()) or c.lower().startswith(lowered)
+    ]
+    return max(prefixed, key=len) if prefixed else None
 
 
 def unknown_key_reason(name: str, known: Iterable[str], where: str | None = None) -> str:

@@ -324,10 +324,25 @@ def iteration_settings(values: dict[str, Any]) -> Any:
     return IterationSettings.from_dict(values)
 
 
+def initial_drive_checks(model: PlantModel, velocity_m_s: float, duration_s: float) -> list[str]:
+    """Plausibility of the first run's request: warnings, or an ``InputError`` refusal.
+
+    The model against its datasheet, the target against the calibration table and the
+    drive's travel against the stroke (:mod:`hrt_gui.learning.plausibility`).
+    """
+    from hrt_gui.learning.plausibility import check_constant_target
+
+    return check_constant_target(model, velocity_m_s, duration_s)
+
+
 def initial_drive(model: PlantModel, velocity_m_s: float, duration_s: float, rate_Hz: float) -> Any:
-    """The first run's constant drive from the calibration table (Section 5.2)."""
+    """The first run's constant drive from the calibration table (Section 5.2).
+
+    Refused (``InputError``) when :func:`initial_drive_checks` refuses the request.
+    """
     from hrt_gui.learning.paper.initial import constant_drive
 
+    initial_drive_checks(model, velocity_m_s, duration_s)
     return constant_drive(model, velocity_m_s, duration_s, rate_Hz)
 
 

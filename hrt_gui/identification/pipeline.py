@@ -234,8 +234,6 @@ def identify(
         for f in model_findings(model)
     ]
     if doubts:
-        model = model.with_updates(
-            provenance={**model.provenance, "plausibility_warnings": doubts}
-        )
+        model = model.with_updates(provenance={**model.provenance, "plausibility_warnings": doubts})
     report(progress, 1.0, "identification done")
     return Identification(model=model, fits=fits, initial=initial, warnings=doubts)

@@ -47,6 +47,7 @@ machine (calibration 99 %, shut valve 82 %, square wave 90 %, specimen 88 %, see
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -300,9 +301,7 @@ def check_square_wave_record(
         With the reason.
     """
     steps = drive_steps(record)
-    alternating = sum(
-        1 for a, b in zip(steps, steps[1:], strict=False) if (a[2] - a[1]) * (b[2] - b[1]) < 0
-    )
+    alternating = sum(1 for a, b in itertools.pairwise(steps) if (a[2] - a[1]) * (b[2] - b[1]) < 0)
     if alternating < 2:
         raise _refuse(
             record,
@@ -437,9 +436,7 @@ def model_findings(model: PlantModel) -> list[Finding]:
             )
         )
     elif model.zeta20 > ZETA20_WARN:
-        findings.append(
-            Finding("warning", f"ζ₂₀ = {model.zeta20:.3g} is above {ZETA20_WARN:g}")
-        )
+        findings.append(Finding("warning", f"ζ₂₀ = {model.zeta20:.3g} is above {ZETA20_WARN:g}"))
     if model.c1 > C1_WARN:
         findings.append(
             Finding("warning", f"c₁ = {model.c1:.3g} is above {C1_WARN:g} (eq. 19, Table 1)")
@@ -451,8 +448,7 @@ def model_findings(model: PlantModel) -> list[Finding]:
             findings.append(
                 Finding(
                     "warning",
-                    f"the {step.replace('_', '-')} fit figure is {value:.1f} %"
-                    f" (below {floor:g} %)",
+                    f"the {step.replace('_', '-')} fit figure is {value:.1f} % (below {floor:g} %)",
                 )
             )
     points = model.calibration.drive_V.size

@@ -134,11 +134,7 @@ def check_stroke(
         f"{what}, more than the machine's stroke of {stroke:.3g} m"
         " (V10/A1 + V20/A2 of the machine description, eq. 30)"
     )
-    if (
-        duration_s is not None
-        and duration_s >= MS_HINT_MIN_S
-        and distance_m / 1000.0 <= stroke
-    ):
+    if duration_s is not None and duration_s >= MS_HINT_MIN_S and distance_m / 1000.0 <= stroke:
         message += (
             f"; was {duration_s:g} meant in milliseconds? {duration_s:g} ms is"
             f" {duration_s / 1000.0:g} s"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -94,3 +95,24 @@ def test_malformed_json_names_the_line(tmp_path) -> None:
 def test_missing_file(tmp_path) -> None:
     with pytest.raises(InputError, match="file not found"):
         read_model(tmp_path / "none.json")
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (lambda d: d["units"].update(omgea2="rad/s"), "unknown key 'omgea2' in units"),
+        (lambda d: d["units"].update(omega2="Hz"), "unit 'Hz' of omega2 differs"),
+        (lambda d: d["calibration"].update(drive_v=[]), "did you mean 'drive_V'?"),
+        (lambda d: d["machine"].update(Mass=23.0), "did you mean 'M'?"),
+        (lambda d: d.update(zeta_21=0.1), "unknown key 'zeta_21' in the model file (did you"),
+    ],
+)
+def test_unknown_keys_anywhere_are_refused_with_the_nearest_one(
+    tmp_path, model, change, message
+) -> None:
+    data = model_to_dict(model)
+    change(data)
+    path = tmp_path / "m.json"
+    path.write_text(json.dumps(data))
+    with pytest.raises(InputError, match=re.escape(message)):
+        read_model(path)

@@ -254,6 +254,12 @@ class IterationPanel(RunLookups, NextShotActions, Panel):
         splitter.setStretchFactor(1, 3)
         splitter.setSizes([340, 960])
         layout.addWidget(splitter, 1)
+        # The plausibility doubts of the initial drive's model (yellow, hidden when none).
+        self.plausibility = QLabel("")
+        self.plausibility.setWordWrap(True)
+        self.plausibility.setStyleSheet("background: #fff3cd; color: #664d03; padding: 3px;")
+        self.plausibility.setVisible(False)
+        layout.addWidget(self.plausibility)
         self.finish_layout(layout)
         session.iterations_changed.connect(self._on_history)
         session.settings_changed.connect(lambda key: key == SETTINGS_KEY and self._sync_settings())
@@ -453,6 +459,9 @@ class IterationPanel(RunLookups, NextShotActions, Panel):
             return
         v = self.values()
         try:
+            doubts = backend.initial_drive_checks(
+                model, float(v["target_velocity_m_s"]), float(v["duration_s"])
+            )
             drive = backend.initial_drive(
                 model, float(v["target_velocity_m_s"]), float(v["duration_s"]), float(v["rate_Hz"])
             )
@@ -476,6 +485,8 @@ class IterationPanel(RunLookups, NextShotActions, Panel):
         self.status.setText(
             f"initial drive {float(drive.drive_V[0]):.3f} V for {v['target_velocity_m_s']:g} m/s"
         )
+        self.plausibility.setText("\n".join(f"warning: {doubt}" for doubt in doubts))
+        self.plausibility.setVisible(bool(doubts))
 
     def run_on_virtual_machine(self) -> None:
         """Play the pending drive on the virtual machine in the worker."""

@@ -1,0 +1,43 @@
+"""Panel 6's initial drive: refused beyond the table or the stroke, yellow doubts otherwise."""
+
+from __future__ import annotations
+
+from hrt_gui.identification.physical import physical_estimates
+
+
+def _with_values(panel, monkeypatch, **changes) -> None:
+    values = panel.values()
+    monkeypatch.setattr(panel, "values", lambda: {**values, **changes})
+
+
+def test_initial_drive_beyond_the_table_is_refused(window, dialogs, monkeypatch) -> None:
+    panel = window.panels["iteration"]
+    high = float(window.session.model.calibration.velocity_m_s[-1])
+    _with_values(panel, monkeypatch, target_velocity_m_s=high + 3.0)
+    runs = len(window.session.iterations)
+    panel.make_initial_drive()
+    assert len(window.session.iterations) == runs
+    assert "beyond the calibration table's range" in dialogs.texts()
+
+
+def test_initial_drive_longer_than_the_stroke_is_refused(window, dialogs, monkeypatch) -> None:
+    panel = window.panels["iteration"]
+    _with_values(panel, monkeypatch, target_velocity_m_s=5.0, duration_s=1.0)
+    panel.make_initial_drive()
+    assert "more than the machine's stroke" in dialogs.texts()
+
+
+def test_doubtful_model_gives_a_yellow_warning(window, dialogs) -> None:
+    panel = window.panels["iteration"]
+    model = window.session.model
+    window.session.set_model(
+        model.with_updates(omega2=2.0 * physical_estimates(model.machine)["omega2"])
+    )
+    panel.make_initial_drive()
+    assert len(window.session.iterations) == 1
+    assert not panel.plausibility.isHidden()
+    assert panel.plausibility.text().startswith("warning: ω₂ = ")
+    assert "#fff3cd" in panel.plausibility.styleSheet()
+    window.session.set_model(model)
+    panel.make_initial_drive()
+    assert panel.plausibility.isHidden()
