@@ -376,7 +376,9 @@ def _ratio_finding(
     warn, refuse = factors
     if far <= warn:
         return None
-    how = f"{ratio:.2g}×" if ratio >= 1 else f"1/{1.0 / ratio:.2g}"
+    # Three digits near the warning factors, so "1.55×" is not shown as "1.5×".
+    digits = 3 if far < 2 else 2
+    how = f"{ratio:.{digits}g}×" if ratio >= 1 else f"1/{1.0 / ratio:.{digits}g}"
     message = (
         f"{symbol} = {_figure(value)} {unit} is {how} the datasheet estimate"
         f" {_figure(estimate)} {unit}"

@@ -68,7 +68,7 @@ def table_range(model: PlantModel) -> tuple[float, float]:
 
 
 def check_target_in_table(
-    model: PlantModel, velocity_m_s: float | FloatArray, location: str = "target velocity"
+    model: PlantModel, velocity_m_s: float | FloatArray, location: str | None = None
 ) -> None:
     """Refuse a target velocity outside the calibration table's range.
 
