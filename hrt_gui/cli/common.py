@@ -25,6 +25,9 @@ from hrt_gui.io.atomic import check_target
 ARGUMENT_RANGES: dict[str, tuple[float, float, str]] = {
     "rate": (1.0, 1e7, "Hz"),
     "duration": (1e-6, 10.0, "s"),
+    # A generated drive's length: wider, so that 75 (ms typed as s) reaches the stroke
+    # check of hrt_gui.learning.plausibility, which names the distance and the slip.
+    "drive-duration": (1e-6, 1000.0, "s"),
     "cutoff": (1.0, 1e6, "Hz"),
     "velocity": (-100.0, 100.0, "m/s"),
     "speed": (1e-3, 100.0, "m/s"),

@@ -36,7 +36,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "--profile", type=existing_file, help="target CSV with columns time_s,velocity_m_s"
         )
         sub.add_argument(
-            "--duration", type=bounded_float("duration"), help="drive length, s (constant)"
+            "--duration", type=bounded_float("drive-duration"), help="drive length, s (constant)"
         )
         sub.add_argument(
             "--rate", type=bounded_float("rate"), required=True, help="sample rate, Hz"

@@ -371,8 +371,9 @@ def test_metrics_cutoff_range(files, capsys) -> None:
 
 
 def test_generated_drive_sample_count_is_checked_before_allocating(tmp_path, files, capsys):
-    # 10 s at 10 MHz: both within their own ranges, together 1e8 samples.
-    base = ["drive", "constant", "--model", str(files["model"]), "--velocity", "3"]
+    # 10 s at 10 MHz: both within their own ranges, together 1e8 samples (at 0.01 m/s,
+    # so that the 0.1 m travelled stays within the stroke check).
+    base = ["drive", "constant", "--model", str(files["model"]), "--velocity", "0.01"]
     code, err = run(
         [*base, "--duration", "10", "--rate", "1e7", "-o", str(tmp_path / "d.csv")], capsys
     )

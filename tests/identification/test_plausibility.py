@@ -159,10 +159,10 @@ def test_poor_fit_figure_and_short_table_are_warned() -> None:
 def test_identify_warns_and_records_the_doubts_in_the_provenance(
     sample_records, tmp_path, capsys
 ) -> None:
-    # A datasheet bulk modulus 100x too large puts eq. 15's ω₂ 10x above the fitted one.
+    # A datasheet moving mass 100x too small puts eq. 15's ω₂ 10x above the fitted one.
     machine_file = tmp_path / "machine.toml"
-    text = load_reference_machine().to_toml().replace("B = 1350000000.0", "B = 135000000000.0")
-    assert "135000000000.0" in text
+    text = load_reference_machine().to_toml().replace("\nM = 23.0", "\nM = 0.23")
+    assert "M = 0.23" in text
     machine_file.write_text(text)
     out = tmp_path / "model.json"
     args = ["identify", "--machine", str(machine_file)]
