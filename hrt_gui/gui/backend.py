@@ -335,6 +335,19 @@ def initial_drive_checks(model: PlantModel, velocity_m_s: float, duration_s: flo
     return check_constant_target(model, velocity_m_s, duration_s)
 
 
+def learning_checks(model: PlantModel, velocity_m_s: float) -> list[str]:
+    """Plausibility before the next drive: warnings, or an ``InputError`` refusal.
+
+    The model against its datasheet and the target against the calibration table, as
+    ``hrt iterate`` checks them (:mod:`hrt_gui.learning.plausibility`).
+    """
+    from hrt_gui.learning.plausibility import check_model_for_learning, check_target_in_table
+
+    found = check_model_for_learning(model)
+    check_target_in_table(model, velocity_m_s)
+    return found
+
+
 def initial_drive(model: PlantModel, velocity_m_s: float, duration_s: float, rate_Hz: float) -> Any:
     """The first run's constant drive from the calibration table (Section 5.2).
 

@@ -41,3 +41,18 @@ def test_doubtful_model_gives_a_yellow_warning(window, dialogs) -> None:
     window.session.set_model(model)
     panel.make_initial_drive()
     assert panel.plausibility.isHidden()
+
+
+def test_next_drive_with_a_tenfold_omega2_is_refused(window, dialogs, qtbot) -> None:
+    panel = window.panels["iteration"]
+    panel.make_initial_drive()
+    with qtbot.waitSignal(panel.fit_finished, timeout=90_000):
+        panel.run_on_virtual_machine()
+    model = window.session.model
+    window.session.set_model(
+        model.with_updates(omega2=10.0 * physical_estimates(model.machine)["omega2"])
+    )
+    runs = len(window.session.iterations)
+    panel.fit()
+    assert "model refused for learning: ω₂ = " in dialogs.texts()
+    assert len(window.session.iterations) == runs and panel.pending() is None

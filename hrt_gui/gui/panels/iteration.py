@@ -485,6 +485,10 @@ class IterationPanel(RunLookups, NextShotActions, Panel):
         self.status.setText(
             f"initial drive {float(drive.drive_V[0]):.3f} V for {v['target_velocity_m_s']:g} m/s"
         )
+        self.show_doubts(doubts)
+
+    def show_doubts(self, doubts: list[str]) -> None:
+        """The plausibility warnings of the model in use, yellow; hidden when there are none."""
         self.plausibility.setText("\n".join(f"warning: {doubt}" for doubt in doubts))
         self.plausibility.setVisible(bool(doubts))
 
@@ -566,6 +570,11 @@ class IterationPanel(RunLookups, NextShotActions, Panel):
             return
         v = self.values()
         target = float(v["target_velocity_m_s"])
+        try:
+            self.show_doubts(backend.learning_checks(model, target))
+        except InputError as exc:
+            show_error(self, "Next drive not computed", exc)
+            return
         method = str(v["method"])
         c1 = self.c1_setting()
         full_scale = model.machine.drive_full_scale
