@@ -144,12 +144,15 @@ class C1Panel(Panel):
                 self, "Nothing to fit", InputError("no specimen records checked or no model")
             )
             return
+        from hrt_gui.identification.plausibility import check_specimen_record
         from hrt_gui.identification.specimen import fit_c1
 
         records = [r for _, r in selected]
         targets = [backend.operating_velocity(r) for r in records]
 
         def work(progress, cancel):
+            for name, record in selected:
+                check_specimen_record(record, model.machine, name)
             return fit_c1(records, model, targets, progress=progress, cancel=cancel)
 
         self.run_task(work, "Fitting c₁", self._apply)

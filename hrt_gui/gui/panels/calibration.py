@@ -212,6 +212,7 @@ class CalibrationPanel(Panel):
             show_error(self, "Nothing to fit", InputError("no calibration records in the project"))
             return
         from hrt_gui.identification.calibration import fit_calibration
+        from hrt_gui.identification.plausibility import check_calibration_record
 
         saved = self.windows()
         names = [n for n, _ in records]
@@ -220,6 +221,9 @@ class CalibrationPanel(Panel):
         machine = self.session.machine
 
         def work(progress, cancel):
+            # A record that is no constant-drive run is refused with the reason first.
+            for name, record, window in zip(names, recs, windows, strict=True):
+                check_calibration_record(record, machine, name, check_plateau=window is None)
             return fit_calibration(recs, windows, machine=machine, progress=progress, cancel=cancel)
 
         self.run_task(work, "Fitting the calibration table", lambda fit: self._apply(fit, names))

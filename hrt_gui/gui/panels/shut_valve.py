@@ -146,11 +146,13 @@ class ShutValvePanel(Panel):
         if record is None or model is None:
             show_error(self, "Nothing to fit", InputError("no shut-valve record or no model"))
             return
+        from hrt_gui.identification.plausibility import check_shut_valve_record
         from hrt_gui.identification.shut_valve import fit_shut_valve
 
         shut = self.shut_time(name)
 
         def work(progress, cancel):
+            check_shut_valve_record(record, model.machine, name, shut_time_given=shut is not None)
             kwargs = {"shut_time_s": shut}
             try:
                 return fit_shut_valve(record, model, progress=progress, cancel=cancel, **kwargs)

@@ -95,11 +95,14 @@ class SquareWavePanel(Panel):
                 self, "Nothing to fit", InputError("no square-wave records checked or no model")
             )
             return
+        from hrt_gui.identification.plausibility import check_square_wave_record
         from hrt_gui.identification.square_wave import fit_square_wave
 
         records = [r for _, r in selected]
 
         def work(progress, cancel):
+            for name, record in selected:
+                check_square_wave_record(record, model.machine, name)
             return fit_square_wave(records, model, progress=progress, cancel=cancel)
 
         self.run_task(work, "Fitting the square-wave tests", self._apply)

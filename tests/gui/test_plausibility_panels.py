@@ -1,4 +1,4 @@
-"""Panel 6's initial drive: refused beyond the table or the stroke, yellow doubts otherwise."""
+"""Plausibility in the GUI: records for the wrong step, the initial and the next drive."""
 
 from __future__ import annotations
 
@@ -56,3 +56,19 @@ def test_next_drive_with_a_tenfold_omega2_is_refused(window, dialogs, qtbot) -> 
     panel.fit()
     assert "model refused for learning: ω₂ = " in dialogs.texts()
     assert len(window.session.iterations) == runs and panel.pending() is None
+
+
+def test_calibration_panel_refuses_the_shut_valve_record_with_the_reason(
+    window, qtbot, dialogs
+) -> None:
+    panel = window.panels["calibration"]
+    window.tabs.setCurrentWidget(panel)
+    _, shut = window.session.records_by_role("shut_valve")[0]
+    window.session.add_record("shut as calibration", "calibration", shut)
+    table = window.session.model.calibration
+    panel.fit()
+    qtbot.waitUntil(lambda: "failed" in dialogs.texts(), timeout=60_000)
+    assert "does not look like a velocity calibration run: the drive is not constant" in (
+        dialogs.texts()
+    )
+    assert window.session.model.calibration is table
