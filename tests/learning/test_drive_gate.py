@@ -52,9 +52,9 @@ def model_file(tmp_path):
 
 
 def _first_drive(model_path, out) -> None:
-    """``hrt drive constant`` at 7 m/s for 80 ms at 10 kHz."""
+    """``hrt drive constant`` at 7 m/s for 60 ms at 10 kHz (0.42 m, within the stroke)."""
     args = ["drive", "constant", "--model", str(model_path), "--velocity", "7"]
-    assert main([*args, "--duration", "0.08", "--rate", "10000", "-o", str(out)]) == 0
+    assert main([*args, "--duration", "0.06", "--rate", "10000", "-o", str(out)]) == 0
 
 
 def _iterate(model_path, drive_path, record_path, out, *extra: str) -> int:
