@@ -19,7 +19,7 @@ Human-readable and schema-versioned; every command that needs a model reads it::
 ``format`` is written for the reader's benefit and ignored on reading; ``units``, if
 given, must name the parameters in this software's units. An unknown key anywhere
 (top level, ``units``, ``calibration``, ``machine``) is refused with the nearest known
-one (:mod:`hrt_gui.keys`).
+one (:func:`hrt_gui.validation.check_known_keys`).
 
 Every number is checked against the plausible ranges of :mod:`hrt_gui.validation`
 (``omega2 = 1e-300`` is refused by name, not left to fail in a matrix inversion), the
@@ -42,13 +42,13 @@ import numpy as np
 
 from hrt_gui.errors import InputError
 from hrt_gui.io.atomic import atomic_write_text
-from hrt_gui.keys import check_known_keys
 from hrt_gui.model.calibration import CalibrationTable
 from hrt_gui.model.parameters import MachineParameters
 from hrt_gui.model.plant_model import MODEL_PARAMETER_UNITS, PlantModel
 from hrt_gui.validation import (
     PARAMETER_RANGES,
     QUANTITY_RANGES,
+    check_known_keys,
     check_number,
     loads_json,
     loads_toml,

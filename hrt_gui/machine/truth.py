@@ -25,9 +25,8 @@ from typing import Any
 import numpy as np
 
 from hrt_gui.errors import InputError
-from hrt_gui.keys import check_known_keys
 from hrt_gui.record import FloatArray
-from hrt_gui.validation import check_number, loads_toml
+from hrt_gui.validation import check_known_keys, check_number, loads_toml
 
 #: A truth file is a few kB; anything much larger is not one.
 _MAX_TOML_BYTES = 1024**2

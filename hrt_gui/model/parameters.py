@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from hrt_gui.errors import InputError
-from hrt_gui.keys import check_known_keys
+from hrt_gui.validation import check_known_keys
 
 #: Unit of every machine-description key, for messages, tables and the GUI.
 PARAMETER_UNITS: dict[str, str] = {
