@@ -40,9 +40,10 @@ gain         1.5    3       eq. 13's zero-load velocity per volt: the valve cons
 ζ₂₀ has no datasheet value (leakage is unknown, eq. 15 gives 0): it is warned about
 above :data:`ZETA20_WARN` and refused above :data:`ZETA20_REFUSE` (an overdamped oil
 column shows no shut-valve oscillation to fit it from). The fit figures of
-:data:`FIT_PERCENT_WARN` are ~10 points below what the procedure gives on the virtual
+:data:`FIT_PERCENT_WARN` are 9-28 points below what the procedure gives on the virtual
 machine (calibration 99 %, shut valve 82 %, square wave 90 %, specimen 88 %, see
-``hrt_gui/data/demo_model.json``).
+``hrt_gui/data/demo_model.json``), more room where a real machine's records are
+noisier than the virtual one's (the specimen's load-cell ringing).
 """
 
 from __future__ import annotations
