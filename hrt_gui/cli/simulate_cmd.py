@@ -32,6 +32,7 @@ from hrt_gui.cli.common import (
     print_progress,
 )
 from hrt_gui.errors import InputError
+from hrt_gui.io.atomic import atomic_folder
 from hrt_gui.record import DriveSignal, Record
 
 #: Names of the machines shipped with hrt_gui (hrt_gui.machine.truth.SHIPPED_MACHINES;
@@ -118,11 +119,6 @@ def _read_drive(path: Path) -> DriveSignal:
     from hrt_gui.io.drives import read_drive
 
     return read_drive(path)
-
-
-def _output_dir(path: Path) -> Path:
-    path.mkdir(parents=True, exist_ok=True)
-    return path
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -330,11 +326,12 @@ def run_calibration(args: argparse.Namespace) -> int:
         seed=args.seed,
         progress=print_progress,
     )
-    out = _output_dir(args.output)
-    for i, record in enumerate(records):
-        level = float(record.metadata["drive_level_V"])
-        _write(out / f"calibration_{i:02d}_{level:+.3f}V.csv", record, args.force)
-    print(f"wrote {len(records)} calibration records to {out}")
+    # The folder appears complete or not at all (a full disk midway leaves no half set).
+    with atomic_folder(args.output, overwrite=args.force) as out:
+        for i, record in enumerate(records):
+            level = float(record.metadata["drive_level_V"])
+            _write(out / f"calibration_{i:02d}_{level:+.3f}V.csv", record, False)
+    print(f"wrote {len(records)} calibration records to {args.output}")
     return 0
 
 
@@ -365,10 +362,10 @@ def run_square_wave(args: argparse.Namespace) -> int:
         seed=args.seed,
         progress=print_progress,
     )
-    out = _output_dir(args.output)
-    for i, (velocity, record) in enumerate(zip(args.velocities, records, strict=True)):
-        _write(out / f"square_wave_{i:02d}_{velocity:+.2f}m_s.csv", record, args.force)
-    print(f"wrote {len(records)} square-wave records to {out}")
+    with atomic_folder(args.output, overwrite=args.force) as out:
+        for i, (velocity, record) in enumerate(zip(args.velocities, records, strict=True)):
+            _write(out / f"square_wave_{i:02d}_{velocity:+.2f}m_s.csv", record, False)
+    print(f"wrote {len(records)} square-wave records to {args.output}")
     return 0
 
 
@@ -378,7 +375,8 @@ def run_sample_data(args: argparse.Namespace) -> int:
 
     check_output(args.output, args.force, folder=True)
     vm = _machine(args)
-    paths = write_sample_data(_output_dir(args.output), vm, seed=args.seed, progress=print_progress)
+    with atomic_folder(args.output, overwrite=args.force) as out:
+        paths = write_sample_data(out, vm, seed=args.seed, progress=print_progress)
     print(f"wrote {len(paths)} files to {args.output}")
     return 0
 

@@ -158,6 +158,11 @@ def clean_stale_temp_files(directory: str | Path) -> list[Path]:
             if entry.is_file(follow_symlinks=False):
                 os.unlink(entry.path)
                 removed.append(Path(entry.path))
+            elif entry.is_dir(follow_symlinks=False):  # a killed atomic_folder
+                import shutil
+
+                shutil.rmtree(entry.path)
+                removed.append(Path(entry.path))
     return removed
 
 
@@ -299,3 +304,58 @@ def _fsync_directory(directory: Path) -> None:
             os.fsync(fd)
         finally:
             os.close(fd)
+
+
+@contextlib.contextmanager
+def atomic_folder(path: str | Path, *, overwrite: bool = False) -> Iterator[Path]:
+    """Build a folder of output files that appears complete or not at all.
+
+    The caller writes its files into the yielded temporary folder (a hidden sibling named
+    like a temp file, so :func:`clean_stale_temp_files` recognises a killed writer's); on
+    success it is renamed into place. An existing target folder is replaced only with
+    ``overwrite`` (the CLI's ``--force``): it is moved aside, the new folder renamed in,
+    and the old one removed, so a failure at any point leaves either the old folder or
+    the new one. On an exception the temporary folder is removed and the target is as it
+    was.
+
+    Raises
+    ------
+    InputError
+        The target is a file, or a non-empty folder without ``overwrite``.
+    WriteError
+        The folder could not be created or renamed (one line naming it).
+    """
+    import shutil
+
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise InputError("must be a folder for several output files", path)
+    if path.is_dir() and any(path.iterdir()) and not overwrite:
+        raise InputError("folder is not empty (use --force to overwrite)", path)
+    parent = _directory(path)
+    clean_stale_temp_files(parent)
+    temp = parent / temp_name(path)
+    try:
+        os.mkdir(temp)
+    except OSError as exc:
+        raise write_error(exc, path) from None
+    try:
+        yield temp
+        if path.is_dir():
+            aside = parent / temp_name(path)
+            os.rename(path, aside)
+            try:
+                os.rename(temp, path)
+            except OSError:
+                os.rename(aside, path)  # put the old folder back
+                raise
+            shutil.rmtree(aside, ignore_errors=True)
+        else:
+            os.rename(temp, path)
+        _fsync_directory(parent)
+    except OSError as exc:
+        shutil.rmtree(temp, ignore_errors=True)
+        raise write_error(exc, path) from None
+    except BaseException:
+        shutil.rmtree(temp, ignore_errors=True)
+        raise

@@ -232,3 +232,48 @@ def test_real_small_filesystem_full_gives_exit_2_not_a_crash(tmp_path) -> None:
     assert "previous" in lines
     assert [n for n in lines if n.endswith(".tmp")] == []
     assert "no space left" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_a_folder_of_outputs_appears_complete_or_not_at_all(tmp_path) -> None:
+    from hrt_gui.io.atomic import atomic_folder
+
+    target = tmp_path / "runs"
+    with pytest.raises(RuntimeError), atomic_folder(target) as out:
+        (out / "a.csv").write_text("1")
+        raise RuntimeError("the disk filled up after the first file")
+    assert not target.exists() and list(tmp_path.iterdir()) == []
+    with atomic_folder(target) as out:
+        (out / "a.csv").write_text("1")
+    assert sorted(p.name for p in target.iterdir()) == ["a.csv"]
+    with pytest.raises(InputError, match="not empty"), atomic_folder(target):
+        pass
+    with pytest.raises(RuntimeError), atomic_folder(target, overwrite=True) as out:
+        (out / "b.csv").write_text("2")
+        raise RuntimeError("killed midway")
+    assert sorted(p.name for p in target.iterdir()) == ["a.csv"]  # the old set is intact
+    with atomic_folder(target, overwrite=True) as out:
+        (out / "b.csv").write_text("2")
+    assert sorted(p.name for p in target.iterdir()) == ["b.csv"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["runs"]
+
+
+def test_cli_simulate_calibration_on_a_full_disk_leaves_no_partial_folder(
+    tmp_path, monkeypatch, capsys
+) -> None:
+    import hrt_gui.cli.simulate_cmd as simulate_cmd
+
+    written = []
+    real_write = simulate_cmd._write
+
+    def write_then_fill(path, record, overwrite):
+        if written:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        written.append(path)
+        real_write(path, record, overwrite)
+
+    monkeypatch.setattr(simulate_cmd, "_write", write_then_fill)
+    out = tmp_path / "cal"
+    args = ["simulate", "calibration", "--drives", "1,2", "--duration", "0.05", "-o", str(out)]
+    assert hrt(args) == 1
+    assert "no space left" in capsys.readouterr().err
+    assert not out.exists() and list(tmp_path.iterdir()) == []
