@@ -1,19 +1,74 @@
-"""Optional just-in-time compilation of the integrator loops.
+"""Optional compilation of the integrator loops: just in time (numba) or ahead of time.
 
 The forward models are integrated with fixed-step loops over scalar state (see
 :mod:`hrt_gui.model.nonlinear`); numba compiles them to machine code, which is what makes a
 70 ms test simulate in about a millisecond. Without numba the very same functions run as
 plain Python, so correctness never depends on it. ``HRT_DISABLE_JIT=1`` forces the
 fallback (useful for debugging and coverage).
+
+A bundle built by ``packaging/hrt-gui.spec`` may instead carry ``hrt_gui/_aot_kernels``, an
+extension module that ``packaging/build_aot.py`` compiled with ``numba.pycc`` for the argument
+types the application uses, and the manifest ``_aot_kernels.json`` beside it. In a frozen
+application (or with ``HRT_AOT=1`` from a source tree) :func:`njit` then returns a wrapper
+that checks the arguments against each compiled signature and calls the first that matches;
+other arguments, and kernels missing from the manifest, run the Python function (numba is
+not in such a bundle). The check is done
+here because the extension's own argument conversion accepts an array of any dtype or layout.
+
+In a frozen application that does use numba, its cache goes to a per-user folder
+(:func:`user_cache_dir`), set before numba is imported, so a bundle compiles once per user
+rather than once per working directory.
 """
 
 from __future__ import annotations
 
+import functools
+import importlib
+import json
+import numbers
 import os
-from collections.abc import Callable
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any, TypeVar
 
+import numpy as np
+
 F = TypeVar("F", bound=Callable[..., Any])
+
+AOT_MODULE = "hrt_gui._aot_kernels"
+
+
+def frozen() -> bool:
+    """Whether this runs from a PyInstaller bundle."""
+    return bool(getattr(sys, "frozen", False))
+
+
+def user_cache_dir(platform: str | None = None, env: dict[str, str] | None = None) -> Path:
+    """The per-user folder for numba's cache: ``<cache>/hrt_gui/numba``.
+
+    ``<cache>`` is ``$XDG_CACHE_HOME`` (else ``~/.cache``) on Linux, ``~/Library/Caches`` on
+    macOS and ``%LOCALAPPDATA%`` on Windows.
+    """
+    platform = sys.platform if platform is None else platform
+    env = dict(os.environ) if env is None else env
+    if platform.startswith("win"):
+        base = Path(env.get("LOCALAPPDATA") or Path.home() / "AppData" / "Local")
+    elif platform == "darwin":
+        base = Path.home() / "Library" / "Caches"
+    else:
+        base = Path(env.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return base / "hrt_gui" / "numba"
+
+
+def export_name(module: str, qualname: str, index: int) -> str:
+    """The symbol of signature ``index`` of kernel ``module.qualname`` in the AOT extension."""
+    return f"{module.replace('.', '_')}__{qualname.replace('.', '_')}__{index}"
+
+
+if frozen() and not os.environ.get("NUMBA_CACHE_DIR"):
+    # numba reads this when it is first imported, which happens below.
+    os.environ["NUMBA_CACHE_DIR"] = str(user_cache_dir())
 
 try:  # pragma: no cover - depends on the environment
     if os.environ.get("HRT_DISABLE_JIT"):
@@ -26,8 +81,95 @@ except ImportError:  # pragma: no cover
     HAVE_NUMBA = False
 
 
+def _load_aot() -> tuple[Any, dict[str, Any]] | None:
+    """The AOT extension and its manifest, when they are to be used and present."""
+    if os.environ.get("HRT_DISABLE_JIT"):
+        return None
+    if not (frozen() or os.environ.get("HRT_AOT")):
+        return None
+    try:
+        module = importlib.import_module(AOT_MODULE)
+        manifest_path = Path(module.__file__ or "").with_name("_aot_kernels.json")
+        manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
+    except (ImportError, OSError, ValueError):
+        return None
+    return module, manifest
+
+
+_AOT = _load_aot()
+#: Compiled loops are available: numba, or the ahead-of-time extension of a bundle.
+HAVE_COMPILED = HAVE_NUMBA or _AOT is not None
+
+
+def _accepts(spec: str) -> Callable[[Any], bool]:
+    """A test of one argument against one manifest type (``f8``, ``i8``, ``b1``, ``f8[2,C]``)."""
+    if spec == "f8":
+        return lambda x: isinstance(x, numbers.Real)
+    if spec == "i8":
+        return lambda x: isinstance(x, numbers.Integral)
+    if spec == "b1":
+        return lambda x: isinstance(x, (bool, np.bool_))
+    dtype, rest = spec.split("[", 1)
+    ndim_text, layout = rest.rstrip("]").split(",")
+    expected = np.dtype({"f8": np.float64, "i8": np.int64, "b1": np.bool_}[dtype])
+    ndim = int(ndim_text)
+
+    def check(x: Any) -> bool:
+        # Writeable: the signatures are of mutable arrays, and some kernels write in place.
+        return (
+            isinstance(x, np.ndarray)
+            and x.dtype == expected
+            and x.ndim == ndim
+            and (layout != "C" or x.flags.c_contiguous)
+            and x.flags.writeable
+            and x.flags.aligned
+        )
+
+    return check
+
+
+def aot_dispatch(func: F, compiled: Sequence[tuple[Callable[..., Any], Sequence[str]]]) -> F:
+    """Call the first compiled form whose argument types match, else ``func`` itself.
+
+    Parameters
+    ----------
+    func
+        The Python kernel (the reference semantics).
+    compiled
+        ``(function, argument types)`` pairs; the types as in the AOT manifest.
+    """
+    table = [(fn, [_accepts(s) for s in specs]) for fn, specs in compiled]
+
+    @functools.wraps(func)
+    def call(*args: Any, **kwargs: Any) -> Any:
+        if not kwargs:
+            for fn, checks in table:
+                if len(args) == len(checks) and all(
+                    c(a) for c, a in zip(checks, args, strict=True)
+                ):
+                    return fn(*args)
+        return func(*args, **kwargs)
+
+    call.py_func = func  # type: ignore[attr-defined]
+    return call  # type: ignore[return-value]
+
+
 def njit(func: F) -> F:
-    """Compile ``func`` with ``numba.njit(cache=True)`` when numba is available."""
+    """Compile ``func``: its ahead-of-time form in a bundle, else ``numba.njit(cache=True)``."""
+    if _AOT is not None:
+        module, manifest = _AOT
+        entries = manifest.get("kernels", {}).get(f"{func.__module__}.{func.__qualname__}")
+        if entries:
+            compiled = [(getattr(module, name), specs) for name, specs in entries]
+            return aot_dispatch(func, compiled)
+        # Not compiled ahead of time: plain Python, since numba could not compile a kernel
+        # that calls one of the AOT wrappers above.
+        return func
     if _njit is None:
         return func
+    if frozen() and not os.path.isabs(func.__code__.co_filename):
+        # PyInstaller stores module paths relative to the bundle; numba's cache folder is
+        # derived from the absolute path, which would then depend on the working directory.
+        absolute = os.path.join(getattr(sys, "_MEIPASS", ""), func.__code__.co_filename)
+        func.__code__ = func.__code__.replace(co_filename=absolute)
     return _njit(cache=True, nogil=True)(func)

@@ -1,49 +1,144 @@
-# PyInstaller spec for a one-folder ("onedir") bundle of the hrt-gui desktop application.
+# PyInstaller spec for a one-folder ("onedir") bundle: the hrt-gui desktop application and
+# the hrt command, sharing one _internal/ folder.
 #
-#   pip install pyinstaller
-#   pyinstaller --noconfirm --distpath dist --workpath build packaging/hrt-gui.spec
+#   python packaging/build_aot.py --out build/aot   # optional: numba kernels compiled ahead of time
+#   HRT_AOT_DIR=build/aot pyinstaller --noconfirm --distpath dist --workpath build \
+#       packaging/hrt-gui.spec
 #   dist/hrt-gui/hrt-gui --demo
 #
-# One folder rather than one file: PySide6, SciPy and numba unpack to several hundred MB,
-# which a one-file bundle would extract to a temporary folder on every start.
+# One folder rather than one file: a one-file bundle would extract ~200 MB to a temporary
+# folder on every start. With HRT_AOT_DIR pointing at the output of build_aot.py the kernels
+# come from that extension module and numba/llvmlite (170 MB) stay out; without it numba is
+# bundled and compiles the kernels on the first start (cached per user, see hrt_gui/_jit.py).
 # -*- mode: python ; coding: utf-8 -*-
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 from PyInstaller.utils.hooks import collect_data_files, collect_submodules
 
 ROOT = Path(SPECPATH).resolve().parent  # noqa: F821 - SPECPATH is set by PyInstaller
+WORK = Path(workpath)  # noqa: F821 - workpath is set by PyInstaller
+AOT_DIR = Path(os.environ["HRT_AOT_DIR"]).resolve() if os.environ.get("HRT_AOT_DIR") else None
+
+# The user guide as HTML, rendered now with Qt's Markdown reader; images stay beside it.
+guide_html = WORK / "guide" / "user-guide.html"
+subprocess.run(
+    [sys.executable, "-m", "hrt_gui.gui.help", str(ROOT / "docs" / "user-guide.md"), str(guide_html)],
+    check=True,
+    env={**os.environ, "PYTHONPATH": str(ROOT), "QT_QPA_PLATFORM": "offscreen"},
+)
 
 datas = collect_data_files("hrt_gui")  # reference machine, VM truth files, JSON data
 datas += [(str(p), "resources") for p in (ROOT / "resources").glob("*") if p.is_file()]
-datas += [(str(p), "docs") for p in (ROOT / "docs").glob("user-guide.md")]
+datas += [(str(ROOT / "docs" / "user-guide.md"), "docs"), (str(guide_html), "docs")]
 datas += [(str(p), "docs/images") for p in (ROOT / "docs" / "images").glob("*.png")]
+# hrt_gui.gui.demo reads the demo's records from _internal/sample_data instead of simulating.
+datas += [
+    (str(p), str(p.parent.relative_to(ROOT)))
+    for p in sorted((ROOT / "sample_data").rglob("*"))
+    if p.is_file()
+]
+
+binaries = []
+if AOT_DIR is not None:
+    binaries += [(str(p), "hrt_gui") for p in AOT_DIR.glob("_aot_kernels*.so")]
+    if not binaries or not (AOT_DIR / "_aot_kernels.json").is_file():
+        raise SystemExit(f"{AOT_DIR}: no _aot_kernels extension (run packaging/build_aot.py)")
+    datas += [(str(AOT_DIR / "_aot_kernels.json"), "hrt_gui")]
 
 hiddenimports = (
-    collect_submodules("hrt_gui")  # panels and core modules are imported lazily
+    collect_submodules("hrt_gui", filter=lambda name: ".tests" not in name)
     + collect_submodules("pyqtgraph.exporters")
     + ["PySide6.QtSvg"]
 )
 
-a = Analysis(
-    [str(ROOT / "packaging" / "hrt_gui_launcher.py")],
-    pathex=[str(ROOT)],
-    binaries=[],
-    datas=datas,
-    hiddenimports=hiddenimports,
-    hookspath=[],
-    runtime_hooks=[],
+excludes = [
     # Only PySide6 is used; keep other Qt bindings and unused GUI stacks out.
-    excludes=["PyQt5", "PyQt6", "PySide2", "tkinter", "matplotlib", "IPython", "pytest"],
-    noarchive=False,
-)
-pyz = PYZ(a.pure)
-exe = EXE(
-    pyz,
-    a.scripts,
+    "PyQt5", "PyQt6", "PySide2", "tkinter", "matplotlib", "IPython", "pytest",
+    # Pillow comes in through matplotlib's optional imports only.
+    "PIL",
+    # Qt modules nothing imports at run time (pyqtgraph needs QtOpenGL(Widgets), QtSvg, QtTest).
+    "PySide6.QtNetwork", "PySide6.QtQml", "PySide6.QtQuick", "PySide6.QtQuickWidgets",
+    "PySide6.QtPrintSupport", "PySide6.QtDBus", "PySide6.QtMultimedia", "PySide6.QtWebEngineCore",
+    "PySide6.QtPdf", "PySide6.Qt3DCore", "PySide6.QtCharts", "PySide6.QtDataVisualization",
+    "PySide6.QtSql", "PySide6.QtXml", "PySide6.QtConcurrent", "PySide6.QtHelp",
+    "PySide6.QtDesigner", "PySide6.QtUiTools", "PySide6.QtBluetooth", "PySide6.QtSerialPort",
+    # Test suites and tooling of the scientific stack.
+    "numpy.tests", "scipy.tests", "numpy.f2py", "lib2to3", "setuptools", "distutils",
+    "pkg_resources",
+]
+if AOT_DIR is not None:
+    excludes += ["numba", "llvmlite"]
+
+
+def analysis(script):
+    return Analysis(  # noqa: F821 - provided by PyInstaller
+        [str(ROOT / "packaging" / script)],
+        pathex=[str(ROOT)],
+        binaries=binaries,
+        datas=datas,
+        hiddenimports=hiddenimports,
+        hookspath=[],
+        runtime_hooks=[],
+        excludes=excludes,
+        noarchive=False,
+    )
+
+
+def _unused(dest):
+    """Collected files the application never loads (translations, tests, unused Qt plugins)."""
+    parts = Path(dest).parts
+    if "tests" in parts:
+        return True
+    if parts[:3] == ("PySide6", "Qt", "translations"):
+        return True
+    if parts[:3] == ("PySide6", "Qt", "plugins") and len(parts) > 3:
+        # Kept: X11 and Wayland platforms, offscreen, themes, SVG icons and image formats.
+        return parts[3] in {"tls", "networkinformation", "egldeviceintegrations", "generic",
+                            "platforminputcontexts"}
+    return False
+
+
+def _trim(toc):
+    return [entry for entry in toc if not _unused(entry[0])]
+
+
+gui = analysis("hrt_gui_launcher.py")
+cli = analysis("hrt_launcher.py")
+for a in (gui, cli):
+    a.binaries = _trim(a.binaries)
+    a.datas = _trim(a.datas)
+    a.pure = [entry for entry in a.pure if ".tests" not in entry[0]]
+
+gui_exe = EXE(  # noqa: F821
+    PYZ(gui.pure),  # noqa: F821
+    gui.scripts,
     [],
     exclude_binaries=True,
     name="hrt-gui",
     console=False,
+    strip=True,
     icon=str(ROOT / "resources" / "hrt-gui-256.png"),
 )
-coll = COLLECT(exe, a.binaries, a.datas, strip=False, upx=False, name="hrt-gui")
+cli_exe = EXE(  # noqa: F821
+    PYZ(cli.pure),  # noqa: F821
+    cli.scripts,
+    [],
+    exclude_binaries=True,
+    name="hrt",
+    console=True,
+    strip=True,
+)
+coll = COLLECT(  # noqa: F821
+    gui_exe,
+    cli_exe,
+    gui.binaries,
+    gui.datas,
+    cli.binaries,
+    cli.datas,
+    strip=True,
+    upx=False,
+    name="hrt-gui",
+)

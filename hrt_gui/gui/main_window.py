@@ -562,8 +562,9 @@ class MainWindow(QMainWindow):
             show_error(self, "Plot not exported", exc)
 
     def open_user_guide(self) -> None:
-        guide = Path(__file__).resolve().parents[2] / "docs" / "user-guide.md"
-        QDesktopServices.openUrl(QUrl.fromLocalFile(str(guide)))
+        from hrt_gui.gui.help import user_guide_path
+
+        QDesktopServices.openUrl(QUrl.fromLocalFile(str(user_guide_path())))
 
     def about(self) -> None:
         QMessageBox.about(

@@ -30,7 +30,7 @@ import math
 import numpy as np
 from scipy import signal
 
-from hrt_gui._jit import HAVE_NUMBA, njit
+from hrt_gui._jit import HAVE_COMPILED, njit
 from hrt_gui.errors import InputError
 from hrt_gui.model.discrete import delay_samples, pole_mapped
 from hrt_gui.model.linear import force_factor
@@ -38,8 +38,8 @@ from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import FloatArray
 from hrt_gui.signals.filters import DEFAULT_VELOCITY_CUTOFF_HZ
 
-#: Whether the compiled kernels are in use (numba importable and not disabled).
-AVAILABLE = HAVE_NUMBA
+#: Whether the compiled kernels are in use (numba importable, or a bundle's AOT kernels).
+AVAILABLE = HAVE_COMPILED
 
 
 @njit

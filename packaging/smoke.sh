@@ -1,0 +1,75 @@
+#!/bin/sh
+# Build the bundle and use it as a new user would: render the demo, run the hrt command,
+# and report the bundle's size and start times. Run on demand (not in CI), from anywhere:
+#
+#   packaging/smoke.sh [OUT]          # OUT defaults to /tmp/hrt-gui-smoke
+#
+# PYTHON selects the interpreter (default: python3; the venv with PyInstaller and numba).
+# NUMBA=1 bundles numba instead of the ahead-of-time kernels of packaging/build_aot.py.
+# Everything runs at the lowest CPU priority: building takes several minutes.
+set -eu
+
+ROOT=$(cd "$(dirname "$0")/.." && pwd)
+OUT=$(mkdir -p "${1:-/tmp/hrt-gui-smoke}" && cd "${1:-/tmp/hrt-gui-smoke}" && pwd)
+PYTHON=${PYTHON:-python3}
+BUNDLE="$OUT/dist/hrt-gui"
+export PYTHONPATH="$ROOT"
+
+now() { date +%s.%N; }
+since() { echo "$(now) $1" | awk '{printf "%.1f s", $1 - $2}'; }
+
+cd "$ROOT"
+rm -rf "$OUT/dist" "$OUT/build" "$OUT/cache" "$OUT/run"
+if [ "${NUMBA:-0}" = 1 ]; then
+    unset HRT_AOT_DIR
+    echo "== bundle with numba (kernels compiled on first start)"
+else
+    nice -n 19 "$PYTHON" packaging/build_aot.py --out "$OUT/aot"
+    export HRT_AOT_DIR="$OUT/aot"
+    echo "== bundle with ahead-of-time kernels"
+fi
+t=$(now)
+nice -n 19 "$PYTHON" -m PyInstaller --noconfirm --log-level WARN \
+    --distpath "$OUT/dist" --workpath "$OUT/build" packaging/hrt-gui.spec
+echo "build: $(since "$t")"
+unset PYTHONPATH HRT_AOT_DIR
+
+# A fresh user: own cache, settings and data folders; run from an unrelated folder.
+export XDG_CACHE_HOME="$OUT/cache" XDG_CONFIG_HOME="$OUT/run/config"
+export XDG_DATA_HOME="$OUT/run/data" QT_QPA_PLATFORM=offscreen
+mkdir -p "$OUT/run/elsewhere"
+
+echo "size: $(du -sh "$BUNDLE" | cut -f1) unpacked ($(du -sb "$BUNDLE" | cut -f1) bytes)"
+echo "largest parts of _internal/:"
+du -sm "$BUNDLE"/_internal/* | sort -rn | head -8 | awk '{printf "  %5s MB  %s\n", $1, $2}' |
+    sed "s|$BUNDLE/_internal/||"
+for mod in numba llvmlite PIL; do
+    if [ -e "$BUNDLE/_internal/$mod" ]; then echo "  contains $mod"; fi
+done
+
+cd "$OUT/run"
+t=$(now); HRT_GUI_QUIT_AFTER_SHOW=1 nice -n 19 "$BUNDLE/hrt-gui" --demo
+echo "first window, cold (first start after the build): $(since "$t")"
+t=$(now); HRT_GUI_QUIT_AFTER_SHOW=1 nice -n 19 "$BUNDLE/hrt-gui" --demo
+echo "first window, warm: $(since "$t")"
+cd "$OUT/run/elsewhere"
+t=$(now); HRT_GUI_QUIT_AFTER_SHOW=1 nice -n 19 "$BUNDLE/hrt-gui" --demo
+echo "first window, warm, started from another folder: $(since "$t")"
+
+t=$(now); nice -n 19 "$BUNDLE/hrt-gui" --demo --screenshot "$OUT/demo.png"
+echo "demo rendered (fits + 2 iterations) to $OUT/demo.png: $(since "$t")"
+
+t=$(now); nice -n 19 "$BUNDLE/hrt" --help > "$OUT/hrt-help.txt"
+echo "hrt --help: $(since "$t"), $(wc -l < "$OUT/hrt-help.txt") lines"
+t=$(now)
+nice -n 19 "$BUNDLE/hrt" simulate specimen --velocity 5 --breaking-force 50e3 -o "$OUT/shot.csv"
+echo "hrt simulate specimen: $(since "$t"), $(grep -vc '^#' "$OUT/shot.csv") CSV rows"
+if nice -n 19 "$BUNDLE/hrt" simulate specimen --velocity 5 --breaking-force x -o "$OUT/bad.csv" \
+    2> "$OUT/bad.txt"; then
+    echo "FAIL: a bad argument was accepted"; exit 1
+else
+    echo "bad argument: exit $? with: $(head -c 200 "$OUT/bad.txt")"
+fi
+test -f "$BUNDLE/_internal/docs/user-guide.html" && echo "user guide: docs/user-guide.html"
+test -d "$BUNDLE/_internal/sample_data" &&
+    echo "sample data: $(find "$BUNDLE/_internal/sample_data" -name '*.csv' | wc -l) records"
