@@ -55,10 +55,9 @@ hiddenimports = (
 )
 
 excludes = [
-    # Only PySide6 is used; keep other Qt bindings and unused GUI stacks out.
-    "PyQt5", "PyQt6", "PySide2", "tkinter", "matplotlib", "IPython", "pytest",
-    # Pillow comes in through matplotlib's optional imports only.
-    "PIL",
+    # Only PySide6 is used; keep other Qt bindings and unused GUI stacks out. matplotlib
+    # (and with it Pillow) stays: python-control imports it when it is imported.
+    "PyQt5", "PyQt6", "PySide2", "tkinter", "IPython", "pytest",
     # Qt modules nothing imports at run time (pyqtgraph needs QtOpenGL(Widgets), QtSvg, QtTest).
     "PySide6.QtNetwork", "PySide6.QtQml", "PySide6.QtQuick", "PySide6.QtQuickWidgets",
     "PySide6.QtPrintSupport", "PySide6.QtDBus", "PySide6.QtMultimedia", "PySide6.QtWebEngineCore",

@@ -11,9 +11,11 @@ it is always current there. Rendering uses Qt's own Markdown reader
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import re
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from PySide6.QtCore import QUrl
@@ -62,6 +64,29 @@ def user_guide_path(folder: Path | None = None, frozen: bool | None = None) -> P
     return folder / f"{GUIDE_NAME}.md"
 
 
+@contextlib.contextmanager
+def system_environment(frozen: bool | None = None) -> Iterator[None]:
+    """The library search path of the desktop, not of the bundle, while starting a program.
+
+    A PyInstaller bundle's bootloader puts its own folder first on ``LD_LIBRARY_PATH`` (the
+    previous value is kept in ``LD_LIBRARY_PATH_ORIG``); a browser started through
+    ``xdg-open`` would inherit it and load the bundle's copies of glib or libstdc++.
+    """
+    frozen = bool(getattr(sys, "frozen", False)) if frozen is None else frozen
+    saved = os.environ.get("LD_LIBRARY_PATH")
+    if frozen and saved is not None:
+        original = os.environ.get("LD_LIBRARY_PATH_ORIG")
+        if original is None:
+            del os.environ["LD_LIBRARY_PATH"]
+        else:
+            os.environ["LD_LIBRARY_PATH"] = original
+    try:
+        yield
+    finally:
+        if saved is not None:
+            os.environ["LD_LIBRARY_PATH"] = saved
+
+
 def open_user_guide() -> bool:
     """Open the user guide with the desktop's default application.
 
@@ -70,7 +95,8 @@ def open_user_guide() -> bool:
     bool
         What :meth:`QDesktopServices.openUrl` reports (False when nothing could open it).
     """
-    return QDesktopServices.openUrl(QUrl.fromLocalFile(str(user_guide_path())))
+    with system_environment():
+        return QDesktopServices.openUrl(QUrl.fromLocalFile(str(user_guide_path())))
 
 
 def markdown_to_html(markdown: str, title: str = GUIDE_TITLE) -> str:
@@ -112,8 +138,6 @@ def render_user_guide(source: Path, target: Path) -> Path:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m hrt_gui.gui.help SOURCE.md TARGET.html`` (used by the bundle's build)."""
-    import os
-
     from PySide6.QtGui import QGuiApplication
 
     from hrt_gui.errors import InputError

@@ -562,9 +562,10 @@ class MainWindow(QMainWindow):
             show_error(self, "Plot not exported", exc)
 
     def open_user_guide(self) -> None:
-        from hrt_gui.gui.help import user_guide_path
+        from hrt_gui.gui.help import system_environment, user_guide_path
 
-        QDesktopServices.openUrl(QUrl.fromLocalFile(str(user_guide_path())))
+        with system_environment():  # the desktop's browser, not the bundle's libraries
+            QDesktopServices.openUrl(QUrl.fromLocalFile(str(user_guide_path())))
 
     def about(self) -> None:
         QMessageBox.about(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -67,3 +68,18 @@ def test_help_menu_opens_the_guide_with_the_desktop(qtbot, monkeypatch):
     assert action.text() == "&User guide"
     action.trigger()
     assert [Path(url.toLocalFile()) for url in opened] == [REPO_DOCS / "user-guide.md"]
+
+
+def test_the_browser_starts_with_the_desktops_library_path(monkeypatch):
+    monkeypatch.setenv("LD_LIBRARY_PATH", "/opt/hrt-gui/_internal")
+    monkeypatch.setenv("LD_LIBRARY_PATH_ORIG", "/usr/local/lib")
+    seen = []
+    with guide.system_environment(frozen=True):
+        seen.append(os.environ.get("LD_LIBRARY_PATH"))
+    monkeypatch.delenv("LD_LIBRARY_PATH_ORIG")
+    with guide.system_environment(frozen=True):
+        seen.append(os.environ.get("LD_LIBRARY_PATH"))
+    with guide.system_environment(frozen=False):
+        seen.append(os.environ.get("LD_LIBRARY_PATH"))
+    assert seen == ["/usr/local/lib", None, "/opt/hrt-gui/_internal"]
+    assert os.environ["LD_LIBRARY_PATH"] == "/opt/hrt-gui/_internal"
