@@ -65,23 +65,23 @@ excludes = [
     "PySide6.QtSql", "PySide6.QtXml", "PySide6.QtConcurrent", "PySide6.QtHelp",
     "PySide6.QtDesigner", "PySide6.QtUiTools", "PySide6.QtBluetooth", "PySide6.QtSerialPort",
     # Test suites and tooling of the scientific stack.
-    "numpy.tests", "scipy.tests", "numpy.f2py", "lib2to3", "setuptools", "distutils",
-    "pkg_resources",
+    # (numpy.f2py stays: scipy's array-API layer touches it on import.)
+    "numpy.tests", "scipy.tests", "lib2to3", "setuptools", "distutils", "pkg_resources",
 ]
 if AOT_DIR is not None:
     excludes += ["numba", "llvmlite"]
 
 
-def analysis(script):
+def analysis(script, hidden, excluded):
     return Analysis(  # noqa: F821 - provided by PyInstaller
         [str(ROOT / "packaging" / script)],
         pathex=[str(ROOT)],
         binaries=binaries,
         datas=datas,
-        hiddenimports=hiddenimports,
+        hiddenimports=hidden,
         hookspath=[],
         runtime_hooks=[],
-        excludes=excludes,
+        excludes=excluded,
         noarchive=False,
     )
 
@@ -95,17 +95,25 @@ def _unused(dest):
         return True
     if parts[:3] == ("PySide6", "Qt", "plugins") and len(parts) > 3:
         # Kept: X11 and Wayland platforms, offscreen, themes, SVG icons and image formats.
+        if parts[3] == "platforms":
+            return not parts[-1].startswith(("libqxcb", "libqwayland", "libqoffscreen"))
         return parts[3] in {"tls", "networkinformation", "egldeviceintegrations", "generic",
                             "platforminputcontexts"}
-    return False
+    # Only the EGLFS platform plugins (embedded, no window system) load these.
+    return parts[-1].startswith("libQt6EglFs") or parts[-1].startswith("libQt6EglFS")
 
 
 def _trim(toc):
     return [entry for entry in toc if not _unused(entry[0])]
 
 
-gui = analysis("hrt_gui_launcher.py")
-cli = analysis("hrt_launcher.py")
+gui = analysis("hrt_gui_launcher.py", hiddenimports, excludes)
+# The hrt command is Qt-free: its archive leaves the GUI out (its libraries are shared anyway).
+cli = analysis(
+    "hrt_launcher.py",
+    collect_submodules("hrt_gui", filter=lambda name: not name.startswith("hrt_gui.gui")),
+    excludes + ["PySide6", "shiboken6", "pyqtgraph"],
+)
 for a in (gui, cli):
     a.binaries = _trim(a.binaries)
     a.datas = _trim(a.datas)
@@ -118,7 +126,7 @@ gui_exe = EXE(  # noqa: F821
     exclude_binaries=True,
     name="hrt-gui",
     console=False,
-    strip=True,
+    strip=False,
     icon=str(ROOT / "resources" / "hrt-gui-256.png"),
 )
 cli_exe = EXE(  # noqa: F821
@@ -128,7 +136,7 @@ cli_exe = EXE(  # noqa: F821
     exclude_binaries=True,
     name="hrt",
     console=True,
-    strip=True,
+    strip=False,
 )
 coll = COLLECT(  # noqa: F821
     gui_exe,
@@ -137,7 +145,38 @@ coll = COLLECT(  # noqa: F821
     gui.datas,
     cli.binaries,
     cli.datas,
-    strip=True,
+    # Stripped below, selectively: see _strip.
+    strip=False,
     upx=False,
     name="hrt-gui",
 )
+
+
+def _strip(folder):
+    """Strip the bundle's ELF files except those that auditwheel patched with patchelf.
+
+    The wheels' vendored libraries (``numpy.libs``, ``scipy.libs``, ...) and the extension
+    modules whose RPATH points at them no longer load once stripped ("ELF load command
+    address/offset not page-aligned"); everything else (libpython alone: 23 -> 6 MB) is safe.
+    """
+    saved = 0
+    for path in sorted(folder.rglob("*")):
+        if path.is_symlink() or not path.is_file():
+            continue
+        if any(part.endswith(".libs") for part in path.relative_to(folder).parts):
+            continue
+        with path.open("rb") as handle:
+            if handle.read(4) != b"\x7fELF":
+                continue
+        dynamic = subprocess.run(
+            ["readelf", "-d", str(path)], capture_output=True, text=True, check=False
+        ).stdout
+        if ".libs" in dynamic:
+            continue
+        before = path.stat().st_size
+        subprocess.run(["strip", "--strip-unneeded", str(path)], capture_output=True, check=False)
+        saved += before - path.stat().st_size
+    print(f"stripped {saved / 1e6:.0f} MB from {folder}")
+
+
+_strip(Path(DISTPATH) / "hrt-gui")  # noqa: F821 - DISTPATH is set by PyInstaller
