@@ -19,7 +19,7 @@ now() { date +%s.%N; }
 since() { echo "$(now) $1" | awk '{printf "%.1f s", $1 - $2}'; }
 
 cd "$ROOT"
-rm -rf "$OUT/dist" "$OUT/build" "$OUT/cache" "$OUT/run"
+rm -rf "$OUT/dist" "$OUT/build" "$OUT/cache" "$OUT/run" "$OUT/hrt-gui.log"
 if [ "${NUMBA:-0}" = 1 ]; then
     unset HRT_AOT_DIR
     echo "== bundle with numba (kernels compiled on first start)"
@@ -35,6 +35,7 @@ echo "build: $(since "$t")"
 unset PYTHONPATH HRT_AOT_DIR
 
 # A fresh user: own cache, settings and data folders; run from an unrelated folder.
+# (Qt's offscreen platform logs to stderr; that goes to OUT/hrt-gui.log.)
 export XDG_CACHE_HOME="$OUT/cache" XDG_CONFIG_HOME="$OUT/run/config"
 export XDG_DATA_HOME="$OUT/run/data" QT_QPA_PLATFORM=offscreen
 mkdir -p "$OUT/run/elsewhere"
@@ -48,15 +49,15 @@ for mod in numba llvmlite PIL; do
 done
 
 cd "$OUT/run"
-t=$(now); HRT_GUI_QUIT_AFTER_SHOW=1 nice -n 19 "$BUNDLE/hrt-gui" --demo
+t=$(now); HRT_GUI_QUIT_AFTER_SHOW=1 nice -n 19 "$BUNDLE/hrt-gui" --demo 2>> "$OUT/hrt-gui.log"
 echo "first window, cold (first start after the build): $(since "$t")"
-t=$(now); HRT_GUI_QUIT_AFTER_SHOW=1 nice -n 19 "$BUNDLE/hrt-gui" --demo
+t=$(now); HRT_GUI_QUIT_AFTER_SHOW=1 nice -n 19 "$BUNDLE/hrt-gui" --demo 2>> "$OUT/hrt-gui.log"
 echo "first window, warm: $(since "$t")"
 cd "$OUT/run/elsewhere"
-t=$(now); HRT_GUI_QUIT_AFTER_SHOW=1 nice -n 19 "$BUNDLE/hrt-gui" --demo
+t=$(now); HRT_GUI_QUIT_AFTER_SHOW=1 nice -n 19 "$BUNDLE/hrt-gui" --demo 2>> "$OUT/hrt-gui.log"
 echo "first window, warm, started from another folder: $(since "$t")"
 
-t=$(now); nice -n 19 "$BUNDLE/hrt-gui" --demo --screenshot "$OUT/demo.png"
+t=$(now); nice -n 19 "$BUNDLE/hrt-gui" --demo --screenshot "$OUT/demo.png" 2>> "$OUT/hrt-gui.log"
 echo "demo rendered (fits + 2 iterations) to $OUT/demo.png: $(since "$t")"
 
 t=$(now); nice -n 19 "$BUNDLE/hrt" --help > "$OUT/hrt-help.txt"
