@@ -16,8 +16,10 @@ not in such a bundle). The check is done
 here because the extension's own argument conversion accepts an array of any dtype or layout.
 
 In a frozen application that does use numba, its cache goes to a per-user folder
-(:func:`user_cache_dir`), set before numba is imported, so a bundle compiles once per user
-rather than once per working directory.
+(:func:`user_cache_dir`, one subfolder per executable), set before numba is imported, so a
+bundle compiles once per user rather than once per working directory. numba honours that
+folder only for functions whose source file exists, so such a bundle carries the package's
+``.py`` files (``packaging/hrt-gui.spec``).
 """
 
 from __future__ import annotations
@@ -67,8 +69,10 @@ def export_name(module: str, qualname: str, index: int) -> str:
 
 
 if frozen() and not os.environ.get("NUMBA_CACHE_DIR"):
-    # numba reads this when it is first imported, which happens below.
-    os.environ["NUMBA_CACHE_DIR"] = str(user_cache_dir())
+    # numba reads this when it is first imported, which happens below. One folder per
+    # executable: a frozen application's cache entries are stamped with its executable, so
+    # hrt and hrt-gui sharing one folder would invalidate each other's kernels.
+    os.environ["NUMBA_CACHE_DIR"] = str(user_cache_dir() / Path(sys.executable).stem)
 
 try:  # pragma: no cover - depends on the environment
     if os.environ.get("HRT_DISABLE_JIT"):

@@ -83,6 +83,9 @@ def analysis(script, hidden, excluded):
         runtime_hooks=[],
         excludes=excluded,
         noarchive=False,
+        # With numba bundled, the package's sources sit beside the archive: numba uses the
+        # per-user cache folder (hrt_gui/_jit.py) only for functions whose file exists.
+        module_collection_mode={} if AOT_DIR is not None else {"hrt_gui": "pyz+py"},
     )
 
 
