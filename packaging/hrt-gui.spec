@@ -30,7 +30,8 @@ subprocess.run(
     env={**os.environ, "PYTHONPATH": str(ROOT), "QT_QPA_PLATFORM": "offscreen"},
 )
 
-datas = collect_data_files("hrt_gui")  # reference machine, VM truth files, JSON data
+# Reference machine, VM truth files, JSON data; not the numba cache of a source tree.
+datas = [entry for entry in collect_data_files("hrt_gui") if "__pycache__" not in entry[0]]
 datas += [(str(p), "resources") for p in (ROOT / "resources").glob("*") if p.is_file()]
 datas += [(str(ROOT / "docs" / "user-guide.md"), "docs"), (str(guide_html), "docs")]
 datas += [(str(p), "docs/images") for p in (ROOT / "docs" / "images").glob("*.png")]
