@@ -15,9 +15,14 @@ import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from hrt_gui.errors import InputError
 from hrt_gui.io.atomic import check_target
+
+if TYPE_CHECKING:
+    from hrt_gui.io.import_options import ImportOptions
+    from hrt_gui.record import Record
 
 #: ``kind -> (low, high, unit)`` of the command-line arguments. Rates cover data
 #: acquisition from 1 Hz to 10 MHz; a high-rate test lasts far less than the 10 s allowed;
@@ -178,3 +183,115 @@ def add_confirm_full_scale(parser: argparse.ArgumentParser) -> None:
         metavar="VOLTS",
         help="confirm a drive full scale above 10 V (the machine's value, V)",
     )
+
+
+def _pair(text: str) -> tuple[str, str]:
+    key, sep, value = text.partition("=")
+    if not sep or not key.strip() or not value.strip():
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}")
+    return key.strip(), value.strip()
+
+
+def _column_key(text: str) -> str | int:
+    return int(text) if text.isdigit() else text
+
+
+def add_import_options(parser: argparse.ArgumentParser) -> None:
+    """Add the record import options, the same on every command that reads a record.
+
+    :func:`import_options_from_args` turns them into one
+    :class:`~hrt_gui.io.import_options.ImportOptions`. Without any, files are
+    auto-detected; ``--import-profile NAME`` starts from a stored profile and the
+    explicit options override it.
+    """
+    group = parser.add_argument_group(
+        "record import options (CSV layout; --map/--unit/--flip also RPC III and TDMS)"
+    )
+    group.add_argument(
+        "--import-profile",
+        metavar="NAME",
+        help="stored import profile (user file $XDG_CONFIG_HOME/hrt_gui/import_profiles.json"
+        " or the GUI's 'save as profile'); the options below override it",
+    )
+    group.add_argument("--delimiter", choices=("comma", "semicolon", "tab"), help="default: detect")
+    group.add_argument("--decimal", choices=(".", ","), help="decimal mark (default: detect)")
+    group.add_argument(
+        "--skip-rows", type=int, default=None, help="lines to skip at the top (default 0)"
+    )
+    units = group.add_mutually_exclusive_group()
+    units.add_argument("--units-row", dest="units_row", action="store_true", default=None)
+    units.add_argument("--no-units-row", dest="units_row", action="store_false")
+    group.add_argument(
+        "--encoding", default=None, help="text encoding: utf-8 (default), latin-1, cp1252, ..."
+    )
+    group.add_argument(
+        "--map",
+        type=_pair,
+        action="append",
+        default=[],
+        metavar="CHANNEL=COLUMN",
+        help="map a record channel (time_s, drive_V, position_m, force_N, velocity_m_s,"
+        " acceleration_m_s2) to a column name or 0-based index",
+    )
+    group.add_argument(
+        "--unit",
+        type=_pair,
+        action="append",
+        default=[],
+        metavar="COLUMN=UNIT",
+        help="unit of a column (mm, kN, mm/s, ms, mV, g, ...), converted to SI",
+    )
+    group.add_argument(
+        "--flip", action="append", default=[], metavar="CHANNEL", help="invert a channel's sign"
+    )
+    group.add_argument("--time-column", help="time column (name or index)")
+    group.add_argument(
+        "--sample-rate", type=bounded_float("rate"), help="sample rate, Hz (no time column)"
+    )
+    group.add_argument("--group", help="TDMS group (default: the first)")
+    group.add_argument("--name", help="record name inside an HDF5 project file")
+
+
+def import_options_from_args(args: argparse.Namespace) -> ImportOptions:
+    """The import options of :func:`add_import_options`, a named profile merged first.
+
+    Raises
+    ------
+    InputError
+        An unknown profile, a broken profile file or contradictory options.
+    """
+    from hrt_gui.io.csv_import import CsvImportOptions
+    from hrt_gui.io.import_options import ImportOptions, ProfileStore
+
+    if args.skip_rows is not None and args.skip_rows < 0:
+        raise InputError("must not be negative", location="argument --skip-rows")
+    values: dict[str, Any] = {
+        "delimiter": args.delimiter,
+        "decimal": args.decimal,
+        "skip_rows": args.skip_rows or 0,
+        "units_row": args.units_row,
+        "columns": {k: _column_key(v) for k, v in args.map},
+        "units": dict(args.unit),
+        "flip": tuple(args.flip),
+        "time_column": None if args.time_column is None else _column_key(args.time_column),
+        "sample_rate_Hz": args.sample_rate,
+    }
+    if args.encoding is not None:
+        values["encoding"] = args.encoding
+    try:
+        explicit = ImportOptions(CsvImportOptions(**values), args.group, args.name)
+    except InputError as exc:
+        raise InputError(exc.reason, location="import options") from None
+    if args.import_profile is None:
+        return explicit
+    return ProfileStore().get(args.import_profile).options.merged(explicit)
+
+
+def read_record_arg(path: Path, args: argparse.Namespace) -> Record:
+    """Read the record file ``path`` with the command's import options."""
+    from hrt_gui.io.import_options import read_imported
+
+    options = getattr(args, "_import_options", None)
+    if options is None:
+        options = args._import_options = import_options_from_args(args)
+    return read_imported(path, options)

@@ -27,7 +27,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             kind,
             help="constant target velocity" if kind == "constant" else "time-varying target",
         )
-        sub.add_argument("--model", type=existing_file, required=True, help="model JSON")
+        sub.add_argument(
+            "--model", type=existing_file, required=True, help="model JSON, or a project .h5"
+        )
         target = sub.add_mutually_exclusive_group(required=True)
         target.add_argument(
             "--velocity", type=bounded_float("velocity"), help="target velocity, m/s"

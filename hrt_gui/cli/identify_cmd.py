@@ -9,10 +9,12 @@ from pathlib import Path
 
 from hrt_gui.cli.common import (
     add_confirm_full_scale,
+    add_import_options,
     bounded_float,
     check_output,
     existing_file,
     print_progress,
+    read_record_arg,
 )
 from hrt_gui.errors import InputError
 from hrt_gui.identification.pipeline import Identification, identify
@@ -40,7 +42,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="identify the plant model from calibration, shut-valve, square-wave"
         " and specimen records (Section 4.3)",
         description="Run the identification steps of Section 4.3 in order and write the"
-        " model file (JSON). Records are read by extension (.csv, .h5, .rsp, .tdms).",
+        " model file (JSON). Records are read by extension (.csv, .h5, .rsp, .tdms), all"
+        " with the same import options.",
     )
     parser.add_argument(
         "--machine",
@@ -100,13 +103,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--force", action="store_true", help="overwrite an existing model file")
     add_confirm_full_scale(parser)
     parser.add_argument("--progress", action="store_true", help="show progress on stderr")
+    add_import_options(parser)
     parser.set_defaults(handler=run)
-
-
-def _read(path: Path) -> Record:
-    from hrt_gui.io.records import read_record
-
-    return read_record(path)
 
 
 def _metadata_velocity(record: Record) -> float | None:
@@ -135,6 +133,10 @@ def run(args: argparse.Namespace) -> int:
         )
     if velocities is not None and len(velocities) == 1:
         velocities = velocities * len(args.specimen)
+
+    def _read(path: Path) -> Record:
+        return read_record_arg(path, args)
+
     specimen = [_read(p) for p in args.specimen]
     if not velocities:
         velocities = [_metadata_velocity(r) for r in specimen]

@@ -10,16 +10,24 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from hrt_gui.cli.common import add_confirm_full_scale, bounded_float, existing_file
+from hrt_gui.cli.common import (
+    add_confirm_full_scale,
+    add_import_options,
+    bounded_float,
+    existing_file,
+    read_record_arg,
+)
 from hrt_gui.learning.methods import CHECKED_METHODS, METHODS, iterate
 from hrt_gui.learning.output import write_checked_drive
 from hrt_gui.learning.safety import DriveLimits
 from hrt_gui.learning.settings import (
     DEFAULT_SLEW_FULL_SCALES_PER_S,
+    METRIC_VELOCITY_CUTOFF_HZ,
     IterationResult,
     IterationSettings,
 )
 from hrt_gui.record import DriveSignal, Record
+from hrt_gui.signals.metrics import metric_label
 
 if TYPE_CHECKING:
     from hrt_gui.learning.drive_record_check import DriveRecordCheck
@@ -43,7 +51,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         " window. It is checked before it is written; an unsafe drive is refused (exit 2)"
         " unless --clip is given. Records may come from any source: see docs/learning.md.",
     )
-    parser.add_argument("--model", type=existing_file, required=True, help="model JSON")
+    parser.add_argument(
+        "--model", type=existing_file, required=True, help="model JSON, or a project .h5"
+    )
     parser.add_argument("--drive", type=existing_file, required=True, help="drive D_k played")
     parser.add_argument("--record", type=existing_file, required=True, help="record R_k measured")
     target = parser.add_mutually_exclusive_group(required=True)
@@ -132,15 +142,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("-o", "--output", type=Path, required=True, help="drive D_k+1 to write")
     parser.add_argument("--force", action="store_true", help="overwrite an existing file")
     add_confirm_full_scale(parser)
+    add_import_options(parser)
     parser.set_defaults(handler=run)
-
-
-def _read_record(path: Path) -> Record:
-    try:
-        from hrt_gui.io.records import read_record
-    except ImportError:
-        from hrt_gui.io.csv_records import read_record_csv as read_record
-    return read_record(path)
 
 
 def _read_drive(path: Path) -> DriveSignal:
@@ -169,7 +172,7 @@ def run(args: argparse.Namespace) -> int:
         if args.iteration < 0:
             raise InputError("must not be negative", location="--iteration")
         drive.metadata["iteration"] = str(args.iteration)
-    record = _read_record(args.record)
+    record = read_record_arg(args.record, args)
     settings = IterationSettings(
         method=args.method,
         c1=args.c1,
@@ -256,6 +259,7 @@ def run(args: argparse.Namespace) -> int:
         "requested_method": args.method,
         "window_s": list(result.window),
         "record_metrics": result.metrics,
+        "record_metric": f"eq. 35, {METRIC_VELOCITY_CUTOFF_HZ:.0f} Hz",
         "max_change_V": float(np.max(np.abs(change))),
         "safety": report.summary(),
         "clipped": report.clipped,
@@ -270,8 +274,10 @@ def run(args: argparse.Namespace) -> int:
     print(f"wrote {args.output} ({written.n_samples} samples at {written.sample_rate_Hz:g} Hz)")
     print(f"method          {result.method} (requested {args.method})")
     print(f"window          {result.window[0] * 1e3:.3f} ms to {result.window[1] * 1e3:.3f} ms")
-    print(f"record e_max    {result.metrics['e_max_m_s']:.4f} m/s")
-    print(f"record e_mean   {result.metrics['e_mean_m_s']:.4f} m/s")
+    # The reported figure (eq. 35 at 500 Hz, as hrt metrics), whatever the method filters.
+    metric = metric_label(METRIC_VELOCITY_CUTOFF_HZ)
+    print(f"record e_max {metric}  {result.metrics['e_max_m_s']:.4f} m/s")
+    print(f"record e_mean {metric} {result.metrics['e_mean_m_s']:.4f} m/s")
     print(f"max change      {summary['max_change_V']:.4f} V")
     print(f"record offset   {result.details['time_offset_s'] * 1e3:.4f} ms")
     print(f"safety          {report.summary()}")

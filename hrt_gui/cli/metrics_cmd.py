@@ -5,11 +5,11 @@ from __future__ import annotations
 import argparse
 import json
 
-from hrt_gui.cli.common import bounded_float, existing_file
-from hrt_gui.io.csv_records import read_record_csv
+from hrt_gui.cli.common import add_import_options, bounded_float, existing_file, read_record_arg
 from hrt_gui.signals.filters import DEFAULT_VELOCITY_CUTOFF_HZ, velocity_from_position
 from hrt_gui.signals.metrics import (
     DEFAULT_FORCE_THRESHOLD_N,
+    metric_label,
     velocity_errors,
 )
 
@@ -23,7 +23,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "and the same up to the fracture (the load cell's ringing after it excluded). "
         "Velocity is derived from position by a zero-phase Butterworth filter.",
     )
-    parser.add_argument("--record", type=existing_file, required=True, help="record CSV")
+    parser.add_argument(
+        "--record", type=existing_file, required=True, help="record file (.csv, .h5, .rsp, .tdms)"
+    )
     parser.add_argument(
         "--velocity",
         type=bounded_float("velocity"),
@@ -43,12 +45,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="velocity filter cut-off, Hz (default 500)",
     )
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    add_import_options(parser)
     parser.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Compute and print the metrics."""
-    record = read_record_csv(args.record)
+    record = read_record_arg(args.record, args)
     velocity = velocity_from_position(record.position_m, record.sample_rate_Hz, args.cutoff)
     metrics = velocity_errors(
         record.time_s, velocity, args.velocity, record.force_N, args.threshold, str(args.record)
@@ -68,6 +71,8 @@ def run(args: argparse.Namespace) -> int:
                 {
                     "record": str(args.record),
                     "target_velocity_m_s": args.velocity,
+                    "metric": metric_label(args.cutoff),
+                    "velocity_cutoff_Hz": args.cutoff,
                     **metrics.as_dict(),
                     "to_fracture": loading.as_dict(),
                 },
@@ -77,8 +82,8 @@ def run(args: argparse.Namespace) -> int:
         return 0
     print(f"record          {args.record}")
     print(f"target velocity {args.velocity:.4g} m/s")
-    print(f"e_max           {metrics.e_max_m_s:.4f} m/s")
-    print(f"e_mean          {metrics.e_mean_m_s:.4f} m/s")
+    print(f"{'e_max ' + metric_label(args.cutoff):<24}{metrics.e_max_m_s:.4f} m/s")
+    print(f"{'e_mean ' + metric_label(args.cutoff):<24}{metrics.e_mean_m_s:.4f} m/s")
     print(
         f"test window     {metrics.window_start_s * 1e3:.3f} ms"
         f" to {metrics.window_end_s * 1e3:.3f} ms"

@@ -11,7 +11,14 @@ import argparse
 import sys
 from pathlib import Path
 
-from hrt_gui.cli.common import add_confirm_full_scale, bounded_float, check_output, existing_file
+from hrt_gui.cli.common import (
+    add_confirm_full_scale,
+    add_import_options,
+    bounded_float,
+    check_output,
+    existing_file,
+    read_record_arg,
+)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -22,7 +29,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Adapt the last converged drive to a specimen of another expected breaking"
         " force. The drive is safety-checked like every iterated drive before it is written.",
     )
-    parser.add_argument("--model", type=existing_file, required=True, help="model JSON")
+    parser.add_argument(
+        "--model", type=existing_file, required=True, help="model JSON, or a project .h5"
+    )
     parser.add_argument("--drive", type=existing_file, required=True, help="converged drive")
     parser.add_argument("--record", type=existing_file, required=True, help="its test record")
     parser.add_argument(
@@ -49,6 +58,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("-o", "--output", type=Path, required=True, help="new drive file")
     parser.add_argument("--force", action="store_true", help="overwrite an existing drive file")
     add_confirm_full_scale(parser)
+    add_import_options(parser)
     parser.set_defaults(handler=run)
 
 
@@ -61,7 +71,6 @@ def run(args: argparse.Namespace) -> int:
     """
     from hrt_gui.cli.plausibility_checks import read_model_for_learning
     from hrt_gui.io.drives import RPC3_EXTENSIONS, read_drive
-    from hrt_gui.io.records import read_record
     from hrt_gui.learning.model_based.warm_start import warm_start
     from hrt_gui.learning.output import write_checked_drive
     from hrt_gui.learning.plausibility import check_target_in_table
@@ -71,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
     model = read_model_for_learning(args.model, confirmed_full_scale_V=args.confirm_full_scale)
     check_target_in_table(model, args.velocity, "--velocity")
     drive = read_drive(args.drive)
-    record = read_record(args.record)
+    record = read_record_arg(args.record, args)
     limits = default_limits(
         model.machine.drive_full_scale, full_scale_confirmed=args.confirm_full_scale is not None
     )

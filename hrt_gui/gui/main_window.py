@@ -27,7 +27,7 @@ from PySide6.QtWidgets import (
 
 from hrt_gui import __version__
 from hrt_gui.errors import InputError
-from hrt_gui.gui import project_bridge
+from hrt_gui.gui import model_files, project_bridge
 from hrt_gui.gui.crash import show_error
 from hrt_gui.gui.demo import RECORD_SUFFIXES, read_any_record
 from hrt_gui.gui.panels.base import Panel
@@ -42,6 +42,7 @@ from hrt_gui.gui.project_controller import ProjectController
 from hrt_gui.gui.record_import import NO_OVERLAY_ROLES, PrepareWhileReading
 from hrt_gui.gui.state import Session
 from hrt_gui.gui.workers import TaskBar, TaskRunner, start_once
+from hrt_gui.io.import_options import ImportOptions, read_imported
 from hrt_gui.model.parameters import load_reference_machine
 
 log = logging.getLogger(__name__)
@@ -195,7 +196,26 @@ class MainWindow(QMainWindow):
             "add a record to the current step",
         )
         self._action(
+            file_menu,
+            "Import record &with options…",
+            lambda: [self.open_record(Path(p), ask=True) for p in self._ask_records()],
+            tip="preview, map columns and units, use or save an import profile",
+        )
+        self._action(
             file_menu, "&Export plot…", self.export_plot_dialog, "Ctrl+E", "PNG, SVG or CSV"
+        )
+        file_menu.addSeparator()
+        self._action(
+            file_menu,
+            "Import &model…",
+            lambda: model_files.import_model_dialog(self, self.undo_stack, self.session),
+            tip="a model.json (hrt identify) or a project's model",
+        )
+        self._action(
+            file_menu,
+            "E&xport model…",
+            lambda: model_files.export_model_dialog(self, self.session),
+            tip="model.json for hrt iterate / warm-start --model",
         )
         file_menu.addSeparator()
         self._action(file_menu, "&Quit", self.close, QKeySequence.StandardKey.Quit)
@@ -292,24 +312,53 @@ class MainWindow(QMainWindow):
         return self.tabs.currentWidget()
 
     # -- records -------------------------------------------------------------------------
-    def import_dialog(self) -> None:
+    def _ask_records(self) -> list[str]:
         paths, _ = QFileDialog.getOpenFileNames(
             self,
             "Import records",
             "",
             "Records (*.csv *.h5 *.hdf5 *.rsp *.tim *.tdms);;All files (*)",
         )
-        for path in paths:
-            self.import_record(Path(path))
+        return paths
 
-    def import_record(self, path: Path) -> None:
+    def import_dialog(self) -> None:
+        for path in self._ask_records():
+            self.open_record(Path(path))
+
+    def open_record(self, path: Path, *, ask: bool | None = None) -> None:
+        """Import a record, through the import dialog when the file needs choices.
+
+        A CSV file not in the project's own form opens :class:`ImportDialog` (its
+        profile preselected when one was saved from a file with the same names row);
+        other files are read directly. ``ask=True`` always shows the dialog.
+        """
+        from hrt_gui.gui.import_dialog import ImportDialog
+        from hrt_gui.io.import_options import ProfileStore, needs_import_choices
+
+        if not (ask or (ask is None and needs_import_choices(path))):
+            self.import_record(path)
+            return
+        try:
+            store = ProfileStore(project=self.session.setting("import_profiles", {}))
+        except InputError as exc:
+            show_error(self, "Cannot read the import profiles", exc)
+            store = ProfileStore()
+        dialog = ImportDialog(path, store, parent=self)
+        self.last_import_dialog = dialog
+        if dialog.exec() == ImportDialog.DialogCode.Accepted:
+            if store.project:
+                self.session.set_setting("import_profiles", store.project_settings())
+            self.import_record(path, dialog.options())
+
+    def import_record(self, path: Path, options: ImportOptions | None = None) -> None:
         """Add a record file to the current panel's step (the iteration: the pending run).
 
-        The file is read in the background; :attr:`record_imported` announces the name.
+        The file is read in the background with ``options`` (default: auto-detection);
+        :attr:`record_imported` announces the name.
         """
         panel = self.current_panel()
         if isinstance(panel, IterationPanel):
-            panel.import_record(path)
+            panel.import_record(path, options)
             return None
         from hrt_gui.gui import backend
 
@@ -328,7 +377,11 @@ class MainWindow(QMainWindow):
             progress(0.0, f"reading {path.name}")
             prep = PrepareWhileReading(role, path.stem, model, display=envelopes)
             try:
-                record = read_any_record(path, observer=prep)
+                record = (
+                    read_any_record(path, observer=prep)
+                    if options is None
+                    else read_imported(path, options, observer=prep)
+                )
                 cancel.check()
                 progress(0.5, "velocity and model overlay")
                 prepared = prep.attach(record)
@@ -368,7 +421,7 @@ class MainWindow(QMainWindow):
         if project_bridge.is_project_file(path):
             self.open_project(path)
         elif path.suffix.lower() in RECORD_SUFFIXES:
-            self.import_record(path)
+            self.open_record(path)
         else:
             show_error(self, "Unknown file", InputError("not a project or record file", path))
 

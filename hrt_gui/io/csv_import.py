@@ -110,7 +110,9 @@ def _decode(raw: bytes, encoding: str, source: str | None) -> str:
         raise InputError(f"unknown text encoding {encoding!r}", source) from None
     except UnicodeDecodeError as exc:
         raise InputError(
-            f"not {encoding} text (byte {exc.start}); choose the file's encoding", source
+            f"not {encoding} text (byte {exc.start}); give the file's encoding"
+            " (--encoding latin-1 or cp1252, or Encoding in the import dialog)",
+            source,
         ) from None
     return text
 

@@ -47,14 +47,21 @@ UNIT_FACTORS: dict[str, tuple[str, float]] = {
 }  # fmt: skip
 
 #: Lower-case column names recognised for each channel when no mapping is given.
+#: German names are those of common controller exports (Zeit, Weg, Kraft, Sollwert).
 ALIASES: dict[str, tuple[str, ...]] = {
     "time_s": ("time_s", "time", "t", "zeit"),
-    "drive_V": ("drive_v", "drive", "command", "cmd", "drive signal", "servo", "valve", "w"),
-    "position_m": ("position_m", "position", "displacement", "disp", "stroke", "lvdt", "y"),
+    "drive_V": (
+        "drive_v", "drive", "command", "cmd", "drive signal", "servo", "valve", "w",
+        "sollwert", "soll", "stellsignal", "ventil",
+    ),
+    "position_m": (
+        "position_m", "position", "displacement", "disp", "stroke", "lvdt", "y",
+        "weg", "hub", "kolbenweg",
+    ),
     "force_N": ("force_n", "force", "load", "kraft", "f"),
-    "velocity_m_s": ("velocity_m_s", "velocity", "speed", "vel", "u"),
-    "acceleration_m_s2": ("acceleration_m_s2", "acceleration", "accel", "acc"),
-}
+    "velocity_m_s": ("velocity_m_s", "velocity", "speed", "vel", "u", "geschwindigkeit"),
+    "acceleration_m_s2": ("acceleration_m_s2", "acceleration", "accel", "acc", "beschleunigung"),
+}  # fmt: skip
 
 _UNIT_IN_NAME = re.compile(r"^(.*?)\s*[\[(]\s*([^\])]*?)\s*[\])]\s*$")
 

@@ -189,16 +189,28 @@ def write_model(path: str | Path, model: PlantModel, *, overwrite: bool = True) 
     atomic_write_text(path, text + "\n", overwrite=overwrite)
 
 
+#: Extensions read as a project file (its model) by :func:`read_model`.
+PROJECT_SUFFIXES = (".h5", ".hdf5")
+
+
 def read_model(path: str | Path, *, confirmed_full_scale_V: float | None = None) -> PlantModel:
-    """Read and validate a model file (``confirmed_full_scale_V``: see :func:`check_full_scale`).
+    """Read and validate a model file, or the model of a project file (``.h5``).
+
+    ``confirmed_full_scale_V``: see :func:`check_full_scale` (a project's model is
+    checked as the project is loaded). Every ``--model`` option and the GUI's
+    *Import model…* read through this, so a model moves between the GUI (project or
+    exported ``model.json``) and the CLI.
 
     Raises
     ------
     InputError
         If the file is missing or not JSON (naming the line), or a key is missing,
-        unknown or invalid (naming the key).
+        unknown or invalid (naming the key); for a project, if it is damaged or holds
+        no model.
     """
     path = Path(path)
+    if path.suffix.lower() in PROJECT_SUFFIXES:
+        return _project_model(path)
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
@@ -241,6 +253,17 @@ def _check_machine_numbers(data: dict[str, Any], source: str | Path | None, wher
         if key in PARAMETER_RANGES and key not in _MACHINE_UNCHECKED:
             low, high, unit = PARAMETER_RANGES[key]
             check_number(value, low, high, unit, source, where.format(key))
+
+
+def _project_model(path: Path) -> PlantModel:
+    from hrt_gui.io.project import load_project
+
+    if not path.is_file():
+        raise InputError("file not found", path)
+    model = load_project(path).model
+    if model is None:
+        raise InputError("project holds no model (identify one first)", path)
+    return model
 
 
 def _number(data: dict[str, Any], key: str, source: str | Path | None) -> float:

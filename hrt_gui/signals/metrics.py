@@ -257,3 +257,14 @@ def trial_errors(
         post_break_overshoot_m_s=overshoot,
         fracture=events,
     )
+
+
+def metric_label(cutoff_Hz: float) -> str:
+    """How an e_max shown to the user names its metric and velocity filter.
+
+    Eq. 35 on velocity derived from position with a zero-phase Butterworth of
+    ``cutoff_Hz``: ``"(eq. 35, 500 Hz)"``. Every figure the CLI prints and the GUI shows
+    carries it, so two figures from one record computed with different filters (the
+    reported 500 Hz metric and a learning method's 300 Hz filter) are never confused.
+    """
+    return f"(eq. 35, {cutoff_Hz:.0f} Hz)"

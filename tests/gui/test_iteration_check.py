@@ -95,7 +95,9 @@ def test_convergence_plot_shows_the_models_curves_and_the_forecast(window, qtbot
         assert html.escape(warning) in banner.text_label.text()
     # The facts of the check (trusted band, forecast errors) are listed under the buttons.
     assert f"up to {check.trusted_up_to_Hz:.0f} Hz" in panel.safety_label.text()
-    assert f"e_max {check.forecast_e_max_m_s:.3f} m/s" in panel.safety_label.text()
+    assert f"e_max (eq. 35) {check.forecast_e_max_m_s:.3f} m/s" in panel.safety_label.text()
+    # The last run's e_max names its metric and filter: the reported 500 Hz figure.
+    assert f"e_max (eq. 35, 500 Hz) {check.last_e_max_m_s:.3f} m/s" in panel.safety_label.text()
 
 
 def test_an_aggressive_setting_shows_the_warning(window, qtbot):

@@ -54,11 +54,14 @@ from hrt_gui.gui.state import IterationRun
 from hrt_gui.gui.units import UnitSpinBox
 from hrt_gui.learning.base_run import POLICIES as BASE_POLICIES
 from hrt_gui.learning.methods import METHODS
-from hrt_gui.learning.settings import IterationSettings
+from hrt_gui.learning.settings import METRIC_VELOCITY_CUTOFF_HZ, IterationSettings
+from hrt_gui.signals.metrics import metric_label
 
 SETTINGS_KEY = "iteration"
 #: The learning defaults are the API's (one source for CLI, GUI and API).
 _LEARNING = IterationSettings()
+#: The one reported e_max: eq. 35 on the 500 Hz velocity, as ``hrt metrics`` prints it.
+METRIC = metric_label(METRIC_VELOCITY_CUTOFF_HZ)
 DEFAULTS: dict[str, Any] = {
     "target_velocity_m_s": 5.0,
     "breaking_force_N": 50e3,
@@ -235,7 +238,16 @@ class IterationPanel(RunLookups, NextShotActions, Panel):
         self.table = QTableWidget(0, 7)
         self.table.setHorizontalHeaderLabels(
             # Two-line headers: every column fits beside the plots at 1366 × 768.
-            ["run", "method", "e_max\n(m/s)", "(%)", "e_mean\n(m/s)", "(%)", "to break\n(m/s)"]
+            # e_max names its metric: the reported figure, as hrt metrics prints it.
+            [
+                "run",
+                "method",
+                f"e_max (m/s)\n{METRIC}",
+                "(%)",
+                "e_mean\n(m/s)",
+                "(%)",
+                "to break\n(m/s)",
+            ]
         )
         for col in (3, 5):
             self.table.horizontalHeaderItem(col).setToolTip("percent of the first measured run")
@@ -531,7 +543,9 @@ class IterationPanel(RunLookups, NextShotActions, Panel):
         pending.record, pending.e_max_m_s, pending.e_mean_m_s = record, e_max, e_mean
         pending.e_max_to_fracture_m_s = to_fracture
         self.session.update_iteration(len(self.session.iterations) - 1, pending)
-        self.status.setText(f"run {pending.index}: e_max {e_max:.3f} m/s, e_mean {e_mean:.3f} m/s")
+        self.status.setText(
+            f"run {pending.index}: e_max {METRIC} {e_max:.3f} m/s, e_mean {e_mean:.3f} m/s"
+        )
         self.fit_finished.emit(pending)
 
     def import_record_dialog(self) -> None:
@@ -544,12 +558,19 @@ class IterationPanel(RunLookups, NextShotActions, Panel):
         if path:
             self.import_record(Path(path))
 
-    def import_record(self, path: Path) -> None:
-        """Attach a measured record file to the pending drive."""
+    def import_record(self, path: Path, options: Any = None) -> None:
+        """Attach a measured record file to the pending drive.
+
+        ``options`` (:class:`~hrt_gui.io.import_options.ImportOptions`, from the import
+        dialog) say how to read it; ``None`` auto-detects.
+        """
         from hrt_gui.gui.demo import read_any_record
+        from hrt_gui.io.import_options import read_imported
 
         try:
-            record = read_any_record(Path(path))
+            record = (
+                read_any_record(Path(path)) if options is None else read_imported(path, options)
+            )
         except InputError as exc:
             show_error(self, "Cannot read the record", exc)
             return

@@ -42,10 +42,11 @@ from hrt_gui.learning.drive_record_check import ensure_drive_record
 from hrt_gui.learning.model_based.full_grid import prepare_full
 from hrt_gui.learning.model_based.options import ModelBasedOptions
 from hrt_gui.learning.model_based.problem import build_problem, forecast_metrics
-from hrt_gui.learning.settings import IterationSettings
+from hrt_gui.learning.settings import METRIC_VELOCITY_CUTOFF_HZ, IterationSettings
 from hrt_gui.model.lti import convergence_factor, drive_to_velocity_tf, frequency_response_Hz
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, FloatArray, Record
+from hrt_gui.signals.metrics import metric_label
 
 #: Smallest relative uncertainty assumed per parameter (fits understate model-structure error).
 UNCERTAINTY_FLOOR = {"omega1": 0.1, "zeta1": 0.2, "omega2": 0.1, "zeta20": 0.3, "zeta21": 0.3}
@@ -178,7 +179,8 @@ class ShotCheck:
         Forecast velocity of the next test on the drive's grid.
     forecast_e_max_m_s, forecast_e_mean_m_s, last_e_max_m_s
         Forecast errors of the next test (eq. 35 on the forecast test samples) and the
-        measured e_max of the last one.
+        measured e_max of the last one: eq. 35 on the 500 Hz velocity, the figure
+        ``hrt metrics`` and the iteration table report, whatever filter the update uses.
     warnings
         One sentence per problem found; empty when the shot looks sound.
     """
@@ -211,8 +213,10 @@ class ShotCheck:
             f" {100 * self.energy_above_trust:.1f} %, above {VALVE_OCTAVE:g} x the valve"
             " bandwidth:"
             f" {100 * self.energy_above_valve:.1f} %",
-            f"forecast next run: e_max {self.forecast_e_max_m_s:.3f} m/s, e_mean"
-            f" {self.forecast_e_mean_m_s:.3f} m/s (last run e_max {self.last_e_max_m_s:.3f} m/s)",
+            f"forecast next run (model): e_max (eq. 35)"
+            f" {self.forecast_e_max_m_s:.3f} m/s, e_mean {self.forecast_e_mean_m_s:.3f} m/s",
+            f"last run: e_max {metric_label(METRIC_VELOCITY_CUTOFF_HZ)}"
+            f" {self.last_e_max_m_s:.3f} m/s (the figure hrt metrics reports)",
         ]
         lines += [f"WARNING: {w}" for w in self.warnings]
         return lines
@@ -230,6 +234,7 @@ class ShotCheck:
             "forecast_e_max_m_s": self.forecast_e_max_m_s,
             "forecast_e_mean_m_s": self.forecast_e_mean_m_s,
             "last_e_max_m_s": self.last_e_max_m_s,
+            "last_e_max_metric": f"e_max {metric_label(METRIC_VELOCITY_CUTOFF_HZ)}",
             "warnings": list(self.warnings),
         }
 
@@ -389,7 +394,7 @@ def check_before_shot(
     if math.isfinite(metrics["forecast_e_max_m_s"]) and metrics["forecast_e_max_m_s"] > last:
         warnings.append(
             f"the forecast e_max ({metrics['forecast_e_max_m_s']:.3f} m/s) is larger than the"
-            f" last run's ({last:.3f} m/s)"
+            f" last run's ({last:.3f} m/s, e_max {metric_label(METRIC_VELOCITY_CUTOFF_HZ)})"
         )
     return ShotCheck(
         frequencies_Hz=f,

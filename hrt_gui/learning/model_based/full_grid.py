@@ -29,6 +29,7 @@ from hrt_gui.learning.paper.linear import (
 )
 from hrt_gui.learning.safety import DriveLimits, window_mask
 from hrt_gui.learning.settings import (
+    METRIC_VELOCITY_CUTOFF_HZ,
     IterationResult,
     IterationSettings,
     edge_taper,
@@ -78,9 +79,20 @@ def _prepare_once(
     test = mask & (force > settings.force_threshold_N)
     check_direction(aligned.velocity_m_s, target, test, record.source)
     covered = aligned.covered
+    metric_velocity = aligned.velocity_m_s
+    if settings.velocity_filter_Hz != METRIC_VELOCITY_CUTOFF_HZ:
+        # The errors reported are those of eq. 35 on the 500 Hz velocity (as hrt metrics
+        # and the paper's methods report them), whatever filter the update itself uses.
+        metric_velocity = align_record(
+            record,
+            drive,
+            align=align,
+            time_offset_s=offset,
+            velocity_cutoff_Hz=METRIC_VELOCITY_CUTOFF_HZ,
+        ).velocity_m_s
     metrics = error_metrics(
         aligned.time_s[covered],
-        aligned.velocity_m_s[covered],
+        metric_velocity[covered],
         target[covered],
         force[covered],
         settings,
