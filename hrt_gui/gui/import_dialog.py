@@ -42,7 +42,7 @@ from PySide6.QtWidgets import (
 
 from hrt_gui.errors import InputError
 from hrt_gui.io.csv_import import CsvImportOptions, CsvTable, preview
-from hrt_gui.io.import_options import ImportOptions, ImportProfile, ProfileStore, file_header
+from hrt_gui.io.import_options import ImportOptions, ImportProfile, ProfileStore
 from hrt_gui.io.mapping import CHANNEL_UNITS
 
 #: Channels offered for mapping, in the order the dialog lists them.
@@ -119,7 +119,7 @@ class ImportDialog(QDialog):
         self._build()
         if profile is None:
             try:
-                found = self.store.match(file_header(self.path))
+                found = self.store.match(self.path)
             except InputError:
                 found = None
             profile = None if found is None else found.name
@@ -377,9 +377,11 @@ class ImportDialog(QDialog):
             return
         names, units = self._names(), self._units()
         table.setColumnCount(len(names))
+        channel_of = {v: k for k, v in self.table.mapping.items()}
         table.setHorizontalHeaderLabels(
             [
-                f"{n}\n[{u}]" if u and f"[{u}]" not in n else n
+                (f"{n}\n[{u}]" if u and f"[{u}]" not in n else n)
+                + (f"\n→ {channel_of[n]}" if n in channel_of else "\n(not imported)")
                 for n, u in zip(names, units, strict=True)
             ]
         )

@@ -25,7 +25,7 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -332,11 +332,14 @@ class ProfileStore:
         """The project's profiles as its ``import_profiles`` settings value."""
         return {n: p.to_dict() for n, p in sorted(self.project.items())}
 
-    def match(self, header: list[str] | tuple[str, ...]) -> ImportProfile | None:
-        """The profile made from a file with exactly this names row, if any."""
-        header = tuple(header)
+    def match(self, path: str | Path) -> ImportProfile | None:
+        """The profile made from a file with the same names row as ``path``, if any.
+
+        Each profile reads the names row with its own layout (encoding, skipped banner),
+        so a controller's export is recognised whatever its banner says.
+        """
         for profile in self.profiles().values():
-            if profile.header and profile.header == header:
+            if profile.header and file_header(path, profile.options) == profile.header:
                 return profile
         return None
 
@@ -364,10 +367,7 @@ def file_header(path: str | Path, options: ImportOptions | None = None) -> tuple
     path = Path(path)
     if path.suffix.lower() != ".csv":
         return ()
-    csv = (options or ImportOptions()).csv
-    for encoding in dict.fromkeys((csv.encoding, "utf-8", "cp1252")):
-        try:
-            return tuple(preview(path, replace(csv, encoding=encoding), n_rows=2).names)
-        except InputError:
-            continue
-    return ()
+    try:
+        return tuple(preview(path, (options or ImportOptions()).csv, n_rows=2).names)
+    except InputError:
+        return ()
