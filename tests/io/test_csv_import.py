@@ -115,4 +115,9 @@ def test_preview_shows_layout_and_problems(tmp_path) -> None:
         ["0,1", "1,6", "0,2", "110", "4000"],
     ]
     assert table.mapping["time_s"] == "Zeit" and table.mapping["force_N"] == "Kraft"
-    assert "no column mapped to drive_V" in table.problems
+    # German controller names are recognised (mapping.ALIASES); "Geschw" is not.
+    assert table.mapping["drive_V"] == "Sollwert" and table.mapping["position_m"] == "Weg"
+    assert "velocity_m_s" not in table.mapping and table.problems == []
+    without = _write(tmp_path, GERMAN.replace(";Sollwert", ";Ventil_B").replace(";mV", ";V"))
+    problems = preview(without, CsvImportOptions(skip_rows=1), n_rows=2).problems
+    assert "no column mapped to drive_V" in problems
