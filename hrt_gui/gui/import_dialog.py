@@ -218,7 +218,7 @@ class ImportDialog(QDialog):
         for channel, row in self.rows.items():
             row.column.currentIndexChanged.connect(self._column_changed)
             row.unit.textEdited.connect(lambda text, c=channel: self._unit_edited(c, text))
-            row.flip.toggled.connect(self._show_problems)
+            row.flip.toggled.connect(self._show_headers)
 
     def _fill_profiles(self) -> None:
         with QSignalBlocker(self.profile_box):
@@ -375,22 +375,32 @@ class ImportDialog(QDialog):
             table.setRowCount(0)
             table.setColumnCount(0)
             return
-        names, units = self._names(), self._units()
+        names = self._names()
         table.setColumnCount(len(names))
-        channel_of = {v: k for k, v in self.table.mapping.items()}
-        table.setHorizontalHeaderLabels(
-            [
-                (f"{n}\n[{u}]" if u and f"[{u}]" not in n else n)
-                + (f"\n→ {channel_of[n]}" if n in channel_of else "\n(not imported)")
-                for n, u in zip(names, units, strict=True)
-            ]
-        )
+        self._show_headers()
         rows = self.table.rows
         table.setRowCount(len(rows))
         for r, cells in enumerate(rows):
             for c, cell in enumerate(cells[: len(names)]):
                 table.setItem(r, c, QTableWidgetItem(cell))
         table.resizeColumnsToContents()
+
+    def _show_headers(self, *_: object) -> None:
+        # Each column says which channel it becomes, and whether its sign is flipped.
+        if self.table is None:
+            return
+        channel_of = {v: k for k, v in self.table.mapping.items()}
+        labels = []
+        for name, unit in zip(self._names(), self._units(), strict=True):
+            label = f"{name}\n[{unit}]" if unit and f"[{unit}]" not in name else name
+            channel = channel_of.get(name)
+            if channel is None:
+                label += "\n(not imported)"
+            else:
+                flipped = self.rows[channel].flip.isChecked()
+                label += f"\n→ {'−' if flipped else ''}{channel}"
+            labels.append(label)
+        self.preview_table.setHorizontalHeaderLabels(labels)
 
     def _show_mapping(self) -> None:
         names = self._names()

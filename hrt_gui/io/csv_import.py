@@ -309,20 +309,46 @@ def import_csv(path: str | Path, options: CsvImportOptions | None = None) -> Rec
     return parse_csv_bytes(_read(path), options, path)
 
 
+#: Bytes of the file's head a preview reads (whole lines only).
+PREVIEW_BYTES = 1 << 20
+
+
+def _read_head(path: Path, limit: int) -> bytes:
+    # A preview redraws on every change in the dialog: it reads only the head, cut
+    # after the last whole line, so a 2 GiB record previews as fast as a small one.
+    sniff_text_file(path)
+    try:
+        with open(path, "rb") as handle:
+            raw = handle.read(limit + 1)
+    except FileNotFoundError:
+        raise InputError("file not found", path) from None
+    except IsADirectoryError:
+        raise InputError("is a folder, not a file", path) from None
+    except OSError as exc:
+        raise InputError(f"cannot read file ({exc.strerror})", path) from None
+    if len(raw) <= limit:
+        return raw
+    end = raw.rfind(b"\n", 0, limit)
+    return raw[: end + 1] if end >= 0 else raw[:limit]
+
+
 def preview(
-    path: str | Path, options: CsvImportOptions | None = None, n_rows: int = 20
+    path: str | Path,
+    options: CsvImportOptions | None = None,
+    n_rows: int = 20,
+    max_bytes: int = PREVIEW_BYTES,
 ) -> CsvTable:
     """The first ``n_rows`` data rows as cells, with detected layout and mapping.
 
-    Mapping and number problems are listed in ``problems`` instead of raised, so a
-    dialog can show them while the user adjusts the options; an unreadable file
-    still raises :class:`InputError`.
+    Only the file's first ``max_bytes`` are read (whole lines). Mapping and number
+    problems are listed in ``problems`` instead of raised, so a dialog can show them
+    while the user adjusts the options; an unreadable file still raises
+    :class:`InputError`.
     """
     path = Path(path)
     options = options or CsvImportOptions()
-    table = split_table(
-        _decode(_read(path), options.encoding, str(path)), options, str(path), n_rows
-    )
+    raw = _read_head(path, max_bytes)
+    table = split_table(_decode(raw, options.encoding, str(path)), options, str(path), n_rows)
     columns = [
         Column(name, np.zeros(0), table.units[i] or split_name_unit(name)[1])
         for i, name in enumerate(table.names)
