@@ -346,8 +346,9 @@ class MainWindow(QMainWindow):
         dialog = ImportDialog(path, store, parent=self)
         self.last_import_dialog = dialog
         if dialog.exec() == ImportDialog.DialogCode.Accepted:
-            if store.project:
-                self.session.set_setting("import_profiles", store.project_settings())
+            profiles = store.project_settings()
+            if profiles != self.session.setting("import_profiles", {}):
+                self.session.set_setting("import_profiles", profiles)
             self.import_record(path, dialog.options())
 
     def import_record(self, path: Path, options: ImportOptions | None = None) -> None:

@@ -63,6 +63,8 @@ def test_dialog_detects_and_the_user_corrects(exports, qtbot):
     dialog.rows["force_N"].unit.textEdited.emit("kN")
     assert dialog.can_import
     dialog.rows["force_N"].flip.setChecked(True)
+    header = dialog.preview_table.horizontalHeaderItem(2).text()
+    assert header == "Kraft [kN]\n→ −force_N"  # the column, its channel, the flip
     from hrt_gui.io.import_options import read_imported
 
     _check_imported(read_imported(paths[0], dialog.options()), originals[0])
@@ -124,3 +126,26 @@ def test_project_profiles_and_project_csv_without_dialog(exports, qtbot, window,
     monkeypatch.setattr(ImportDialog, "exec", fail)
     with qtbot.waitSignal(window.record_imported, timeout=60_000):
         window.open_path(SAMPLES / "initial_2.5m_s_50kN.csv")
+
+
+def test_project_profile_is_saved_with_the_project(exports, qtbot, window, monkeypatch, tmp_path):
+    from hrt_gui.io.project import load_project
+
+    paths, _ = exports
+
+    def save_in_project(dialog):
+        dialog.encoding.setCurrentText("latin-1")
+        dialog.skip_rows.setValue(2)
+        dialog.profile_name.setText("Projektprofil")
+        dialog.in_project.setChecked(True)
+        dialog.save_profile()
+        return ImportDialog.DialogCode.Accepted
+
+    monkeypatch.setattr(ImportDialog, "exec", save_in_project)
+    with qtbot.waitSignal(window.record_imported, timeout=60_000):
+        window.open_path(paths[0])
+    assert window.projects.save_to(tmp_path / "p.h5")
+    stored = load_project(tmp_path / "p.h5").settings["import_profiles"]
+    assert (
+        ProfileStore(tmp_path / "none.json", stored).get("Projektprofil").options.csv.skip_rows == 2
+    )
