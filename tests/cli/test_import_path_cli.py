@@ -130,9 +130,16 @@ def test_identify_reads_exports_with_the_profile(export, tmp_path, capsys) -> No
     assert 0.0 < by_profile.c1 < 1.0  # the specimen step saw the (flipped) positive force
 
 
-def test_read_imported_ignores_options_of_other_formats(export, tmp_path) -> None:
+def test_read_imported_ignores_options_of_other_formats(export, tmp_path, capsys) -> None:
     h5 = tmp_path / "r.h5"
     assert main(["convert", str(export), "-o", str(h5), *EXPLICIT]) == 0
+    # hrt metrics reads the converted HDF5 file too, to the same figure as the export.
+    capsys.readouterr()
+    base = ["metrics", "--velocity", "2.5", "--json", "--record"]
+    assert main([*base, str(h5)]) == 0
+    from_h5 = json.loads(capsys.readouterr().out)
+    assert main([*base, str(export), "--import-profile", PROFILE]) == 0
+    assert json.loads(capsys.readouterr().out)["e_max_m_s"] == from_h5["e_max_m_s"]
     # A profile made for CSV exports reads the HDF5 file as it is (no second sign flip).
     profile = ProfileStore().get(PROFILE)
     np.testing.assert_array_equal(

@@ -26,6 +26,8 @@ from hrt_gui.gui.plot_conventions import (
 from hrt_gui.gui.plots import PALETTE, configure_plot
 from hrt_gui.gui.state import IterationRun
 from hrt_gui.gui.zoom_span import zoom_to_test_s
+from hrt_gui.learning.settings import METRIC_VELOCITY_CUTOFF_HZ
+from hrt_gui.signals.metrics import metric_label
 
 
 class WindowDrawingViewBox(pg.ViewBox):
@@ -128,7 +130,9 @@ class IterationPlots(QWidget):
         lay.setColumnStretchFactor(0, 2)
         lay.setColumnStretchFactor(1, 1)
         self.e_max_curve = self.error_plot.plot(
-            pen=pg.mkPen("#d62728", width=2), symbol="o", name="e_max"
+            pen=pg.mkPen("#d62728", width=2),
+            symbol="o",
+            name=f"e_max {metric_label(METRIC_VELOCITY_CUTOFF_HZ)}",
         )
         self.e_mean_curve = self.error_plot.plot(
             pen=pg.mkPen("#1f77b4", width=2), symbol="s", name="e_mean"
