@@ -41,8 +41,14 @@ from PySide6.QtWidgets import (
 )
 
 from hrt_gui.errors import InputError
-from hrt_gui.io.csv_import import CsvImportOptions, CsvTable, preview
-from hrt_gui.io.import_options import ImportOptions, ImportProfile, ProfileStore
+from hrt_gui.io.csv_import import CsvImportOptions, CsvTable
+from hrt_gui.io.import_options import (
+    CHANNEL_FILE_SUFFIXES,
+    ImportOptions,
+    ImportProfile,
+    ProfileStore,
+    preview_file,
+)
 from hrt_gui.io.mapping import CHANNEL_UNITS
 
 #: Channels offered for mapping, in the order the dialog lists them.
@@ -156,6 +162,12 @@ class ImportDialog(QDialog):
         self.sample_rate.setDecimals(1)
         self.sample_rate.setSuffix(" Hz")
         self.sample_rate.setSpecialValueText("from the time column")
+        # An RPC III file names its channels and sample interval: only the CSV
+        # layout choices are moot.
+        is_channel_file = self.path.suffix.lower() in CHANNEL_FILE_SUFFIXES
+        for widget in (self.delimiter, self.decimal, self.encoding, self.skip_rows):
+            widget.setEnabled(not is_channel_file)
+        self.units_row.setEnabled(not is_channel_file)
         for label, widget in (
             ("Delimiter", self.delimiter),
             ("Decimal mark", self.decimal),
@@ -343,7 +355,7 @@ class ImportDialog(QDialog):
         else:
             layout.columns = dict(self._mapping)
             try:
-                self.table = preview(self.path, layout, PREVIEW_ROWS)
+                self.table = preview_file(self.path, ImportOptions(layout), PREVIEW_ROWS)
             except InputError as exc:
                 self.table = None
                 self.problems = [exc.reason]
@@ -427,7 +439,12 @@ class ImportDialog(QDialog):
                 self.problem_label.setText(f"<b>Cannot import yet:</b> {exc.reason}")
                 self.buttons.button(QDialogButtonBox.StandardButton.Ok).setEnabled(False)
                 return
-        if ok:
+        if ok and not self.table.delimiter:
+            self.problem_label.setText(
+                f"{len(self.table.rows)} rows shown; channels of an RPC III file at"
+                f" {self.table.metadata.get('sample_rate_Hz', '?')} Hz"
+            )
+        elif ok:
             self.problem_label.setText(
                 f"{len(self.table.rows)} rows shown; delimiter {self.table.delimiter!r},"
                 f" decimal {self.table.decimal!r}"

@@ -31,7 +31,7 @@ from typing import Any
 
 from hrt_gui.errors import InputError
 from hrt_gui.io.atomic import atomic_write_text
-from hrt_gui.io.csv_import import CsvImportOptions
+from hrt_gui.io.csv_import import CsvImportOptions, CsvTable
 from hrt_gui.io.hdf5 import ReadObserver
 from hrt_gui.record import Record
 
@@ -344,16 +344,77 @@ class ProfileStore:
         return None
 
 
-def needs_import_choices(path: str | Path) -> bool:
-    """Whether a record file needs the import dialog: a CSV not in the project's own form.
+#: Record files the import dialog previews as a table of channels (not CSV text).
+CHANNEL_FILE_SUFFIXES = (".rsp", ".tim", ".rpc")
 
-    The project's CSV and HDF5 files, RPC III and TDMS files name their channels and
-    units themselves; a controller's CSV export needs its layout confirmed.
+
+def preview_file(
+    path: str | Path, options: ImportOptions | None = None, n_rows: int = 20
+) -> CsvTable:
+    """The first rows of a CSV or RPC III record file as the import dialog shows them.
+
+    CSV: :func:`hrt_gui.io.csv_import.preview`. RPC III: the channels (descriptor and
+    ``UNITS.CHAN_n``) as columns, their first values as cells, the mapping detected from
+    the descriptors plus ``options``' explicit one; time follows from ``DELTA_T``.
+    Problems that stop an import are listed in ``problems``; an unreadable file raises.
+
+    Raises
+    ------
+    InputError
+        Unreadable file, or a type without a preview (HDF5, TDMS: read directly).
+    """
+    from hrt_gui.io.csv_import import preview
+    from hrt_gui.io.mapping import REQUIRED, Column, auto_mapping
+    from hrt_gui.io.rpc3 import read_rpc3
+
+    path = Path(path)
+    csv = (options or ImportOptions()).csv
+    suffix = path.suffix.lower()
+    if suffix == ".csv":
+        return preview(path, csv, n_rows)
+    if suffix not in CHANNEL_FILE_SUFFIXES:
+        raise InputError("no preview for this file type; it is read as it is", path)
+    parsed = read_rpc3(path)
+    names = [c.name for c in parsed.channels]
+    rows = [[f"{c.values[i]:.6g}" for c in parsed.channels] for i in range(
+        min(n_rows, parsed.n_samples))]  # fmt: skip
+    mapping = auto_mapping([Column(c.name, c.values[:0], c.units) for c in parsed.channels])
+    for channel, key in csv.columns.items():
+        mapping[channel] = names[key] if isinstance(key, int) and key < len(names) else str(key)
+    table = CsvTable(
+        names,
+        [c.units for c in parsed.channels],
+        rows,
+        first_data_line=0,
+        delimiter="",
+        decimal=".",
+        metadata={"sample_rate_Hz": f"{1.0 / parsed.dt_s:.6g}"},
+        mapping=mapping,
+    )
+    table.problems = [f"no column mapped to {c}" for c in REQUIRED if c not in mapping]
+    return table
+
+
+def needs_import_choices(path: str | Path) -> bool:
+    """Whether a record file needs the import dialog before it is read.
+
+    A CSV not in the project's own form (a controller's export: its layout needs
+    confirming) and an RPC III file whose descriptors leave a required channel unmapped.
+    The project's CSV and HDF5 files and TDMS files are read directly.
     """
     from hrt_gui.io.records import _is_project_csv
 
     path = Path(path)
-    return path.suffix.lower() == ".csv" and not _is_project_csv(path)
+    suffix = path.suffix.lower()
+    if suffix == ".csv":
+        return not _is_project_csv(path)
+    if suffix in CHANNEL_FILE_SUFFIXES:
+        # Descriptors that name no record channel: the user maps them in the dialog.
+        try:
+            return bool(preview_file(path, n_rows=1).problems)
+        except InputError:
+            return False  # the import itself reports what is wrong
+    return False
 
 
 def file_header(path: str | Path, options: ImportOptions | None = None) -> tuple[str, ...]:

@@ -149,3 +149,34 @@ def test_project_profile_is_saved_with_the_project(exports, qtbot, window, monke
     assert (
         ProfileStore(tmp_path / "none.json", stored).get("Projektprofil").options.csv.skip_rows == 2
     )
+
+
+def test_rpc3_channels_are_mapped_in_the_dialog(qtbot, tmp_path):
+    from hrt_gui.io.atomic import atomic_write_bytes
+    from hrt_gui.io.import_options import needs_import_choices, read_imported
+    from hrt_gui.io.rpc3 import build_header, rpc3_bytes
+
+    original = read_record(SAMPLES / "initial_2.5m_s_50kN.csv")
+    # A controller's descriptors: force and stroke are recognised, "CH3" is not.
+    columns = [original.force_N * 1e-3, original.position_m * 1e3, original.drive_V]
+    header = build_header(
+        3,
+        original.dt_s,
+        data_type="FLOATING_POINT",
+        descriptors=["Kraft", "Weg", "CH3"],
+        units=["kN", "mm", "V"],
+        scales=[1.0, 1.0, 1.0],
+    )
+    path = tmp_path / "test1.rsp"
+    atomic_write_bytes(path, rpc3_bytes(header, columns))
+    assert needs_import_choices(path)
+    dialog = ImportDialog(path)
+    qtbot.addWidget(dialog)
+    assert not dialog.can_import and "drive_V" in dialog.problem_label.text()
+    assert not dialog.delimiter.isEnabled()  # no CSV layout to choose
+    dialog.rows["drive_V"].column.setCurrentText("CH3")
+    assert dialog.can_import
+    record = read_imported(path, dialog.options())
+    np.testing.assert_allclose(record.force_N, original.force_N, rtol=1e-6, atol=1e-3)
+    np.testing.assert_allclose(record.drive_V, original.drive_V, rtol=1e-6)
+    assert record.sample_rate_Hz == pytest.approx(original.sample_rate_Hz)
