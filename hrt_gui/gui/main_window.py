@@ -344,12 +344,16 @@ class MainWindow(QMainWindow):
             show_error(self, "Cannot read the import profiles", exc)
             store = ProfileStore()
         dialog = ImportDialog(path, store, parent=self)
-        self.last_import_dialog = dialog
-        if dialog.exec() == ImportDialog.DialogCode.Accepted:
-            profiles = store.project_settings()
-            if profiles != self.session.setting("import_profiles", {}):
-                self.session.set_setting("import_profiles", profiles)
-            self.import_record(path, dialog.options())
+        try:
+            if dialog.exec() != ImportDialog.DialogCode.Accepted:
+                return
+            options = dialog.options()
+        finally:
+            dialog.deleteLater()
+        profiles = store.project_settings()
+        if profiles != self.session.setting("import_profiles", {}):
+            self.session.set_setting("import_profiles", profiles)
+        self.import_record(path, options)
 
     def import_record(self, path: Path, options: ImportOptions | None = None) -> None:
         """Add a record file to the current panel's step (the iteration: the pending run).
