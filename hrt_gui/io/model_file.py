@@ -196,8 +196,7 @@ PROJECT_SUFFIXES = (".h5", ".hdf5")
 def read_model(path: str | Path, *, confirmed_full_scale_V: float | None = None) -> PlantModel:
     """Read and validate a model file, or the model of a project file (``.h5``).
 
-    ``confirmed_full_scale_V``: see :func:`check_full_scale` (a project's model is
-    checked as the project is loaded). Every ``--model`` option and the GUI's
+    ``confirmed_full_scale_V``: see :func:`check_full_scale`. Every ``--model`` option and the GUI's
     *Import model…* read through this, so a model moves between the GUI (project or
     exported ``model.json``) and the CLI.
 
@@ -210,7 +209,7 @@ def read_model(path: str | Path, *, confirmed_full_scale_V: float | None = None)
     """
     path = Path(path)
     if path.suffix.lower() in PROJECT_SUFFIXES:
-        return _project_model(path)
+        return _project_model(path, confirmed_full_scale_V)
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
@@ -255,12 +254,49 @@ def _check_machine_numbers(data: dict[str, Any], source: str | Path | None, wher
             check_number(value, low, high, unit, source, where.format(key))
 
 
-def _project_model(path: Path) -> PlantModel:
-    from hrt_gui.io.project import load_project
+def read_project_model(
+    handle: Any, source: str, *, confirmed_full_scale_V: float | None = None
+) -> PlantModel | None:
+    """The model of an open project file (its ``/model`` group), or None if it has none.
 
-    if not path.is_file():
-        raise InputError("file not found", path)
-    model = load_project(path).model
+    The same reading as :func:`hrt_gui.io.project.load_project`'s, without the
+    records, for ``--model project.h5`` (this module cannot import the project module,
+    which imports it).
+
+    Raises
+    ------
+    InputError
+        A model group without ``model_json``, or a model that is not valid.
+    """
+    import h5py
+
+    from hrt_gui.io.hdf5 import _attr_text, child, read_attr
+
+    group = child(handle, "model", source, required=False)
+    if group is None:
+        return None
+    text = read_attr(group, "model_json", None) if isinstance(group, h5py.Group) else None
+    if text is None:
+        raise InputError("model group has no model_json", source, "/model")
+    try:
+        data = loads_json(_attr_text(text), source)
+    except InputError as exc:
+        raise InputError(exc.reason, source, "/model") from None
+    try:
+        return model_from_dict(data, source, confirmed_full_scale_V=confirmed_full_scale_V)
+    except InputError as exc:
+        raise InputError(exc.reason, source, exc.location or "model") from None
+    except (TypeError, ValueError, KeyError, AttributeError, RecursionError) as exc:
+        raise InputError(f"invalid model ({str(exc)[:80]})", source, "model") from None
+
+
+def _project_model(path: Path, confirmed_full_scale_V: float | None) -> PlantModel:
+    # Only the model is read, not the project's records.
+    from hrt_gui.io.hdf5 import check_root, open_h5
+
+    with open_h5(path) as (handle, source, _limits):
+        check_root(handle, "project", source)
+        model = read_project_model(handle, source, confirmed_full_scale_V=confirmed_full_scale_V)
     if model is None:
         raise InputError("project holds no model (identify one first)", path)
     return model

@@ -145,3 +145,18 @@ def test_read_imported_ignores_options_of_other_formats(export, tmp_path, capsys
     np.testing.assert_array_equal(
         read_imported(h5, profile.options).force_N, read_record(h5).force_N
     )
+
+
+def test_model_from_a_project_and_a_project_without_one(tmp_path, capsys) -> None:
+    from hrt_gui.io.project import Project, save_project
+
+    model = read_model(MODEL)
+    save_project(tmp_path / "with.h5", Project(model=model))
+    assert read_model(tmp_path / "with.h5").parameters() == model.parameters()
+    save_project(tmp_path / "without.h5", Project())
+    args = ["warm-start", "--model", str(tmp_path / "without.h5"), "--drive", str(RECORD),
+            "--record", str(RECORD), "--velocity", "2.5", "--breaking-force", "70e3",
+            "-o", str(tmp_path / "w.csv")]  # fmt: skip
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "without.h5" in err and "holds no model" in err
