@@ -34,6 +34,18 @@ from hrt_gui.record import FloatArray
 
 #: Columns of the state array: x[i-1], x[i-2], u[i-1], u[i-2], Y[i], F[i-1], Ymax, broken.
 N_STATE = 8
+#: Names of :attr:`CoupledModel.coefficients`, in the order the compiled loop unpacks them.
+COEFFICIENT_NAMES = (
+    "sample_time_s",
+    "c1_per_area_pressure",
+    "damping_rate",
+    "mass_omega2_sq",
+    "break_position_m",
+    "unload_stiffness_N_m",
+    "spool_rate_V_s",
+    "area_pressure_N",
+)
+_C = {name: index for index, name in enumerate(COEFFICIENT_NAMES)}
 
 
 @njit
@@ -72,6 +84,30 @@ def _map_force(y: float, ys: FloatArray, fs: FloatArray) -> float:
         return fs[n - 1]
     k = _segment(y, ys)
     return fs[k] + (fs[k + 1] - fs[k]) * (y - ys[k]) / (ys[k + 1] - ys[k])
+
+
+@njit
+def specimen_force(
+    yp: float,
+    y_max: float,
+    broken: float,
+    y_break: float,
+    k_unload: float,
+    map_y: FloatArray,
+    map_f: FloatArray,
+) -> tuple[float, float, float]:
+    """Specimen force at position ``yp`` from the map; returns ``(force, y_max, broken)``.
+
+    Loading follows the map at the largest position reached (``y_max``), unloading the
+    unload stiffness below it; at ``y_break`` the specimen breaks for good. Shared by the
+    linear and the nonlinear coupled plants.
+    """
+    if broken > 0.5 or yp >= y_break:
+        return 0.0, y_max, 1.0
+    if yp > y_max:
+        y_max = yp
+    f = _map_force(y_max, map_y, map_f) - k_unload * (y_max - yp)
+    return (f if f > 0.0 else 0.0), y_max, broken
 
 
 def run_buffers(
@@ -157,16 +193,9 @@ def simulate_coupled(
             states[i, 7] = broken
         # -- specimen force at the forecast position (displacement indexed)
         if use_map:
-            yp = y_base[i] + y
-            if broken > 0.5 or yp >= y_break:
-                broken = 1.0
-                f = 0.0
-            else:
-                if yp > y_max:
-                    y_max = yp
-                f = _map_force(y_max, map_y, map_f) - k_unload * (y_max - yp)
-                if f < 0.0:
-                    f = 0.0
+            f, y_max, broken = specimen_force(
+                y_base[i] + y, y_max, broken, y_break, k_unload, map_y, map_f
+            )
         else:
             f = prescribed[i]
         # -- D(z) and V(z), eq. 23-25 (drive before its first sample: 0 V, from rest)
@@ -223,18 +252,17 @@ class CoupledModel:
         c1_value = model.c1_at(operating_velocity_m_s) if c1 is None else float(c1)
         v = pole_mapped(model.omega1, model.zeta1, sample_time_s)
         a = pole_mapped(model.omega2, zeta2, sample_time_s)
-        coefficients = np.array(
-            [
-                sample_time_s,
-                c1_value / (machine.area * machine.pressure_drop),
-                2.0 * zeta2 * model.omega2,
-                machine.M * model.omega2**2,
-                specimen.break_position_m,
-                specimen.unload_stiffness_N_m,
-                np.inf,
-                machine.area * machine.pressure_drop,
-            ]
-        )
+        values = {
+            "sample_time_s": sample_time_s,
+            "c1_per_area_pressure": c1_value / (machine.area * machine.pressure_drop),
+            "damping_rate": 2.0 * zeta2 * model.omega2,
+            "mass_omega2_sq": machine.M * model.omega2**2,
+            "break_position_m": specimen.break_position_m,
+            "unload_stiffness_N_m": specimen.unload_stiffness_N_m,
+            "spool_rate_V_s": np.inf,
+            "area_pressure_N": machine.area * machine.pressure_drop,
+        }
+        coefficients = np.array([values[name] for name in COEFFICIENT_NAMES])
         return cls(
             td=delay_samples(model.delay, sample_time_s),
             valve=np.array([v.b, v.a1, v.a2]),
@@ -249,25 +277,30 @@ class CoupledModel:
     @property
     def c1(self) -> float:
         """The load influence factor in use (eq. 19)."""
-        return float(self.coefficients[1] * self.area_pressure)
+        return float(self.coefficients[_C["c1_per_area_pressure"]] * self.area_pressure)
 
     @property
     def area_pressure(self) -> float:
         """``A (Ps − Pr)``, N (stored alongside for :meth:`with_parameters`)."""
-        return float(self.coefficients[7])
+        return float(self.coefficients[_C["area_pressure_N"]])
 
     def with_parameters(self, *, c1: float, spool_rate_V_s: float) -> CoupledModel:
         """The same model with another c₁ and spool rate limit (V/s, ``inf`` for none)."""
         coefficients = self.coefficients.copy()
-        coefficients[1] = c1 / self.area_pressure
-        coefficients[6] = spool_rate_V_s
+        coefficients[_C["c1_per_area_pressure"]] = c1 / self.area_pressure
+        coefficients[_C["spool_rate_V_s"]] = spool_rate_V_s
         return replace(self, coefficients=coefficients)
+
+    def with_delay_shift(self, samples: int, sample_time_s: float) -> CoupledModel:
+        """The same plant with its dead time ``T_d`` moved by ``samples`` (not below 0)."""
+        del sample_time_s  # the discrete delay is all there is
+        return replace(self, td=max(0, self.td + samples))
 
     def with_specimen(self, specimen: SpecimenMap) -> CoupledModel:
         """The same plant with another specimen map."""
         coefficients = self.coefficients.copy()
-        coefficients[4] = specimen.break_position_m
-        coefficients[5] = specimen.unload_stiffness_N_m
+        coefficients[_C["break_position_m"]] = specimen.break_position_m
+        coefficients[_C["unload_stiffness_N_m"]] = specimen.unload_stiffness_N_m
         return replace(
             self,
             coefficients=coefficients,

@@ -31,7 +31,7 @@ import numpy as np
 
 from hrt_gui._jit import njit
 from hrt_gui.learning.alignment.events import SpecimenMap
-from hrt_gui.learning.model_based.coupled_linear import _map_force, _table, run_buffers
+from hrt_gui.learning.model_based.coupled_linear import _table, run_buffers, specimen_force
 from hrt_gui.model.nonlinear import pressure_rates, valve_flows
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import FloatArray
@@ -40,6 +40,29 @@ from hrt_gui.record import FloatArray
 SUBSTEPS = 5
 #: State columns: P1, P2, Y, U, X, Ẋ, Ymax, broken.
 N_STATE = 8
+#: Names of :attr:`CoupledNonlinear.parameters`, in the order the compiled loop unpacks them.
+PARAMETER_NAMES = (
+    "A1",
+    "A2",
+    "M",
+    "B",
+    "V10",
+    "V20",
+    "Ps0",
+    "Pr",
+    "cl",
+    "d_acc",
+    "Kv",
+    "omega1",
+    "zeta1",
+    "delay",
+    "sample_time_s",
+    "drive_full_scale",
+    "inverse_zero_load_gain",
+    "spool_rate",
+    "start_position_m",
+)
+_P = {name: index for index, name in enumerate(PARAMETER_NAMES)}
 
 
 @njit
@@ -143,16 +166,9 @@ def simulate_nonlinear_coupled(
             states[i, 7] = broken
         y_rel = s[2] - y0
         if use_map:
-            yp = y_base[i] + y_rel
-            if broken > 0.5 or yp >= y_break:
-                broken = 1.0
-                f = 0.0
-            else:
-                if yp > y_max:
-                    y_max = yp
-                f = _map_force(y_max, map_y, map_f) - k_unload * (y_max - yp)
-                if f < 0.0:
-                    f = 0.0
+            f, y_max, broken = specimen_force(
+                y_base[i] + y_rel, y_max, broken, y_break, k_unload, map_y, map_f
+            )
         else:
             f = prescribed[i]
         position_out[i] = y_rel
@@ -205,29 +221,28 @@ class CoupledNonlinear:
         # eq. 15: ζ₂₀ = sqrt(k M c_l² / (2 A²))  →  c_l = ζ₂₀ sqrt(2 A² / (k M)).
         leakage = model.zeta20 * math.sqrt(2.0 * area * area / (k * m.M))
         zero_load_gain = m.Kv / area * math.sqrt(max(m.pressure_drop, 1.0) / 2.0)  # eq. 13
-        p = np.array(
-            [
-                m.A1,
-                m.A2,
-                m.M,
-                bulk,
-                m.V10,
-                m.V20,
-                m.Ps0,
-                m.Pr,
-                leakage,
-                m.d_acc,
-                m.Kv,
-                model.omega1,
-                model.zeta1,
-                model.delay,
-                sample_time_s,
-                m.drive_full_scale,
-                1.0 / zero_load_gain,
-                np.inf,
-                start_position_m,
-            ]
-        )
+        values = {
+            "A1": m.A1,
+            "A2": m.A2,
+            "M": m.M,
+            "B": bulk,
+            "V10": m.V10,
+            "V20": m.V20,
+            "Ps0": m.Ps0,
+            "Pr": m.Pr,
+            "cl": leakage,
+            "d_acc": m.d_acc,
+            "Kv": m.Kv,
+            "omega1": model.omega1,
+            "zeta1": model.zeta1,
+            "delay": model.delay,
+            "sample_time_s": sample_time_s,
+            "drive_full_scale": m.drive_full_scale,
+            "inverse_zero_load_gain": 1.0 / zero_load_gain,
+            "spool_rate": np.inf,
+            "start_position_m": start_position_m,
+        }
+        p = np.array([values[name] for name in PARAMETER_NAMES])
         return cls(
             td=max(0, math.floor(model.delay / sample_time_s) - 1),
             parameters=p,
@@ -248,8 +263,14 @@ class CoupledNonlinear:
         """The same model with a spool rate limit (V/s); ``c1`` has no meaning here."""
         del c1
         p = self.parameters.copy()
-        p[17] = spool_rate_V_s / p[15]
+        p[_P["spool_rate"]] = spool_rate_V_s / p[_P["drive_full_scale"]]
         return replace(self, parameters=p)
+
+    def with_delay_shift(self, samples: int, sample_time_s: float) -> CoupledNonlinear:
+        """The same plant with its valve dead time moved by ``samples`` sample times."""
+        p = self.parameters.copy()
+        p[_P["delay"]] = max(0.0, p[_P["delay"]] + samples * sample_time_s)
+        return replace(self, parameters=p, td=max(0, self.td + min(samples, 0)))
 
     def with_specimen(self, specimen: SpecimenMap) -> CoupledNonlinear:
         """The same plant with another specimen map."""
@@ -265,8 +286,8 @@ class CoupledNonlinear:
         """At rest at the start position, both chambers at mid pressure (eq. 6, F = 0)."""
         p = self.parameters
         s = np.zeros(N_STATE)
-        s[0] = s[1] = 0.5 * (p[6] + p[7])
-        s[2] = p[18]
+        s[0] = s[1] = 0.5 * (p[_P["Ps0"]] + p[_P["Pr"]])
+        s[2] = p[_P["start_position_m"]]
         s[6] = -np.inf
         return s
 

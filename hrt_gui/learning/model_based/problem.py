@@ -56,6 +56,7 @@ from hrt_gui.learning.model_based.coupled_linear import CoupledModel
 from hrt_gui.learning.model_based.coupled_nonlinear import CoupledNonlinear
 from hrt_gui.learning.model_based.full_grid import FullInputs
 from hrt_gui.learning.model_based.options import ModelBasedOptions
+from hrt_gui.learning.model_based.plant import CoupledPlant
 from hrt_gui.learning.settings import IterationSettings, edge_taper
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, FloatArray
@@ -89,7 +90,7 @@ class ForecastProblem:
 
     inputs: FullInputs
     options: ModelBasedOptions
-    coupled: list[Any]
+    coupled: list[CoupledPlant]
     scenario_weights: list[float]
     specimen: SpecimenMap
     drive_V: FloatArray
@@ -266,7 +267,7 @@ def build_problem(
     tail = round(TAIL_SAMPLES_S / dt)
     segment = slice(0, min(drive_V.size, int(rows[-1]) + tail + 1))
     measured_force = np.where(aligned.covered, aligned.force_N, 0.0)
-    candidates: list[tuple[str, Any]] = []
+    candidates: list[tuple[str, CoupledPlant]] = []
     plant = options.plant
     load_ratio = specimen_peak_force(measured_force, 1.0 / dt) / (
         model.machine.area * model.machine.pressure_drop
@@ -280,7 +281,7 @@ def build_problem(
         candidates.append(("nonlinear", CoupledNonlinear.build(model, dt, specimen, start_y)))
     adaptation: dict[str, Any] = {}
     best_misfit = np.inf
-    nominal: Any = candidates[0][1]
+    nominal: CoupledPlant = candidates[0][1]
     for name, candidate in candidates:
         fitted, info = adapt_to_trial(
             candidate,

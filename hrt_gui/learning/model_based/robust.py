@@ -25,8 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from hrt_gui.learning.model_based.coupled_linear import CoupledModel
 from hrt_gui.learning.model_based.options import ModelBasedOptions
+from hrt_gui.learning.model_based.plant import CoupledPlant
 from hrt_gui.learning.model_based.problem import ForecastProblem, forecast_metrics
 from hrt_gui.learning.model_based.solver import solve_update
 from hrt_gui.model.linear_plant import valve_output
@@ -49,21 +49,11 @@ def seen_spool_rate_V_s(model: PlantModel, problem: ForecastProblem) -> float:
     return float(np.max(np.abs(np.diff(part))) / dt)
 
 
-def _shift_delay(coupled: Any, samples: int, dt: float) -> Any:
-    if isinstance(coupled, CoupledModel):
-        return dataclasses.replace(coupled, td=max(0, coupled.td + samples))
-    parameters = coupled.parameters.copy()
-    parameters[13] = max(0.0, parameters[13] + samples * dt)
-    return dataclasses.replace(
-        coupled, parameters=parameters, td=max(0, coupled.td + min(samples, 0))
-    )
-
-
-def plant_variants(model: PlantModel, problem: ForecastProblem) -> list[Any]:
+def plant_variants(model: PlantModel, problem: ForecastProblem) -> list[CoupledPlant]:
     """The perturbed forecast plants of the module docstring."""
     nominal = problem.coupled[0]
     dt = 1.0 / problem.sample_rate_Hz
-    variants = [_shift_delay(nominal, 1, dt), _shift_delay(nominal, -1, dt)]
+    variants = [nominal.with_delay_shift(1, dt), nominal.with_delay_shift(-1, dt)]
     seen = SEEN_RATE_MARGIN * seen_spool_rate_V_s(model, problem)
     if math.isfinite(seen):
         current = problem.details.get("adapted_spool_rate_per_s", math.inf)
@@ -74,7 +64,7 @@ def plant_variants(model: PlantModel, problem: ForecastProblem) -> list[Any]:
     return variants
 
 
-def variant_problem(problem: ForecastProblem, coupled: Any) -> ForecastProblem:
+def variant_problem(problem: ForecastProblem, coupled: CoupledPlant) -> ForecastProblem:
     """The forecast problem with another plant and that plant's model-error correction."""
     aligned = problem.inputs.aligned
     force = np.where(aligned.covered, aligned.force_N, 0.0)
