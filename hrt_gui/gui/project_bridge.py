@@ -1,50 +1,26 @@
 """Between the GUI session and the project file of :mod:`hrt_gui.io.project` (Qt-free).
 
-Iteration runs map onto :class:`hrt_gui.io.project.IterationEntry` (drive, optional
-record, settings with the method, metrics with e_max / e_mean), so a project saved by the
-GUI opens in the CLI and vice versa.
+The session's iteration runs are the project file's (:class:`hrt_gui.io.runs.IterationRun`,
+shot log included), so a project saved by the GUI opens in the CLI and vice versa.
 """
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Any
 
-from hrt_gui.gui.state import IterationRun, Session
-
-
-def _nan_to_none(value: float) -> float | None:
-    return None if value is None or not math.isfinite(value) else float(value)
-
-
-def _none_to_nan(value: Any) -> float:
-    return float("nan") if value is None else float(value)
+from hrt_gui.gui.state import Session
 
 
 def session_to_project(session: Session) -> Any:
     """A :class:`hrt_gui.io.project.Project` holding the session's content."""
-    from hrt_gui.io.project import IterationEntry, Project
+    from hrt_gui.io.project import Project
 
-    entries = [
-        IterationEntry(
-            index=run.index,
-            drive=run.drive,
-            record=run.record,
-            settings={"method": run.method, **run.settings},
-            metrics={
-                "e_max_m_s": _nan_to_none(run.e_max_m_s),
-                "e_mean_m_s": _nan_to_none(run.e_mean_m_s),
-                "e_max_to_fracture_m_s": _nan_to_none(run.e_max_to_fracture_m_s),
-            },
-        )
-        for run in session.iterations
-    ]
     return Project(
         machine=session.machine,
         records=dict(session.records),
         model=session.model,
-        iterations=entries,
+        iterations=list(session.iterations),
         settings={**session.settings, "record_order": list(session.records)},
     )
 
@@ -91,23 +67,7 @@ def project_parts(project: Any, path: Path) -> dict[str, Any]:
     """The keyword arguments of :meth:`Session.replace` for a loaded project."""
     from hrt_gui.model.parameters import load_reference_machine
 
-    runs = []
-    for entry in project.iterations:
-        settings = dict(entry.settings or {})
-        method = str(settings.pop("method", "initial"))
-        metrics = entry.metrics or {}
-        runs.append(
-            IterationRun(
-                index=int(entry.index),
-                drive=entry.drive,
-                record=entry.record,
-                method=method,
-                e_max_m_s=_none_to_nan(metrics.get("e_max_m_s")),
-                e_mean_m_s=_none_to_nan(metrics.get("e_mean_m_s")),
-                e_max_to_fracture_m_s=_none_to_nan(metrics.get("e_max_to_fracture_m_s")),
-                settings=settings,
-            )
-        )
+    runs = list(project.iterations)
     settings = dict(project.settings or {})
     # HDF5 lists groups alphabetically; the GUI shows records in the order they came.
     order = [n for n in settings.pop("record_order", []) if n in project.records]

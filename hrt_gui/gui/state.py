@@ -11,13 +11,16 @@ testable without a display.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from hrt_gui.io.runs import IterationRun, ShotLog
 from hrt_gui.model.parameters import MachineParameters
 from hrt_gui.model.plant_model import MODEL_PARAMETER_UNITS, PlantModel
-from hrt_gui.record import DriveSignal, Record
+from hrt_gui.record import Record
+
+#: The run type of the core (:mod:`hrt_gui.io.runs`), re-exported for the panels.
+__all__ = ["MODEL_PARAMETER_LABELS", "ROLES", "Event", "IterationRun", "Session"]
 
 #: Record roles, in the order of the identification steps of Section 4.3.
 ROLES = ("calibration", "shut_valve", "square_wave", "specimen", "iteration")
@@ -53,38 +56,6 @@ class Event:
         """Call every connected callback in connection order."""
         for callback in list(self._callbacks):
             callback(*args)
-
-
-@dataclass
-class IterationRun:
-    """One run of the iteration: the drive played, the record measured, its errors.
-
-    Attributes
-    ----------
-    index
-        0 for the initial run with a constant drive, then 1, 2, ...
-    drive, record
-        What was played and what was measured.
-    method
-        Iteration method that produced ``drive`` ("initial" for the first run).
-    e_max_m_s, e_mean_m_s
-        Errors of eq. 35 over the loading window (NaN if the record has no loading).
-    e_max_to_fracture_m_s
-        e_max over the test samples up to the fracture (the load cell's ringing after the
-        break left out; ``velocity_errors(..., until_fracture=True)``), NaN if unknown.
-    predicted_velocity_m_s
-        The model's prediction made before the run, if any.
-    """
-
-    index: int
-    drive: DriveSignal
-    record: Record | None = None
-    method: str = "initial"
-    e_max_m_s: float = float("nan")
-    e_mean_m_s: float = float("nan")
-    e_max_to_fracture_m_s: float = float("nan")
-    predicted_velocity_m_s: Any = None
-    settings: dict[str, Any] = field(default_factory=dict)
 
 
 class Session:
@@ -232,6 +203,34 @@ class Session:
     def update_iteration(self, index: int, run: IterationRun) -> None:
         """Replace a run of the history (e.g. when its record arrives)."""
         self.iterations[index] = run
+        self.set_dirty()
+        self.iterations_changed.emit()
+
+    def shot_field(self, index: int, key: str) -> Any:
+        """One field of run ``index``'s shot log (:data:`ShotLog.EDITABLE`)."""
+        if key not in ShotLog.EDITABLE:
+            raise KeyError(key)
+        return getattr(self.iterations[index].shot, key)
+
+    def set_shot_field(self, index: int, key: str, value: Any) -> None:
+        """Change one operator field of run ``index``'s shot log (checked first).
+
+        Raises
+        ------
+        InputError
+            For text that is not text or too long, a strength that is not a number of
+            newtons in range.
+        """
+        from hrt_gui.io.runs import check_strength, check_text
+
+        if key not in ShotLog.EDITABLE:
+            raise KeyError(key)
+        checked = (
+            check_strength(value, None, key)
+            if key == "nominal_strength_N"
+            else check_text(value, None, key)
+        )
+        setattr(self.iterations[index].shot, key, checked)
         self.set_dirty()
         self.iterations_changed.emit()
 

@@ -8,7 +8,8 @@ Layout (``file_kind = "project"``, see ``docs/file-formats.md``)::
                             schema_version; scalar datasets omega1 ... c1 (units);
                             calibration/drive_V, calibration/velocity_m_s
     /records/<name>         NXentry (record layout of hrt_gui.io.hdf5), attr role
-    /iterations/<NNNN>      attrs index, settings_json, metrics_json, exports_json;
+    /iterations/<NNNN>      attrs index, settings_json, metrics_json, exports_json,
+                            run_json (method, parent, window, shot log; optional);
                             drive (NXentry), record (NXentry, optional)
     /settings               attr settings_json
 
@@ -27,7 +28,6 @@ the next save would drop for good.
 
 from __future__ import annotations
 
-import hashlib
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -56,44 +56,27 @@ from hrt_gui.io.hdf5 import (
     write_drive_group,
     write_record_group,
 )
+from hrt_gui.io.runs import IterationRun, run_meta_from_dict, run_meta_to_dict, sha256_file
 from hrt_gui.model.parameters import PARAMETER_UNITS, MachineParameters
 from hrt_gui.model.plant_model import MODEL_PARAMETER_UNITS, PlantModel
-from hrt_gui.record import DriveSignal, Record
+from hrt_gui.record import Record
+
+__all__ = [
+    "IterationEntry",
+    "IterationRun",
+    "Project",
+    "load_project",
+    "project_bytes",
+    "salvage_project",
+    "save_project",
+    "sha256_file",
+]
 
 MODEL_SCHEMA_VERSION = model_file.SCHEMA_VERSION
 
 
-@dataclass
-class IterationEntry:
-    """One learning iteration: the drive played, the record measured and their context.
-
-    Attributes
-    ----------
-    index
-        Iteration number (0 = the initial drive).
-    drive
-        The drive signal of this iteration.
-    record
-        The record measured with it, if the test has been run.
-    settings, metrics
-        JSON-compatible dictionaries (method, gains, window; e_max, e_mean, ...).
-    exports
-        ``exported file path -> SHA-256 hex digest`` of every file written for the
-        machine, so an operator can prove which drive was played.
-    """
-
-    index: int
-    drive: DriveSignal
-    record: Record | None = None
-    settings: dict[str, Any] = field(default_factory=dict)
-    metrics: dict[str, Any] = field(default_factory=dict)
-    exports: dict[str, str] = field(default_factory=dict)
-
-    def add_export(self, path: str | Path) -> str:
-        """Record the SHA-256 of an exported file and return it."""
-        digest = sha256_file(path)
-        self.exports[str(path)] = digest
-        return digest
+#: The iteration type of earlier versions; one run type serves projects, history and GUI.
+IterationEntry = IterationRun
 
 
 @dataclass
@@ -110,7 +93,8 @@ class Project:
     model
         The identified plant model, if any.
     iterations
-        Learning iterations in order.
+        Learning iterations in order (:class:`hrt_gui.io.runs.IterationRun`, each with
+        its shot log).
     settings
         Free JSON-compatible settings (GUI state, defaults).
     """
@@ -118,20 +102,8 @@ class Project:
     machine: MachineParameters | None = None
     records: dict[str, tuple[str, Record]] = field(default_factory=dict)
     model: PlantModel | None = None
-    iterations: list[IterationEntry] = field(default_factory=list)
+    iterations: list[IterationRun] = field(default_factory=list)
     settings: dict[str, Any] = field(default_factory=dict)
-
-
-def sha256_file(path: str | Path) -> str:
-    """SHA-256 hex digest of a file, read in blocks."""
-    digest = hashlib.sha256()
-    try:
-        with open(path, "rb") as handle:
-            for block in iter(lambda: handle.read(1 << 20), b""):
-                digest.update(block)
-    except OSError as exc:
-        raise InputError(f"cannot read file ({exc.strerror})", path) from None
-    return digest.hexdigest()
 
 
 # ------------------------------------------------------------------ JSON and model dicts
@@ -231,8 +203,12 @@ def _write(handle: h5py.File, project: Project) -> None:
     for entry in project.iterations:
         group = iterations.create_group(f"{int(entry.index):04d}")
         group.attrs["index"] = np.int64(entry.index)
-        set_text(group, "settings_json", to_json(entry.settings, "iteration settings"))
-        set_text(group, "metrics_json", to_json(entry.metrics, "iteration metrics"))
+        # The method stays among the settings and the error figures among the metrics, so
+        # files read by earlier versions keep their meaning.
+        settings = {"method": entry.method, **entry.settings}
+        set_text(group, "settings_json", to_json(settings, "iteration settings"))
+        set_text(group, "metrics_json", to_json(entry.all_metrics(), "iteration metrics"))
+        set_text(group, "run_json", to_json(run_meta_to_dict(entry), "iteration run"))
         set_text(group, "exports_json", to_json(entry.exports, "iteration exports"))
         write_drive_group(group, "drive", entry.drive)
         if entry.record is not None:
@@ -346,13 +322,17 @@ def _read_iteration(iterations: h5py.Group, name: str, src: str, limits: _Limits
     record = None
     if child(group, "record", src, required=False) is not None:
         record = read_record_group(_group(group, "record", src), f"{src}:{where}/record", limits)
-    return IterationEntry(
+    # run_json (shot log, parent, window) came with the shot log; files without it read
+    # with the defaults.
+    meta = _json_attr(group, "run_json", src, dict)
+    return IterationRun(
         int(index),
         drive,
         record,
         _json_attr(group, "settings_json", src, dict),
         _json_attr(group, "metrics_json", src, dict),
         exports,
+        **run_meta_from_dict(meta, src, f"{where}@run_json"),
     )
 
 

@@ -138,8 +138,8 @@ def test_project_round_trip(tmp_path) -> None:
     assert back.records["shut valve"][1].velocity_m_s is None
     assert [e.index for e in back.iterations] == [0, 1]
     first = back.iterations[0]
-    assert first.settings == {"method": "linear", "p": 0.7}
-    assert first.metrics == {"e_max_m_s": 0.5}
+    assert (first.method, first.settings) == ("linear", {"p": 0.7})
+    assert (first.e_max_m_s, first.metrics) == (0.5, {})
     np.testing.assert_array_equal(first.drive.drive_V, project.iterations[0].drive.drive_V)
     assert back.iterations[1].record is None
     assert back.settings == project.settings
