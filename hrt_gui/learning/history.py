@@ -3,7 +3,8 @@
 Folder layout (plain files an operator can open with anything)::
 
     history/
-      history.json          index: one entry per drive (see IterationEntry.to_dict)
+      history.json          index: one entry per drive (see IterationEntry.to_dict),
+                            schema 2 (schema 1, without shot logs, still reads)
       drive_000.csv         drive of iteration 0 (time_s,drive_V, exact floats)
       record_000.csv        record measured with drive 0 (once attached)
       drive_001.csv         ...
@@ -23,6 +24,11 @@ replaced are put back.
 most :data:`MAX_ENTRIES` entries, each an object whose index is its position, whose
 parent is an earlier entry, whose file names are plain names inside the folder, and whose
 metrics and window are finite numbers in the ranges of :mod:`hrt_gui.validation`.
+
+An entry is the file-backed form of :class:`hrt_gui.io.runs.IterationRun`, the one run
+type of projects, history and GUI: :meth:`IterationEntry.to_run` reads its drive and
+record into a run, :meth:`IterationHistory.add_run` stores a run (its shot log, window,
+parent and error figures included), :meth:`IterationHistory.set_shot` changes a shot log.
 """
 
 from __future__ import annotations
@@ -39,13 +45,14 @@ from typing import Any
 from hrt_gui.errors import InputError
 from hrt_gui.io.atomic import atomic_write_bytes, atomic_write_text
 from hrt_gui.io.csv_records import read_drive_csv, read_record_csv, write_record_csv
+from hrt_gui.io.runs import IterationRun, ShotLog
 from hrt_gui.learning.output import write_checked_drive
 from hrt_gui.learning.safety import DriveLimits, SafetyReport
 from hrt_gui.learning.settings import IterationResult, IterationSettings, default_limits
 from hrt_gui.record import DriveSignal, Record
 from hrt_gui.validation import QUANTITY_RANGES, check_number, loads_json
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 INDEX_FILE = "history.json"
 
 #: Most entries an index may hold (an operator iterates a few to a few hundred times).
@@ -75,6 +82,8 @@ class IterationEntry:
         Profiling window of the iteration that produced the drive.
     method, created_utc, note
         Method name, creation time (ISO 8601, UTC) and a free note.
+    shot
+        The shot log of the specimen tested with the drive (empty until known).
     """
 
     index: int
@@ -87,6 +96,7 @@ class IterationEntry:
     method: str = "initial"
     created_utc: str = ""
     note: str = ""
+    shot: ShotLog = field(default_factory=ShotLog)
     folder: Path | None = field(default=None, compare=False, repr=False)
 
     @property
@@ -116,6 +126,7 @@ class IterationEntry:
             "method": self.method,
             "created_utc": self.created_utc,
             "note": self.note,
+            "shot": self.shot.to_dict(),
         }
 
     @classmethod
@@ -134,7 +145,24 @@ class IterationEntry:
             method=str(data.get("method", "initial")),
             created_utc=str(data.get("created_utc", "")),
             note=str(data.get("note", "")),
+            shot=ShotLog.from_dict(data.get("shot"), folder, "shot"),
             folder=folder,
+        )
+
+    def to_run(self) -> IterationRun:
+        """This entry as a run, its drive and record read from the folder."""
+        return IterationRun(
+            self.index,
+            self.drive,
+            self.record,
+            settings={} if self.settings is None else self.settings.to_dict(),
+            metrics=dict(self.metrics),
+            method=self.method,
+            parent=self.parent,
+            window=self.window,
+            created_utc=self.created_utc,
+            note=self.note,
+            shot=copy.deepcopy(self.shot),
         )
 
 
@@ -337,6 +365,58 @@ class IterationHistory:
         self._save()
         return entry
 
+    def set_shot(self, index: int, shot: ShotLog) -> IterationEntry:
+        """Replace the shot log of entry ``index``."""
+        entry = self.entry(index)
+        entry.shot = copy.deepcopy(shot)
+        self._save()
+        return entry
+
+    def runs(self) -> list[IterationRun]:
+        """Every entry as a run (drives and records read from the folder)."""
+        return [entry.to_run() for entry in self.entries]
+
+    def add_run(
+        self, run: IterationRun, *, clip: bool = False
+    ) -> tuple[IterationEntry, SafetyReport]:
+        """Store a run: its drive (checked against its parent), record, figures and shot log.
+
+        The run's settings are kept when they are :class:`IterationSettings` in dict
+        form, else dropped (a history entry holds the settings the drive was made with).
+
+        Raises
+        ------
+        UnsafeDriveError
+            If the drive fails the safety check (nothing is stored).
+        """
+        parent = run.parent if run.parent is not None and run.parent < len(self.entries) else None
+        settings = None
+        if run.settings:
+            try:
+                settings = IterationSettings.from_dict({"method": run.method, **run.settings})
+            except (InputError, TypeError, ValueError, KeyError):
+                settings = None
+        with self.transaction():
+            entry, report = self.add_drive(
+                run.drive,
+                parent=parent,
+                settings=settings,
+                window=run.window,
+                method=run.method,
+                note=run.note,
+                clip=clip,
+            )
+            if run.created_utc:
+                entry.created_utc = run.created_utc
+            entry.shot = copy.deepcopy(run.shot)
+            figures = {k: v for k, v in run.all_metrics().items() if v is not None}
+            if run.record is not None:
+                self.attach_record(entry.index, run.record, figures)
+            else:
+                entry.metrics = {str(k): float(v) for k, v in figures.items()}
+                self._save()
+        return entry, report
+
     def restore(
         self, index: int, path: str | Path, *, overwrite: bool = False
     ) -> tuple[DriveSignal, SafetyReport]:
@@ -419,6 +499,7 @@ def validate_index(data: Any, path: str | Path | None = None) -> list[dict[str, 
         for key in ("method", "created_utc", "note"):
             if key in item and not isinstance(item[key], str):
                 raise InputError("must be text", path, f"{where}.{key}")
+        ShotLog.from_dict(item.get("shot"), path, f"{where}.shot")
     return items
 
 

@@ -43,7 +43,7 @@ def test_history_keeps_drives_records_settings_and_metrics(tmp_path) -> None:
     assert np.array_equal(reopened[2].drive.drive_V, reopened.drive(2).drive_V)
     assert reopened[0].record is not None and reopened[2].record is None
     index = json.loads((tmp_path / "h" / "history.json").read_text())
-    assert index["schema_version"] == 1 and len(index["entries"]) == 3
+    assert index["schema_version"] == 2 and len(index["entries"]) == 3
 
 
 def test_going_back_to_an_older_drive(tmp_path) -> None:
