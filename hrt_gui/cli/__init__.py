@@ -46,6 +46,7 @@ COMMAND_MODULES = (
     "hrt_gui.cli.bench_cmd",
     "hrt_gui.cli.simulate_cmd",
     "hrt_gui.cli.report_cmd",
+    "hrt_gui.cli.watch_cmd",
 )
 
 

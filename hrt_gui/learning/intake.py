@@ -50,7 +50,8 @@ class IntakeResult:
         The record file.
     status
         ``"ok"``, ``"warning"`` or ``"refused"`` (the drive-record check), ``"unchecked"``
-        (no drive to check against) or ``"error"`` (the file could not be read).
+        (no drive to check against), ``"error"`` (the file could not be read) or
+        ``"known"`` (the file is in the log already, or was refused before).
     run_index
         The run the record was attached to (``None`` when refused or unreadable).
     message
@@ -157,6 +158,11 @@ class ShotIntake:
         """Import one record file into the project (see the module docstring)."""
         path = Path(path)
         project = load_project(self.project_path)
+        for run in project.iterations:
+            if run.shot.record_source == str(path):
+                return IntakeResult(path, "known", run.index, f"{path.name}: already in the log")
+        if project.records.get(path.stem, ("",))[0] == "refused":
+            return IntakeResult(path, "known", None, f"{path.name}: refused before")
         options = (project.settings or {}).get("import_options")
         try:
             record = read_record(path, **(options if isinstance(options, dict) else {}))

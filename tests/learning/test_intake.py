@@ -109,3 +109,25 @@ def test_unreadable_record_is_reported_not_raised(tmp_path, shots) -> None:
 def test_missing_project_is_named(tmp_path) -> None:
     with pytest.raises(InputError, match="project file does not exist"):
         ShotIntake(tmp_path / "none.h5", tmp_path)
+
+
+def test_cli_watch_once_and_shot_log_export(tmp_path, shots, capsys) -> None:
+    from hrt_gui.cli import main
+
+    drive, good, other = shots
+    project_path, drive_path, folder = _setup(tmp_path, drive)
+    (folder / "a_shot.csv").write_text(record_to_csv_text(good))
+    argv = ["watch", str(folder), "--project", str(project_path), "--drive", str(drive_path)]
+    assert main([*argv, "--once"]) == 0
+    assert "a_shot.csv: ok -> run 0" in capsys.readouterr().out
+    assert main(["shot-log", str(project_path), "-o", str(tmp_path / "log.csv")]) == 0
+    lines = (tmp_path / "log.csv").read_text().splitlines()
+    assert len(lines) == 2 and "AA6082" in lines[1] and ",ok," in lines[1]
+    # A refused record makes --once exit 1; a missing folder is a usage error (2).
+    (folder / "b_shot.csv").write_text(record_to_csv_text(other))
+    assert main([*argv, "--once"]) == 1
+    out = capsys.readouterr().out
+    assert "b_shot.csv: refused" in out and "a_shot.csv: known -> run 0" in out
+    assert len(load_project(project_path).iterations) == 1  # a_shot.csv not taken twice
+    assert main(["watch", str(tmp_path / "nowhere"), "--project", str(project_path)]) == 2
+    assert "watch folder does not exist" in capsys.readouterr().err
