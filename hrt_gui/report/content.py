@@ -86,6 +86,10 @@ class ShotRow:
     drive_peak_V: float
     exports: dict[str, str]
     note: str = ""
+    specimen_id: str = ""
+    material: str = ""
+    operator: str = ""
+    date_utc: str = ""
 
 
 @dataclass
@@ -220,7 +224,7 @@ def build_report(project: Any, *, title: str = "hrt_gui report") -> ReportConten
         content.shots.append(
             ShotRow(
                 index=entry.index,
-                method=str((entry.settings or {}).get("method", "initial")),
+                method=str(entry.method),
                 target_velocity_m_s=target,
                 e_max_test_m_s=None if test is None else test.e_max_m_s,
                 e_mean_test_m_s=None if test is None else test.e_mean_m_s,
@@ -230,7 +234,11 @@ def build_report(project: Any, *, title: str = "hrt_gui report") -> ReportConten
                 break_s=None if test is None else test.window_end_s,
                 drive_peak_V=float(np.max(np.abs(drive), initial=0.0)),
                 exports=dict(entry.exports or {}),
-                note=str((entry.settings or {}).get("note", "")),
+                note=str(entry.note or (entry.settings or {}).get("note", "")),
+                specimen_id=entry.shot.specimen_id,
+                material=entry.shot.material,
+                operator=entry.shot.operator,
+                date_utc=entry.shot.date_utc,
             )
         )
     if not project.iterations:

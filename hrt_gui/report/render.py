@@ -142,6 +142,10 @@ def render_html(content: ReportContent, *, generated_utc: datetime | None = None
                 [
                     str(shot.index),
                     shot.method,
+                    shot.specimen_id,
+                    shot.material,
+                    shot.operator,
+                    shot.date_utc,
                     _number(shot.target_velocity_m_s),
                     _number(shot.e_max_test_m_s),
                     relative,
@@ -154,6 +158,10 @@ def render_html(content: ReportContent, *, generated_utc: datetime | None = None
         header = [
             "shot",
             "method",
+            "specimen",
+            "material",
+            "operator",
+            "date (UTC)",
             "target (m/s)",
             "e_max test (m/s)",
             "e_max test (% of first)",
@@ -162,7 +170,7 @@ def render_html(content: ReportContent, *, generated_utc: datetime | None = None
             "e_mean eq. 35 (m/s)",
             "drive peak (V)",
         ]
-        parts.append(_table(header, rows, text_columns=2))
+        parts.append(_table(header, rows, text_columns=6))
         for number in range(len(content.shots)):
             for chart in shot_charts(content, number):
                 parts.append(render_chart(chart))
@@ -186,6 +194,10 @@ def csv_files(content: ReportContent) -> dict[str, str]:
             [
                 "shot",
                 "method",
+                "specimen_id",
+                "material",
+                "operator",
+                "date_utc",
                 "target_velocity_m_s",
                 "e_max_test_m_s",
                 "e_mean_test_m_s",
@@ -199,6 +211,10 @@ def csv_files(content: ReportContent) -> dict[str, str]:
                 [
                     s.index,
                     s.method,
+                    s.specimen_id,
+                    s.material,
+                    s.operator,
+                    s.date_utc,
                     s.target_velocity_m_s,
                     s.e_max_test_m_s,
                     s.e_mean_test_m_s,

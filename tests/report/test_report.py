@@ -116,3 +116,36 @@ def test_nice_ticks_and_peak_preserving_decimation() -> None:
     xd, yd = decimate(x, y, 1000)
     assert xd.size <= 1000
     assert yd.max() == 7.0 and yd.min() == pytest.approx(y.min())
+
+
+def test_shot_table_carries_the_shot_log(project: Project) -> None:
+    from dataclasses import replace
+
+    from hrt_gui.io.runs import ShotLog
+
+    logged = replace(
+        project,
+        iterations=[
+            replace(
+                entry,
+                shot=ShotLog(
+                    specimen_id=f"S-{entry.index}<b>",
+                    material="AA6082",
+                    operator="M. Weber",
+                    date_utc=f"2026-12-17T06:0{entry.index}:00+00:00",
+                ),
+            )
+            for entry in project.iterations
+        ],
+    )
+    content = build_report(logged)
+    assert [s.method for s in content.shots] == ["initial", "linear"]
+    assert [s.specimen_id for s in content.shots] == ["S-0<b>", "S-1<b>"]
+    html = render_html(content)
+    assert "S-1&lt;b&gt;" in html and '<th class="text">operator</th>' in html
+    rows = list(csv.DictReader(csv_files(content)["shots.csv"].splitlines()))
+    assert [r["date_utc"] for r in rows] == [
+        "2026-12-17T06:00:00+00:00",
+        "2026-12-17T06:01:00+00:00",
+    ]
+    assert rows[0]["material"] == "AA6082" and rows[1]["operator"] == "M. Weber"
