@@ -155,74 +155,99 @@ class ShotIntake:
         return [self.take(path) for path in self.watcher.poll()]
 
     def take(self, path: str | Path) -> IntakeResult:
-        """Import one record file into the project (see the module docstring)."""
-        path = Path(path)
+        """Import one record file into the project file (see the module docstring)."""
         project = load_project(self.project_path)
-        for run in project.iterations:
-            if run.shot.record_source == str(path):
-                return IntakeResult(path, "known", run.index, f"{path.name}: already in the log")
-        if project.records.get(path.stem, ("",))[0] == "refused":
-            return IntakeResult(path, "known", None, f"{path.name}: refused before")
-        options = (project.settings or {}).get("import_options")
-        try:
-            record = read_record(path, **(options if isinstance(options, dict) else {}))
-        except InputError as exc:
-            return IntakeResult(path, "error", None, str(exc))
-        waiting = next(
-            (r for r in reversed(project.iterations) if r.record is None),
-            None,
-        )
-        if waiting is not None and waiting is not project.iterations[-1]:
-            waiting = None  # only the newest run can still be waiting for its shot
-        drive = read_drive(self.drive_path) if self.drive_path is not None else None
-        drive_name = str(self.drive_path) if self.drive_path is not None else None
-        if drive is None and waiting is not None:
-            drive, drive_name = waiting.drive, f"of run {waiting.index}"
-        if drive is None:
-            message = f"{path.name}: no exported drive to check against and no run waiting"
-            self._refuse(project, path, record)
-            return IntakeResult(path, "unchecked", None, message)
-        result = check_drive_record(drive, record, drive_name=drive_name, record_name=path.name)
-        check = result.to_dict()
-        if result.refused:
-            self._refuse(project, path, record)
-            return IntakeResult(path, "refused", None, result.message())
-        run = waiting
-        if run is None:
-            index = project.iterations[-1].index + 1 if project.iterations else 0
-            run = IterationRun(index, drive, method="external")
-            project.iterations.append(run)
-        if self.drive_path is not None and str(self.drive_path) not in run.exports:
-            run.add_export(self.drive_path)
-        run.record = record
-        figures = shot_figures(record, _target(project, drive, record))
-        for key in figures:
-            value = float(figures[key])
-            setattr(run, key, value if math.isfinite(value) else math.nan)
-        run.shot = self._shot(project, path, check, run.shot)
-        save_project(self.project_path, project)
-        return IntakeResult(path, result.status, run.index, result.message())
+        result = take_record(project, path, self.drive_path, str(self.project_path))
+        if result.status not in ("error", "known"):
+            save_project(self.project_path, project)
+        return result
 
-    def _shot(self, project: Project, path: Path, check: dict[str, Any], old: ShotLog) -> ShotLog:
-        defaults = (project.settings or {}).get("shot_defaults")
-        fields = ShotLog.from_dict(
-            {k: v for k, v in (defaults or {}).items() if k in ShotLog.EDITABLE},
-            str(self.project_path),
-            "settings.shot_defaults",
-        )
-        # What the operator already typed for this run wins over the batch defaults.
-        for key in ShotLog.EDITABLE:
-            if getattr(old, key) not in ("", None):
-                setattr(fields, key, getattr(old, key))
-        fields.date_utc = datetime.now(UTC).isoformat(timespec="seconds")
-        fields.record_source = str(path)
-        fields.model_sha256 = model_sha256(project)
-        fields.check = {
-            k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-            for k, v in check.items()
-        }
-        return fields
 
-    def _refuse(self, project: Project, path: Path, record: Record) -> None:
-        project.records[_unique(project, path.stem)] = ("refused", record)
-        save_project(self.project_path, project)
+def take_record(
+    project: Project,
+    path: str | Path,
+    drive_path: str | Path | None = None,
+    source: str | None = None,
+) -> IntakeResult:
+    """Import one record file into ``project`` in memory (see the module docstring).
+
+    Parameters
+    ----------
+    project
+        Changed in place: the waiting run gets the record, figures and shot log (or a
+        run is appended); a refused record joins :attr:`Project.records`.
+    path
+        The record file.
+    drive_path
+        The drive file just exported (default: the waiting run's drive).
+    source
+        The project's name for messages.
+    """
+    path = Path(path)
+    drive_path = None if drive_path is None else Path(drive_path)
+    for run in project.iterations:
+        if run.shot.record_source == str(path):
+            return IntakeResult(path, "known", run.index, f"{path.name}: already in the log")
+    if project.records.get(path.stem, ("",))[0] == "refused":
+        return IntakeResult(path, "known", None, f"{path.name}: refused before")
+    options = (project.settings or {}).get("import_options")
+    try:
+        record = read_record(path, **(options if isinstance(options, dict) else {}))
+    except InputError as exc:
+        return IntakeResult(path, "error", None, str(exc))
+    # Only the newest run can still be waiting for its shot.
+    newest = project.iterations[-1] if project.iterations else None
+    waiting = newest if newest is not None and newest.record is None else None
+    drive = read_drive(drive_path) if drive_path is not None else None
+    drive_name = str(drive_path) if drive_path is not None else None
+    if drive is None and waiting is not None:
+        drive, drive_name = waiting.drive, f"of run {waiting.index}"
+    if drive is None:
+        message = f"{path.name}: no exported drive to check against and no run waiting"
+        _refuse(project, path, record)
+        return IntakeResult(path, "unchecked", None, message)
+    result = check_drive_record(drive, record, drive_name=drive_name, record_name=path.name)
+    check = result.to_dict()
+    if result.refused:
+        _refuse(project, path, record)
+        return IntakeResult(path, "refused", None, result.message())
+    run = waiting
+    if run is None:
+        index = project.iterations[-1].index + 1 if project.iterations else 0
+        run = IterationRun(index, drive, method="external")
+        project.iterations.append(run)
+    if drive_path is not None and str(drive_path) not in run.exports:
+        run.add_export(drive_path)
+    run.record = record
+    figures = shot_figures(record, _target(project, drive, record))
+    for key in figures:
+        value = float(figures[key])
+        setattr(run, key, value if math.isfinite(value) else math.nan)
+    run.shot = _shot(project, path, check, run.shot, source)
+    return IntakeResult(path, result.status, run.index, result.message())
+
+
+def _shot(
+    project: Project, path: Path, check: dict[str, Any], old: ShotLog, source: str | None
+) -> ShotLog:
+    defaults = (project.settings or {}).get("shot_defaults")
+    fields = ShotLog.from_dict(
+        {k: v for k, v in (defaults or {}).items() if k in ShotLog.EDITABLE},
+        source,
+        "settings.shot_defaults",
+    )
+    # What the operator already typed for this run wins over the batch defaults.
+    for key in ShotLog.EDITABLE:
+        if getattr(old, key) not in ("", None):
+            setattr(fields, key, getattr(old, key))
+    fields.date_utc = datetime.now(UTC).isoformat(timespec="seconds")
+    fields.record_source = str(path)
+    fields.model_sha256 = model_sha256(project)
+    fields.check = {
+        k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in check.items()
+    }
+    return fields
+
+
+def _refuse(project: Project, path: Path, record: Record) -> None:
+    project.records[_unique(project, path.stem)] = ("refused", record)
