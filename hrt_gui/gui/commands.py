@@ -106,3 +106,29 @@ def set_setting(
             f"setting.{key}",
         )
     )
+
+
+def set_shot_field(stack: QUndoStack, session: Session, index: int, key: str, value: Any) -> None:
+    """Push an undoable change of one operator field of run ``index``'s shot log.
+
+    The value is checked before anything is pushed (:meth:`Session.set_shot_field`
+    raises :class:`~hrt_gui.errors.InputError` for a bad one).
+    """
+    from hrt_gui.io.runs import check_strength, check_text
+
+    old = session.shot_field(index, key)
+    value = (
+        check_strength(value, None, key)
+        if key == "nominal_strength_N"
+        else check_text(value, None, key)
+    )
+    if old == value:
+        return
+    stack.push(
+        SetValueCommand(
+            f"set {key.replace('_', ' ')} of run {session.iterations[index].index}",
+            lambda v: session.set_shot_field(index, key, v),
+            old,
+            value,
+        )
+    )

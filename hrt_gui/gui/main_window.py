@@ -106,6 +106,13 @@ class MainWindow(QMainWindow):
             self.panels[panel.name] = panel
             self.tabs.addTab(panel, panel.title)
         self.setCentralWidget(self.tabs)
+        from hrt_gui.gui.shot_log import ShotLogView
+
+        self.shot_log = ShotLogView(self.session, self.undo_stack)
+        self.shot_log_dock = QDockWidget("Shot log", self)
+        self.shot_log_dock.setObjectName("ShotLogDock")
+        self.shot_log_dock.setWidget(self.shot_log)
+        self.addDockWidget(Qt.DockWidgetArea.BottomDockWidgetArea, self.shot_log_dock)
         self.session.dirty_changed.connect(lambda _d: self._update_title())
         self.session.replaced.connect(self._update_title)
         self._build_menus()
@@ -203,6 +210,16 @@ class MainWindow(QMainWindow):
         )
         self._action(
             file_menu, "&Export plot…", self.export_plot_dialog, "Ctrl+E", "PNG, SVG or CSV"
+        )
+        self._action(
+            file_menu,
+            "Export &report…",
+            self.export_report_dialog,
+            None,
+            "HTML report of machine, model and shots (with the shot log), tables as CSV",
+        )
+        self._action(
+            file_menu, "Export shot &log…", self.shot_log.export_dialog, None, "CSV, a row per run"
         )
         file_menu.addSeparator()
         self._action(
@@ -509,6 +526,34 @@ class MainWindow(QMainWindow):
             export_dialog(self, graphics.ci, panel.name)
         except InputError as exc:
             show_error(self, "Plot not exported", exc)
+
+    def export_report_dialog(self) -> None:
+        """Ask for an HTML file and write the report of the open project there."""
+        path, _ = QFileDialog.getSaveFileName(self, "Export report", "", "HTML report (*.html)")
+        if path:
+            self.export_report(Path(path))
+
+    def export_report(self, path: Path, csv_dir: Path | None = None) -> list[Path]:
+        """Write the report of the session (:mod:`hrt_gui.report`) to ``path``.
+
+        Returns the files written (none when it failed; the error is shown).
+        """
+        from hrt_gui.errors import WriteError
+        from hrt_gui.report import build_report, write_report
+
+        if path.suffix.lower() not in (".html", ".htm"):
+            path = path.with_suffix(".html")
+        name = self.session.path.stem if self.session.path is not None else "unsaved project"
+        content = build_report(
+            project_bridge.session_to_project(self.session), title=f"hrt_gui report: {name}"
+        )
+        try:
+            written = write_report(content, path, csv_dir=csv_dir, overwrite=True)
+        except (InputError, WriteError) as exc:
+            show_error(self, "Report not written", exc)
+            return []
+        self.statusBar().showMessage(f"report written to {written[0]}", 5000)
+        return [Path(p) for p in written]
 
     def open_user_guide(self) -> None:
         from hrt_gui.gui.help import system_environment, user_guide_path
