@@ -100,9 +100,11 @@ class ShotLogView(QWidget):
         self.table.itemChanged.connect(self._edited)
 
         self.graphics = pg.GraphicsLayoutWidget()
+        self.graphics.setMinimumHeight(240)
         self.drive_plot = self.graphics.addPlot(row=0, col=0)
         configure_plot(self.drive_plot, "drive", "V")
-        self.velocity_plot = self.graphics.addPlot(row=1, col=0)
+        # Side by side, time axes linked: drives left, measured velocities right.
+        self.velocity_plot = self.graphics.addPlot(row=0, col=1)
         configure_plot(self.velocity_plot, "velocity", "m/s")
         self.velocity_plot.setXLink(self.drive_plot)
         self.drive_curves: dict[int, pg.PlotDataItem] = {}
@@ -131,7 +133,7 @@ class ShotLogView(QWidget):
         splitter = QSplitter(Qt.Orientation.Horizontal)
         splitter.addWidget(left)
         splitter.addWidget(self.graphics)
-        splitter.setSizes([700, 500])
+        splitter.setSizes([600, 800])
         layout = QVBoxLayout(self)
         layout.setContentsMargins(2, 2, 2, 2)
         layout.addWidget(splitter)
