@@ -3,8 +3,9 @@
 :class:`ShotIntake` polls a :class:`~hrt_gui.io.watch.FolderWatcher` and, for each new
 complete record file:
 
-1. reads it with the project's import options (``settings["import_options"]``, the
-   keyword arguments of :func:`hrt_gui.io.records.read_record`), else by auto-detection;
+1. reads it with the project's import profile (``settings["import_profiles"]``,
+   :mod:`hrt_gui.io.import_options`): the one made from a file with the same names row,
+   else the project's only profile, else auto-detection;
 2. checks it against the drive just exported (:func:`check_drive_record`): the drive file
    given, else the drive of the run still waiting for its record;
 3. when the pair is not refused, attaches the record to the waiting run (or appends a run
@@ -30,8 +31,14 @@ from typing import Any
 
 from hrt_gui.errors import InputError, RecordContentError
 from hrt_gui.io.drives import read_drive
+from hrt_gui.io.import_options import (
+    PROJECT_SETTINGS_KEY,
+    ImportOptions,
+    ProfileStore,
+    file_header,
+    read_imported,
+)
 from hrt_gui.io.project import Project, load_project, model_to_dict, save_project, to_json
-from hrt_gui.io.records import read_record
 from hrt_gui.io.runs import IterationRun, ShotLog
 from hrt_gui.io.watch import FolderWatcher
 from hrt_gui.learning.drive_record_check import check_drive_record
@@ -108,6 +115,32 @@ def shot_figures(record: Record, target_m_s: float | None) -> dict[str, float]:
         "e_max_to_fracture_m_s": errors.hit_to_break.e_max_m_s,
         "e_mean_to_fracture_m_s": errors.hit_to_break.e_mean_m_s,
     }
+
+
+def project_import_options(project: Project, path: str | Path) -> ImportOptions | None:
+    """The options of the project's import profile for ``path`` (module docstring).
+
+    Only the project's own profiles are used, so a shot is read the same way on every
+    computer the project is opened on.
+
+    Raises
+    ------
+    InputError
+        For a malformed profile in the project settings.
+    """
+    profiles = (project.settings or {}).get(PROJECT_SETTINGS_KEY) or {}
+    if not profiles:
+        return None
+    store = ProfileStore(project=profiles)
+    for profile in store.project.values():
+        try:
+            if profile.header and file_header(path, profile.options) == profile.header:
+                return profile.options
+        except InputError:
+            continue  # this profile's layout does not fit the file: try the next
+    if len(store.project) == 1:
+        return next(iter(store.project.values())).options
+    return None
 
 
 def _unique(project: Project, name: str) -> str:
@@ -190,9 +223,8 @@ def take_record(
             return IntakeResult(path, "known", run.index, f"{path.name}: already in the log")
     if project.records.get(path.stem, ("",))[0] == "refused":
         return IntakeResult(path, "known", None, f"{path.name}: refused before")
-    options = (project.settings or {}).get("import_options")
     try:
-        record = read_record(path, **(options if isinstance(options, dict) else {}))
+        record = read_imported(path, project_import_options(project, path))
     except InputError as exc:
         return IntakeResult(path, "error", None, str(exc))
     # Only the newest run can still be waiting for its shot.

@@ -131,3 +131,46 @@ def test_cli_watch_once_and_shot_log_export(tmp_path, shots, capsys) -> None:
     assert len(load_project(project_path).iterations) == 1  # a_shot.csv not taken twice
     assert main(["watch", str(tmp_path / "nowhere"), "--project", str(project_path)]) == 2
     assert "watch folder does not exist" in capsys.readouterr().err
+
+
+def test_records_are_read_with_the_projects_import_profile(tmp_path, shots) -> None:
+    """A German controller export (tests/io/german_export.py) read by the project's profile."""
+    from hrt_gui.io.csv_import import CsvImportOptions
+    from hrt_gui.io.import_options import ImportOptions, ImportProfile
+    from tests.io.german_export import HEADER, write_german_export
+
+    drive, good, _ = shots
+    project_path, drive_path, folder = _setup(tmp_path, drive)
+    options = ImportOptions(
+        CsvImportOptions(
+            delimiter="semicolon",
+            decimal=",",
+            skip_rows=2,
+            encoding="latin-1",
+            columns={"force_N": "Kraft", "time_s": 0},
+            units={"Weg [mm]": "mm"},
+            flip=("force_N",),
+        )
+    )
+    project = load_project(project_path)
+    profile = ImportProfile("HRT", options, tuple(HEADER.split(";")))
+    project.settings["import_profiles"] = {"HRT": profile.to_dict()}
+    save_project(project_path, project)
+    export = write_german_export(folder / "Versuch_1.csv", good)
+    result = ShotIntake(project_path, folder, drive_path).take(export)
+    assert result.status in ("ok", "warning"), result.message
+    run = load_project(project_path).iterations[0]
+    # Force back in SI with the tension-positive sign: the flip and kN scaling applied.
+    assert run.record.force_N.max() == pytest.approx(good.force_N.max(), rel=1e-6)
+    assert math.isfinite(run.e_max_m_s)
+    # Without the profile the same file cannot be read.
+    bare = tmp_path / "bare"
+    bare.mkdir()
+    project = load_project(project_path)
+    project.settings.pop("import_profiles")
+    save_project(project_path, project)
+    other = write_german_export(bare / "Versuch_2.csv", good)
+    bare_result = ShotIntake(project_path, bare, drive_path).take(other)
+    # Auto-detection reads UTF-8: the latin-1 banner is reported, nothing is attached.
+    assert bare_result.status == "error" and "encoding" in bare_result.message
+    assert load_project(project_path).iterations[0].record.n_samples == run.record.n_samples
