@@ -34,7 +34,7 @@ class Overlay:
     measured: FloatArray
     model: FloatArray
     #: ``measured − model``; for long records an on-demand
-    #: :class:`~hrt_gui.signals.compiled.Difference` (array-like, sliceable).
+    #: :class:`~hrt_gui.gui.overlay_kernels.Difference` (array-like, sliceable).
     residual: FloatArray
     fit_percent: float
     unit: str = "m/s"
@@ -62,7 +62,7 @@ def fit_percent(measured: FloatArray, model: FloatArray) -> float:
 
 def make_overlay(name: str, time_s: FloatArray, measured: FloatArray, model: FloatArray) -> Overlay:
     """Bundle a measured and a model signal into an :class:`Overlay`."""
-    from hrt_gui.signals import compiled as overlay_kernels
+    from hrt_gui.gui import overlay_kernels
 
     measured = np.asarray(measured, dtype=np.float64)
     model = np.asarray(model, dtype=np.float64)
@@ -98,7 +98,7 @@ def derive_velocity(position_m: FloatArray, sample_rate_Hz: float) -> FloatArray
 
     Long signals take the compiled in-place version (the same numbers, one array made).
     """
-    from hrt_gui.signals import compiled as overlay_kernels
+    from hrt_gui.gui import overlay_kernels
     from hrt_gui.signals.filters import velocity_from_position
 
     derive = (
@@ -160,7 +160,7 @@ def simulate_model_velocity(
     compares like with like (the filter costs no delay).
     """
     from hrt_gui.model.linear_plant import simulate_linear
-    from hrt_gui.signals import compiled as overlay_kernels
+    from hrt_gui.gui import overlay_kernels
     from hrt_gui.signals.filters import zero_phase_lowpass
 
     if operating_velocity_m_s is None:

@@ -73,7 +73,7 @@ class MainWindow(QMainWindow):
         self.setObjectName("MainWindow")
         # The compiled overlay code loads in the background while the window builds, so
         # the first record drawn does not wait for numba's start-up (overlay_kernels).
-        from hrt_gui.signals import compiled as overlay_kernels
+        from hrt_gui.gui import overlay_kernels
 
         start_once("overlay kernels", overlay_kernels.warm_up)
         self.session = Session(load_reference_machine())

@@ -76,14 +76,14 @@ def envelope(
     Every extreme of the signal survives (the plot looks the same at any zoom coarser
     than one block), and pyqtgraph's own clip/downsample work then runs on a tenth of
     the data. ``y`` may be an on-demand residual
-    (:class:`~hrt_gui.signals.compiled.Difference`). ``compiled=False`` forces the
+    (:class:`~hrt_gui.gui.overlay_kernels.Difference`). ``compiled=False`` forces the
     NumPy version (the reference the compiled one is tested against).
     """
     n = x.size
     factor = max(1, int(np.ceil(2 * n / points)))
     if factor == 1:
         return x, np.asarray(y)
-    from hrt_gui.signals import compiled as overlay_kernels
+    from hrt_gui.gui import overlay_kernels
 
     if compiled and overlay_kernels.AVAILABLE:  # the same numbers in one pass
         return overlay_kernels.envelope_fast(x, y, factor)

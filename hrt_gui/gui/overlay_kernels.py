@@ -1,7 +1,9 @@
 """Single-pass compiled versions of the overlay computations, for long records.
 
-Used by the application's model/plant overlays (:mod:`hrt_gui.gui.backend`,
-:mod:`hrt_gui.gui.plots`); Qt-free like the rest of the core.
+Used only by the application's model/plant overlays (:mod:`hrt_gui.gui.backend`,
+:mod:`hrt_gui.gui.plots`, the record import of :mod:`hrt_gui.gui.main_window`), so they
+sit beside that code rather than in :mod:`hrt_gui.signals`; Qt-free all the same (numpy,
+scipy and numba only), so the core's modules could take them up should they ever need them.
 
 The reference implementations are NumPy/scipy pipelines
 (:func:`hrt_gui.model.linear_plant.simulate_linear` for Figure 3,
