@@ -159,8 +159,8 @@ def simulate_model_velocity(
     the model's velocity passes through the same zero-phase filter, so that the overlay
     compares like with like (the filter costs no delay).
     """
-    from hrt_gui.model.linear_plant import simulate_linear
     from hrt_gui.gui import overlay_kernels
+    from hrt_gui.model.linear_plant import simulate_linear
     from hrt_gui.signals.filters import zero_phase_lowpass
 
     if operating_velocity_m_s is None:

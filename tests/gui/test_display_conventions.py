@@ -262,18 +262,21 @@ def test_crosshair_reads_time_and_value_in_operator_units(window, qtbot):
 def test_iteration_panel_shows_the_c1_the_method_uses(window):
     panel = show(window, "iteration")
     model = window.session.model
-    target = panel.values()["target_velocity_m_s"]
-    panel.method_combo.setCurrentText("model-based")
-    assert panel.c1_used.text().startswith(f"{model.c1_at(target):.3f}")
-    assert not panel.spins["c1"].isEnabled() and not panel.spins["p"].isEnabled()
-    assert "Not used by model-based" in panel.spins["c1"].toolTip()
-    panel.method_combo.setCurrentText("linear")
-    assert panel.spins["c1"].isEnabled() and panel.spins["p"].isEnabled()
-    typed = panel.values()["c1"]
-    assert panel.c1_used.text().startswith(f"{typed:.3f}")
-    panel.model_c1.setChecked(True)
-    assert panel.c1_used.text().startswith(f"{model.c1_at(target):.3f}")
-    assert not panel.spins["c1"].isEnabled()
-    panel.method_combo.setCurrentText("nonlinear")
-    assert panel.c1_used.text().startswith("not used")
-    assert not panel.model_c1.isEnabled()
+    target = panel.state.values()["target_velocity_m_s"]
+    panel.settings_box.method_combo.setCurrentText("model-based")
+    assert panel.settings_box.c1_used.text().startswith(f"{model.c1_at(target):.3f}")
+    assert (
+        not panel.settings_box.spins["c1"].isEnabled()
+        and not panel.settings_box.spins["p"].isEnabled()
+    )
+    assert "Not used by model-based" in panel.settings_box.spins["c1"].toolTip()
+    panel.settings_box.method_combo.setCurrentText("linear")
+    assert panel.settings_box.spins["c1"].isEnabled() and panel.settings_box.spins["p"].isEnabled()
+    typed = panel.state.values()["c1"]
+    assert panel.settings_box.c1_used.text().startswith(f"{typed:.3f}")
+    panel.settings_box.model_c1.setChecked(True)
+    assert panel.settings_box.c1_used.text().startswith(f"{model.c1_at(target):.3f}")
+    assert not panel.settings_box.spins["c1"].isEnabled()
+    panel.settings_box.method_combo.setCurrentText("nonlinear")
+    assert panel.settings_box.c1_used.text().startswith("not used")
+    assert not panel.settings_box.model_c1.isEnabled()

@@ -46,11 +46,11 @@ def _compute_next(panel, qtbot):
     assert panel.plots.convergence.trusted_Hz is None
     qtbot.waitUntil(lambda: len(panel.session.iterations) == before + 1, timeout=TIMEOUT_MS)
     qtbot.waitUntil(lambda: _idle(panel), timeout=TIMEOUT_MS)
-    return panel.pending()
+    return panel.state.pending()
 
 
 def _settings(panel):
-    return panel.learning_settings()
+    return panel.controller.learning_settings()
 
 
 def test_convergence_plot_shows_the_models_curves_and_the_forecast(window, qtbot):
@@ -59,8 +59,8 @@ def test_convergence_plot_shows_the_models_curves_and_the_forecast(window, qtbot
     assert pending is not None and pending.method == "model-based"
     model = window.session.model
     run0 = window.session.iterations[0]
-    target = panel.values()["target_velocity_m_s"]
-    rate = panel.values()["rate_Hz"]
+    target = panel.state.values()["target_velocity_m_s"]
+    rate = panel.state.values()["rate_Hz"]
 
     # Independent: the convergence curves straight from the core for the demo model.
     f, nominal, worst, trusted = convergence_curves(model, 1.0 / rate, target)
@@ -104,19 +104,19 @@ def test_an_aggressive_setting_shows_the_warning(window, qtbot):
     panel = _first_run(window, qtbot)
     # The paper's linear method without its low-pass (p = 0): the exact inverse learns
     # beyond the frequencies the model can be trusted for.
-    panel._set("method", "linear")
-    panel._set("p", 0.0)
+    panel.controller.set_value("method", "linear")
+    panel.controller.set_value("p", 0.0)
     pending = _compute_next(panel, qtbot)
     assert pending.method == "linear"
     model = window.session.model
     run0 = window.session.iterations[0]
-    target = panel.values()["target_velocity_m_s"]
+    target = panel.state.values()["target_velocity_m_s"]
     check = check_before_shot(
         model, run0.drive, run0.record, pending.drive, target, _settings(panel), method="linear"
     )
     assert not check.ok and any("may diverge" in w for w in check.warnings), check.warnings
     f, nominal, worst, trusted = convergence_curves(
-        model, 1.0 / panel.values()["rate_Hz"], target, method="linear", c1=1.0, p=0.0
+        model, 1.0 / panel.state.values()["rate_Hz"], target, method="linear", c1=1.0, p=0.0
     )
     plot = panel.plots.convergence
     np.testing.assert_allclose(plot.nominal_curve.yData, nominal, rtol=1e-9, atol=1e-12)
@@ -147,7 +147,7 @@ def test_check_of_an_unchanged_drive_passes_and_goes_stale_after_a_model_edit(wi
     qtbot.waitUntil(lambda: panel.plots.check_banner.state != "empty", timeout=TIMEOUT_MS)
     qtbot.waitUntil(lambda: _idle(panel), timeout=TIMEOUT_MS)
     # Independent: nothing changes, so nothing lies in an untrusted band, nothing saturates.
-    target = panel.values()["target_velocity_m_s"]
+    target = panel.state.values()["target_velocity_m_s"]
     check = check_before_shot(
         window.session.model, run0.drive, run0.record, same, target, _settings(panel)
     )
@@ -155,7 +155,7 @@ def test_check_of_an_unchanged_drive_passes_and_goes_stale_after_a_model_edit(wi
     banner = panel.plots.check_banner
     assert banner.state == "ok" and BANNER_STYLES["ok"][0] in banner.styleSheet()
     assert not banner.stale
-    assert panel.pending().settings["check_before_shot"] == check.summary_lines()
+    assert panel.state.pending().settings["check_before_shot"] == check.summary_lines()
 
     set_model_parameter(
         window.undo_stack, window.session, "omega1", 1.2 * window.session.model.omega1
@@ -187,7 +187,7 @@ def test_a_saved_check_comes_back_as_text_and_can_be_redrawn(window, qtbot, tmp_
     with qtbot.waitSignal(window.project_loaded, timeout=TIMEOUT_MS):
         window.open_project(path)
     panel = window.panels["iteration"]
-    assert panel.pending().settings["check_before_shot"] == lines
+    assert panel.state.pending().settings["check_before_shot"] == lines
     banner = panel.plots.check_banner
     # Only the text travels in the project file: the banner says what it said, no curves.
     warnings = [line for line in lines if line.startswith("WARNING")]
@@ -197,4 +197,4 @@ def test_a_saved_check_comes_back_as_text_and_can_be_redrawn(window, qtbot, tmp_
     qtbot.waitUntil(lambda: panel.plots.convergence.trusted_Hz is not None, timeout=TIMEOUT_MS)
     qtbot.waitUntil(lambda: _idle(panel), timeout=TIMEOUT_MS)
     assert banner.state in ("ok", "warning")
-    assert panel.pending().settings["check_before_shot"] == lines  # same inputs, same check
+    assert panel.state.pending().settings["check_before_shot"] == lines  # same inputs, same check

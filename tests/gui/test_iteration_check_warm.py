@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from PySide6.QtWidgets import QDialog
 
-from hrt_gui.gui.panels import iteration_actions
+from hrt_gui.gui.panels import iteration_warm
 from hrt_gui.learning.model_based.warm_start import reference_force
 from hrt_gui.learning.safety import check_drive, window_mask
 from hrt_gui.learning.settings import default_limits
@@ -42,10 +42,10 @@ def test_warm_start_gives_a_checked_drive_changed_inside_the_window_only(
     expected_N = 60e3
     panel.warm_start(expected_N, mode, reference_force_N=reference_N)
     assert panel.runner.busy  # computed in the worker
-    assert panel.pending() is None
-    qtbot.waitUntil(lambda: panel.pending() is not None, timeout=TIMEOUT_MS)
+    assert panel.state.pending() is None
+    qtbot.waitUntil(lambda: panel.state.pending() is not None, timeout=TIMEOUT_MS)
     qtbot.waitUntil(lambda: _idle(panel), timeout=TIMEOUT_MS)
-    pending = panel.pending()
+    pending = panel.state.pending()
     assert pending.method == "warm-start" and pending.index == converged.index + 1
     window_s = tuple(pending.settings["window_s"])
     # Independent safety check of the drive against the converged one.
@@ -67,9 +67,9 @@ def test_warm_start_gives_a_checked_drive_changed_inside_the_window_only(
     assert panel.plots.convergence.trusted_Hz is not None
     assert len(panel.plots.predicted_curve.yData) == len(pending.drive.time_s)
     # The virtual specimen follows the expected force, undoably.
-    assert panel.values()["breaking_force_N"] == pytest.approx(expected_N)
+    assert panel.state.values()["breaking_force_N"] == pytest.approx(expected_N)
     window.undo_stack.undo()
-    assert panel.values()["breaking_force_N"] == pytest.approx(50e3)
+    assert panel.state.values()["breaking_force_N"] == pytest.approx(50e3)
     # It is the next drive to run: the virtual machine plays it.
     panel.run_on_virtual_machine()
     qtbot.waitUntil(lambda: _idle(panel), timeout=TIMEOUT_MS)
@@ -80,13 +80,13 @@ def test_warm_start_replaces_a_waiting_drive(window, qtbot):
     panel, _ = _converged(window, qtbot)
     panel.fit()
     qtbot.waitUntil(lambda: _idle(panel), timeout=TIMEOUT_MS)
-    waiting = panel.pending()
+    waiting = panel.state.pending()
     assert waiting is not None and waiting.method == "model-based"
     panel.warm_start(45e3, "scale", set_virtual_specimen=False)
     qtbot.waitUntil(lambda: _idle(panel), timeout=TIMEOUT_MS)
     runs = window.session.iterations
     assert len(runs) == 3 and runs[-1].method == "warm-start" and runs[-1] is not waiting
-    assert panel.values()["breaking_force_N"] == pytest.approx(50e3)
+    assert panel.state.values()["breaking_force_N"] == pytest.approx(50e3)
 
 
 def test_warm_start_dialog_asks_for_the_force_in_kN(window, qtbot, monkeypatch):
@@ -94,7 +94,7 @@ def test_warm_start_dialog_asks_for_the_force_in_kN(window, qtbot, monkeypatch):
     panel.make_initial_drive()
     panel.run_on_virtual_machine()
     qtbot.waitUntil(lambda: _idle(panel), timeout=TIMEOUT_MS)
-    assert panel.latest_measured() is not None
+    assert panel.state.latest_measured() is not None
     calls = []
     monkeypatch.setattr(panel, "warm_start", lambda *args: calls.append(args))
     seen = {}
@@ -107,7 +107,7 @@ def test_warm_start_dialog_asks_for_the_force_in_kN(window, qtbot, monkeypatch):
         dialog.mode_combo.setCurrentIndex(1)
         return QDialog.DialogCode.Accepted
 
-    monkeypatch.setattr(iteration_actions.WarmStartDialog, "exec", accept)
+    monkeypatch.setattr(iteration_warm.WarmStartDialog, "exec", accept)
     panel.warm_start_dialog()
     assert seen["suffix"] == " kN" and "kN" in seen["tooltip"]
     # The converged specimen defaults to the force set for the virtual run (the demo's

@@ -17,7 +17,7 @@ TIMEOUT_MS = 90_000
 
 def _record_of_another_test(panel, tmp_path):
     """A 2.5 m/s test on the virtual machine, saved as a file to import."""
-    v = panel.values()
+    v = panel.state.values()
     drive = backend.initial_drive(panel.session.model, 2.5, v["duration_s"], v["rate_Hz"])
     record, _ = backend.run_virtual_test(drive, float(v["breaking_force_N"]))
     path = tmp_path / "R_2.5m_s.csv"
@@ -28,9 +28,9 @@ def _record_of_another_test(panel, tmp_path):
 def test_a_record_of_another_test_blocks_learning_and_export(window, qtbot, dialogs, tmp_path):
     panel = window.panels["iteration"]
     window.tabs.setCurrentWidget(panel)
-    assert panel.values()["target_velocity_m_s"] == 5.0
+    assert panel.state.values()["target_velocity_m_s"] == 5.0
     panel.make_initial_drive()
-    banner = panel.pair_guard.banner
+    banner = panel.pair_banner
     assert banner.state == "empty" and banner.isHidden()  # nothing measured yet
 
     path = _record_of_another_test(panel, tmp_path)
@@ -43,7 +43,7 @@ def test_a_record_of_another_test_blocks_learning_and_export(window, qtbot, dial
     calibration = window.session.model.calibration
     gap = float(calibration.drive(5.0) - calibration.drive(2.5))
     assert f"drive channel differs by {gap:.3g} V" in text
-    assert not panel.export_button.isEnabled()
+    assert not panel.buttons.export_button.isEnabled()
 
     # Export is refused with the reason; no file appears.
     out = tmp_path / "d0.csv"
@@ -64,7 +64,7 @@ def test_a_record_of_another_test_blocks_learning_and_export(window, qtbot, dial
     qtbot.waitUntil(lambda: window.session.iterations[0].record is not None, timeout=TIMEOUT_MS)
     qtbot.waitUntil(lambda: not panel.runner.busy, timeout=TIMEOUT_MS)
     assert banner.state == "ok" and banner.isHidden()
-    assert panel.pair_guard.check.max_difference_V <= panel.pair_guard.check.tolerance_V
-    assert panel.export_button.isEnabled()
+    assert panel.controller.pair.max_difference_V <= panel.controller.pair.tolerance_V
+    assert panel.buttons.export_button.isEnabled()
     assert panel.export(out) is not None
     assert read_drive_csv(out).n_samples == window.session.iterations[0].drive.n_samples

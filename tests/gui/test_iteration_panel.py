@@ -15,12 +15,12 @@ def test_iteration_loop_shows_errors_prediction_and_exports(window, qtbot, tmp_p
     panel = window.panels["iteration"]
     window.tabs.setCurrentWidget(panel)
     panel.make_initial_drive()
-    assert len(window.session.iterations) == 1 and panel.pending() is not None
+    assert len(window.session.iterations) == 1 and panel.state.pending() is not None
     with qtbot.waitSignal(panel.fit_finished, timeout=TIMEOUT_MS):
         panel.run_on_virtual_machine()
     run0 = window.session.iterations[0]
     assert run0.record is not None and run0.settings["slack_m"] > 0
-    target = panel.values()["target_velocity_m_s"]
+    target = panel.state.values()["target_velocity_m_s"]
     from hrt_gui.gui.backend import measured_velocity
 
     # eq. 35 recomputed independently of the panel's bookkeeping
@@ -47,7 +47,7 @@ def test_iteration_loop_shows_errors_prediction_and_exports(window, qtbot, tmp_p
     with qtbot.waitSignal(panel.fit_finished, timeout=TIMEOUT_MS) as blocker:
         panel.fit()
     result = blocker.args[0]
-    pending = panel.pending()
+    pending = panel.state.pending()
     assert pending is not None and pending.index == 1
     px, py = panel.plots.predicted_curve.xData, panel.plots.predicted_curve.yData
     assert len(px) == len(pending.drive.time_s) and np.all(np.isfinite(py))
@@ -85,13 +85,13 @@ def test_dragging_the_profiling_window_changes_the_settings(window, qtbot):
         panel.run_on_virtual_machine()
     t0, t1 = panel.plots.window_region.getRegion()
     panel.plots.window_region.setRegion((t0 - 0.005, t1))
-    assert panel.values()["window_before_s"] == pytest.approx(0.015)
-    assert panel.spins["window_before_s"].value() == pytest.approx(15.0)
+    assert panel.state.values()["window_before_s"] == pytest.approx(0.015)
+    assert panel.settings_box.spins["window_before_s"].value() == pytest.approx(15.0)
     window.undo_stack.undo()
-    assert panel.values()["window_before_s"] == pytest.approx(0.010)
+    assert panel.state.values()["window_before_s"] == pytest.approx(0.010)
     # Drawing (Shift + drag) goes through the same path.
-    panel._on_window(t0 - 0.002, t1 + 0.003, True)
-    assert panel.values()["window_after_s"] == pytest.approx(0.008)
+    panel.controller.set_window(t0 - 0.002, t1 + 0.003)
+    assert panel.state.values()["window_after_s"] == pytest.approx(0.008)
 
 
 def test_running_without_a_drive_explains_itself(window, dialogs):
@@ -114,7 +114,7 @@ def test_a_new_history_needs_confirmation(window, dialogs):
 def test_next_drive_learns_from_the_best_run_so_far(window, qtbot, tmp_path, dialogs):
     panel = window.panels["iteration"]
     window.tabs.setCurrentWidget(panel)
-    assert panel.values()["learn_from"] == "latest"
+    assert panel.state.values()["learn_from"] == "latest"
     panel.make_initial_drive()
     with qtbot.waitSignal(panel.fit_finished, timeout=TIMEOUT_MS):
         panel.run_on_virtual_machine()
@@ -126,18 +126,24 @@ def test_next_drive_learns_from_the_best_run_so_far(window, qtbot, tmp_path, dia
     # A shot that came out worse than the first (as a scattered specimen can): the
     # panel's bookkeeping of run 1 says so.
     run1.e_max_m_s = 2.0 * run0.e_max_m_s
-    assert panel.base_run() is run1  # the default: the latest run, as in the paper
+    assert panel.state.base_run() is run1  # the default: the latest run, as in the paper
 
-    panel.base_combo.setCurrentText("best")
-    assert panel.values()["learn_from"] == "best" and panel.base_run() is run0
+    panel.settings_box.base_combo.setCurrentText("best")
+    assert panel.state.values()["learn_from"] == "best" and panel.state.base_run() is run0
     window.undo_stack.undo()
-    assert panel.values()["learn_from"] == "latest" and panel.base_combo.currentText() == "latest"
+    assert (
+        panel.state.values()["learn_from"] == "latest"
+        and panel.settings_box.base_combo.currentText() == "latest"
+    )
     window.undo_stack.redo()
-    assert panel.values()["learn_from"] == "best" and panel.base_combo.currentText() == "best"
+    assert (
+        panel.state.values()["learn_from"] == "best"
+        and panel.settings_box.base_combo.currentText() == "best"
+    )
 
     with qtbot.waitSignal(panel.fit_finished, timeout=TIMEOUT_MS) as blocker:
         panel.fit()
-    result, pending = blocker.args[0], panel.pending()
+    result, pending = blocker.args[0], panel.state.pending()
     assert pending is not None and pending.index == 2 and pending.settings["learned_from"] == 0
     assert "learnt from run 0" in panel.status.text()
     # The new drive is run 0's drive changed inside the window, not run 1's.

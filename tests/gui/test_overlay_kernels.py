@@ -13,14 +13,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hrt_gui.gui import backend
+from hrt_gui.gui import backend, overlay_kernels
 from hrt_gui.gui.plots import envelope
 from hrt_gui.identification.physical import initial_model
 from hrt_gui.model.calibration import CalibrationTable
 from hrt_gui.model.linear_plant import simulate_linear
 from hrt_gui.model.parameters import load_reference_machine
 from hrt_gui.record import Record
-from hrt_gui.gui import overlay_kernels
 from hrt_gui.signals.filters import velocity_from_position, zero_phase_lowpass
 
 pytestmark = pytest.mark.skipif(not overlay_kernels.AVAILABLE, reason="numba not available")

@@ -6,8 +6,8 @@ from hrt_gui.identification.physical import physical_estimates
 
 
 def _with_values(panel, monkeypatch, **changes) -> None:
-    values = panel.values()
-    monkeypatch.setattr(panel, "values", lambda: {**values, **changes})
+    values = panel.state.values()
+    monkeypatch.setattr(panel.state, "values", lambda: {**values, **changes})
 
 
 def test_initial_drive_beyond_the_table_is_refused(window, dialogs, monkeypatch) -> None:
@@ -55,7 +55,7 @@ def test_next_drive_with_a_tenfold_omega2_is_refused(window, dialogs, qtbot) -> 
     runs = len(window.session.iterations)
     panel.fit()
     assert "model refused for learning: ω₂ = " in dialogs.texts()
-    assert len(window.session.iterations) == runs and panel.pending() is None
+    assert len(window.session.iterations) == runs and panel.state.pending() is None
 
 
 def test_calibration_panel_refuses_the_shut_valve_record_with_the_reason(

@@ -128,8 +128,8 @@ def test_partial_record_uses_the_record_formulas():
 def test_window_import_draws_the_prepared_overlay(window, qtbot, tmp_path):
     # A record above the level-of-detail threshold: envelopes and the on-demand
     # residual are exercised; the panel draws the overlay prepared during the read.
-    from hrt_gui.gui.plots import LOD_SAMPLES
     from hrt_gui.gui.overlay_kernels import AVAILABLE, Difference
+    from hrt_gui.gui.plots import LOD_SAMPLES
 
     n = LOD_SAMPLES + 50_001
     path = tmp_path / "long_run.h5"

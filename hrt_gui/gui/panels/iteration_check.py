@@ -1,4 +1,4 @@
-"""The check before the shot in the iteration panel (issue 8): convergence plot and banner.
+"""The check before the shot in the iteration panel: convergence plot and banner.
 
 Before a specimen is spent on the next drive,
 :func:`hrt_gui.learning.model_based.forecast.check_before_shot` tells from the identified
@@ -12,28 +12,23 @@ model where the update converges and what the next test will look like. This mod
   an amber background with every warning when it did not, a green one when it did, and a
   note when the model changed after the check.
 
-:func:`shot_check` is the Qt-free call the panel's worker makes (the panels' adapters
-normally live in :mod:`hrt_gui.gui.backend`; this one sits here because that module has
-another owner at the moment).
+The check itself is made in the panel's worker by
+:func:`hrt_gui.gui.panels.iteration_calls.shot_check`.
 """
 
 from __future__ import annotations
 
 import html
 import math
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pyqtgraph as pg
 from PySide6.QtCore import Qt
 from PySide6.QtWidgets import QFrame, QHBoxLayout, QLabel, QStyle, QWidget
 
-from hrt_gui.learning.methods import CHECKED_METHODS
-
 if TYPE_CHECKING:  # the learning package is imported lazily (see backend's docstring)
     from hrt_gui.learning.model_based.forecast import ShotCheck
-    from hrt_gui.model.plant_model import PlantModel
-    from hrt_gui.record import DriveSignal, Record
 
 #: Upper end of the y axis: enough to see where the worst corner crosses 1, without a
 #: diverging corner squashing the nominal curve.
@@ -49,54 +44,6 @@ NOMINAL_COLOUR = "#1f77b4"
 WORST_COLOUR = "#d62728"
 TRUST_COLOUR = "#2ca02c"
 VALVE_COLOUR = "#9467bd"
-
-
-def check_method(method: str, fallback: str | None = None) -> str | None:
-    """The update whose ``|1 − L·G|`` describes a drive made by ``method``, or None."""
-    if method in CHECKED_METHODS:
-        return method
-    return fallback
-
-
-def shot_check(
-    model: PlantModel,
-    previous_drive: DriveSignal,
-    record: Record,
-    next_drive: DriveSignal,
-    target_velocity_m_s: float,
-    settings: Any,
-    method: str | None,
-    *,
-    specimen_scale: float = 1.0,
-) -> ShotCheck | None:
-    """The check before the shot for ``next_drive`` (runs in the panel's worker).
-
-    Parameters
-    ----------
-    previous_drive, record
-        The last drive played and its record.
-    next_drive
-        The drive about to be played.
-    method
-        "linear" or "model-based" (the update the convergence curves describe); None for
-        the nonlinear methods, which have no per-frequency operator: no check then.
-    specimen_scale
-        Expected strength of the next specimen relative to the measured one (warm start).
-    """
-    if method not in CHECKED_METHODS:
-        return None
-    from hrt_gui.learning.model_based.forecast import check_before_shot
-
-    return check_before_shot(
-        model,
-        previous_drive,
-        record,
-        next_drive,
-        target_velocity_m_s,
-        settings,
-        method=method,
-        specimen_scale=specimen_scale,
-    )
 
 
 class ConvergencePlot:
@@ -237,7 +184,7 @@ class ShotCheckBanner(QFrame):
         layout.addWidget(self.icon_label, 0, Qt.AlignmentFlag.AlignTop)
         layout.addWidget(self.text_label, 1)
         self.setToolTip(
-            "The model's check of the newest drive before it is played (issue 8):\n"
+            "The model's check of the newest drive before it is played:\n"
             "where the update converges (|1 − L·G| < 1), the forecast of the next run,\n"
             "and warnings where the drive relies on what the model cannot be trusted for."
         )

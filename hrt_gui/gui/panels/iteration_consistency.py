@@ -3,8 +3,10 @@
 Before the panel learns from a run (*Compute next drive*, the warm start) the run's record
 must have been made with the run's drive
 (:func:`hrt_gui.learning.drive_record_check.check_drive_record`). An imported record of
-another test is the usual way this goes wrong. :class:`DriveRecordGuard` keeps the check
-of the run the panel learns from and shows it in a :class:`DriveRecordBanner`: red when
+another test is the usual way this goes wrong. The panel's controller keeps the check of
+the run the panel learns from
+(:meth:`~hrt_gui.gui.panels.iteration_controller.IterationController.check_pair`) and the
+panel shows it in a :class:`DriveRecordBanner`: red when
 the pair is refused — then *Compute next drive*, the warm start and *Export drive* are
 refused until another run is learnt from (a new initial drive, another "learn from"
 choice) — amber when the check could not be made (no drive channel), hidden when the
@@ -14,7 +16,7 @@ pair matches.
 from __future__ import annotations
 
 import html
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from PySide6.QtCore import Qt
 from PySide6.QtWidgets import QFrame, QHBoxLayout, QLabel, QStyle, QWidget
@@ -28,20 +30,6 @@ PAIR_STYLES = {
     "refused": ("#f8d7da", "#842029", "#f1aeb5"),
     "warning": ("#fff3cd", "#664d03", "#e0a800"),
 }
-
-#: Settings the check depends on besides alignment and threshold.
-WINDOW_NAMES = ("window_before_s", "window_after_s")
-
-
-def pair_check(
-    drive: Any, record: Any, settings: Any, full_scale_V: float | None, drive_name: str
-) -> DriveRecordCheck:
-    """The Qt-free check of a run's drive and record (fast: no worker needed)."""
-    from hrt_gui.learning.drive_record_check import check_drive_record
-
-    return check_drive_record(
-        drive, record, settings, full_scale_V=full_scale_V, drive_name=drive_name
-    )
 
 
 class DriveRecordBanner(QFrame):
@@ -103,46 +91,3 @@ class DriveRecordBanner(QFrame):
         )
         self.text_label.setText(f"{head}<br>{html.escape(check.message())}")
         self.setVisible(True)
-
-
-class DriveRecordGuard:
-    """The check of the run the panel learns from, cached per (drive, record) pair.
-
-    Attributes
-    ----------
-    banner
-        The :class:`DriveRecordBanner` to place in the panel.
-    check
-        The check shown (None when the run has no record or there is no run).
-    """
-
-    def __init__(self) -> None:
-        self.banner = DriveRecordBanner()
-        self.check: DriveRecordCheck | None = None
-        self._key: tuple[Any, ...] | None = None
-
-    @property
-    def blocked(self) -> bool:
-        """True while the pair shown is refused."""
-        return self.check is not None and self.check.refused
-
-    def update(
-        self, run: Any, settings: Any, full_scale_V: float | None
-    ) -> DriveRecordCheck | None:
-        """Check ``run`` (an :class:`~hrt_gui.gui.state.IterationRun` or None) and show it."""
-        if run is None or run.record is None:
-            self.check, self._key = None, None
-        else:
-            names = ("align", "time_offset_s", "force_threshold_N")
-            values = tuple(getattr(settings, n, None) for n in (*names, *WINDOW_NAMES))
-            key = (run.drive, run.record, values, full_scale_V)
-            same = self._key is not None and all(
-                a is b for a, b in zip(key[:2], self._key[:2], strict=True)
-            )
-            if not same or key[2:] != self._key[2:] or self.check is None:
-                self.check = pair_check(
-                    run.drive, run.record, settings, full_scale_V, str(run.index)
-                )
-                self._key = key
-        self.banner.set_check(self.check)
-        return self.check

@@ -8,11 +8,11 @@ check's forecast of the next run on the velocity plot.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pyqtgraph as pg
-from PySide6.QtCore import QSignalBlocker, Qt
+from PySide6.QtCore import QSignalBlocker, Qt, Signal
 from PySide6.QtWidgets import QHBoxLayout, QToolButton, QVBoxLayout, QWidget
 
 from hrt_gui.gui.panels.iteration_check import ConvergencePlot, ShotCheckBanner
@@ -28,6 +28,9 @@ from hrt_gui.gui.state import IterationRun
 from hrt_gui.gui.zoom_span import zoom_to_test_s
 from hrt_gui.learning.settings import METRIC_VELOCITY_CUTOFF_HZ
 from hrt_gui.signals.metrics import metric_label
+
+if TYPE_CHECKING:
+    from hrt_gui.gui.iteration_state import CheckView
 
 
 class WindowDrawingViewBox(pg.ViewBox):
@@ -58,6 +61,12 @@ class WindowDrawingViewBox(pg.ViewBox):
 class IterationPlots(QWidget):
     """Velocity (target, runs, prediction, profiling window), force, drive and error plots.
 
+    Signals
+    -------
+    window_moved(float, float, bool)
+        The operator drew or dragged the profiling window: its start and end (s) and
+        whether the drag finished.
+
     Attributes
     ----------
     target_curve, predicted_curve
@@ -78,11 +87,10 @@ class IterationPlots(QWidget):
         over the linked velocity, force and drive plots, and that test's time range.
     """
 
-    def __init__(
-        self, on_window: Callable[[float, float, bool], None], parent: QWidget | None = None
-    ):
+    window_moved = Signal(float, float, bool)
+
+    def __init__(self, parent: QWidget | None = None) -> None:
         super().__init__(parent)
-        self._on_window = on_window
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
         self.check_banner = ShotCheckBanner()
@@ -99,7 +107,7 @@ class IterationPlots(QWidget):
             "Right-click: export (PNG/SVG/CSV)"
         )
         layout.addWidget(self.graphics)
-        self.velocity_box = WindowDrawingViewBox(lambda a, b: self._on_window(a, b, False))
+        self.velocity_box = WindowDrawingViewBox(lambda a, b: self.window_moved.emit(a, b, False))
         self.velocity_plot: pg.PlotItem = self.graphics.addPlot(
             row=0, col=0, viewBox=self.velocity_box
         )
@@ -175,7 +183,7 @@ class IterationPlots(QWidget):
 
     def _region_moved(self) -> None:
         t0, t1 = self.window_region.getRegion()
-        self._on_window(float(t0), float(t1), True)
+        self.window_moved.emit(float(t0), float(t1), True)
 
     def set_window(self, window: tuple[float, float] | None) -> None:
         """Show the profiling window (without echoing a change)."""
@@ -268,3 +276,8 @@ class IterationPlots(QWidget):
         """Show a check before the shot in the banner and the convergence plot."""
         self.convergence.set_check(check)
         self.check_banner.set_check(check, lines=lines, stale=stale, note=note)
+
+    def show_check(self, view: CheckView) -> None:
+        """Show the check before the shot of the pending drive: banner, curves, forecast."""
+        self.set_shot_check(view.check, lines=view.lines, stale=view.stale, note=view.note)
+        self.set_forecast(*(view.forecast or (None, None)))

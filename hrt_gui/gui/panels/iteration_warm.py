@@ -1,18 +1,14 @@
-"""Warm start for a new specimen in the iteration panel (issue 8).
+"""Warm start for a new specimen in the iteration panel: the dialog.
 
 A new specimen of similar strength need not start from the constant drive: the last
 converged drive, adapted to the expected breaking force by
 :func:`hrt_gui.learning.model_based.warm_start.warm_start`, becomes the next drive. The dialog asks
-for that force (kN) and the mode; :func:`warm_start_drive` and
-:func:`reference_force_N` are the Qt-free calls the panel makes (in its worker for the
-former). They sit here rather than in :mod:`hrt_gui.gui.backend` only because that module
-has another owner at the moment.
+for that force (kN) and the mode; the drive itself is made in the panel's worker by
+:func:`hrt_gui.gui.panels.iteration_calls.warm_start_drive`, the force the dialog starts
+from is :func:`hrt_gui.gui.panels.iteration_calls.reference_force_N`.
 """
 
 from __future__ import annotations
-
-import math
-from typing import TYPE_CHECKING, Any
 
 from PySide6.QtCore import Qt
 from PySide6.QtWidgets import (
@@ -26,11 +22,6 @@ from PySide6.QtWidgets import (
     QVBoxLayout,
     QWidget,
 )
-
-if TYPE_CHECKING:
-    from hrt_gui.learning.settings import IterationResult
-    from hrt_gui.model.plant_model import PlantModel
-    from hrt_gui.record import DriveSignal, Record
 
 #: (mode, label in the dialog, tooltip) of
 #: :func:`hrt_gui.learning.model_based.warm_start.warm_start`.
@@ -50,67 +41,6 @@ MODES = (
 )
 
 
-def reference_force_N(record: Record, threshold_N: float = 1000.0) -> tuple[float | None, str]:
-    """Breaking force of the converged specimen, N, and where the value comes from.
-
-    A run on the virtual machine records the specimen force the operator set for it
-    (metadata ``breaking_force_N``, the nominal strength an operator also knows of a real
-    specimen); otherwise the record's peak specimen force without the load cell's ringing
-    (:func:`hrt_gui.learning.model_based.warm_start.reference_force`, what ``hrt warm-start``
-    takes by default). The dialog lets the operator correct it.
-    """
-    from hrt_gui.errors import InputError
-    from hrt_gui.learning.model_based.warm_start import reference_force
-
-    nominal = record.metadata.get("breaking_force_N")
-    try:
-        value = float(nominal) if nominal is not None else math.nan
-    except ValueError:
-        value = math.nan
-    if math.isfinite(value) and value > 0:
-        return value, "the specimen force set for that run"
-    try:
-        return reference_force(record, threshold_N), "the peak specimen force of its record"
-    except InputError:
-        return None, "no test in the record"
-
-
-def warm_start_drive(
-    model: PlantModel,
-    converged_drive: DriveSignal,
-    converged_record: Record,
-    target_velocity_m_s: float,
-    expected_force_N: float,
-    settings: Any,
-    mode: str,
-    reference_force_N: float | None = None,
-) -> IterationResult:
-    """The checked first drive for a specimen of ``expected_force_N`` (default limits).
-
-    ``reference_force_N`` is the converged specimen's breaking force (default: the peak
-    force of ``converged_record``).
-
-    Raises
-    ------
-    InputError
-        For a non-positive force, an unknown mode or a record without a test.
-    """
-    from hrt_gui.learning.model_based.warm_start import warm_start
-    from hrt_gui.learning.settings import default_limits
-
-    return warm_start(
-        model,
-        converged_drive,
-        converged_record,
-        target_velocity_m_s,
-        expected_force_N,
-        settings,
-        reference_force_N=reference_force_N,
-        mode=mode,
-        limits=default_limits(model.machine.drive_full_scale),
-    )
-
-
 class WarmStartDialog(QDialog):
     """Expected breaking force (kN) and mode of a warm start.
 
@@ -118,7 +48,7 @@ class WarmStartDialog(QDialog):
     ----------
     reference_N, reference_source
         Breaking force of the converged specimen (None if unknown) and where it comes
-        from (:func:`reference_force_N`); editable.
+        from (:func:`~hrt_gui.gui.panels.iteration_calls.reference_force_N`); editable.
     default_N
         Initial value of the expected force.
     """
