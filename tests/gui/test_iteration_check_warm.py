@@ -40,7 +40,7 @@ def test_warm_start_gives_a_checked_drive_changed_inside_the_window_only(
 ):
     panel, converged = _converged(window, qtbot)
     expected_N = 60e3
-    panel.warm_start(expected_N, mode, reference_force_N=reference_N)
+    panel.controller.warm_start(expected_N, mode, reference_force_N=reference_N)
     assert panel.runner.busy  # computed in the worker
     assert panel.state.pending() is None
     qtbot.waitUntil(lambda: panel.state.pending() is not None, timeout=TIMEOUT_MS)
@@ -82,7 +82,7 @@ def test_warm_start_replaces_a_waiting_drive(window, qtbot):
     qtbot.waitUntil(lambda: _idle(panel), timeout=TIMEOUT_MS)
     waiting = panel.state.pending()
     assert waiting is not None and waiting.method == "model-based"
-    panel.warm_start(45e3, "scale", set_virtual_specimen=False)
+    panel.controller.warm_start(45e3, "scale", set_virtual_specimen=False)
     qtbot.waitUntil(lambda: _idle(panel), timeout=TIMEOUT_MS)
     runs = window.session.iterations
     assert len(runs) == 3 and runs[-1].method == "warm-start" and runs[-1] is not waiting
@@ -96,7 +96,7 @@ def test_warm_start_dialog_asks_for_the_force_in_kN(window, qtbot, monkeypatch):
     qtbot.waitUntil(lambda: _idle(panel), timeout=TIMEOUT_MS)
     assert panel.state.latest_measured() is not None
     calls = []
-    monkeypatch.setattr(panel, "warm_start", lambda *args: calls.append(args))
+    monkeypatch.setattr(panel.controller, "warm_start", lambda *args: calls.append(args))
     seen = {}
 
     def accept(dialog):

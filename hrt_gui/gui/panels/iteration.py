@@ -216,19 +216,6 @@ class IterationPanel(Panel):
         """Redo the check before the shot of the pending drive in the worker."""
         self.controller.check_pending()
 
-    def warm_start(
-        self,
-        expected_force_N: float,
-        mode: str = "model",
-        set_virtual_specimen: bool = True,
-        reference_force_N: float | None = None,
-    ) -> None:
-        """Warm-start a specimen of ``expected_force_N`` (N) in the worker.
-
-        See :meth:`~hrt_gui.gui.panels.iteration_controller.IterationController.warm_start`.
-        """
-        self.controller.warm_start(expected_force_N, mode, set_virtual_specimen, reference_force_N)
-
     def import_record(self, path: Path, options: Any = None) -> None:
         """Attach a measured record file to the pending drive.
 
@@ -278,4 +265,4 @@ class IterationPanel(Panel):
         values = dialog.values()
         dialog.deleteLater()
         if accepted:
-            self.warm_start(*values)
+            self.controller.warm_start(*values)

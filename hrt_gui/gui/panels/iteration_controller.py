@@ -54,6 +54,9 @@ from hrt_gui.tasks import CancelToken, ProgressCallback
 #: The one reported e_max: eq. 35 on the 500 Hz velocity, as ``hrt metrics`` prints it.
 METRIC = metric_label(METRIC_VELOCITY_CUTOFF_HZ)
 
+#: Work for the panel's worker: ``fn(progress, cancel) -> result``.
+Work = Callable[[ProgressCallback, CancelToken], Any]
+
 #: Settings the drive ↔ record check depends on.
 PAIR_SETTING_NAMES = (
     "align",
@@ -79,12 +82,7 @@ class IterationView(Protocol):
     def set_status(self, text: str) -> None:
         """Show ``text`` in the status line."""
 
-    def run_task(
-        self,
-        fn: Callable[[ProgressCallback, CancelToken], Any],
-        description: str,
-        on_result: Callable[[Any], None],
-    ) -> int:
+    def run_task(self, fn: Work, description: str, on_result: Callable[[Any], None]) -> int:
         """Run ``fn`` in the panel's worker; ``on_result`` gets its result."""
 
     def finished(self, result: Any) -> None:
@@ -362,29 +360,49 @@ class IterationController:
     def _apply(
         self, run: IterationRun, model: Any, result: Any, predicted: Any, report: Any, check: Any
     ) -> None:
-        new_drive = result.drive
-        index = self.state.next_index()
-        new_drive.metadata["iteration"] = str(index)
-        self.state.shot = (new_drive, model, check)
-        self.session.add_iteration(
-            IterationRun(
-                index,
-                new_drive,
-                method=str(result.method),
-                predicted_velocity_m_s=np.asarray(predicted),
-                settings={
-                    "learned_from": run.index,
-                    "safety": report.summary(),
-                    "window_s": list(map(float, result.window)),
-                    "check_before_shot": [] if check is None else check.summary_lines(),
-                },
-            )
-        )
+        index = self._add_drive(run, model, result, str(result.method), predicted, report, check)
         self.view.set_status(
             f"drive {index} ({result.method}, learnt from run {run.index}) ready:"
             f" {report.summary()}"
         )
         self.view.finished(result)
+
+    def _add_drive(
+        self,
+        run: IterationRun,
+        model: Any,
+        result: Any,
+        method: str,
+        predicted: Any,
+        report: Any,
+        check: Any,
+        **extra: Any,
+    ) -> int:
+        """Append ``result.drive``, learnt from ``run``, as the pending drive; its index.
+
+        It keeps its safety report, profiling window and check before the shot (whose
+        result object is shown while the drive is pending); ``extra`` adds to its settings.
+        """
+        index = self.state.next_index()
+        result.drive.metadata["iteration"] = str(index)
+        self.state.shot = (result.drive, model, check)
+        settings = {
+            "learned_from": run.index,
+            "safety": report.summary(),
+            "window_s": list(map(float, result.window)),
+            "check_before_shot": [] if check is None else check.summary_lines(),
+            **extra,
+        }
+        self.session.add_iteration(
+            IterationRun(
+                index,
+                result.drive,
+                method=method,
+                predicted_velocity_m_s=np.asarray(predicted),
+                settings=settings,
+            )
+        )
+        return index
 
     def export(self, path: Path) -> tuple[Any, Any] | None:
         """Check and write the newest drive; shows the safety summary (or the refusal)."""
@@ -564,26 +582,17 @@ class IterationController:
         if self.state.pending() is not None:
             self.session.truncate_iterations(len(self.session.iterations) - 1)
         details = result.details
-        new_drive = result.drive
-        index = self.state.next_index()
-        new_drive.metadata["iteration"] = str(index)
-        self.state.shot = (new_drive, model, check)
         report = result.safety
-        self.session.add_iteration(
-            IterationRun(
-                index,
-                new_drive,
-                method="warm-start",
-                predicted_velocity_m_s=np.asarray(predicted),
-                settings={
-                    "learned_from": run.index,
-                    "safety": report.summary(),
-                    "window_s": list(map(float, result.window)),
-                    "check_before_shot": [] if check is None else check.summary_lines(),
-                    "check_method": method,
-                    "warm_start": {key: details[key] for key in WARM_START_DETAILS},
-                },
-            )
+        index = self._add_drive(
+            run,
+            model,
+            result,
+            "warm-start",
+            predicted,
+            report,
+            check,
+            check_method=method,
+            warm_start={key: details[key] for key in WARM_START_DETAILS},
         )
         self.view.set_status(
             f"warm start drive {index} ({details['warm_start_mode']},"

@@ -1,0 +1,164 @@
+"""The iteration panel's state and controller without widgets.
+
+:class:`~hrt_gui.gui.iteration_state.IterationState` is read with a plain stand-in for the
+session; :class:`~hrt_gui.gui.panels.iteration_controller.IterationController` talks to
+a recording stand-in for its view (the ``IterationView`` interface), so what it asks of
+the panel is all a test sees.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from hrt_gui.gui import iteration_state
+from hrt_gui.gui.iteration_state import DEFAULTS, IterationState
+from hrt_gui.gui.panels.iteration_controller import IterationController
+from hrt_gui.gui.state import IterationRun
+from hrt_gui.record import DriveSignal
+
+
+class FakeSession:
+    """The parts of the session the state and controller read."""
+
+    def __init__(self, runs=(), settings=None, model=None):
+        self.iterations = list(runs)
+        self.model = model
+        self.settings = {"iteration": settings} if settings else {}
+
+    def setting(self, key):
+        return self.settings.get(key)
+
+
+class FakeView:
+    """Records every call of the controller on its view."""
+
+    def __init__(self):
+        self.calls: list[tuple] = []
+
+    def __getattr__(self, name):
+        return lambda *args, **kwargs: self.calls.append((name, *args))
+
+
+def _drive(n=100):
+    return DriveSignal(np.arange(n) * 1e-4, np.full(n, 2.5))
+
+
+def _run(index, e_max=None, **settings):
+    record = None if e_max is None else SimpleNamespace(name=f"record {index}")
+    return IterationRun(
+        index,
+        _drive(),
+        record=record,
+        e_max_m_s=np.nan if e_max is None else e_max,
+        settings=settings,
+    )
+
+
+def test_state_and_controller_import_no_widgets():
+    """The state imports no Qt at all; the controller no widget module."""
+    code = (
+        "import sys\n"
+        "import hrt_gui.gui.iteration_state\n"
+        "assert not [m for m in sys.modules if m.startswith('PySide6')], 'state imports Qt'\n"
+        "import hrt_gui.gui.panels.iteration_controller\n"
+        "bad = [m for m in sys.modules if m.split('.')[-1] in ('QtWidgets', 'pyqtgraph')]\n"
+        "assert not bad, bad\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+
+
+def test_settings_have_defaults_filled_in():
+    state = IterationState(FakeSession(settings={"method": "linear", "use_model_c1": True}))
+    values = state.values()
+    assert values["method"] == "linear"
+    assert values["p"] == DEFAULTS["p"]
+    assert state.c1_setting() is None  # the model's c₁(U) is ticked
+    assert IterationState(FakeSession()).c1_setting() == DEFAULTS["c1"]
+
+
+def test_learn_from_latest_or_best_and_the_pending_drive():
+    runs = [_run(0, 1.6), _run(1, 0.5, learned_from=0), _run(2, 0.9, learned_from=1), _run(3)]
+    state = IterationState(FakeSession(runs))
+    assert state.pending() is runs[3] and state.next_index() == 4
+    assert state.latest_measured() is runs[2]
+    assert state.base_run() is runs[2]  # the paper: the newest run
+    state.session.settings["iteration"] = {"learn_from": "best"}
+    assert state.base_run() is runs[1]  # the smallest e_max so far
+    assert state.source_run(runs[3]) is runs[1]  # no parent recorded: the base run
+
+
+def test_window_is_the_loading_widened(monkeypatch):
+    monkeypatch.setattr(iteration_state.backend, "loading_span", lambda record: (0.040, 0.046))
+    state = IterationState(FakeSession([_run(0, 1.0)]))
+    before, after = DEFAULTS["window_before_s"], DEFAULTS["window_after_s"]
+    assert state.window() == pytest.approx((0.040 - before, 0.046 + after))
+    values = state.window_values(0.035, 0.049)
+    assert values["window_before_s"] == pytest.approx(0.005)
+    assert values["window_after_s"] == pytest.approx(0.003)
+    assert IterationState(FakeSession()).window_values(0.0, 1.0) is None
+
+
+def test_pending_summary_leaves_the_warnings_to_the_banner():
+    pending = _run(1, safety="safe", check_before_shot=["trusted up to 787 Hz", "WARNING: x"])
+    state = IterationState(FakeSession([_run(0, 1.0), pending]))
+    assert state.pending_summary().splitlines() == [
+        "newest drive 1: safe",
+        "check before the shot:",
+        "trusted up to 787 Hz",
+    ]
+    assert IterationState(FakeSession([_run(0, 1.0)])).pending_summary() == ""
+
+
+def test_check_view_follows_the_pending_drive_and_the_model():
+    model = object()
+    pending = _run(1, check_before_shot=["stored line"])
+    session = FakeSession([_run(0, 1.0), pending], model=model)
+    state = IterationState(session)
+    # A project opened from file: only the stored text.
+    assert state.check_view().lines == ["stored line"] and state.check_view().check is None
+    forecast = np.linspace(4.0, 5.0, pending.drive.time_s.size)
+    check = SimpleNamespace(forecast_velocity_m_s=forecast)
+    state.shot = (pending.drive, model, check)
+    view = state.check_view()
+    assert view.check is check and not view.stale
+    np.testing.assert_array_equal(view.forecast[1], forecast)
+    pending.predicted_velocity_m_s = forecast  # the update's own prediction: one curve
+    assert state.check_view().forecast is None
+    session.model = object()  # the model was edited after the check
+    assert state.check_view().stale
+    state.shot = (_drive(), model, check)  # made for another drive
+    assert state.check_view().check is None
+
+
+@pytest.mark.parametrize(
+    ("action", "title"),
+    [
+        ("run_on_virtual_machine", "Nothing to run"),
+        ("fit", "Nothing to learn from"),
+        ("check_pending", "Nothing to check"),
+        ("make_initial_drive", "No model"),
+    ],
+)
+def test_controller_explains_what_is_missing_through_its_view(action, title):
+    view = FakeView()
+    session = FakeSession([_run(0, 1.0)])
+    controller = IterationController(session, None, IterationState(session), view)
+    getattr(controller, action)()
+    assert [call[:2] for call in view.calls] == [("show_error", title)]
+    assert len(session.iterations) == 1  # the history is untouched
+
+
+def test_controller_refuses_a_window_without_loading():
+    view = FakeView()
+    session = FakeSession()
+    controller = IterationController(session, None, IterationState(session), view)
+    controller.set_window(0.0, 0.1)
+    assert view.calls == [
+        ("set_status", "the profiling window needs a run with loading (force > 1 kN)")
+    ]
