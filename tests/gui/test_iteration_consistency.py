@@ -54,7 +54,7 @@ def test_a_record_of_another_test_blocks_learning_and_export(window, qtbot, dial
     panel.fit()
     assert not panel.runner.busy and len(window.session.iterations) == runs
     assert any(title == "Next drive not computed" for _k, title, _t in dialogs)
-    panel.warm_start(70e3)
+    panel.controller.warm_start(70e3)
     assert not panel.runner.busy and len(window.session.iterations) == runs
 
     # Resolved by a new history whose drive is run on the machine: green light again.
