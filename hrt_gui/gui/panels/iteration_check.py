@@ -25,7 +25,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pyqtgraph as pg
 from PySide6.QtCore import Qt
-from PySide6.QtWidgets import QFrame, QHBoxLayout, QLabel, QStyle, QWidget
+from PySide6.QtWidgets import QStyle, QWidget
+
+from hrt_gui.gui.panels.banner import Banner
 
 if TYPE_CHECKING:  # the learning package is imported lazily (see backend's docstring)
     from hrt_gui.learning.model_based.forecast import ShotCheck
@@ -157,7 +159,7 @@ class ConvergencePlot:
         self.plot.setYRange(0.0, min(max(1.2, 1.05 * top), Y_MAX_LIMIT), padding=0)
 
 
-class ShotCheckBanner(QFrame):
+class ShotCheckBanner(Banner):
     """One line that says whether the next drive passed the check before the shot.
 
     Attributes
@@ -172,21 +174,12 @@ class ShotCheckBanner(QFrame):
     """
 
     def __init__(self, parent: QWidget | None = None) -> None:
-        super().__init__(parent)
-        self.setObjectName("shotCheckBanner")
-        layout = QHBoxLayout(self)
-        layout.setContentsMargins(6, 3, 6, 3)
-        self.icon_label = QLabel()
-        self.icon_label.setFixedSize(22, 22)
-        self.text_label = QLabel()
-        self.text_label.setWordWrap(True)
-        self.text_label.setTextFormat(Qt.TextFormat.RichText)
-        layout.addWidget(self.icon_label, 0, Qt.AlignmentFlag.AlignTop)
-        layout.addWidget(self.text_label, 1)
-        self.setToolTip(
+        super().__init__(
+            "shotCheckBanner",
             "The model's check of the newest drive before it is played:\n"
             "where the update converges (|1 − L·G| < 1), the forecast of the next run,\n"
-            "and warnings where the drive relies on what the model cannot be trusted for."
+            "and warnings where the drive relies on what the model cannot be trusted for.",
+            parent,
         )
         self.state = "empty"
         self.stale = False
@@ -198,18 +191,7 @@ class ShotCheckBanner(QFrame):
             "warning": QStyle.StandardPixmap.SP_MessageBoxWarning,
         }
         icon = icons.get(state, QStyle.StandardPixmap.SP_MessageBoxInformation)
-        self.icon_label.setPixmap(self.style().standardIcon(icon).pixmap(20, 20))
-        colours = BANNER_STYLES.get(state)
-        if colours is None:
-            self.setStyleSheet("")
-            self.text_label.setStyleSheet("")
-            return
-        background, text, border = colours
-        self.setStyleSheet(
-            f"#shotCheckBanner {{ background: {background}; border: 1px solid {border};"
-            " border-radius: 3px; }"
-        )
-        self.text_label.setStyleSheet(f"color: {text};")
+        self.show_style(BANNER_STYLES.get(state), icon)
 
     def set_check(
         self,

@@ -18,8 +18,9 @@ from __future__ import annotations
 import html
 from typing import TYPE_CHECKING
 
-from PySide6.QtCore import Qt
-from PySide6.QtWidgets import QFrame, QHBoxLayout, QLabel, QStyle, QWidget
+from PySide6.QtWidgets import QStyle, QWidget
+
+from hrt_gui.gui.panels.banner import Banner
 
 if TYPE_CHECKING:  # the learning package is imported lazily (see backend's docstring)
     from hrt_gui.learning.drive_record_check import DriveRecordCheck
@@ -32,7 +33,7 @@ PAIR_STYLES = {
 }
 
 
-class DriveRecordBanner(QFrame):
+class DriveRecordBanner(Banner):
     """One line that says a record does not belong to its drive.
 
     Attributes
@@ -44,20 +45,11 @@ class DriveRecordBanner(QFrame):
     """
 
     def __init__(self, parent: QWidget | None = None) -> None:
-        super().__init__(parent)
-        self.setObjectName("driveRecordBanner")
-        layout = QHBoxLayout(self)
-        layout.setContentsMargins(6, 3, 6, 3)
-        self.icon_label = QLabel()
-        self.icon_label.setFixedSize(22, 22)
-        self.text_label = QLabel()
-        self.text_label.setWordWrap(True)
-        self.text_label.setTextFormat(Qt.TextFormat.RichText)
-        layout.addWidget(self.icon_label, 0, Qt.AlignmentFlag.AlignTop)
-        layout.addWidget(self.text_label, 1)
-        self.setToolTip(
+        super().__init__(
+            "driveRecordBanner",
             "Whether the record learnt from was made with its drive: its drive channel,\n"
-            "aligned in time, must match the drive within a few converter steps"
+            "aligned in time, must match the drive within a few converter steps",
+            parent,
         )
         self.state = "empty"
         self.set_check(None)
@@ -68,21 +60,15 @@ class DriveRecordBanner(QFrame):
         colours = PAIR_STYLES.get(self.state)
         if check is None or colours is None:
             self.text_label.setText("")
-            self.setStyleSheet("")
+            self.show_style(None)
             self.setVisible(False)
             return
-        background, text, border = colours
-        self.setStyleSheet(
-            f"#driveRecordBanner {{ background: {background}; border: 1px solid {border};"
-            " border-radius: 3px; }"
-        )
-        self.text_label.setStyleSheet(f"color: {text};")
         icon = (
             QStyle.StandardPixmap.SP_MessageBoxCritical
             if check.refused
             else QStyle.StandardPixmap.SP_MessageBoxWarning
         )
-        self.icon_label.setPixmap(self.style().standardIcon(icon).pixmap(20, 20))
+        self.show_style(colours, icon)
         head = (
             "<b>Record does not belong to its drive</b> — learning and export are blocked"
             " until another run is learnt from"
