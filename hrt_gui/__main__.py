@@ -4,4 +4,6 @@ import sys
 
 from hrt_gui.cli import main
 
-sys.exit(main())
+# Guarded: process-pool workers (spawn) import the main module again.
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,217 @@
+"""Tables, summary and goals of ``hrt bench machines`` (:mod:`.family_bench`).
+
+Every figure is e_max in % of the same case's initial run (of the same draw in scatter
+mode), over the test itself (hit → break, :func:`~hrt_gui.signals.metrics.trial_errors`)
+as the headline and eq. 35 as written beside it.
+
+* **Nominal**: per machine and method the worst case over the cases after each iteration;
+  the summary gives the worst case and the median over all rows of an iteration.
+* **Scatter**: per draw the worst case over the cases (per machine) or over all machines
+  and cases (summary); the median of that over the draws; and how many shots after the
+  initial run were worse than it.
+
+Goals of the default method (:data:`NOMINAL_WORST_GOAL_PERCENT` and the others), judged
+on the headline metric, on the held-out machines as on the others, are reported as met or
+not; nothing here tunes anything.
+"""
+
+from __future__ import annotations
+
+import statistics
+from collections.abc import Iterable
+from typing import Any
+
+from hrt_gui.experiments.family_bench import METHOD_LABELS, METHODS, MachinesResult
+from hrt_gui.learning.settings import DEFAULT_METHOD
+
+#: Goals of the default method, nominal: worst case over machines × cases after
+#: iterations 1, 2, 3, % of the initial run.
+NOMINAL_WORST_GOAL_PERCENT = (30.0, 15.0, 10.0)
+#: ... and the median over machines × cases.
+NOMINAL_MEDIAN_GOAL_PERCENT = (20.0, 10.0, 6.0)
+#: Scatter: the median over the draws of the worst case, after iterations 1, 2, 3.
+SCATTER_GOAL_PERCENT = (40.0, 30.0, 25.0)
+#: Row keys of the two metrics, headline first.
+METRICS = {"test": "percent_of_initial_test", "eq35": "percent_of_initial_eq35"}
+
+
+def _worst(rows: Iterable[dict[str, Any]], key: str) -> float:
+    values = [r[key] for r in rows]
+    return max(values) if values else float("nan")
+
+
+def _median(values: list[float]) -> float:
+    return statistics.median(values) if values else float("nan")
+
+
+def _draw_worsts(rows: list[dict[str, Any]], key: str) -> list[float]:
+    """Per draw, the worst of ``rows`` (nominal: one 'draw')."""
+    draws = sorted({r["draw"] for r in rows}, key=lambda d: -1 if d is None else d)
+    return [_worst([r for r in rows if r["draw"] == d], key) for d in draws]
+
+
+def _figure(rows: list[dict[str, Any]], key: str, scatter: bool) -> float:
+    """Worst case of ``rows``; in scatter mode the median over draws of the worst case."""
+    worsts = _draw_worsts(rows, key)
+    return _median(worsts) if scatter else (worsts[0] if worsts else float("nan"))
+
+
+def _select(rows: list[dict[str, Any]], **match: Any) -> list[dict[str, Any]]:
+    return [r for r in rows if all(r[k] == v for k, v in match.items())]
+
+
+def summary(result: MachinesResult) -> dict[str, Any]:
+    """Per method and iteration: worst case, median, refused; in scatter mode per draw."""
+    rows, iterations = result.rows, result.config.iterations
+    scatter = result.config.scatter > 0
+    out: dict[str, Any] = {"scenario": "scatter" if scatter else "nominal", "methods": {}}
+    for method in METHODS:
+        entry: dict[str, Any] = {"label": METHOD_LABELS[method]}
+        for group, held in (("all", None), ("development", False), ("held_out", True)):
+            selected = _select(rows, method=method)
+            if held is not None:
+                selected = _select(selected, held_out=held)
+            figures: dict[str, Any] = {}
+            for name, key in METRICS.items():
+                per_it = [_select(selected, iteration=k) for k in range(1, iterations + 1)]
+                figures[f"worst_{name}"] = [_worst(r, key) for r in per_it]
+                figures[f"median_{name}"] = [_median([x[key] for x in r]) for r in per_it]
+                if scatter:
+                    figures[f"median_over_draws_of_worst_{name}"] = [
+                        _median(_draw_worsts(r, key)) for r in per_it
+                    ]
+            later = [r for r in selected if r["iteration"] >= 1]
+            figures["refused"] = sum(r["refused"] for r in later)
+            figures["shots"] = len(later)
+            figures["worse_than_initial"] = sum(r["percent_of_initial_test"] > 100.0 for r in later)
+            entry[group] = figures
+        out["methods"][method] = entry
+    out["goals"] = goals(result, out)
+    return out
+
+
+def goals(result: MachinesResult, table: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+    """The default method's goals, each ``{goal, group, iteration, measured, limit, met}``."""
+    table = table or summary(result)
+    entry = table["methods"][DEFAULT_METHOD]
+    scatter = result.config.scatter > 0
+    out = []
+    groups = [g for g in ("development", "held_out") if entry[g]["shots"]]
+    for group in groups:
+        figures = entry[group]
+        if scatter:
+            checks = [
+                (
+                    "median over draws of the worst case",
+                    "median_over_draws_of_worst_test",
+                    SCATTER_GOAL_PERCENT,
+                )
+            ]
+        else:
+            checks = [
+                ("worst case", "worst_test", NOMINAL_WORST_GOAL_PERCENT),
+                ("median", "median_test", NOMINAL_MEDIAN_GOAL_PERCENT),
+            ]
+        for name, key, limits in checks:
+            for k, (value, limit) in enumerate(zip(figures[key], limits, strict=False), 1):
+                out.append(_goal(f"{name} after iteration {k}", group, k, value, limit))
+        out.append(_goal("refused drives", group, None, figures["refused"], 0))
+    return out
+
+
+def _goal(name: str, group: str, k: int | None, value: float, limit: float) -> dict[str, Any]:
+    return {
+        "goal": name,
+        "group": group,
+        "iteration": k,
+        "measured": value,
+        "limit": limit,
+        "met": bool(value <= limit),
+    }
+
+
+def _cells(values: list[float]) -> str:
+    return " / ".join(f"{v:.0f}" for v in values)
+
+
+def text_tables(result: MachinesResult) -> str:
+    """The per-machine table (held-out machines in their own, marked block) and summary."""
+    config, rows = result.config, result.rows
+    scatter = config.scatter > 0
+    its = "/".join(str(k) for k in range(1, config.iterations + 1))
+    what = (
+        f"median over {config.scatter} draws of the worst case over the cases"
+        if scatter
+        else "worst case over the cases"
+    )
+    lines = [
+        f"e_max after iterations {its}, % of the initial run ({what});"
+        " 'test' = hit to break (headline), 'eq. 35' = eq. 35 as written",
+        "",
+        f"| machine | method | test % it. {its} | eq. 35 % it. {its} | refused |",
+        "|---|---|---|---|---|",
+    ]
+    names = list(dict.fromkeys(r["machine"] for r in rows))
+    for held in (False, True):
+        block = [n for n in names if _select(rows, machine=n)[0]["held_out"] == held]
+        if not block:
+            continue
+        if held:
+            lines.append("| **held-out machines** (never tuned on) | | | | |")
+        for name in block:
+            mark = f"{name} (held out)" if held else name
+            for method in METHODS:
+                mine = _select(rows, machine=name, method=method)
+                test = [
+                    _figure(_select(mine, iteration=k), METRICS["test"], scatter)
+                    for k in range(1, config.iterations + 1)
+                ]
+                eq35 = [
+                    _figure(_select(mine, iteration=k), METRICS["eq35"], scatter)
+                    for k in range(1, config.iterations + 1)
+                ]
+                refused = sum(r["refused"] for r in mine if r["iteration"] >= 1)
+                lines.append(
+                    f"| {mark} | {METHOD_LABELS[method]} | {_cells(test)} | {_cells(eq35)}"
+                    f" | {refused} |"
+                )
+    lines += ["", summary_lines(result)]
+    return "\n".join(lines)
+
+
+def summary_lines(result: MachinesResult) -> str:
+    """The summary: per method and group the worst case and median (or scatter figures)."""
+    table = summary(result)
+    scatter = result.config.scatter > 0
+    lines = []
+    for method in METHODS:
+        entry = table["methods"][method]
+        for group in ("all", "development", "held_out"):
+            f = entry[group]
+            if not f["shots"]:
+                continue
+            if scatter:
+                body = (
+                    "median over draws of worst test"
+                    f" {_cells(f['median_over_draws_of_worst_test'])} %, eq. 35"
+                    f" {_cells(f['median_over_draws_of_worst_eq35'])} %;"
+                    f" shots worse than the initial run {f['worse_than_initial']} of {f['shots']}"
+                )
+            else:
+                body = (
+                    f"worst test {_cells(f['worst_test'])} %, eq. 35 {_cells(f['worst_eq35'])} %;"
+                    f" median test {_cells(f['median_test'])} %, eq. 35"
+                    f" {_cells(f['median_eq35'])} %"
+                )
+            lines.append(
+                f"summary {METHOD_LABELS[method]}, {group.replace('_', '-')} machines: {body};"
+                f" refused {f['refused']} of {f['shots']}"
+            )
+    for g in table["goals"]:
+        state = "met" if g["met"] else "NOT met"
+        unit = "" if g["iteration"] is None else " %"
+        lines.append(
+            f"goal ({g['group'].replace('_', '-')}) {g['goal']}: {g['measured']:.0f}{unit}"
+            f" (at most {g['limit']:g}{unit}): {state}"
+        )
+    return "\n".join(lines)
