@@ -128,7 +128,7 @@ def _register_machines(kinds: argparse._SubParsersAction) -> None:
 def run_machines_cmd(args: argparse.Namespace) -> int:
     """Run ``hrt bench machines`` and print its tables or JSON rows."""
     from hrt_gui.experiments.family_bench import MachinesConfig, run_machines
-    from hrt_gui.experiments.family_tables import text_tables
+    from hrt_gui.experiments.family_tables import result_json, text_tables
     from hrt_gui.io.atomic import atomic_write_text
 
     if args.save is not None:
@@ -142,7 +142,7 @@ def run_machines_cmd(args: argparse.Namespace) -> int:
         seed=args.seed,
     )
     result = run_machines(config, progress=None if args.quiet else print_progress)
-    text = json.dumps(result.to_json(), indent=2)
+    text = json.dumps(result_json(result), indent=2)
     if args.save is not None:
         atomic_write_text(args.save, text + "\n")
     if args.json:

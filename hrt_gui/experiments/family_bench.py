@@ -190,15 +190,15 @@ class MachinesResult:
     identified: dict[str, PlantModel] = field(default_factory=dict, repr=False)
 
     def to_json(self) -> dict[str, Any]:
-        """JSON-ready: configuration, identified models, rows and the summary."""
-        from hrt_gui.experiments.family_tables import summary
+        """JSON-ready: configuration, identified models and rows.
 
+        :func:`hrt_gui.experiments.family_tables.result_json` adds the summary.
+        """
         return {
             "config": self.config.to_json(),
             "methods": {m: METHOD_LABELS[m] for m in METHODS},
             "models": self.models,
             "rows": [_json_row(r) for r in self.rows],
-            "summary": summary(self),
         }
 
 

@@ -90,6 +90,20 @@ def summary(result: MachinesResult) -> dict[str, Any]:
     return out
 
 
+def result_json(result: MachinesResult) -> dict[str, Any]:
+    """The JSON of ``hrt bench machines --json``: rows, models and the summary with goals."""
+    return {**result.to_json(), "summary": _json_safe(summary(result))}
+
+
+def _json_safe(value: Any) -> Any:
+    """``value`` with NaN as ``None`` (JSON has no NaN)."""
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_json_safe(v) for v in value]
+    return None if isinstance(value, float) and value != value else value
+
+
 def goals(result: MachinesResult, table: dict[str, Any] | None = None) -> list[dict[str, Any]]:
     """The default method's goals, each ``{goal, group, iteration, measured, limit, met}``."""
     table = table or summary(result)

@@ -24,7 +24,7 @@ from hrt_gui.experiments.family_bench import (
     run_case,
     run_machines,
 )
-from hrt_gui.experiments.family_tables import goals, summary, text_tables
+from hrt_gui.experiments.family_tables import goals, result_json, summary, text_tables
 from hrt_gui.machine import family
 from hrt_gui.signals.filters import velocity_from_position
 from hrt_gui.signals.metrics import trial_errors
@@ -61,7 +61,7 @@ def pooled() -> MachinesResult:
 
 
 def test_one_json_row_per_machine_case_method_iteration(pooled: MachinesResult) -> None:
-    data = json.loads(json.dumps(pooled.to_json()))
+    data = json.loads(json.dumps(result_json(pooled), allow_nan=False))
     rows = data["rows"]
     assert len(rows) == len(MACHINES) * 1 * len(METHODS) * 2
     keys = {(r["machine"], r["case"], r["method"], r["iteration"]) for r in rows}
