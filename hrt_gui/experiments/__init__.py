@@ -1,4 +1,4 @@
-"""Experiments on the virtual machine: the paper's Table 1 and the comparison beyond it.
+"""Experiments on the virtual machines: the paper's Table 1, the comparison beyond it, the family.
 
 This package sits above the library it exercises: it may import :mod:`hrt_gui.machine`,
 :mod:`hrt_gui.identification` and :mod:`hrt_gui.learning`; nothing in the library imports
@@ -9,4 +9,6 @@ it (``tests/test_architecture.py``).
 * :mod:`.table1`: Table 1 reproduced on the virtual machine.
 * :mod:`.beyond`: the model-based method beside linear c₁ = 1, with and without scatter.
 * :mod:`.plots`: Figure 6-like pictures of a Table 1 run.
+* :mod:`.family_bench`: the default method and linear c₁ = 1 on every shipped machine
+  (``hrt bench machines``); :mod:`.family_tables`: its tables, summary and goals.
 """
