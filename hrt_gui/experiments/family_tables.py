@@ -5,7 +5,8 @@ mode), over the test itself (hit → break, :func:`~hrt_gui.signals.metrics.tria
 as the headline and eq. 35 as written beside it.
 
 * **Nominal**: per machine and method the worst case over the cases after each iteration;
-  the summary gives the worst case and the median over all rows of an iteration.
+  the summary gives the worst case and the median over all rows of an iteration, and the
+  largest post-break overshoot (m/s).
 * **Scatter**: per draw the worst case over the cases (per machine) or over all machines
   and cases (summary); the median of that over the draws; and how many shots after the
   initial run were worse than it.
@@ -17,6 +18,7 @@ not; nothing here tunes anything.
 
 from __future__ import annotations
 
+import math
 import statistics
 from collections.abc import Iterable
 from typing import Any
@@ -38,6 +40,12 @@ METRICS = {"test": "percent_of_initial_test", "eq35": "percent_of_initial_eq35"}
 def _worst(rows: Iterable[dict[str, Any]], key: str) -> float:
     values = [r[key] for r in rows]
     return max(values) if values else float("nan")
+
+
+def _worst_finite(values: list[float]) -> float:
+    """Largest of the finite ``values`` (a run without a break has no overshoot)."""
+    finite = [v for v in values if v is not None and math.isfinite(v)]
+    return max(finite) if finite else float("nan")
 
 
 def _median(values: list[float]) -> float:
@@ -80,6 +88,11 @@ def summary(result: MachinesResult) -> dict[str, Any]:
                     figures[f"median_over_draws_of_worst_{name}"] = [
                         _median(_draw_worsts(r, key)) for r in per_it
                     ]
+            overshoots = [
+                [x["overshoot_m_s"] for x in _select(selected, iteration=k)]
+                for k in range(1, iterations + 1)
+            ]
+            figures["worst_overshoot_m_s"] = [_worst_finite(v) for v in overshoots]
             later = [r for r in selected if r["iteration"] >= 1]
             figures["refused"] = sum(r["refused"] for r in later)
             figures["shots"] = len(later)
@@ -217,8 +230,10 @@ def summary_lines(result: MachinesResult) -> str:
                     f" median test {_cells(f['median_test'])} %, eq. 35"
                     f" {_cells(f['median_eq35'])} %"
                 )
+            overshoot = " / ".join(f"{v:.2f}" for v in f["worst_overshoot_m_s"])
             lines.append(
                 f"summary {METHOD_LABELS[method]}, {group.replace('_', '-')} machines: {body};"
+                f" post-break overshoot worst {overshoot} m/s;"
                 f" refused {f['refused']} of {f['shots']}"
             )
     for g in table["goals"]:

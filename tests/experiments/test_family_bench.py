@@ -159,6 +159,7 @@ def _row(machine: str, held: bool, case: str, method: str, k: int, pct: float, r
         "iteration": k,
         "percent_of_initial_test": pct,
         "percent_of_initial_eq35": 2 * pct,
+        "overshoot_m_s": pct / 100.0 if k else math.nan,
         "refused": refused,
     }
 
@@ -180,6 +181,7 @@ def test_summary_and_goals_of_made_up_rows() -> None:
     assert figures["all"]["worst_eq35"] == [80.0]
     assert figures["development"]["median_test"] == [30.0]
     assert figures["held_out"]["refused"] == 1
+    assert figures["development"]["worst_overshoot_m_s"] == [0.4]
     met = {(g["group"], g["goal"]): g["met"] for g in goals(result)}
     assert met[("development", "worst case after iteration 1")] is False  # 40 > 30
     assert met[("development", "median after iteration 1")] is False  # 30 > 20
