@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from hrt_gui.cli import main
+from hrt_gui.errors import Cancelled
 from hrt_gui.experiments.family_bench import (
     METHODS,
     CaseTask,
@@ -28,6 +29,7 @@ from hrt_gui.experiments.family_tables import goals, result_json, summary, text_
 from hrt_gui.machine import family
 from hrt_gui.signals.filters import velocity_from_position
 from hrt_gui.signals.metrics import trial_errors
+from hrt_gui.tasks import CancelToken
 
 MACHINES = ("compact25", "medium50")
 CASE = "45%-short"
@@ -132,7 +134,15 @@ def test_one_and_two_jobs_give_identical_rows(pooled: MachinesResult) -> None:
 
 def test_scatter_draws_a_new_specimen_every_shot(pooled: MachinesResult) -> None:
     config = MachinesConfig(machines=("compact25",), cases=(CASE,), iterations=1, scatter=2, jobs=1)
-    result = run_machines(config, models={"compact25": pooled.identified["compact25"]})
+    reports: list[tuple[float, str]] = []
+    result = run_machines(
+        config,
+        models={"compact25": pooled.identified["compact25"]},
+        progress=lambda fraction, message: reports.append((fraction, message)),
+    )
+    fractions = [f for f, _ in reports]
+    assert fractions == sorted(fractions) and fractions[-1] == 1.0
+    assert "draw 2" in reports[-1][1] or "draw 2" in reports[-2][1]
     assert {r["draw"] for r in result.rows} == {0, 1}
     initial = [r["e_max_test_m_s"] for r in result.rows if r["iteration"] == 0]
     assert len(set(initial)) == 2  # the two draws' initial runs differ
@@ -147,6 +157,13 @@ def test_scatter_draws_a_new_specimen_every_shot(pooled: MachinesResult) -> None
     ]
     assert figures["median_over_draws_of_worst_test"] == [pytest.approx(np.median(worst_per_draw))]
     assert "median over 2 draws" in text_tables(result)
+
+
+def test_a_cancelled_run_stops_before_any_work() -> None:
+    cancel = CancelToken()
+    cancel.cancel()
+    with pytest.raises(Cancelled):
+        run_machines(MachinesConfig(machines=("compact25",), jobs=1), cancel=cancel)
 
 
 def _row(machine: str, held: bool, case: str, method: str, k: int, pct: float, refused=False):
