@@ -131,7 +131,7 @@ def test_a_frozen_style_run_takes_kernels_from_the_aot_module(tmp_path):
         f"hrt_gui.__path__.append({str(package)!r})\n"
         "from hrt_gui import _jit\n"
         "from hrt_gui.model.nonlinear import signed_root\n"
-        "from hrt_gui.signals import compiled\n"
+        "from hrt_gui.gui import overlay_kernels as compiled\n"
         "from hrt_gui.model.nonlinear import orifice_roots\n"
         "print(signed_root(4.0), compiled.AVAILABLE, type(orifice_roots).__name__)\n"
     )
