@@ -7,9 +7,6 @@ import sys
 from pathlib import Path
 
 from hrt_gui.cli.common import add_confirm_full_scale, bounded_float, check_output, existing_file
-from hrt_gui.learning.output import write_checked_drive
-from hrt_gui.learning.paper.initial import constant_drive, profile_drive, read_target_profile
-from hrt_gui.learning.settings import default_limits
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -55,7 +52,10 @@ def run(args: argparse.Namespace) -> int:
     from hrt_gui.cli.plausibility_checks import print_warnings
     from hrt_gui.errors import InputError
     from hrt_gui.io.model_file import read_model
+    from hrt_gui.learning.output import write_checked_drive
+    from hrt_gui.learning.paper.initial import constant_drive, profile_drive, read_target_profile
     from hrt_gui.learning.plausibility import check_constant_target, check_profile_target
+    from hrt_gui.learning.settings import default_limits
 
     check_output(args.output, args.force)
     model = read_model(args.model, confirmed_full_scale_V=args.confirm_full_scale)

@@ -6,6 +6,7 @@ import argparse
 import math
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from hrt_gui.cli.common import (
     add_confirm_full_scale,
@@ -17,11 +18,10 @@ from hrt_gui.cli.common import (
     read_record_arg,
 )
 from hrt_gui.errors import InputError
-from hrt_gui.identification.pipeline import Identification, identify
-from hrt_gui.io.model_file import check_full_scale, read_machine_description, write_model
-from hrt_gui.model.parameters import load_reference_machine
-from hrt_gui.model.plant_model import MODEL_PARAMETER_UNITS
-from hrt_gui.record import Record
+
+if TYPE_CHECKING:  # the modules are imported by run(): `hrt --help` needs no numpy
+    from hrt_gui.identification.pipeline import Identification
+    from hrt_gui.record import Record
 
 #: Which step fits which model parameter, for the printed table.
 _STEP_OF = {
@@ -118,6 +118,10 @@ def _metadata_velocity(record: Record) -> float | None:
 
 def run(args: argparse.Namespace) -> int:
     """Read the records, identify, print the table and write the model."""
+    from hrt_gui.identification.pipeline import identify
+    from hrt_gui.io.model_file import check_full_scale, read_machine_description, write_model
+    from hrt_gui.model.parameters import load_reference_machine
+
     check_output(args.output, args.force)
     machine = read_machine_description(args.machine) if args.machine else load_reference_machine()
     # Before hours of fitting: the model would be refused by every command reading it.
@@ -161,6 +165,8 @@ def run(args: argparse.Namespace) -> int:
 
 def format_table(result: Identification) -> str:
     """Parameters ± uncertainties with the step that fitted them, then the fit figures."""
+    from hrt_gui.model.plant_model import MODEL_PARAMETER_UNITS
+
     model = result.model
     lines = [f"{'parameter':<10} {'value':>14} {'± 1σ':>12}  {'unit':<6} step"]
     for key, unit in MODEL_PARAMETER_UNITS.items():

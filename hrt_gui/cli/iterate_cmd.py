@@ -8,8 +8,6 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import numpy as np
-
 from hrt_gui.cli.common import (
     add_confirm_full_scale,
     add_import_options,
@@ -17,28 +15,23 @@ from hrt_gui.cli.common import (
     existing_file,
     read_record_arg,
 )
-from hrt_gui.learning.methods import CHECKED_METHODS, METHODS, iterate
-from hrt_gui.learning.output import write_checked_drive
-from hrt_gui.learning.safety import DriveLimits
-from hrt_gui.learning.settings import (
-    DEFAULT_SLEW_FULL_SCALES_PER_S,
-    METRIC_VELOCITY_CUTOFF_HZ,
-    IterationResult,
-    IterationSettings,
-)
-from hrt_gui.record import DriveSignal, Record
-from hrt_gui.signals.metrics import metric_label
+from hrt_gui.cli.defaults import ITERATION_DEFAULTS, METHODS
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # imported where used: `hrt --help` imports no numpy
+    import numpy as np
+
     from hrt_gui.learning.drive_record_check import DriveRecordCheck
     from hrt_gui.learning.history import IterationHistory
     from hrt_gui.learning.model_based.forecast import ShotCheck
-    from hrt_gui.learning.safety import SafetyReport
+    from hrt_gui.learning.safety import DriveLimits, SafetyReport
+    from hrt_gui.learning.settings import IterationResult, IterationSettings
     from hrt_gui.model.plant_model import PlantModel
+    from hrt_gui.record import DriveSignal, Record
 
 RPC3_SUFFIXES = (".drv", ".rsp", ".tim", ".rpc")
-#: The defaults of every option below: the API's (one source for CLI, GUI and API).
-DEFAULTS = IterationSettings()
+#: The defaults of every option below: the API's (IterationSettings), as literals that a
+#: test holds equal to it, so that building the parser needs no numpy.
+DEFAULTS = ITERATION_DEFAULTS
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -161,10 +154,21 @@ def run(args: argparse.Namespace) -> int:
     too) and check that the record belongs to the drive; compute; store the new drive in
     the history; publish the drive file. When publishing fails the history is put back.
     """
+    import numpy as np
+
     from hrt_gui.cli.plausibility_checks import read_model_for_learning
     from hrt_gui.errors import InputError
+    from hrt_gui.learning.methods import iterate
+    from hrt_gui.learning.output import write_checked_drive
     from hrt_gui.learning.paper.initial import read_target_profile
     from hrt_gui.learning.plausibility import check_target_in_table
+    from hrt_gui.learning.safety import DriveLimits
+    from hrt_gui.learning.settings import (
+        DEFAULT_SLEW_FULL_SCALES_PER_S,
+        METRIC_VELOCITY_CUTOFF_HZ,
+        IterationSettings,
+    )
+    from hrt_gui.signals.metrics import metric_label
 
     model = read_model_for_learning(args.model, confirmed_full_scale_V=args.confirm_full_scale)
     drive = _read_drive(args.drive)
@@ -304,6 +308,7 @@ def _shot_check(
     Only the linear and model-based updates have a per-frequency learning operator L
     whose |1 - L·G| means something; the nonlinear methods get no check.
     """
+    from hrt_gui.learning.methods import CHECKED_METHODS
     from hrt_gui.learning.model_based.forecast import check_before_shot
 
     if result.method not in CHECKED_METHODS:
@@ -351,6 +356,8 @@ def _open_history(
     folder: Path, limits: DriveLimits, drive: DriveSignal
 ) -> tuple[IterationHistory, int | None]:
     """The history, validated, and the entry holding ``drive`` (None: not stored yet)."""
+    import numpy as np
+
     from hrt_gui.learning.history import IterationHistory
 
     history = IterationHistory(folder, limits)

@@ -6,12 +6,7 @@ import argparse
 import json
 
 from hrt_gui.cli.common import add_import_options, bounded_float, existing_file, read_record_arg
-from hrt_gui.signals.filters import DEFAULT_VELOCITY_CUTOFF_HZ, velocity_from_position
-from hrt_gui.signals.metrics import (
-    DEFAULT_FORCE_THRESHOLD_N,
-    metric_label,
-    velocity_errors,
-)
+from hrt_gui.cli.defaults import DEFAULT_FORCE_THRESHOLD_N, DEFAULT_VELOCITY_CUTOFF_HZ
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -51,6 +46,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Compute and print the metrics."""
+    from hrt_gui.signals.filters import velocity_from_position
+    from hrt_gui.signals.metrics import metric_label, velocity_errors
+
     record = read_record_arg(args.record, args)
     velocity = velocity_from_position(record.position_m, record.sample_rate_Hz, args.cutoff)
     metrics = velocity_errors(

@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from hrt_gui.cli.common import (
     ARGUMENT_RANGES,
@@ -33,7 +34,9 @@ from hrt_gui.cli.common import (
 )
 from hrt_gui.errors import InputError
 from hrt_gui.io.atomic import atomic_folder
-from hrt_gui.record import DriveSignal, Record
+
+if TYPE_CHECKING:  # `hrt --help` imports no numpy
+    from hrt_gui.record import DriveSignal, Record
 
 #: Names of the machines shipped with hrt_gui (hrt_gui.machine.truth.SHIPPED_MACHINES;
 #: a literal so that argument parsing needs no numba start-up). "default" is "table1".

@@ -195,13 +195,13 @@ def test_failing_write_is_one_line_naming_the_target(tmp_path, files, capsys, mo
 
 
 def test_unexpected_exception_is_logged_not_shown(tmp_path, files, capsys, monkeypatch):
-    import hrt_gui.cli.metrics_cmd as metrics_cmd
+    import hrt_gui.signals.filters as filters  # metrics_cmd.run imports it when it runs
 
     def broken(*args, **kwargs):
         raise RuntimeError("broken\nin two lines")
 
     monkeypatch.setenv("XDG_STATE_HOME", str(tmp_path / "state"))
-    monkeypatch.setattr(metrics_cmd, "velocity_from_position", broken)
+    monkeypatch.setattr(filters, "velocity_from_position", broken)
     code, err = run(["metrics", "--record", str(files["record"]), "--velocity", "3"], capsys)
     assert code == 1
     assert_one_line(err, "hrt: internal error: RuntimeError: broken in two lines (details in ")
