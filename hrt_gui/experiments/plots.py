@@ -14,6 +14,7 @@ import numpy as np
 
 from hrt_gui.experiments.table1 import METHOD_LABELS, Table1Result, case_label, curves
 from hrt_gui.io.atomic import atomic_write_bytes, atomic_write_text
+from hrt_gui.io.csv_records import rows_text
 
 
 def _slug(text: str) -> str:
@@ -46,7 +47,7 @@ def write_figures(result: Table1Result, folder: str | Path) -> tuple[list[Path],
             buffer = io.StringIO()
             buffer.write(f"# case: {case}\n# method: {METHOD_LABELS[method]}\n")
             buffer.write(",".join(data) + "\n")
-            np.savetxt(buffer, np.column_stack(list(data.values())), delimiter=",", fmt="%.9g")
+            buffer.write(rows_text(np.column_stack(list(data.values()))))
             path = folder / f"{name}.csv"
             atomic_write_text(path, buffer.getvalue())
             written.append(path)

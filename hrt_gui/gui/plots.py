@@ -203,7 +203,7 @@ def _export_csv(plot: pg.PlotItem, path: Path) -> None:
         raise InputError("the plot has no data to export", path)
     rows = max(c.size for c in columns)
     text = [",".join(header)]
-    cells = [[f"{v:.9g}" for v in c] + [""] * (rows - c.size) for c in columns]
+    cells = [[repr(v) for v in c.tolist()] + [""] * (rows - c.size) for c in columns]
     text += [",".join(row) for row in zip(*cells, strict=True)]
     atomic_write_text(path, "\n".join(text) + "\n")
 

@@ -9,6 +9,10 @@ mapping) are handled by the general importer of :mod:`hrt_gui.io` (see docs).
 Files are read streamed (:func:`read_csv_columns`): checked for size and binary content
 before reading, then parsed in chunks into preallocated float64 columns, so a record of
 millions of rows takes the memory of its numbers, not of its text.
+
+Numbers are written in the shortest form that reads back to the same double
+(:func:`number_text`, Python's ``repr``): ``0.0002``, not ``%.17g``'s
+``0.00020000000000000001``. Drives and records read back bit-identical and stay legible.
 """
 
 from __future__ import annotations
@@ -305,9 +309,23 @@ def _format(columns: dict[str, FloatArray], metadata: dict[str, str]) -> str:
         buffer.write(f"# {key}: {clean}\n")
     buffer.write(",".join(columns) + "\n")
     matrix = np.column_stack(list(columns.values()))
-    # repr-exact floats: a drive written and read back is bit-identical.
-    np.savetxt(buffer, matrix, delimiter=",", fmt="%.17g")
+    buffer.write(rows_text(matrix))
     return buffer.getvalue()
+
+
+def number_text(value: float) -> str:
+    """The shortest text that reads back as exactly ``value`` (``float(text) == value``)."""
+    return repr(float(value))
+
+
+def rows_text(matrix: np.ndarray) -> str:
+    """CSV rows of a 2-D array, each number in its shortest round-trip form.
+
+    ``repr`` of a Python float is the shortest string that ``float()`` reads back to the
+    same double, so a drive written and read back is bit-identical.
+    """
+    rows = np.asarray(matrix, dtype=float).tolist()
+    return "".join(",".join(map(repr, row)) + "\n" for row in rows)
 
 
 def record_to_csv_text(record: Record) -> str:

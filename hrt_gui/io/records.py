@@ -18,7 +18,7 @@ RPC III and TDMS ``columns``, ``units``, ``flip``, ``time_column``, ``sample_rat
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -26,10 +26,12 @@ from hrt_gui.errors import InputError
 from hrt_gui.io.atomic import atomic_write_bytes
 from hrt_gui.io.csv_import import CsvImportOptions, import_csv
 from hrt_gui.io.csv_records import RECORD_REQUIRED, read_record_csv, write_record_csv
-from hrt_gui.io.hdf5 import READ_ORDER, ReadObserver, read_record_h5, write_record_h5
 from hrt_gui.io.mapping import CHANNEL_UNITS, Column, build_record
 from hrt_gui.io.rpc3 import build_header, read_rpc3, rpc3_bytes
 from hrt_gui.record import Record
+
+if TYPE_CHECKING:  # h5py is imported when an HDF5 file is read or written (start-up time)
+    from hrt_gui.io.hdf5 import ReadObserver
 
 RECORD_EXTENSIONS = (".csv", ".h5", ".hdf5", ".rsp", ".tim", ".rpc", ".tdms")
 _MAPPING_KEYS = {"columns", "units", "flip", "time_column", "sample_rate_Hz"}
@@ -82,6 +84,8 @@ def read_record(
     """
     path = Path(path)
     if path.suffix.lower() in (".h5", ".hdf5"):
+        from hrt_gui.io.hdf5 import read_record_h5
+
         _check_keys(import_options, {"name"}, path)
         return read_record_h5(path, name=import_options.get("name"), observer=observer)
     record = _read_other(path, import_options)
@@ -92,6 +96,8 @@ def read_record(
 
 def observe(record: Record, observer: ReadObserver) -> None:
     """Show a complete record to an observer as a reader would (metadata, then channels)."""
+    from hrt_gui.io.hdf5 import READ_ORDER
+
     channels = record.channels()
     names = tuple(n for n in READ_ORDER if n in channels)
     observer.begin(dict(record.metadata), names)
@@ -159,6 +165,8 @@ def write_record(path: str | Path, record: Record, *, overwrite: bool = True) ->
     if suffix == ".csv":
         write_record_csv(path, record, overwrite=overwrite)
     elif suffix in (".h5", ".hdf5"):
+        from hrt_gui.io.hdf5 import write_record_h5
+
         write_record_h5(path, record, overwrite=overwrite)
     elif suffix == ".tdms":
         raise InputError("writing TDMS is not supported; use .h5, .csv or .rsp", path)

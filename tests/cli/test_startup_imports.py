@@ -80,10 +80,8 @@ def test_parser_defaults_equal_the_apis():
 def test_iterate_parser_uses_the_api_defaults():
     from hrt_gui.learning.settings import IterationSettings
 
-    args = build_parser().parse_args(
-        ["iterate", "--model", __file__, "--drive", __file__, "--record", __file__]
-        + ["--velocity", "5", "-o", "next.csv"]
-    )
+    files = ["--model", __file__, "--drive", __file__, "--record", __file__]
+    args = build_parser().parse_args(["iterate", *files, "--velocity", "5", "-o", "next.csv"])
     api = IterationSettings()
     assert args.method == api.method
     assert args.window_before == api.window_before_s

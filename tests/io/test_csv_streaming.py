@@ -67,7 +67,7 @@ def test_record_file_reads_bit_identical_to_the_whole_text_reader(tmp_path, chun
     assert names == ref_names and metadata == ref_metadata and header == ref_header
     assert data.shape == ref_data.shape == (3000, 5)
     assert np.array_equal(data, ref_data)
-    # and both equal what was written (%.17g round-trips exactly)
+    # and both equal what was written (the shortest repr round-trips exactly)
     read = read_record_csv(path)
     assert np.array_equal(read.time_s, record.time_s)
     assert np.array_equal(read.force_N, record.force_N)
