@@ -25,7 +25,7 @@ KERNEL_MODULES = (
     "hrt_gui.model.inverse",
     "hrt_gui.model.nonlinear",
     "hrt_gui.model.nonlinear_inverse",
-    "hrt_gui.signals.compiled",
+    "hrt_gui.gui.overlay_kernels",
     "hrt_gui.learning.model_based.coupled_linear",
     "hrt_gui.learning.model_based.coupled_nonlinear",
 )

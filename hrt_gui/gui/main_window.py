@@ -13,7 +13,7 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
-from PySide6.QtCore import QSettings, Qt, QUrl, Signal
+from PySide6.QtCore import QSettings, Qt, QTimer, QUrl, Signal
 from PySide6.QtGui import QAction, QDesktopServices, QKeySequence, QUndoStack
 from PySide6.QtWidgets import (
     QDockWidget,
@@ -48,6 +48,13 @@ from hrt_gui.model.parameters import load_reference_machine
 log = logging.getLogger(__name__)
 
 
+def _warm_up_overlay_kernels() -> None:
+    """Import the overlay kernels and load their machine code (in a worker thread)."""
+    from hrt_gui.gui import overlay_kernels
+
+    overlay_kernels.warm_up()
+
+
 class MainWindow(QMainWindow):
     """The application window.
 
@@ -71,11 +78,6 @@ class MainWindow(QMainWindow):
     def __init__(self, parent: QWidget | None = None) -> None:
         super().__init__(parent)
         self.setObjectName("MainWindow")
-        # The compiled overlay code loads in the background while the window builds, so
-        # the first record drawn does not wait for numba's start-up (overlay_kernels).
-        from hrt_gui.gui import overlay_kernels
-
-        start_once("overlay kernels", overlay_kernels.warm_up)
         self.session = Session(load_reference_machine())
         self.undo_stack = QUndoStack(self)
         self.undo_stack.cleanChanged.connect(lambda clean: None)
@@ -283,6 +285,11 @@ class MainWindow(QMainWindow):
         super().showEvent(event)
         if not self._shown_once:
             self._shown_once = True
+            # The compiled overlay code (and scipy.signal behind it) is imported and loaded
+            # in the background once the window is up: the window does not wait for it and
+            # shares no interpreter time with it while it builds, and the first record
+            # drawn finds it ready.
+            QTimer.singleShot(0, lambda: start_once("overlay kernels", _warm_up_overlay_kernels))
             if QSettings().value("window/state") is None:
                 # Docks get their size from the shown layout; the first time, make the
                 # parameter dock wide enough for values, units and uncertainties.

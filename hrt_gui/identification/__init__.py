@@ -18,14 +18,58 @@ Nothing here reads the virtual machine's truth: only records and the operator's 
 description.
 """
 
-from hrt_gui.identification.calibration import CalibrationFit, CalibrationPoint, fit_calibration
-from hrt_gui.identification.compare import compare_specimen, compare_square_wave
-from hrt_gui.identification.physical import initial_model, physical_estimates
-from hrt_gui.identification.pipeline import Identification, identify
-from hrt_gui.identification.results import FitResult, RecordFit, combined_fit, nrmse_fit
-from hrt_gui.identification.shut_valve import ShutValveFit, fit_shut_valve
-from hrt_gui.identification.specimen import C1Fit, fit_c1
-from hrt_gui.identification.square_wave import SquareWaveFit, fit_square_wave
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from hrt_gui.identification.calibration import CalibrationFit, CalibrationPoint, fit_calibration
+    from hrt_gui.identification.compare import compare_specimen, compare_square_wave
+    from hrt_gui.identification.physical import initial_model, physical_estimates
+    from hrt_gui.identification.pipeline import Identification, identify
+    from hrt_gui.identification.results import FitResult, RecordFit, combined_fit, nrmse_fit
+    from hrt_gui.identification.shut_valve import ShutValveFit, fit_shut_valve
+    from hrt_gui.identification.specimen import C1Fit, fit_c1
+    from hrt_gui.identification.square_wave import SquareWaveFit, fit_square_wave
+
+#: Public name -> the submodule that defines it (imported on first use, PEP 562: the
+#: GUI's start needs :mod:`~hrt_gui.identification.physical` without every fitter's scipy).
+_HOME = {
+    "CalibrationFit": "calibration",
+    "CalibrationPoint": "calibration",
+    "fit_calibration": "calibration",
+    "compare_specimen": "compare",
+    "compare_square_wave": "compare",
+    "initial_model": "physical",
+    "physical_estimates": "physical",
+    "Identification": "pipeline",
+    "identify": "pipeline",
+    "FitResult": "results",
+    "RecordFit": "results",
+    "combined_fit": "results",
+    "nrmse_fit": "results",
+    "ShutValveFit": "shut_valve",
+    "fit_shut_valve": "shut_valve",
+    "C1Fit": "specimen",
+    "fit_c1": "specimen",
+    "SquareWaveFit": "square_wave",
+    "fit_square_wave": "square_wave",
+}
+
+
+def __getattr__(name: str) -> Any:
+    home = _HOME.get(name)
+    if home is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{home}"), name)
+    globals()[name] = value  # later look-ups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_HOME})
+
 
 __all__ = [
     "C1Fit",

@@ -30,12 +30,50 @@ Shared by all of them:
 The paper's Table 1 and the other experiments on the virtual machine are in
 :mod:`hrt_gui.experiments`. Sign conventions and how records from other sources are
 aligned: ``docs/learning.md``.
+
+The names below are imported on first use (PEP 562): importing one submodule, say
+:mod:`~hrt_gui.learning.base_run`, does not import every method with scipy.signal and
+python-control behind it, which keeps the start of ``hrt`` and ``hrt-gui`` short.
 """
 
-from hrt_gui.learning.methods import METHODS, iterate
-from hrt_gui.learning.paper.initial import constant_drive, profile_drive
-from hrt_gui.learning.safety import DriveLimits, SafetyReport, check_drive, clip_drive
-from hrt_gui.learning.settings import IterationResult, IterationSettings
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from hrt_gui.learning.methods import METHODS, iterate
+    from hrt_gui.learning.paper.initial import constant_drive, profile_drive
+    from hrt_gui.learning.safety import DriveLimits, SafetyReport, check_drive, clip_drive
+    from hrt_gui.learning.settings import IterationResult, IterationSettings
+
+#: Public name -> the submodule that defines it.
+_HOME = {
+    "METHODS": "methods",
+    "iterate": "methods",
+    "constant_drive": "paper.initial",
+    "profile_drive": "paper.initial",
+    "DriveLimits": "safety",
+    "SafetyReport": "safety",
+    "check_drive": "safety",
+    "clip_drive": "safety",
+    "IterationResult": "settings",
+    "IterationSettings": "settings",
+}
+
+
+def __getattr__(name: str) -> Any:
+    home = _HOME.get(name)
+    if home is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{home}"), name)
+    globals()[name] = value  # later look-ups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_HOME})
+
 
 __all__ = [
     "METHODS",

@@ -41,7 +41,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import median_filter
 
 from hrt_gui.errors import RecordContentError
 from hrt_gui.record import FloatArray
@@ -127,6 +126,8 @@ def ringing_median(force_N: FloatArray, sample_rate_Hz: float, length_s: float) 
     force = np.asarray(force_N, dtype=np.float64)
     width = round(length_s * sample_rate_Hz) | 1
     if 3 <= width < force.size:
+        from scipy.ndimage import median_filter  # ~0.3 s to import: only when filtering
+
         return median_filter(force, size=width, mode="nearest")
     return force
 

@@ -12,7 +12,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import median_filter
 
 from hrt_gui.errors import RecordContentError
 from hrt_gui.record import FloatArray
@@ -40,6 +39,8 @@ def _without_ringing(force_N: FloatArray, sample_rate_Hz: float) -> FloatArray:
     force = np.asarray(force_N, dtype=np.float64)
     width = round(SPECIMEN_FORCE_MEDIAN_S * sample_rate_Hz) | 1
     if 3 <= width < force.size:
+        from scipy.ndimage import median_filter  # ~0.3 s to import: only when filtering
+
         return median_filter(force, size=width, mode="nearest")
     return force
 

@@ -22,8 +22,6 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING, Any
 
-from hrt_gui.learning.methods import CHECKED_METHODS
-
 if TYPE_CHECKING:
     from hrt_gui.learning.drive_record_check import DriveRecordCheck
     from hrt_gui.learning.model_based.forecast import ShotCheck
@@ -34,6 +32,8 @@ if TYPE_CHECKING:
 
 def check_method(method: str, fallback: str | None = None) -> str | None:
     """The update whose ``|1 − L·G|`` describes a drive made by ``method``, or None."""
+    from hrt_gui.learning.methods import CHECKED_METHODS  # scipy.signal: not at start-up
+
     if method in CHECKED_METHODS:
         return method
     return fallback
@@ -64,9 +64,11 @@ def shot_check(
     specimen_scale
         Expected strength of the next specimen relative to the measured one (warm start).
     """
+    from hrt_gui.learning.methods import CHECKED_METHODS
+    from hrt_gui.learning.model_based.forecast import check_before_shot
+
     if method not in CHECKED_METHODS:
         return None
-    from hrt_gui.learning.model_based.forecast import check_before_shot
 
     return check_before_shot(
         model,

@@ -40,8 +40,7 @@ from hrt_gui.gui.panels.iteration_method import ignored_settings
 from hrt_gui.gui.state import IterationRun
 from hrt_gui.gui.units import UnitSpinBox
 from hrt_gui.learning.base_run import POLICIES as BASE_POLICIES
-from hrt_gui.learning.methods import METHODS
-from hrt_gui.learning.settings import METRIC_VELOCITY_CUTOFF_HZ
+from hrt_gui.learning.settings import METHOD_NAMES, METRIC_VELOCITY_CUTOFF_HZ
 from hrt_gui.signals.metrics import metric_label
 
 #: (key, label, quantity of :mod:`hrt_gui.gui.units`, SI min, SI max, decimals, tooltip)
@@ -125,7 +124,7 @@ class SettingsBox(QGroupBox):
         super().__init__("Target, method and settings", parent)
         form = QFormLayout(self)
         self.method_combo = QComboBox()
-        self.method_combo.addItems(METHODS)
+        self.method_combo.addItems(METHOD_NAMES)
         self.method_combo.setToolTip("linear: eq. 26–28 (Figure 4); nonlinear: eq. 32–34 inverse")
         self.method_combo.currentTextChanged.connect(lambda text: self.edited.emit("method", text))
         form.addRow("method", self.method_combo)
