@@ -1,9 +1,19 @@
 """Entry point of the ``hrt-gui`` desktop application.
 
 ``hrt-gui [PROJECT] [--demo] [--screenshot PATH [--panel NAME]]``. The first start (or
-``--demo``) opens the demo project on the virtual machine. ``--screenshot`` builds the
-demo, runs every panel's fit and an iteration, renders the main window (or one panel)
-offscreen into PATH and exits — the images of the user guide are made this way.
+``--demo``) opens the demo project on the virtual machine.
+
+Start-up: the window is shown first, with an empty project (the start window), and is
+usable at once; the demo's records, a project file and the compiled kernels load in the
+background with progress in the status bar (the panels' runners,
+:mod:`hrt_gui.gui.workers`). Nothing numerical beyond numpy is imported before the window
+is up: the learning and identification packages import their members on first use.
+
+``--screenshot PATH`` renders offscreen into PATH and exits. Alone it renders the start
+window as it appears at launch (what ``benchmarks/bench_startup.py`` times). With
+``--demo`` it builds the demo, runs every panel's fit and two iterations and waits for
+them before rendering the main window (or one panel) — the images of the user guide are
+made this way.
 """
 
 from __future__ import annotations
@@ -116,19 +126,31 @@ def parse_sizes(text: str) -> list[tuple[int, int]]:
 
 
 def take_screenshot(
-    window, path: Path, panel: str | None, sizes: Sequence[tuple[int, int]] = ((1600, 940),)
+    window,
+    path: Path,
+    panel: str | None,
+    sizes: Sequence[tuple[int, int]] = ((1600, 940),),
+    *,
+    showcase: bool = True,
 ) -> int:
     """Render the window (or one panel, or every panel) into ``path``.
 
     With ``panel="all"`` ``path`` is a folder and each panel is saved as
     ``<panel>-<W>x<H>.png`` for every size (``main`` is the whole window); otherwise the
-    first size is used.
+    first size is used. ``showcase``: open the demo and run every step first
+    (:func:`prepare_showcase`); otherwise the start window is rendered as launched.
     """
     from PySide6.QtWidgets import QApplication
 
     window.resize(*sizes[0])
+    window.warm_up_on_show = showcase
     window.show()
-    prepare_showcase(window)
+    if showcase:
+        prepare_showcase(window)
+    else:
+        window.ask_before_close = False
+        window.use_recovery = False
+        window.new_project()
     jobs = (
         [
             (name, size, path / f"{name}-{size[0]}x{size[1]}.png")
@@ -183,7 +205,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         from hrt_gui.gui.crash import set_interactive
 
         set_interactive(False)
-        return take_screenshot(window, args.screenshot, args.panel, parse_sizes(args.size))
+        return take_screenshot(
+            window, args.screenshot, args.panel, parse_sizes(args.size), showcase=args.demo
+        )
     window.show()
     settings = QSettings()
     first_start = not settings.value("first_start_done", False, type=bool)

@@ -75,6 +75,10 @@ class MainWindow(QMainWindow):
     identified = Signal(object)
     record_imported = Signal(str)
 
+    #: Load the compiled overlay kernels in the background once the window is shown
+    #: (off for a rendering of the start window, which draws no record).
+    warm_up_on_show = True
+
     def __init__(self, parent: QWidget | None = None) -> None:
         super().__init__(parent)
         self.setObjectName("MainWindow")
@@ -289,7 +293,10 @@ class MainWindow(QMainWindow):
             # in the background once the window is up: the window does not wait for it and
             # shares no interpreter time with it while it builds, and the first record
             # drawn finds it ready.
-            QTimer.singleShot(0, lambda: start_once("overlay kernels", _warm_up_overlay_kernels))
+            if self.warm_up_on_show:
+                QTimer.singleShot(
+                    0, lambda: start_once("overlay kernels", _warm_up_overlay_kernels)
+                )
             if QSettings().value("window/state") is None:
                 # Docks get their size from the shown layout; the first time, make the
                 # parameter dock wide enough for values, units and uncertainties.
