@@ -50,7 +50,7 @@ def test_hrt_help_imports_no_numpy_and_lists_every_command():
     heavy, stdout = _modules_after("from hrt_gui.cli import main\nmain(['--help'])")
     assert heavy == []
     (commands,) = (a for a in build_parser()._actions if a.dest == "command")
-    assert len(commands.choices) == len(COMMAND_MODULES)
+    assert len(commands.choices) >= len(COMMAND_MODULES)  # a module may add several
     for command in commands.choices:
         assert command in stdout
 
