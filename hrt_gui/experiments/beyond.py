@@ -30,7 +30,6 @@ from typing import Any
 import numpy as np
 
 from hrt_gui.experiments.identified import identified_model
-from hrt_gui.learning.alignment.grid import record_velocity
 from hrt_gui.learning.base_run import base_run_index
 from hrt_gui.learning.model_based.iteration import model_based_iteration
 from hrt_gui.learning.model_based.options import ModelBasedOptions
@@ -39,6 +38,7 @@ from hrt_gui.learning.paper.linear import linear_iteration
 from hrt_gui.learning.settings import IterationSettings
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, Record
+from hrt_gui.signals.filters import record_velocity
 from hrt_gui.signals.metrics import velocity_errors
 from hrt_gui.tasks import CancelToken, ProgressCallback, check, report
 
@@ -160,7 +160,7 @@ class BeyondResult:
 
 
 def _errors(record: Record, target: float) -> tuple[float, float]:
-    velocity, _ = record_velocity(record)
+    velocity = record_velocity(record)
     metrics = velocity_errors(record.time_s, velocity, target, record.force_N)
     return metrics.e_max_m_s, metrics.e_mean_m_s
 

@@ -45,12 +45,12 @@ import numpy as np
 
 from hrt_gui.experiments.identified import identified_model
 from hrt_gui.experiments.paper_table1 import CASE_LABELS, CASES, METHOD_KEYS, paper_value
-from hrt_gui.learning.alignment.grid import record_velocity
 from hrt_gui.learning.methods import iterate
 from hrt_gui.learning.paper.initial import constant_drive
 from hrt_gui.learning.settings import IterationSettings
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, FloatArray, Record
+from hrt_gui.signals.filters import record_velocity
 from hrt_gui.signals.metrics import fracture_index, velocity_errors
 from hrt_gui.tasks import CancelToken, ProgressCallback, check, report
 
@@ -193,7 +193,7 @@ def case_label(velocity: float, force: float) -> str:
 
 def measure(record: Record, target_m_s: float, drive: DriveSignal, method: str) -> Run:
     """e_max, e_mean (eq. 35), and the e_max up to the fracture, of a run."""
-    velocity, _ = record_velocity(record)
+    velocity = record_velocity(record)
     metrics = velocity_errors(record.time_s, velocity, target_m_s, record.force_N)
     loading = velocity_errors(
         record.time_s, velocity, target_m_s, record.force_N, until_fracture=True

@@ -20,6 +20,9 @@ from hrt_gui.errors import InputError
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import FloatArray, Record
 
+#: The paper's velocity-filter cut-off (Section 2), Hz.
+DEFAULT_VELOCITY_CUTOFF_HZ = 500.0
+
 
 @dataclass(frozen=True)
 class Overlay:
@@ -46,18 +49,10 @@ LAZY_RESIDUAL_SAMPLES = 250_000
 
 
 def fit_percent(measured: FloatArray, model: FloatArray) -> float:
-    """Normalised RMS fit in percent (MATLAB ``compare``), NaN for a constant signal.
+    """Normalised RMS fit in percent (MATLAB ``compare``), :func:`hrt_gui.signals.fit.nrmse_fit`."""
+    from hrt_gui.signals.fit import nrmse_fit
 
-    Sums of squares instead of :func:`numpy.linalg.norm`: the latter goes through BLAS,
-    whose threads cost milliseconds per call on a busy two-core machine.
-    """
-    y = np.asarray(measured, dtype=np.float64)
-    centred = y - y.mean()
-    spread = float(np.sqrt(np.sum(centred * centred)))
-    if spread == 0.0:
-        return float("nan")
-    error = y - np.asarray(model, dtype=np.float64)
-    return 100.0 * (1.0 - float(np.sqrt(np.sum(error * error))) / spread)
+    return nrmse_fit(measured, model)
 
 
 def make_overlay(name: str, time_s: FloatArray, measured: FloatArray, model: FloatArray) -> Overlay:
@@ -78,19 +73,33 @@ def make_overlay(name: str, time_s: FloatArray, measured: FloatArray, model: Flo
 
 
 def measured_velocity(record: Record) -> FloatArray:
-    """The record's velocity: the measured channel, or the LVDT derivative (500 Hz, Section 2).
+    """The record's velocity (:func:`~hrt_gui.signals.filters.record_velocity`, Section 2).
 
     The result is cached on the record's metadata-free attribute so long records are
     differentiated once per session.
     """
+    from hrt_gui.signals.filters import record_velocity
+
     if record.velocity_m_s is not None:
         return record.velocity_m_s
     cached = getattr(record, "_gui_velocity", None)
     if cached is not None:
         return cached
-    velocity = derive_velocity(record.position_m, record.sample_rate_Hz)
+    velocity = record_velocity(
+        record, DEFAULT_VELOCITY_CUTOFF_HZ, derive=_velocity_derivation(record.n_samples)
+    )
     object.__setattr__(record, "_gui_velocity", velocity)
     return velocity
+
+
+def _velocity_derivation(n_samples: int) -> Any:
+    """:func:`~hrt_gui.signals.filters.velocity_from_position`, compiled for long signals."""
+    from hrt_gui.gui import overlay_kernels
+    from hrt_gui.signals.filters import velocity_from_position
+
+    if overlay_kernels.fits_fast_filter(n_samples):
+        return overlay_kernels.velocity_from_position_fast
+    return velocity_from_position
 
 
 def derive_velocity(position_m: FloatArray, sample_rate_Hz: float) -> FloatArray:
@@ -98,14 +107,7 @@ def derive_velocity(position_m: FloatArray, sample_rate_Hz: float) -> FloatArray
 
     Long signals take the compiled in-place version (the same numbers, one array made).
     """
-    from hrt_gui.gui import overlay_kernels
-    from hrt_gui.signals.filters import velocity_from_position
-
-    derive = (
-        overlay_kernels.velocity_from_position_fast
-        if overlay_kernels.fits_fast_filter(np.size(position_m))
-        else velocity_from_position
-    )
+    derive = _velocity_derivation(int(np.size(position_m)))
     return derive(position_m, sample_rate_Hz, cutoff_for_rate(sample_rate_Hz))
 
 
@@ -139,8 +141,13 @@ def velocity_cutoff_Hz(record: Record) -> float:
 
 
 def cutoff_for_rate(sample_rate_Hz: float) -> float:
-    """The LVDT velocity filter's cut-off at a sample rate: 500 Hz below 0.45 × rate."""
-    return min(500.0, 0.45 * sample_rate_Hz)  # as hrt_gui.identification does
+    """The LVDT velocity filter's cut-off at a sample rate (500 Hz, at most 0.45 × rate).
+
+    :func:`hrt_gui.signals.filters.cutoff_for_rate` of the paper's 500 Hz.
+    """
+    from hrt_gui.signals import filters
+
+    return filters.cutoff_for_rate(DEFAULT_VELOCITY_CUTOFF_HZ, sample_rate_Hz)
 
 
 def simulate_model_velocity(

@@ -8,7 +8,7 @@ scipy and numba only), so the core's modules could take them up should they ever
 The reference implementations are NumPy/scipy pipelines
 (:func:`hrt_gui.model.linear_plant.simulate_linear` for Figure 3,
 :func:`hrt_gui.signals.filters.velocity_from_position` and ``zero_phase_lowpass`` for
-the LVDT velocity of Section 2, :func:`hrt_gui.gui.backend.fit_percent`,
+the LVDT velocity of Section 2, :func:`hrt_gui.signals.fit.nrmse_fit`,
 :func:`hrt_gui.gui.plots.envelope`): every stage makes a full-length temporary, so a
 10-million-sample record streams hundreds of megabytes through memory per stage (and,
 on a machine where fresh memory is slow to map, pays for every new array). The
@@ -38,7 +38,8 @@ from hrt_gui.model.discrete import delay_samples, pole_mapped
 from hrt_gui.model.linear import force_factor
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import FloatArray
-from hrt_gui.signals.filters import DEFAULT_VELOCITY_CUTOFF_HZ
+from hrt_gui.signals.filters import DEFAULT_VELOCITY_CUTOFF_HZ, velocity_filter_sos
+from hrt_gui.signals.fit import fit_from_sums
 
 #: Whether the compiled kernels are in use (numba importable, or a bundle's AOT kernels).
 AVAILABLE = HAVE_COMPILED
@@ -201,17 +202,15 @@ def _fit_loop(
 
 
 def _fit(measured: FloatArray, model: FloatArray, residual: FloatArray, store: bool) -> float:
-    """The fit figure (NaN for an empty or constant measurement) from :func:`_fit_loop`."""
+    """The fit figure of :func:`~hrt_gui.signals.fit.fit_from_sums` from :func:`_fit_loop`."""
     if measured.size == 0:
-        return float("nan")
+        return math.nan
     spread, error = _fit_loop(measured, model, residual, store)
-    if spread == 0.0:
-        return float("nan")
-    return 100.0 * (1.0 - math.sqrt(error) / math.sqrt(spread))
+    return fit_from_sums(float(spread), float(error), measured.size)
 
 
 def residual_and_fit(measured: FloatArray, model: FloatArray) -> tuple[FloatArray, float]:
-    """``measured - model`` and the fit figure of :func:`~hrt_gui.gui.backend.fit_percent`."""
+    """``measured - model`` and the fit figure of :func:`~hrt_gui.signals.fit.nrmse_fit`."""
     measured = np.ascontiguousarray(measured, dtype=np.float64)
     model = np.ascontiguousarray(model, dtype=np.float64)
     residual = np.empty_like(measured)
@@ -219,7 +218,7 @@ def residual_and_fit(measured: FloatArray, model: FloatArray) -> tuple[FloatArra
 
 
 def fit_only(measured: FloatArray, model: FloatArray) -> float:
-    """The fit figure of :func:`~hrt_gui.gui.backend.fit_percent` in one pass, no residual."""
+    """The fit figure of :func:`~hrt_gui.signals.fit.nrmse_fit` in one pass, no residual."""
     measured = np.ascontiguousarray(measured, dtype=np.float64)
     model = np.ascontiguousarray(model, dtype=np.float64)
     return _fit(measured, model, np.empty(1), False)
@@ -390,8 +389,7 @@ def _gradient_into(values: FloatArray, dx: float, out: FloatArray) -> None:
 
 def lowpass_design(sample_rate_Hz: float, cutoff_Hz: float, order: int = 4):
     """The Butterworth sections and odd-extension length of ``zero_phase_lowpass``."""
-    nyquist = 0.5 * sample_rate_Hz
-    sos = signal.butter(order, cutoff_Hz / nyquist, btype="low", output="sos")
+    sos = velocity_filter_sos(cutoff_Hz, sample_rate_Hz, order)
     return sos, 3 * (2 * sos.shape[0] + 1) * 4
 
 

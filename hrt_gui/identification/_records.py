@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import functools
 import hashlib
 from pathlib import Path
 
@@ -11,7 +10,13 @@ from scipy import signal
 
 from hrt_gui.model.calibration import CalibrationTable
 from hrt_gui.record import FloatArray, Record
-from hrt_gui.signals.filters import DEFAULT_VELOCITY_CUTOFF_HZ, velocity_from_position
+from hrt_gui.signals.filters import (
+    DEFAULT_VELOCITY_CUTOFF_HZ,
+    cutoff_for_rate,
+    odd_padlen,
+    record_velocity,
+    velocity_filter_sos,
+)
 
 
 def record_name(record: Record, index: int | None = None, role: str = "record") -> str:
@@ -24,18 +29,11 @@ def record_name(record: Record, index: int | None = None, role: str = "record") 
 def measured_velocity(record: Record, cutoff_Hz: float = DEFAULT_VELOCITY_CUTOFF_HZ) -> FloatArray:
     """Velocity (m/s) from the LVDT position, zero-phase filtered (Section 2/4.2).
 
-    The filter's cut-off is limited to 0.45 × the sample rate so that low-rate records
-    still work (the paper's 500 Hz assumes a logging rate of several kHz).
+    :func:`~hrt_gui.signals.filters.record_velocity` from the position: the fits pass
+    the model through the same filter (:func:`filter_like_measurement`), so they compare
+    with the LVDT velocity even when the record has a velocity channel.
     """
-    fs = record.sample_rate_Hz
-    return velocity_from_position(record.position_m, fs, min(cutoff_Hz, 0.45 * fs))
-
-
-@functools.lru_cache(maxsize=32)
-def _lowpass_sos(cutoff_Hz: float, sample_rate_Hz: float, order: int) -> FloatArray:
-    # Designing the filter costs more than applying it to a record; fits apply it to
-    # every model response, hundreds of times, always with the same design.
-    return signal.butter(order, cutoff_Hz / (0.5 * sample_rate_Hz), btype="low", output="sos")
+    return record_velocity(record, cutoff_Hz, channel=False)
 
 
 def filter_like_measurement(
@@ -49,9 +47,8 @@ def filter_like_measurement(
     :func:`~hrt_gui.signals.filters.zero_phase_lowpass` (order 4, odd padding).
     """
     values = np.asarray(values, dtype=np.float64)
-    sos = _lowpass_sos(float(min(cutoff_Hz, 0.45 * sample_rate_Hz)), float(sample_rate_Hz), 4)
-    padlen = min(values.size - 1, 3 * (2 * sos.shape[0] + 1) * 4)
-    return signal.sosfiltfilt(sos, values, padlen=padlen, padtype="odd")
+    sos = velocity_filter_sos(cutoff_for_rate(cutoff_Hz, sample_rate_Hz), sample_rate_Hz)
+    return signal.sosfiltfilt(sos, values, padlen=odd_padlen(sos, values.size), padtype="odd")
 
 
 def initial_drive(record: Record, table: CalibrationTable, velocity_m_s: FloatArray) -> float:

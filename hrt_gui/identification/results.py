@@ -5,7 +5,7 @@ subclass with step-specific extras). A result carries
 
 * ``parameters`` and their one-sigma ``uncertainties`` (SI units, by model-file key),
 * ``fit_percent``: the normalised RMS fit of MATLAB's ``compare``,
-  ``100 · (1 − ‖y − ŷ‖ / ‖y − mean(y)‖)`` (:func:`nrmse_fit`),
+  ``100 · (1 − ‖y − ŷ‖ / ‖y − mean(y)‖)`` (:func:`~hrt_gui.signals.fit.nrmse_fit`),
 * ``time_s``, ``measured``, ``model_response`` and ``residual`` for overlays,
 * ``segments``: the same per record (:class:`RecordFit`), for fits over several records.
 
@@ -26,22 +26,9 @@ from typing import Any
 import numpy as np
 
 from hrt_gui.record import FloatArray
+from hrt_gui.signals.fit import fit_from_sums, nrmse_fit
 
-
-def nrmse_fit(measured: FloatArray, model: FloatArray) -> float:
-    """Normalised RMS fit in percent, as MATLAB's ``compare`` reports it.
-
-    ``fit = 100 · (1 − ‖y − ŷ‖ / ‖y − mean(y)‖)``: 100 % is a perfect match, 0 % is no
-    better than the measurement's mean, and the figure is negative for worse models.
-    Returns ``-inf`` when the measurement is constant and the model differs from it.
-    """
-    y = np.asarray(measured, dtype=np.float64)
-    yhat = np.asarray(model, dtype=np.float64)
-    error = float(np.linalg.norm(y - yhat))
-    spread = float(np.linalg.norm(y - y.mean())) if y.size else 0.0
-    if spread == 0.0:
-        return 100.0 if error == 0.0 else float("-inf")
-    return 100.0 * (1.0 - error / spread)
+__all__ = ["FitResult", "RecordFit", "combined_fit", "nrmse_fit"]
 
 
 def combined_fit(measured: Sequence[FloatArray], model: Sequence[FloatArray]) -> float:
@@ -51,9 +38,7 @@ def combined_fit(measured: Sequence[FloatArray], model: Sequence[FloatArray]) ->
         for y, m in zip(measured, model, strict=True)
     )
     spread = sum(float(np.sum((np.asarray(y) - np.mean(y)) ** 2)) for y in measured)
-    if spread == 0.0:
-        return 100.0 if error == 0.0 else float("-inf")
-    return float(100.0 * (1.0 - np.sqrt(error / spread)))
+    return fit_from_sums(spread, error, sum(np.size(y) for y in measured))
 
 
 @dataclass(frozen=True)

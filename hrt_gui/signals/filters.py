@@ -9,22 +9,66 @@ magnitude is squared (-6 dB at the cut-off).
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
+
 import numpy as np
 from scipy import signal
 
 from hrt_gui.errors import InputError
-from hrt_gui.record import FloatArray
+from hrt_gui.record import FloatArray, Record
 
 DEFAULT_VELOCITY_CUTOFF_HZ = 500.0
+#: Highest velocity-filter cut-off as a share of the sample rate: the paper's 500 Hz
+#: assumes logging at several kHz, a 1 kHz record gets 450 Hz instead of an error.
+MAX_CUTOFF_SHARE = 0.45
+#: Description of a velocity read from the record's own velocity channel.
+VELOCITY_CHANNEL = "velocity channel"
 
 
-def _lowpass_sos(cutoff_Hz: float, sample_rate_Hz: float, order: int = 4) -> FloatArray:
-    nyquist = 0.5 * sample_rate_Hz
+def velocity_filter_sos(cutoff_Hz: float, rate_Hz: float, order: int = 4) -> FloatArray:
+    """Second-order sections of the Butterworth low-pass that smooths velocity (Section 2).
+
+    The one design of the velocity filter; it is cached (designing takes longer than
+    filtering a test, and fits and iterations apply the same design hundreds of times).
+    Each call returns its own copy of the cached sections (scipy's filters want a
+    writable array; a few dozen numbers cost nothing to copy).
+
+    Parameters
+    ----------
+    cutoff_Hz
+        -3 dB frequency of the single-pass design, Hz.
+    rate_Hz
+        Sample rate, Hz.
+    order
+        Order of the single-pass design (4 for velocity, eq. 28's ``L`` uses its own).
+
+    Raises
+    ------
+    InputError
+        If the cut-off does not lie between 0 and the Nyquist frequency.
+    """
+    return _cached_sos(float(cutoff_Hz), float(rate_Hz), int(order)).copy()
+
+
+@functools.lru_cache(maxsize=64)
+def _cached_sos(cutoff_Hz: float, rate_Hz: float, order: int) -> FloatArray:
+    nyquist = 0.5 * rate_Hz
     if not 0.0 < cutoff_Hz < nyquist:
         raise InputError(
             f"cut-off {cutoff_Hz:g} Hz must lie between 0 and the Nyquist frequency {nyquist:g} Hz"
         )
     return signal.butter(order, cutoff_Hz / nyquist, btype="low", output="sos")
+
+
+def odd_padlen(sos: FloatArray, n: int) -> int:
+    """Edge extension of the forward-backward filter: scipy's default, at most ``n - 1``."""
+    return min(n - 1, 3 * (2 * sos.shape[0] + 1) * 4)
+
+
+def cutoff_for_rate(cutoff_Hz: float, rate_Hz: float) -> float:
+    """``cutoff_Hz`` limited to :data:`MAX_CUTOFF_SHARE` of the sample rate, Hz."""
+    return min(float(cutoff_Hz), MAX_CUTOFF_SHARE * float(rate_Hz))
 
 
 def zero_phase_lowpass(
@@ -44,9 +88,8 @@ def zero_phase_lowpass(
         Order of the single-pass Butterworth design.
     """
     values = np.asarray(values, dtype=np.float64)
-    sos = _lowpass_sos(cutoff_Hz, sample_rate_Hz, order)
-    padlen = min(values.size - 1, 3 * (2 * sos.shape[0] + 1) * 4)
-    return signal.sosfiltfilt(sos, values, padlen=padlen, padtype="odd")
+    sos = velocity_filter_sos(cutoff_Hz, sample_rate_Hz, order)
+    return signal.sosfiltfilt(sos, values, padlen=odd_padlen(sos, values.size), padtype="odd")
 
 
 def derivative(values: FloatArray, sample_rate_Hz: float) -> FloatArray:
@@ -65,6 +108,56 @@ def velocity_from_position(
     differentiating the filtered position.
     """
     return zero_phase_lowpass(derivative(position_m, sample_rate_Hz), sample_rate_Hz, cutoff_Hz)
+
+
+def position_velocity_note(cutoff_Hz: float) -> str:
+    """Description of a velocity derived from the LVDT at ``cutoff_Hz``."""
+    return f"position (zero-phase Butterworth {cutoff_Hz:g} Hz)"
+
+
+def record_velocity(
+    record: Record,
+    cutoff_Hz: float = DEFAULT_VELOCITY_CUTOFF_HZ,
+    *,
+    channel: bool = True,
+    derive: Callable[[FloatArray, float, float], FloatArray] | None = None,
+    samples: slice | None = None,
+) -> FloatArray:
+    """The velocity of a record (m/s) at its own rate: the one rule for every consumer.
+
+    The record's velocity channel when it has one (and ``channel`` is true), else the
+    LVDT position differentiated and zero-phase filtered
+    (:func:`velocity_from_position`, Sections 2 and 4.2) at ``cutoff_Hz`` limited by
+    :func:`cutoff_for_rate`. :func:`record_velocity_source` names which it was.
+
+    Parameters
+    ----------
+    channel
+        False to derive the velocity from the position even when a velocity channel
+        exists (the identification fits filter the model like the LVDT velocity, so
+        they compare against the LVDT velocity).
+    derive
+        An implementation of :func:`velocity_from_position` with the same numbers (the
+        GUI's compiled one for long records, :mod:`hrt_gui.gui.overlay_kernels`).
+    samples
+        Only these samples of the record (the filter's edges then lie at the slice's
+        ends: a caller keeps a settling margin around what it uses).
+    """
+    part = slice(None) if samples is None else samples
+    if channel and record.velocity_m_s is not None:
+        return np.asarray(record.velocity_m_s[part], dtype=np.float64)
+    rate = record.sample_rate_Hz
+    derive = derive or velocity_from_position
+    return derive(record.position_m[part], rate, cutoff_for_rate(cutoff_Hz, rate))
+
+
+def record_velocity_source(
+    record: Record, cutoff_Hz: float = DEFAULT_VELOCITY_CUTOFF_HZ, *, channel: bool = True
+) -> str:
+    """Where :func:`record_velocity` takes the velocity from, for reports."""
+    if channel and record.velocity_m_s is not None:
+        return VELOCITY_CHANNEL
+    return position_velocity_note(cutoff_for_rate(cutoff_Hz, record.sample_rate_Hz))
 
 
 def complementary_velocity(

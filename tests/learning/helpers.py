@@ -13,12 +13,12 @@ import math
 
 import numpy as np
 
-from hrt_gui.learning.alignment.grid import record_velocity
 from hrt_gui.model.calibration import CalibrationTable
 from hrt_gui.model.linear import calibration_gain
 from hrt_gui.model.parameters import load_reference_machine
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, Record
+from hrt_gui.signals.filters import record_velocity
 from hrt_gui.signals.metrics import velocity_errors
 
 
@@ -41,7 +41,7 @@ def make_model(c1: float = 0.5) -> PlantModel:
 
 def e_max(target_m_s: float, record: Record) -> float:
     """Largest velocity error (m/s) of a record against a constant target, in its test."""
-    velocity, _ = record_velocity(record)
+    velocity = record_velocity(record)
     return velocity_errors(record.time_s, velocity, target_m_s, record.force_N).e_max_m_s
 
 

@@ -11,12 +11,12 @@ import pytest
 
 from hrt_gui.experiments.identified import identified_model
 from hrt_gui.experiments.table1 import Table1Config, run_table1
-from hrt_gui.learning.alignment.grid import record_velocity
 from hrt_gui.learning.settings import (
     DEFAULT_VELOCITY_CUTOFF_HZ,
     METRIC_VELOCITY_CUTOFF_HZ,
     IterationSettings,
 )
+from hrt_gui.signals.filters import record_velocity
 from hrt_gui.signals.metrics import velocity_errors
 
 
@@ -58,7 +58,7 @@ def test_record_metrics_are_measured_on_the_metric_velocity(runs) -> None:
     default, _ = runs
     run = default.runs["linear_c1_1"][0][1]
     inputs = prepare(run.drive, run.record, 2.5, IterationSettings(method="linear"))
-    velocity, _ = record_velocity(run.record, METRIC_VELOCITY_CUTOFF_HZ)
+    velocity = record_velocity(run.record, METRIC_VELOCITY_CUTOFF_HZ)
     expected = velocity_errors(run.record.time_s, velocity, 2.5, run.record.force_N)
     assert inputs.metrics["e_max_m_s"] == pytest.approx(expected.e_max_m_s, rel=0.02)
 

@@ -42,6 +42,7 @@ from hrt_gui.learning.alignment.grid import AlignedRecord
 from hrt_gui.model.linear_plant import simulate_linear
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import FloatArray
+from hrt_gui.signals.fracture import detect_fracture
 
 #: Velocity levels (fractions of the pre-test plateau) whose passing times give the shift.
 RUNUP_LEVELS = (0.2, 0.35, 0.5, 0.65, 0.8)
@@ -53,22 +54,30 @@ MAX_RUNUP_SHIFT_S = 0.01
 class Impact:
     """The impact of one test, found in its force record.
 
+    Hit and break are those of the shared detector,
+    :func:`hrt_gui.signals.fracture.detect_fracture`.
+
     Attributes
     ----------
     time_s
-        Instant at which the force first exceeds the threshold, linearly interpolated
+        Instant at which the force rises through the threshold (the hit), interpolated
         between samples (eq. 35's test start).
     index
-        First sample above the threshold.
+        First loaded sample (the sample after the hit).
     position_m
         Piston position at that instant (the grip position plus the few µm the specimen
         stretches up to the threshold force).
     break_index
-        Sample just before the steepest force drop of the test (the fracture).
+        Last loaded sample before the fracture; without a fracture (``broke`` false) the
+        last sample above the threshold.
     break_position_m
         Position at ``break_index``.
     end_time_s
         Last instant with force above the threshold (fracture ringing included).
+    confidence
+        The detector's confidence in the break, 0-1 (0 without a fracture).
+    broke
+        Whether a fracture was found.
     """
 
     time_s: float
@@ -77,6 +86,8 @@ class Impact:
     break_index: int
     break_position_m: float
     end_time_s: float
+    confidence: float = 0.0
+    broke: bool = False
 
 
 def detect_impact(
@@ -101,26 +112,19 @@ def detect_impact(
         raise RecordContentError(
             f"no force above the threshold of {threshold_N:g} N: no impact to align on", source
         )
-    first, last = int(above[0]), int(above[-1])
-    crossing = float(t[first])
-    position = float(y[first])
-    if first > 0 and f[first] > f[first - 1]:
-        # Sub-sample crossing: the force rises through the threshold between two samples.
-        a = (threshold_N - f[first - 1]) / (f[first] - f[first - 1])
-        crossing = float(t[first - 1] + a * (t[first] - t[first - 1]))
-        position = float(y[first - 1] + a * (y[first] - y[first - 1]))
-    drops = np.diff(f[first : last + 2]) if last + 2 <= f.size else np.diff(f[first:])
-    if drops.size == 0:
-        fracture = last
-    else:
-        fracture = first + int(np.argmin(drops))
+    events = detect_fracture(t, f, threshold_N, source)
+    first = min(events.hit_index + 1, f.size - 1)
+    last = int(above[-1])
+    fracture = events.break_index if events.broke else last
     return Impact(
-        time_s=crossing,
+        time_s=events.hit_s,
         index=first,
-        position_m=position,
+        position_m=float(np.interp(events.hit_s, t, y)),
         break_index=fracture,
         break_position_m=float(y[fracture]),
         end_time_s=float(t[last]),
+        confidence=events.confidence,
+        broke=events.broke,
     )
 
 

@@ -3,9 +3,10 @@
 A learning iteration compares what the machine did (the record) with what it was told
 (the drive) sample by sample, so the record is first put on the drive's grid:
 
-* **Velocity.** The record's velocity channel if it has one, else the LVDT position
-  differentiated and zero-phase filtered (4th-order Butterworth, 500 Hz by default; the
-  paper, Sections 2 and 4.2). This is done at the record's own rate, before resampling.
+* **Velocity.** :func:`hrt_gui.signals.filters.record_velocity`: the record's velocity
+  channel if it has one, else the LVDT position differentiated and zero-phase filtered
+  (4th-order Butterworth, 500 Hz by default; the paper, Sections 2 and 4.2). This is done
+  at the record's own rate, before resampling.
 * **Clock.** With ``align="time"`` the record's time axis is taken to be the drive's clock
   (drive sample 0 at record time ``time_offset_s``, 0 by default). With ``align="drive"``
   the offset is found by least-squares matching of the record's drive channel with the
@@ -28,7 +29,6 @@ records with other conventions must be converted when they are imported.
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 
@@ -37,7 +37,7 @@ from scipy import ndimage, signal
 
 from hrt_gui.errors import RecordContentError
 from hrt_gui.record import DriveSignal, FloatArray, Record
-from hrt_gui.signals.filters import velocity_from_position
+from hrt_gui.signals.filters import record_velocity, record_velocity_source
 
 
 @dataclass(frozen=True)
@@ -129,14 +129,6 @@ class AlignedRegion:
         return out
 
 
-def record_velocity(record: Record, cutoff_Hz: float = 500.0) -> tuple[FloatArray, str]:
-    """Velocity of a record at its own rate, and a note of where it came from."""
-    if record.velocity_m_s is not None:
-        return np.asarray(record.velocity_m_s, dtype=np.float64), "velocity channel"
-    velocity = velocity_from_position(record.position_m, record.sample_rate_Hz, cutoff_Hz)
-    return velocity, f"position (zero-phase Butterworth {cutoff_Hz:g} Hz)"
-
-
 def estimate_offset(record: Record, drive: DriveSignal) -> float:
     """Record time minus drive time, from the record's drive channel.
 
@@ -179,26 +171,6 @@ def estimate_offset(record: Record, drive: DriveSignal) -> float:
             fraction = float(np.clip(0.5 * (left - right) / curvature, -0.5, 0.5))
     lag = lags[best] + fraction
     return start + lag / rate - float(drive.time_s[0])
-
-
-@functools.lru_cache(maxsize=16)
-def _butter_sos(cutoff_Hz: float, sample_rate_Hz: float) -> FloatArray:
-    return signal.butter(4, cutoff_Hz / (0.5 * sample_rate_Hz), btype="low", output="sos")
-
-
-def _fast_velocity(position_m: FloatArray, sample_rate_Hz: float, cutoff_Hz: float) -> FloatArray:
-    """:func:`~hrt_gui.signals.filters.velocity_from_position` with the design cached.
-
-    Same derivative, same 4th-order Butterworth, same forward-backward filter and edge
-    padding; designing the filter takes longer than filtering a test, so the design is
-    kept between iterations.
-    """
-    if not 0.0 < cutoff_Hz < 0.5 * sample_rate_Hz:
-        return velocity_from_position(position_m, sample_rate_Hz, cutoff_Hz)  # its error
-    sos = _butter_sos(float(cutoff_Hz), float(sample_rate_Hz))
-    rate = np.gradient(np.asarray(position_m, dtype=np.float64), 1.0 / sample_rate_Hz)
-    padlen = min(rate.size - 1, 3 * (2 * sos.shape[0] + 1) * 4)
-    return signal.sosfiltfilt(sos, rate, padlen=padlen, padtype="odd")
 
 
 #: Margin of the computed region beyond the profiling window on each side, s: covers the
@@ -276,14 +248,8 @@ def align_region(
     pad = 0.010
     k0 = max(0, int(np.searchsorted(record_t, query[0] - pad)) - 1)
     k1 = min(record.n_samples, int(np.searchsorted(record_t, query[-1] + pad)) + 2)
-    if record.velocity_m_s is not None:
-        velocity = np.asarray(record.velocity_m_s[k0:k1], dtype=np.float64)
-        note = "velocity channel"
-    else:
-        velocity = _fast_velocity(
-            record.position_m[k0:k1], record.sample_rate_Hz, velocity_cutoff_Hz
-        )
-        note = f"position (zero-phase Butterworth {velocity_cutoff_Hz:g} Hz)"
+    velocity = record_velocity(record, velocity_cutoff_Hz, samples=slice(k0, k1))
+    note = record_velocity_source(record, velocity_cutoff_Hz)
     if same_grid:
         position = np.asarray(record.position_m[region], dtype=np.float64)
         velocity_region = velocity[lo - k0 : hi + 1 - k0]
@@ -321,7 +287,8 @@ def align_record(
     RecordContentError
         If the record and the drive do not overlap, or alignment by drive fails.
     """
-    velocity, note = record_velocity(record, velocity_cutoff_Hz)
+    velocity = record_velocity(record, velocity_cutoff_Hz)
+    note = record_velocity_source(record, velocity_cutoff_Hz)
     offset = estimate_offset(record, drive) if align == "drive" else float(time_offset_s)
     force = np.asarray(record.force_N, dtype=np.float64)
     width = round(record.sample_rate_Hz / drive.sample_rate_Hz)

@@ -16,6 +16,7 @@ from hrt_gui.learning.model_based.options import ModelBasedOptions
 from hrt_gui.learning.settings import IterationSettings
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import FloatArray
+from hrt_gui.signals.filters import velocity_filter_sos
 
 
 def load_regularisation(
@@ -69,7 +70,7 @@ def adapt_to_trial(
     weights = np.where(force[rows] > settings.force_threshold_N, 1.0, 0.3)
     measured = aligned.velocity_m_s[rows]
     fs = 1.0 / aligned.dt_s
-    sos = signal.butter(4, settings.velocity_filter_Hz / (0.5 * fs), output="sos")
+    sos = velocity_filter_sos(settings.velocity_filter_Hz, fs)
     zero = np.zeros(drive_V.size)
 
     def misfit(candidate: Any) -> float:

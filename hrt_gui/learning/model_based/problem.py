@@ -60,6 +60,7 @@ from hrt_gui.learning.model_based.plant import CoupledPlant
 from hrt_gui.learning.settings import IterationSettings, edge_taper
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, FloatArray
+from hrt_gui.signals.filters import odd_padlen, velocity_filter_sos
 from hrt_gui.signals.metrics import specimen_peak_force
 
 #: Samples simulated beyond the window so the velocity filter has no edge there.
@@ -115,9 +116,8 @@ class ForecastProblem:
         """
         fs = self.sample_rate_Hz
         derivative = np.gradient(delta_position_m, 1.0 / fs, axis=-1)
-        sos = signal.butter(4, self.velocity_cutoff_Hz / (0.5 * fs), output="sos")
-        n = derivative.shape[-1]
-        padlen = min(n - 1, 3 * (2 * sos.shape[0] + 1) * 4)
+        sos = velocity_filter_sos(self.velocity_cutoff_Hz, fs)
+        padlen = odd_padlen(sos, derivative.shape[-1])
         return signal.sosfiltfilt(sos, derivative, padlen=padlen, padtype="odd", axis=-1)
 
     def forecast(self, drive_V: FloatArray, scenario: int = 0) -> Forecast:
