@@ -39,6 +39,7 @@ from typing import Protocol
 
 from hrt_gui.errors import InputError
 from hrt_gui.learning.drive_record_check import ensure_drive_record
+from hrt_gui.learning.model_based.full_grid import prepare_full
 from hrt_gui.learning.model_based.iteration import model_based_iteration
 from hrt_gui.learning.model_based.options import ModelBasedOptions
 from hrt_gui.learning.paper.linear import linear_iteration
@@ -49,6 +50,7 @@ from hrt_gui.learning.settings import (
     IterationResult,
     IterationSettings,
 )
+from hrt_gui.learning.trial import Trial, prepare_trial
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, FloatArray, Record
 
@@ -76,6 +78,18 @@ class IterationMethod(Protocol):
         """The method that really computes the next drive from ``drive`` (itself, or a phase)."""
         ...
 
+    def prepare(
+        self,
+        model: PlantModel,
+        drive: DriveSignal,
+        record: Record,
+        target_velocity_m_s: FloatArray | float,
+        settings: IterationSettings,
+        target_time_s: FloatArray | None = None,
+    ) -> Trial:
+        """The record prepared as this method reads it (:mod:`hrt_gui.learning.trial`)."""
+        ...
+
     def iterate(
         self,
         model: PlantModel,
@@ -87,8 +101,12 @@ class IterationMethod(Protocol):
         limits: DriveLimits | None = None,
         clip: bool = False,
         target_time_s: FloatArray | None = None,
+        trial: Trial | None = None,
     ) -> IterationResult:
-        """The next drive from the previous drive and the record measured with it."""
+        """The next drive from the previous drive and the record measured with it.
+
+        ``trial`` is the record as :meth:`prepare` returns it; prepared here if None.
+        """
         ...
 
 
@@ -110,6 +128,20 @@ class _Method:
     def concrete(self, drive: DriveSignal, settings: IterationSettings) -> IterationMethod:
         return self
 
+    def prepare(
+        self,
+        model: PlantModel,
+        drive: DriveSignal,
+        record: Record,
+        target_velocity_m_s: FloatArray | float,
+        settings: IterationSettings,
+        target_time_s: FloatArray | None = None,
+    ) -> Trial:
+        # The paper's methods read the region around the test.
+        return prepare_trial(
+            drive, record, target_velocity_m_s, settings.for_method(self.name), target_time_s
+        )
+
 
 @dataclass(frozen=True)
 class LinearMethod(_Method):
@@ -130,6 +162,7 @@ class LinearMethod(_Method):
         limits: DriveLimits | None = None,
         clip: bool = False,
         target_time_s: FloatArray | None = None,
+        trial: Trial | None = None,
     ) -> IterationResult:
         return linear_iteration(
             model,
@@ -140,6 +173,7 @@ class LinearMethod(_Method):
             limits=limits,
             clip=clip,
             target_time_s=target_time_s,
+            trial=trial,
         )
 
 
@@ -160,6 +194,7 @@ class NonlinearMethod(_Method):
         limits: DriveLimits | None = None,
         clip: bool = False,
         target_time_s: FloatArray | None = None,
+        trial: Trial | None = None,
     ) -> IterationResult:
         return nonlinear_iteration(
             model,
@@ -171,6 +206,7 @@ class NonlinearMethod(_Method):
             limits=limits,
             clip=clip,
             target_time_s=target_time_s,
+            trial=trial,
         )
 
 
@@ -186,6 +222,19 @@ class PhasedMethod(_Method):
         index = drive_iteration_index(drive)
         return self.first if index < settings.nonlinear_iterations else self.then
 
+    def prepare(
+        self,
+        model: PlantModel,
+        drive: DriveSignal,
+        record: Record,
+        target_velocity_m_s: FloatArray | float,
+        settings: IterationSettings,
+        target_time_s: FloatArray | None = None,
+    ) -> Trial:
+        return self.concrete(drive, settings).prepare(
+            model, drive, record, target_velocity_m_s, settings, target_time_s
+        )
+
     def iterate(
         self,
         model: PlantModel,
@@ -197,6 +246,7 @@ class PhasedMethod(_Method):
         limits: DriveLimits | None = None,
         clip: bool = False,
         target_time_s: FloatArray | None = None,
+        trial: Trial | None = None,
     ) -> IterationResult:
         return self.concrete(drive, settings).iterate(
             model,
@@ -207,6 +257,7 @@ class PhasedMethod(_Method):
             limits=limits,
             clip=clip,
             target_time_s=target_time_s,
+            trial=trial,
         )
 
 
@@ -223,6 +274,26 @@ class ModelBasedMethod(_Method):
     def shot_check(self) -> bool:
         return True
 
+    def prepare(
+        self,
+        model: PlantModel,
+        drive: DriveSignal,
+        record: Record,
+        target_velocity_m_s: FloatArray | float,
+        settings: IterationSettings,
+        target_time_s: FloatArray | None = None,
+    ) -> Trial:
+        # The whole grid, on the run-up clock: the update runs the model from rest.
+        return prepare_full(
+            model,
+            drive,
+            record,
+            target_velocity_m_s,
+            settings.for_method(self.name),
+            target_time_s,
+            event_alignment=(self.options or ModelBasedOptions()).event_alignment,
+        )
+
     def iterate(
         self,
         model: PlantModel,
@@ -234,6 +305,7 @@ class ModelBasedMethod(_Method):
         limits: DriveLimits | None = None,
         clip: bool = False,
         target_time_s: FloatArray | None = None,
+        trial: Trial | None = None,
     ) -> IterationResult:
         return model_based_iteration(
             model,
@@ -245,6 +317,7 @@ class ModelBasedMethod(_Method):
             clip=clip,
             target_time_s=target_time_s,
             options=self.options,
+            trial=trial,
         )
 
 
@@ -307,6 +380,26 @@ def resolve_method(method: str, drive: DriveSignal, settings: IterationSettings)
     return get_method(method).concrete(drive, settings).name
 
 
+def prepare_for(
+    method: str,
+    model: PlantModel,
+    drive: DriveSignal,
+    record: Record,
+    target_velocity_m_s: FloatArray | float,
+    settings: IterationSettings | None = None,
+    target_time_s: FloatArray | None = None,
+) -> Trial:
+    """The record prepared as ``method`` reads it for the next drive from ``drive``.
+
+    The one preparation of a trial: pass it to :func:`iterate` and to the check before
+    the shot (:func:`~hrt_gui.learning.model_based.forecast.check_before_shot`, for the
+    model-based method) so neither derives it again.
+    """
+    settings = (settings or IterationSettings()).with_updates(method=method)
+    chosen = get_method(method).concrete(drive, settings)
+    return chosen.prepare(model, drive, record, target_velocity_m_s, settings, target_time_s)
+
+
 def iterate(
     method: str,
     model: PlantModel,
@@ -318,6 +411,7 @@ def iterate(
     limits: DriveLimits | None = None,
     clip: bool = False,
     target_time_s: FloatArray | None = None,
+    trial: Trial | None = None,
 ) -> IterationResult:
     """Compute the next drive from the previous drive and the test measured with it.
 
@@ -341,6 +435,9 @@ def iterate(
         Drive limits for the safety check (default ±full scale, default slew limit).
     clip
         Clip an unsafe drive instead of only reporting it in ``result.safety``.
+    trial
+        The record as the method prepares it (:func:`prepare_for`); prepared here, once,
+        if None, and handed to the method.
 
     Returns
     -------
@@ -355,10 +452,12 @@ def iterate(
     DriveRecordMismatch
         The record was not made with ``drive`` (nothing is computed).
     """
-    chosen = get_method(method)
     settings = (settings or IterationSettings()).with_updates(method=method)
+    chosen = get_method(method).concrete(drive, settings)
     full_scale = None if limits is None else limits.full_scale_V
     consistency = ensure_drive_record(drive, record, settings, full_scale_V=full_scale)
+    if trial is None:
+        trial = chosen.prepare(model, drive, record, target_velocity_m_s, settings, target_time_s)
     result = chosen.iterate(
         model,
         drive,
@@ -368,6 +467,7 @@ def iterate(
         limits=limits,
         clip=clip,
         target_time_s=target_time_s,
+        trial=trial,
     )
     result.details["requested_method"] = method
     result.drive_record = consistency

@@ -64,6 +64,9 @@ def test_iterate_goes_through_the_registered_method(model, monkeypatch) -> None:
         def concrete(self, drive, settings):
             return self
 
+        def prepare(self, model, drive, record, target, settings, target_time_s=None):
+            return None
+
         def iterate(self, model, drive, record, target, settings, **kwargs):
             calls.append((settings.method, kwargs["clip"]))
             return types.SimpleNamespace(details={})

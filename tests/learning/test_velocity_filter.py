@@ -53,7 +53,7 @@ def runs():
 def test_record_metrics_are_measured_on_the_metric_velocity(runs) -> None:
     # The linear method filters at 300 Hz, but the e_max it reports for the record is
     # eq. 35 on the 500 Hz velocity: the same figure `hrt metrics` gives.
-    from hrt_gui.learning.paper.linear import prepare
+    from hrt_gui.learning.trial import prepare_trial as prepare
 
     default, _ = runs
     run = default.runs["linear_c1_1"][0][1]

@@ -43,6 +43,7 @@ from hrt_gui.learning.model_based.full_grid import prepare_full
 from hrt_gui.learning.model_based.options import ModelBasedOptions
 from hrt_gui.learning.model_based.problem import build_problem, forecast_metrics
 from hrt_gui.learning.settings import METRIC_VELOCITY_CUTOFF_HZ, IterationSettings
+from hrt_gui.learning.trial import Trial
 from hrt_gui.model.lti import convergence_factor, drive_to_velocity_tf, frequency_response_Hz
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, FloatArray, Record
@@ -295,6 +296,7 @@ def check_before_shot(
     options: ModelBasedOptions | None = None,
     target_time_s: FloatArray | None = None,
     specimen_scale: float = 1.0,
+    trial: Trial | None = None,
 ) -> ShotCheck:
     """Check the next drive against the model before it is played (module docstring).
 
@@ -310,6 +312,10 @@ def check_before_shot(
         Strength of the next specimen relative to the measured one (the warm start of
         :mod:`hrt_gui.learning.model_based.warm_start`): the forecast and the stall check are made
         for the measured specimen map scaled by this factor.
+    trial
+        The last test already prepared on the whole grid
+        (:func:`~hrt_gui.learning.model_based.full_grid.prepare_full` with ``method``'s
+        settings and the options' event alignment); prepared here if None.
 
     Raises
     ------
@@ -322,7 +328,7 @@ def check_before_shot(
         previous_drive, record, settings, full_scale_V=model.machine.drive_full_scale
     )
     options = options or ModelBasedOptions()
-    inputs = prepare_full(
+    inputs = trial or prepare_full(
         model,
         previous_drive,
         record,

@@ -1,6 +1,6 @@
 """One model-based iteration: the method of :mod:`hrt_gui.learning.model_based` end to end.
 
-Reads the last test onto the drive's whole grid (:mod:`.full_grid`), sets up the forecast
+Takes the last test prepared on the drive's whole grid (:mod:`.full_grid`), sets up the forecast
 problem (:mod:`.problem`), solves it (:mod:`.solver`, or the robust choice of
 regularisation, :mod:`.robust`) and finishes the drive with the shared window, taper and
 safety check. It has the signature and result of
@@ -20,6 +20,7 @@ from hrt_gui.learning.model_based.robust import select_update
 from hrt_gui.learning.model_based.solver import solve_update
 from hrt_gui.learning.safety import DriveLimits
 from hrt_gui.learning.settings import IterationResult, IterationSettings, default_limits
+from hrt_gui.learning.trial import Trial
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, FloatArray, Record
 
@@ -37,12 +38,15 @@ def model_based_iteration(
     clip: bool = False,
     target_time_s: FloatArray | None = None,
     options: ModelBasedOptions | None = None,
+    trial: Trial | None = None,
 ) -> IterationResult:
     """One model-based iteration (see the module docstring).
 
     Parameters are those of :func:`hrt_gui.learning.paper.linear.linear_iteration` (``settings``
     gives the window, taper, threshold, velocity filter and clock alignment; its
-    ``method`` and ``p`` are not used); ``options`` tunes the update.
+    ``method`` and ``p`` are not used); ``options`` tunes the update. ``trial`` is the
+    record already prepared on the whole grid (:func:`~.full_grid.prepare_full` with
+    these options' event alignment), prepared here if None.
 
     Returns
     -------
@@ -53,7 +57,7 @@ def model_based_iteration(
     """
     options = options or ModelBasedOptions()
     settings = settings.for_method("model-based")
-    inputs = prepare_full(
+    inputs = trial or prepare_full(
         model,
         drive,
         record,

@@ -1,8 +1,8 @@
 """The linear learning method of Section 4.2 (Figure 4) and what all methods share.
 
-One iteration: put the record on the drive's grid (:mod:`hrt_gui.learning.alignment.grid`),
-find the profiling window around the test, pass demand and measured velocity and the
-measured force through the linear inverse model
+One iteration: take the prepared trial (:mod:`hrt_gui.learning.trial`: the record on the
+drive's grid, the profiling window around the test, the errors), pass demand and
+measured velocity and the measured force through the linear inverse model
 (:func:`hrt_gui.model.inverse.linear_inverse_correction`: eq. 26 → inverse calibration
 table → × 1/r(c₁F) (eq. 18–19) → eq. 27 → advance by T_d (eq. 24–25) → zero outside the
 window → zero-phase ``L`` (eq. 28)), fade the correction in and out at the window edges
@@ -12,120 +12,30 @@ bit.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Protocol
-
 import numpy as np
 
-from hrt_gui.errors import RecordContentError
-from hrt_gui.learning.alignment.grid import AlignedRecord, AlignedRegion, align_region
-from hrt_gui.learning.paper.initial import target_on_grid
 from hrt_gui.learning.safety import (
     DriveLimits,
     SafetyReport,
     check_drive,
     clip_drive,
-    window_mask,
 )
 from hrt_gui.learning.settings import (
-    METRIC_VELOCITY_CUTOFF_HZ,
     IterationResult,
     IterationSettings,
     default_limits,
     edge_taper,
-    profiling_window,
 )
+from hrt_gui.learning.trial import Trial, prepare_trial
 from hrt_gui.model.inverse import linear_inverse_correction
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, FloatArray, Record
-from hrt_gui.signals.metrics import velocity_errors
-
-
-@dataclass(frozen=True)
-class IterationInputs:
-    """The previous test on the drive's grid around its test, with target and window.
-
-    All arrays cover ``aligned.region`` of the drive grid (see
-    :class:`~hrt_gui.learning.alignment.grid.AlignedRegion`).
-    """
-
-    aligned: AlignedRegion
-    target_m_s: FloatArray
-    window: tuple[float, float]
-    mask: FloatArray
-    operating_velocity_m_s: float
-    metrics: dict[str, float]
-
-
-def prepare(
-    drive: DriveSignal,
-    record: Record,
-    target_velocity_m_s: FloatArray | float,
-    settings: IterationSettings,
-    target_time_s: FloatArray | None = None,
-) -> IterationInputs:
-    """Align the record, build the target and the profiling window, measure the errors.
-
-    Parameters
-    ----------
-    target_velocity_m_s
-        A constant target (m/s), an array on the drive's grid, or with ``target_time_s``
-        a profile to interpolate.
-
-    Raises
-    ------
-    RecordContentError
-        If the record has no test (force never above the threshold), does not overlap
-        the drive, or moves against the target (a sign-convention mismatch).
-    """
-
-    def aligned_at(cutoff_Hz: float) -> AlignedRegion:
-        return align_region(
-            record,
-            drive,
-            align=settings.align,
-            time_offset_s=settings.time_offset_s,
-            velocity_cutoff_Hz=cutoff_Hz,
-            force_threshold_N=settings.force_threshold_N,
-            before_s=settings.window_before_s,
-            after_s=settings.window_after_s,
-        )
-
-    aligned = aligned_at(settings.velocity_filter_Hz)
-    if target_time_s is None and np.ndim(target_velocity_m_s) == 1:
-        full = np.asarray(target_velocity_m_s, dtype=np.float64)
-        if full.size != drive.n_samples:
-            raise RecordContentError(
-                f"target has {full.size} samples, the drive {drive.n_samples}", record.source
-            )
-        target = full[aligned.region].copy()
-    else:
-        target = target_on_grid(aligned.time_s, target_time_s, target_velocity_m_s)
-    force = aligned.force_N
-    window = profiling_window(aligned.time_s, force, settings, record.source)
-    mask = window_mask(aligned.time_s, window)
-    test = force > settings.force_threshold_N
-    check_direction(aligned.velocity_m_s, target, test, record.source)
-    metric_velocity = aligned.velocity_m_s
-    if settings.velocity_filter_Hz != METRIC_VELOCITY_CUTOFF_HZ:
-        # The record's errors are always those of eq. 35 on the paper's 500 Hz velocity,
-        # whatever filter feeds the inverse model, so iterations stay comparable.
-        metric_velocity = aligned_at(METRIC_VELOCITY_CUTOFF_HZ).velocity_m_s
-    metrics = error_metrics(aligned.time_s, metric_velocity, target, force, settings, record.source)
-    return IterationInputs(
-        aligned=aligned,
-        target_m_s=target,
-        window=window,
-        mask=mask,
-        operating_velocity_m_s=float(np.mean(target[mask])),
-        metrics=metrics,
-    )
 
 
 def blend(
     previous: DriveSignal,
     change_V: FloatArray,
-    inputs: IterationInputs,
+    inputs: Trial,
     settings: IterationSettings,
     method: str,
     limits: DriveLimits | None,
@@ -164,42 +74,6 @@ def blend(
     )
 
 
-def check_direction(
-    measured_m_s: FloatArray, target_m_s: FloatArray, test: FloatArray, source: str | None
-) -> None:
-    """Refuse a record that moves against the target during the test (``test`` mask).
-
-    Raises
-    ------
-    RecordContentError
-        If the mean measured and mean target velocity have opposite signs (or the
-        record stands still against a moving target): a sign-convention mismatch.
-    """
-    measured_mean = float(np.mean(measured_m_s[test]))
-    target_mean = float(np.mean(target_m_s[test]))
-    if target_mean != 0.0 and measured_mean * target_mean <= 0.0:
-        raise RecordContentError(
-            f"during the test the record moves at {measured_mean:.3g} m/s against a target of"
-            f" {target_mean:.3g} m/s: check the sign conventions (docs/learning.md)",
-            source,
-        )
-
-
-def error_metrics(
-    time_s: FloatArray,
-    velocity_m_s: FloatArray,
-    target_m_s: FloatArray,
-    force_N: FloatArray,
-    settings: IterationSettings,
-    source: str | None,
-) -> dict[str, float]:
-    """Velocity errors of the test (:func:`~hrt_gui.signals.metrics.velocity_errors`), floats."""
-    metrics = velocity_errors(
-        time_s, velocity_m_s, target_m_s, force_N, settings.force_threshold_N, source
-    ).as_dict()
-    return {k: float(v) for k, v in metrics.items()}
-
-
 def iterated_metadata(
     previous: DriveSignal, method: str, window: tuple[float, float]
 ) -> dict[str, str]:
@@ -235,20 +109,7 @@ def checked_drive(
     return drive, report
 
 
-class AlignedInputs(Protocol):
-    """What :func:`common_details` reads: :class:`IterationInputs` or ``FullInputs``."""
-
-    @property
-    def aligned(self) -> AlignedRegion | AlignedRecord: ...
-
-    @property
-    def mask(self) -> FloatArray: ...
-
-    @property
-    def operating_velocity_m_s(self) -> float: ...
-
-
-def common_details(inputs: AlignedInputs) -> dict[str, object]:
+def common_details(inputs: Trial) -> dict[str, object]:
     """The details every iteration result reports about its aligned input record."""
     return {
         "operating_velocity_m_s": inputs.operating_velocity_m_s,
@@ -273,7 +134,7 @@ def _full_scale(drive: DriveSignal) -> float:
 
 
 def linear_change(
-    model: PlantModel, inputs: IterationInputs, settings: IterationSettings, c1: float | None
+    model: PlantModel, inputs: Trial, settings: IterationSettings, c1: float | None
 ) -> tuple[FloatArray, float]:
     """The raw linear correction (V) of Figure 4 and the c₁ used (eq. 19, 26–28)."""
     c1_value = model.c1_at(inputs.operating_velocity_m_s) if c1 is None else float(c1)
@@ -302,6 +163,7 @@ def linear_iteration(
     limits: DriveLimits | None = None,
     clip: bool = False,
     target_time_s: FloatArray | None = None,
+    trial: Trial | None = None,
 ) -> IterationResult:
     """One iteration of the linear method (Section 4.2, Figure 4).
 
@@ -323,6 +185,9 @@ def linear_iteration(
         and the default slew limit.
     clip
         Clip an unsafe drive instead of only reporting it.
+    trial
+        The record already prepared (:func:`~hrt_gui.learning.trial.prepare_trial` with
+        this method's settings, ``extent="region"``); prepared here if None.
 
     Returns
     -------
@@ -331,7 +196,7 @@ def linear_iteration(
         the drive is used; the writing functions enforce it).
     """
     settings = settings.for_method("linear")
-    inputs = prepare(drive, record, target_velocity_m_s, settings, target_time_s)
+    inputs = trial or prepare_trial(drive, record, target_velocity_m_s, settings, target_time_s)
     change, c1_value = linear_change(model, inputs, settings, settings.c1)
     limits = limits or default_limits(model.machine.drive_full_scale)
     return blend(drive, change, inputs, settings, "linear", limits, clip, {"c1": c1_value})

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hrt_gui.learning.paper.linear import IterationInputs, blend, prepare
+from hrt_gui.learning.paper.linear import blend
 from hrt_gui.learning.safety import DriveLimits
 from hrt_gui.learning.settings import (
     IterationResult,
@@ -39,6 +39,7 @@ from hrt_gui.learning.settings import (
     default_limits,
     edge_taper,
 )
+from hrt_gui.learning.trial import Trial, prepare_trial
 from hrt_gui.model.linear import calibration_gain
 from hrt_gui.model.nonlinear_inverse import demand_motion, inverse_for_motion, measured_force
 from hrt_gui.model.plant_model import PlantModel
@@ -51,7 +52,7 @@ LEAD_OUT_S = 0.003
 
 
 def demand_velocity(
-    inputs: IterationInputs, settings: IterationSettings, perturb_velocity: bool
+    inputs: Trial, settings: IterationSettings, perturb_velocity: bool
 ) -> FloatArray:
     """Demand velocity for the inverse: target inside the window, measured outside, faded."""
     measured = inputs.aligned.velocity_m_s
@@ -64,7 +65,7 @@ def demand_velocity(
 
 def nonlinear_drive(
     model: PlantModel,
-    inputs: IterationInputs,
+    inputs: Trial,
     settings: IterationSettings,
     perturb_velocity: bool,
 ) -> tuple[FloatArray, slice, dict[str, object]]:
@@ -120,15 +121,17 @@ def nonlinear_iteration(
     limits: DriveLimits | None = None,
     clip: bool = False,
     target_time_s: FloatArray | None = None,
+    trial: Trial | None = None,
 ) -> IterationResult:
     """One iteration of the nonlinear method (Section 5.2), optionally velocity-perturbed.
 
-    Parameters are those of :func:`hrt_gui.learning.paper.linear.linear_iteration`;
+    Parameters are those of :func:`hrt_gui.learning.paper.linear.linear_iteration` (also
+    ``trial``, the record prepared with this method's settings);
     ``perturb_velocity`` selects the "nonlinear-velocity" variant (fraction
     ``settings.velocity_fraction`` of the velocity error added to the demand).
     """
     settings = settings.for_method("nonlinear")
-    inputs = prepare(drive, record, target_velocity_m_s, settings, target_time_s)
+    inputs = trial or prepare_trial(drive, record, target_velocity_m_s, settings, target_time_s)
     previous = np.asarray(drive.drive_V, dtype=np.float64)[inputs.aligned.region]
     inverse, segment, details = nonlinear_drive(model, inputs, settings, perturb_velocity)
     change = np.zeros(previous.size)
