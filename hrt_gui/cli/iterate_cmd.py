@@ -317,6 +317,7 @@ def _shot_check(
         settings,
         method=result.method,
         target_time_s=target_time,
+        trial=result.trial,
     )
 
 

@@ -389,13 +389,35 @@ def run_virtual_test(
     return record, slack_m
 
 
-def iterate(
+def prepare_trial(
     method: str, model: PlantModel, drive: Any, record: Record, target: float, settings: Any
 ) -> Any:
-    """One learning iteration (:func:`hrt_gui.learning.methods.iterate`)."""
+    """The record prepared once as ``method`` reads it (``learning.methods.prepare_for``).
+
+    The :class:`~hrt_gui.learning.trial.Trial` holds the aligned record, its window,
+    hit and break and errors; hand it to :func:`iterate` and the check before the shot.
+    """
+    from hrt_gui.learning.methods import prepare_for
+
+    return prepare_for(method, model, drive, record, target, settings)
+
+
+def iterate(
+    method: str,
+    model: PlantModel,
+    drive: Any,
+    record: Record,
+    target: float,
+    settings: Any,
+    trial: Any = None,
+) -> Any:
+    """One learning iteration (:func:`hrt_gui.learning.methods.iterate`).
+
+    ``result.trial`` is the prepared record it learnt from (``trial`` if given).
+    """
     from hrt_gui.learning.methods import iterate as learn
 
-    return learn(method, model, drive, record, target, settings)
+    return learn(method, model, drive, record, target, settings, trial=trial)
 
 
 def predicted_velocity(

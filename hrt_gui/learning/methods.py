@@ -471,4 +471,5 @@ def iterate(
     )
     result.details["requested_method"] = method
     result.drive_record = consistency
+    result.trial = trial
     return result

@@ -230,6 +230,10 @@ class IterationResult:
     drive_record
         The :class:`~hrt_gui.learning.drive_record_check.DriveRecordCheck` of the drive
         and record learnt from (set by the entry points that make it).
+    trial
+        The :class:`~hrt_gui.learning.trial.Trial` the iteration learnt from (set by
+        :func:`~hrt_gui.learning.methods.iterate`): hand it on instead of preparing the
+        record again (the check before the shot takes it).
     """
 
     drive: DriveSignal
@@ -241,6 +245,7 @@ class IterationResult:
     predicted_velocity: FloatArray | None = None
     details: dict[str, Any] = field(default_factory=dict)
     drive_record: Any = None
+    trial: Any = None
 
 
 def profiling_window(

@@ -93,6 +93,11 @@ class Trial:
     runup_found: bool = False
 
     @property
+    def extent(self) -> str:
+        """ "full" on the whole drive grid, "region" around the test only."""
+        return "full" if isinstance(self.aligned, AlignedRecord) else "region"
+
+    @property
     def force_N(self) -> FloatArray:
         """Measured force on the grid, N (zero where the record does not reach)."""
         aligned = self.aligned

@@ -49,6 +49,7 @@ def shot_check(
     method: str | None,
     *,
     specimen_scale: float = 1.0,
+    trial: Any = None,
 ) -> ShotCheck | None:
     """The check before the shot for ``next_drive`` (runs in the panel's worker).
 
@@ -63,6 +64,9 @@ def shot_check(
         the nonlinear methods, which have no per-frequency operator: no check then.
     specimen_scale
         Expected strength of the next specimen relative to the measured one (warm start).
+    trial
+        The trial the next drive was computed from (``result.trial``), so the check does
+        not prepare the record again.
     """
     if method not in CHECKED_METHODS:
         return None
@@ -77,6 +81,7 @@ def shot_check(
         settings,
         method=method,
         specimen_scale=specimen_scale,
+        trial=trial,
     )
 
 

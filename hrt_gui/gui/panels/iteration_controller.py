@@ -349,7 +349,14 @@ class IterationController:
             cancel.check()
             progress(0.9, "check before the shot")
             check = shot_check(
-                model, drive, run.record, result.drive, target, settings, str(result.method)
+                model,
+                drive,
+                run.record,
+                result.drive,
+                target,
+                settings,
+                str(result.method),
+                trial=result.trial,
             )
             return result, predicted, report, check
 

@@ -315,7 +315,9 @@ def check_before_shot(
     trial
         The last test already prepared on the whole grid
         (:func:`~hrt_gui.learning.model_based.full_grid.prepare_full` with ``method``'s
-        settings and the options' event alignment); prepared here if None.
+        settings and the options' event alignment; the model-based iteration's
+        ``result.trial``); prepared here if None or prepared around the test only
+        (the paper's methods), since the forecast runs the model from rest.
 
     Raises
     ------
@@ -328,15 +330,18 @@ def check_before_shot(
         previous_drive, record, settings, full_scale_V=model.machine.drive_full_scale
     )
     options = options or ModelBasedOptions()
-    inputs = trial or prepare_full(
-        model,
-        previous_drive,
-        record,
-        target_velocity_m_s,
-        settings,
-        target_time_s,
-        event_alignment=options.event_alignment,
-    )
+    if trial is not None and trial.extent == "full":
+        inputs = trial
+    else:
+        inputs = prepare_full(
+            model,
+            previous_drive,
+            record,
+            target_velocity_m_s,
+            settings,
+            target_time_s,
+            event_alignment=options.event_alignment,
+        )
     problem = build_problem(
         model, previous_drive, inputs, settings, options, specimen_scale=specimen_scale
     )
