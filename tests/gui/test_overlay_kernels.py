@@ -119,7 +119,8 @@ def test_fit_figures_and_lazy_residual() -> None:
     assert fit == pytest.approx(expected, rel=1e-12)
     np.testing.assert_array_equal(residual, measured - model)
     assert overlay_kernels.fit_only(measured, model) == pytest.approx(expected, rel=1e-12)
-    assert np.isnan(overlay_kernels.fit_only(np.ones(10), np.zeros(10)))  # as fit_percent
+    # As fit_percent: a constant measurement the model misses (hrt_gui.signals.fit).
+    assert overlay_kernels.fit_only(np.ones(10), np.zeros(10)) == float("-inf")
 
     overlay = backend.make_overlay("x", np.arange(measured.size) * 1e-4, measured, model)
     lazy = overlay.residual
