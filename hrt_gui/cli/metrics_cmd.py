@@ -6,11 +6,11 @@ import argparse
 import json
 
 from hrt_gui.cli.common import add_import_options, bounded_float, existing_file, read_record_arg
-from hrt_gui.signals.filters import DEFAULT_VELOCITY_CUTOFF_HZ, velocity_from_position
+from hrt_gui.signals.filters import DEFAULT_VELOCITY_CUTOFF_HZ, record_velocity
 from hrt_gui.signals.metrics import (
     DEFAULT_FORCE_THRESHOLD_N,
     metric_label,
-    velocity_errors,
+    record_errors,
 )
 
 
@@ -52,18 +52,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Compute and print the metrics."""
     record = read_record_arg(args.record, args)
-    velocity = velocity_from_position(record.position_m, record.sample_rate_Hz, args.cutoff)
-    metrics = velocity_errors(
+    # The LVDT velocity as the paper's metrics use it, even where a velocity channel exists.
+    velocity = record_velocity(record, args.cutoff, channel=False)
+    metrics, loading = record_errors(
         record.time_s, velocity, args.velocity, record.force_N, args.threshold, str(args.record)
-    )
-    loading = velocity_errors(
-        record.time_s,
-        velocity,
-        args.velocity,
-        record.force_N,
-        args.threshold,
-        str(args.record),
-        until_fracture=True,
     )
     if args.json:
         print(

@@ -51,7 +51,7 @@ from hrt_gui.learning.settings import IterationSettings
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, FloatArray, Record
 from hrt_gui.signals.filters import record_velocity
-from hrt_gui.signals.metrics import fracture_index, velocity_errors
+from hrt_gui.signals.metrics import fracture_index, record_errors
 from hrt_gui.tasks import CancelToken, ProgressCallback, check, report
 
 #: Per method: (method name, c₁) for iterations 1, 2, 3, ... (the last entry repeats).
@@ -194,10 +194,7 @@ def case_label(velocity: float, force: float) -> str:
 def measure(record: Record, target_m_s: float, drive: DriveSignal, method: str) -> Run:
     """e_max, e_mean (eq. 35), and the e_max up to the fracture, of a run."""
     velocity = record_velocity(record)
-    metrics = velocity_errors(record.time_s, velocity, target_m_s, record.force_N)
-    loading = velocity_errors(
-        record.time_s, velocity, target_m_s, record.force_N, until_fracture=True
-    )
+    metrics, loading = record_errors(record.time_s, velocity, target_m_s, record.force_N)
     fracture = fracture_index(record.force_N, record.sample_rate_Hz)
     return Run(
         drive,

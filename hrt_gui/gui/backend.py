@@ -438,13 +438,12 @@ def predicted_velocity(
 def errors(record: Record, target: float, threshold_N: float = 1e3) -> tuple[float, float, float]:
     """e_max and e_mean of eq. 35 and e_max up to the fracture (NaN without a test)."""
     from hrt_gui.errors import RecordContentError
-    from hrt_gui.signals.metrics import velocity_errors
+    from hrt_gui.signals.metrics import record_errors
 
     velocity = measured_velocity(record)
     try:
-        metrics = velocity_errors(record.time_s, velocity, target, record.force_N, threshold_N)
-        loading = velocity_errors(
-            record.time_s, velocity, target, record.force_N, threshold_N, until_fracture=True
+        metrics, loading = record_errors(
+            record.time_s, velocity, target, record.force_N, threshold_N
         )
     except (RecordContentError, ValueError):
         return float("nan"), float("nan"), float("nan")

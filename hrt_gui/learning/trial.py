@@ -211,9 +211,26 @@ def prepare_trial(
     return replace(shifted, runup_shift_s=shift.shift_s, runup_found=True, metrics=trial.metrics)
 
 
-def _fracture(time_s: FloatArray, force_N: FloatArray, settings: IterationSettings, source):
-    """Hit and break on the grid (the shared detector, eq. 35's threshold)."""
-    return detect_fracture(time_s, force_N, settings.force_threshold_N, source)
+def _trial(
+    aligned: AlignedRegion | AlignedRecord,
+    target: FloatArray,
+    force: FloatArray,
+    window: tuple[float, float],
+    mask: FloatArray,
+    metrics: dict[str, float],
+    settings: IterationSettings,
+    source: str | None,
+) -> Trial:
+    """The trial with its operating point and hit and break (the shared detector)."""
+    return Trial(
+        aligned=aligned,
+        target_m_s=target,
+        window=window,
+        mask=mask,
+        operating_velocity_m_s=float(np.mean(target[mask])),
+        metrics=metrics,
+        fracture=detect_fracture(aligned.time_s, force, settings.force_threshold_N, source),
+    )
 
 
 def _region_trial(
@@ -258,15 +275,7 @@ def _region_trial(
         # whatever filter feeds the inverse model, so iterations stay comparable.
         metric_velocity = aligned_at(METRIC_VELOCITY_CUTOFF_HZ).velocity_m_s
     metrics = error_metrics(aligned.time_s, metric_velocity, target, force, settings, record.source)
-    return Trial(
-        aligned=aligned,
-        target_m_s=target,
-        window=window,
-        mask=mask,
-        operating_velocity_m_s=float(np.mean(target[mask])),
-        metrics=metrics,
-        fracture=_fracture(aligned.time_s, force, settings, record.source),
-    )
+    return _trial(aligned, target, force, window, mask, metrics, settings, record.source)
 
 
 def _full_trial(
@@ -315,12 +324,4 @@ def _full_trial(
         settings,
         record.source,
     )
-    return Trial(
-        aligned=aligned,
-        target_m_s=target,
-        window=window,
-        mask=mask,
-        operating_velocity_m_s=float(np.mean(target[mask])),
-        metrics=metrics,
-        fracture=_fracture(aligned.time_s, force, settings, record.source),
-    )
+    return _trial(aligned, target, force, window, mask, metrics, settings, record.source)

@@ -24,8 +24,8 @@ from hrt_gui.errors import RecordContentError
 from hrt_gui.model.parameters import PARAMETER_UNITS
 from hrt_gui.model.plant_model import MODEL_PARAMETER_UNITS
 from hrt_gui.record import FloatArray
-from hrt_gui.signals.filters import DEFAULT_VELOCITY_CUTOFF_HZ, velocity_from_position
-from hrt_gui.signals.metrics import DEFAULT_FORCE_THRESHOLD_N, velocity_errors
+from hrt_gui.signals.filters import DEFAULT_VELOCITY_CUTOFF_HZ, record_velocity
+from hrt_gui.signals.metrics import DEFAULT_FORCE_THRESHOLD_N, record_errors
 
 #: Machine and model quantities as an operator reads them: SI key → (label, unit, scale).
 DISPLAY: dict[str, tuple[str, str, float]] = {
@@ -150,17 +150,8 @@ def _target(entry: Any, project: Any) -> float | None:
 def _errors(record: Any, velocity: FloatArray, target: float, threshold_N: float) -> tuple:
     """(test metrics, eq. 35 metrics), each ``None`` when the record has no test."""
     try:
-        eq35 = velocity_errors(
+        eq35, test = record_errors(
             record.time_s, velocity, target, record.force_N, threshold_N, record.source
-        )
-        test = velocity_errors(
-            record.time_s,
-            velocity,
-            target,
-            record.force_N,
-            threshold_N,
-            record.source,
-            until_fracture=True,
         )
     except RecordContentError:
         return None, None
@@ -212,9 +203,7 @@ def build_report(project: Any, *, title: str = "hrt_gui report") -> ReportConten
         test = eq35 = None
         if entry.record is not None:
             record = entry.record
-            velocity = velocity_from_position(
-                record.position_m, record.sample_rate_Hz, content.velocity_cutoff_Hz
-            )
+            velocity = record_velocity(record, content.velocity_cutoff_Hz, channel=False)
             traces.record_time_s = record.time_s
             traces.velocity_m_s = velocity
             traces.force_N = record.force_N

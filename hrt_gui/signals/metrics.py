@@ -138,6 +138,31 @@ def velocity_errors(
     return _errors_over(time_s, velocity_m_s, target_m_s, mask)
 
 
+def record_errors(
+    time_s: FloatArray,
+    velocity_m_s: FloatArray,
+    target_m_s: FloatArray | float,
+    force_N: FloatArray,
+    threshold_N: float = DEFAULT_FORCE_THRESHOLD_N,
+    source: str | None = None,
+) -> tuple[ErrorMetrics, ErrorMetrics]:
+    """The two error figures every report of a test shows: eq. 35, and eq. 35 to the break.
+
+    ``(velocity_errors(...), velocity_errors(..., until_fracture=True))``: the figures of
+    the paper's Table 1 and the same figures up to the fracture (:func:`velocity_errors`).
+
+    Raises
+    ------
+    RecordContentError
+        If the force never exceeds the threshold.
+    """
+    eq35 = velocity_errors(time_s, velocity_m_s, target_m_s, force_N, threshold_N, source)
+    loading = velocity_errors(
+        time_s, velocity_m_s, target_m_s, force_N, threshold_N, source, until_fracture=True
+    )
+    return eq35, loading
+
+
 def _errors_over(
     time_s: FloatArray,
     velocity_m_s: FloatArray,

@@ -201,7 +201,7 @@ def test_unexpected_exception_is_logged_not_shown(tmp_path, files, capsys, monke
         raise RuntimeError("broken\nin two lines")
 
     monkeypatch.setenv("XDG_STATE_HOME", str(tmp_path / "state"))
-    monkeypatch.setattr(metrics_cmd, "velocity_from_position", broken)
+    monkeypatch.setattr(metrics_cmd, "record_velocity", broken)
     code, err = run(["metrics", "--record", str(files["record"]), "--velocity", "3"], capsys)
     assert code == 1
     assert_one_line(err, "hrt: internal error: RuntimeError: broken in two lines (details in ")

@@ -7,7 +7,7 @@ import pytest
 
 from hrt_gui.errors import RecordContentError
 from hrt_gui.signals.filters import complementary_velocity, velocity_from_position
-from hrt_gui.signals.metrics import fracture_index, velocity_errors
+from hrt_gui.signals.metrics import fracture_index, record_errors, velocity_errors
 
 
 def test_metrics_on_a_hand_computable_signal() -> None:
@@ -82,3 +82,12 @@ def test_errors_until_fracture_without_load_names_the_problem() -> None:
         velocity_errors(
             np.arange(3.0), np.zeros(3), 1.0, np.zeros(3), source="r.csv", until_fracture=True
         )
+
+
+def test_record_errors_are_eq35_and_eq35_to_the_break() -> None:
+    t, force, velocity = _ringing_fracture()
+    eq35, loading = record_errors(t, velocity, 5.0, force)
+    # The figures of the ringing fracture above: 1.5 m/s with the ringing, 0.4 m/s without.
+    assert eq35.e_max_m_s == pytest.approx(1.5)
+    assert loading.e_max_m_s == pytest.approx(0.4)
+    assert loading == velocity_errors(t, velocity, 5.0, force, until_fracture=True)
