@@ -52,7 +52,6 @@ from scipy.optimize import linprog
 from benchmarks.common import Result
 from hrt_gui.experiments.identified import identified_model
 from hrt_gui.experiments.table1 import Table1Config, run_table1
-from hrt_gui.learning.alignment.grid import record_velocity
 from hrt_gui.learning.safety import check_drive
 from hrt_gui.learning.settings import default_limits, edge_taper
 from hrt_gui.machine import VirtualMachine
@@ -64,6 +63,7 @@ from hrt_gui.machine.procedures import (
 )
 from hrt_gui.model.parameters import load_reference_machine
 from hrt_gui.record import DriveSignal
+from hrt_gui.signals.filters import record_velocity
 
 #: Shots of the best drive on scattered tests (variation bound).
 SCATTER_SHOTS = 12
@@ -280,7 +280,7 @@ def _search(case_index: int, model) -> tuple[float, float, float, int, DriveSign
         nonlocal shots
         shots += 1
         record = specimen_test(vm, DriveSignal(time_s, safe(drive_V)), specimen, seed=seed)
-        measured, _ = record_velocity(record)
+        measured = record_velocity(record)
         error = measured - velocity
         loaded = record.force_N > 1000.0
         # A drive that never loads the specimen has no eq. 35 samples: it counts as worst.
@@ -336,7 +336,7 @@ def _under_scatter(
     out = []
     for seed in range(SCATTER_SHOTS):
         record = specimen_test(vm, drive, specimen, seed=5000 + seed, variation=variation)
-        measured, _ = record_velocity(record)
+        measured = record_velocity(record)
         out.append(np.abs(measured - velocity)[record.force_N > 1000.0].max())
     return 100.0 * np.asarray(out) / e_initial
 

@@ -44,7 +44,7 @@ What is measured, per Table 1 case:
 
 The machine is a black box throughout: the search plays drives with
 :func:`hrt_gui.machine.procedures.specimen_test` and reads only the records (velocity from
-the LVDT via :func:`hrt_gui.learning.alignment.grid.record_velocity`, force from the load cell).
+the LVDT via :func:`hrt_gui.signals.filters.record_velocity`, force from the load cell).
 
 What the figure means: an **upper bound** on what the best fixed drive reaches under
 this scatter, found with a few thousand shots of the machine. The truly best fixed drive
@@ -70,7 +70,6 @@ from benchmarks.bench_limits import scatter_sets as _variations
 from benchmarks.common import Result
 from hrt_gui.experiments.identified import identified_model
 from hrt_gui.experiments.table1 import Table1Config, run_table1
-from hrt_gui.learning.alignment.grid import record_velocity
 from hrt_gui.machine import VirtualMachine
 from hrt_gui.machine.procedures import (
     TABLE1_CASES,
@@ -79,6 +78,7 @@ from hrt_gui.machine.procedures import (
     table1_specimen,
 )
 from hrt_gui.record import DriveSignal
+from hrt_gui.signals.filters import record_velocity
 from hrt_gui.signals.metrics import velocity_errors
 
 #: Scatter draws the robust drive is optimised on (fixed seeds, see ``_training_seeds``).
@@ -163,7 +163,7 @@ class _Shooter:
             record = specimen_test(
                 self.vm, drive, self.case.specimen, seed=seed, variation=variation
             )
-            measured, _ = record_velocity(record)
+            measured = record_velocity(record)
             error = np.abs(measured - self.case.velocity_m_s) / self.case.e_initial_m_s
             weight = 1.0 / (1.0 + np.exp(-(record.force_N - FORCE_THRESHOLD_N) / 100.0))
             rows.append(np.sqrt(weight) * error ** (POWER / 2))
