@@ -137,6 +137,11 @@ class _Method:
         settings: IterationSettings,
         target_time_s: FloatArray | None = None,
     ) -> Trial:
+        concrete = self.concrete(drive, settings)
+        if concrete is not self:  # a phase of a phased method prepares as it reads
+            return concrete.prepare(
+                model, drive, record, target_velocity_m_s, settings, target_time_s
+            )
         # The paper's methods read the region around the test.
         return prepare_trial(
             drive, record, target_velocity_m_s, settings.for_method(self.name), target_time_s
@@ -221,19 +226,6 @@ class PhasedMethod(_Method):
     def concrete(self, drive: DriveSignal, settings: IterationSettings) -> IterationMethod:
         index = drive_iteration_index(drive)
         return self.first if index < settings.nonlinear_iterations else self.then
-
-    def prepare(
-        self,
-        model: PlantModel,
-        drive: DriveSignal,
-        record: Record,
-        target_velocity_m_s: FloatArray | float,
-        settings: IterationSettings,
-        target_time_s: FloatArray | None = None,
-    ) -> Trial:
-        return self.concrete(drive, settings).prepare(
-            model, drive, record, target_velocity_m_s, settings, target_time_s
-        )
 
     def iterate(
         self,
