@@ -43,7 +43,7 @@ from hrt_gui.io.runs import IterationRun, ShotLog
 from hrt_gui.io.watch import FolderWatcher
 from hrt_gui.learning.drive_record_check import check_drive_record
 from hrt_gui.record import DriveSignal, Record
-from hrt_gui.signals.filters import DEFAULT_VELOCITY_CUTOFF_HZ, velocity_from_position
+from hrt_gui.signals.filters import DEFAULT_VELOCITY_CUTOFF_HZ, record_velocity
 from hrt_gui.signals.metrics import trial_errors
 
 
@@ -100,11 +100,7 @@ def shot_figures(record: Record, target_m_s: float | None) -> dict[str, float]:
     """Both error figures of a record (empty without a target or a test in it)."""
     if target_m_s is None:
         return {}
-    velocity = record.velocity_m_s
-    if velocity is None:
-        velocity = velocity_from_position(
-            record.position_m, record.sample_rate_Hz, DEFAULT_VELOCITY_CUTOFF_HZ
-        )
+    velocity = record_velocity(record, DEFAULT_VELOCITY_CUTOFF_HZ)
     try:
         errors = trial_errors(record.time_s, velocity, target_m_s, record.force_N)
     except RecordContentError:
