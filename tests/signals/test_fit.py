@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
+from hrt_gui.gui import overlay_kernels as compiled
 from hrt_gui.identification import combined_fit, nrmse_fit
-from hrt_gui.signals import compiled
 from hrt_gui.signals.fit import fit_from_sums
 from hrt_gui.signals.fit import nrmse_fit as shared_fit
 
