@@ -27,7 +27,8 @@ def first_run(model):
 @pytest.mark.parametrize("extent", ["region", "full"])
 def test_trial_holds_the_shared_detectors_hit_and_break(model, first_run, extent) -> None:
     drive, record = first_run
-    settings = IterationSettings(method="linear").for_method("linear")
+    # The paper's 500 Hz velocity feeds the method, so it is also the errors' velocity.
+    settings = IterationSettings(method="linear", velocity_cutoff_Hz=500.0)
     # Without a model the record stays on the settings' clock (no run-up shift), so the
     # errors below are those of the arrays the trial holds.
     trial = prepare_trial(drive, record, TARGET, settings, extent=extent)
@@ -39,7 +40,7 @@ def test_trial_holds_the_shared_detectors_hit_and_break(model, first_run, extent
     assert trial.window[0] <= trial.fracture.hit_s <= trial.window[1]
     test = trial.test_mask
     assert np.any(test) and np.all(trial.mask[test])  # the test lies inside the window
-    # eq. 35 on the trial's own arrays (the region trial: the 500 Hz metric velocity).
+    # eq. 35 on the trial's own arrays.
     if extent == "full":
         covered = trial.aligned.covered
         eq35 = velocity_errors(
