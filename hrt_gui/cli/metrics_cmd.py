@@ -46,22 +46,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Compute and print the metrics."""
-    from hrt_gui.signals.filters import velocity_from_position
-    from hrt_gui.signals.metrics import metric_label, velocity_errors
+    from hrt_gui.signals.filters import record_velocity
+    from hrt_gui.signals.metrics import metric_label, record_errors
 
     record = read_record_arg(args.record, args)
-    velocity = velocity_from_position(record.position_m, record.sample_rate_Hz, args.cutoff)
-    metrics = velocity_errors(
+    # The LVDT velocity as the paper's metrics use it, even where a velocity channel exists.
+    velocity = record_velocity(record, args.cutoff, channel=False)
+    metrics, loading = record_errors(
         record.time_s, velocity, args.velocity, record.force_N, args.threshold, str(args.record)
-    )
-    loading = velocity_errors(
-        record.time_s,
-        velocity,
-        args.velocity,
-        record.force_N,
-        args.threshold,
-        str(args.record),
-        until_fracture=True,
     )
     if args.json:
         print(
