@@ -24,8 +24,9 @@ decoded from the encoded bytes (after int16 quantisation, float32 rounding, mV u
 
 A drive that fails is refused with the reasons (:class:`~hrt_gui.errors.UnsafeDriveError`,
 exit status 2 in the CLI). Only when the user asks is it clipped (:func:`clip_drive`),
-and the clipped drive is checked again: a drive that clipping cannot make safe is still
-refused.
+and the clipped drive is checked again: only a drive whose previous drive is itself
+unsafe stays unsafe after clipping, and is still refused. The learning methods project
+their drives onto the same safe set themselves (:mod:`hrt_gui.learning.projection`).
 
 The profiling window is given as ``(start_s, end_s)``; a sample at time ``t`` belongs to it
 when ``start_s <= t <= end_s`` (:func:`window_mask`), everywhere in the package.
@@ -40,6 +41,8 @@ import numpy as np
 
 from hrt_gui.errors import InputError, UnsafeDriveError
 from hrt_gui.io.model_file import MAX_PLAUSIBLE_FULL_SCALE_V
+from hrt_gui.learning.projection import project_drive
+from hrt_gui.learning.projection import window_indices as _window_indices
 from hrt_gui.record import DriveSignal, FloatArray
 
 #: Default largest change of the drive difference at a window edge, as a fraction of full
@@ -193,18 +196,6 @@ def _same_grid(new: DriveSignal, previous: DriveSignal) -> str | None:
     return None
 
 
-def _window_indices(time_s: FloatArray, window: tuple[float, float] | None) -> tuple[int, int]:
-    """First and last sample index inside the window (``last < first`` when it is empty).
-
-    Same membership as :func:`window_mask` (``start <= t <= end``) for a sorted axis.
-    """
-    if window is None:
-        return 0, time_s.size - 1
-    first = int(np.searchsorted(time_s, window[0], side="left"))
-    last = int(np.searchsorted(time_s, window[1], side="right")) - 1
-    return first, last
-
-
 def check_drive(
     new: DriveSignal,
     previous: DriveSignal | None,
@@ -310,11 +301,13 @@ def clip_drive(
 ) -> tuple[DriveSignal, SafetyReport]:
     """Make a drive safe where that is possible, and say what was changed.
 
-    Outside the window the previous drive is restored exactly; non-finite samples become
-    the previous drive's (or 0 V without one); the amplitude is clipped to the limit; the
-    slew rate is limited inside the window by a forward and a backward rate-limiter pass
-    anchored on the previous drive at the window edges. The result is checked again with
-    :func:`check_drive`; its report lists what was clipped.
+    The drive is projected onto the safe set (:func:`~hrt_gui.learning.projection.project_drive`):
+    outside the window the previous drive is restored exactly; non-finite samples become
+    the previous drive's (or 0 V without one); a change that steps at a window edge is
+    faded in and out; the amplitude is clipped to the limit; the slew rate is limited
+    inside the window with the samples outside it held. The result is checked again with
+    :func:`check_drive`; its report lists what was clipped. For a previous drive that is
+    itself safe, every drive comes out safe.
 
     Returns
     -------
@@ -323,48 +316,10 @@ def clip_drive(
         when the previous drive itself is unsafe), in which case the drive must not be
         written.
     """
-    drive = np.array(new.drive_V, dtype=np.float64, copy=True)
-    clipped: list[str] = []
     base = None
     if previous is not None and _same_grid(new, previous) is None:
         base = np.asarray(previous.drive_V, dtype=np.float64)
-    mask = window_mask(new.time_s, window) if base is not None else np.ones(drive.size, bool)
-    bad = ~np.isfinite(drive)
-    if np.any(bad):
-        drive[bad] = 0.0 if base is None else base[bad]
-        clipped.append(f"{int(bad.sum())} non-finite samples replaced")
-    if base is not None:
-        outside = ~mask & (drive != base)
-        if np.any(outside):
-            drive[outside] = base[outside]
-            clipped.append(f"{int(outside.sum())} samples outside the window restored")
-    amplitude = limits.amplitude_V
-    over = mask & (np.abs(drive) > amplitude)
-    if np.any(over):
-        peak = float(np.max(np.abs(drive[over])))
-        drive[over] = np.clip(drive[over], -amplitude, amplitude)
-        clipped.append(f"{int(over.sum())} samples clipped to ±{amplitude:g} V (peak {peak:.4g} V)")
-    inside = np.flatnonzero(mask)
-    step = None if limits.max_slew_V_s is None else limits.max_slew_V_s * new.dt_s
-    if (
-        step is not None
-        and drive.size > 1
-        and inside.size
-        and float(np.max(np.abs(np.diff(drive)))) > step * (1 + SLEW_RTOL)
-    ):
-        before = drive.copy()
-        first, last = int(inside[0]), int(inside[-1])
-        for index in range(max(first, 1), last + 1):
-            low, high = drive[index - 1] - step, drive[index - 1] + step
-            drive[index] = min(max(drive[index], low), high)
-        for index in range(min(last, drive.size - 2), first - 1, -1):
-            low, high = drive[index + 1] - step, drive[index + 1] + step
-            drive[index] = min(max(drive[index], low), high)
-        limited = before != drive
-        if np.any(limited):
-            clipped.append(
-                f"{int(limited.sum())} samples slew-limited to {limits.max_slew_V_s:g} V/s"
-            )
+    drive, clipped = project_drive(new.drive_V, base, new.time_s, window, limits)
     result = DriveSignal(new.time_s.copy(), drive, dict(new.metadata), new.source)
     report = check_drive(result, previous, window, limits)
     report.clipped = clipped

@@ -3,8 +3,10 @@
 Reads the last test onto the drive's whole grid (:mod:`.full_grid`), sets up the forecast
 problem (:mod:`.problem`), solves it (:mod:`.solver`, or the robust choice of
 regularisation, :mod:`.robust`) and finishes the drive with the shared window, taper and
-safety check. It has the signature and result of
-:func:`hrt_gui.learning.paper.linear.linear_iteration`.
+safety check. The drive limits are constraints of the update: every drive the solver
+judges is first projected onto the safe set (:mod:`hrt_gui.learning.projection`, with the
+window the safety check uses), so the drive it settles on is the drive that is written.
+It has the signature and result of :func:`hrt_gui.learning.paper.linear.linear_iteration`.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from hrt_gui.learning.model_based.options import ModelBasedOptions
 from hrt_gui.learning.model_based.problem import build_problem, forecast_metrics
 from hrt_gui.learning.model_based.robust import select_update
 from hrt_gui.learning.model_based.solver import solve_update
+from hrt_gui.learning.paper.linear import drive_projection
 from hrt_gui.learning.safety import DriveLimits
 from hrt_gui.learning.settings import IterationResult, IterationSettings, default_limits
 from hrt_gui.model.plant_model import PlantModel
@@ -63,6 +66,8 @@ def model_based_iteration(
         event_alignment=options.event_alignment,
     )
     problem = build_problem(model, drive, inputs, settings, options)
+    limits = limits or default_limits(model.machine.drive_full_scale)
+    problem.project = drive_projection(drive, inputs.window, limits)
     if options.select_regularisation:
         p, info, options = select_update(model, problem)
     else:
@@ -70,9 +75,7 @@ def model_based_iteration(
     forecast = info.pop("forecast")
     if options.learning_gain != 1.0:
         p = options.learning_gain * p
-        drive_part = problem.drive_V.copy()
-        drive_part[problem.rows] += problem.taper[problem.rows] * p
-        forecast = problem.forecast(drive_part)
+        forecast = problem.forecast(problem.drive_for(p))
     change = np.zeros(problem.drive_V.size)
     change[problem.rows] = p
     details: dict[str, Any] = {
@@ -84,7 +87,6 @@ def model_based_iteration(
         "c1": options.c1 if options.c1 is not None else model.c1_at(inputs.operating_velocity_m_s),
         "options": options.to_dict(),
     }
-    limits = limits or default_limits(model.machine.drive_full_scale)
     result = finish(drive, change, inputs, settings, METHOD_NAME, limits, clip, details)
     result.predicted_velocity = forecast.velocity_m_s
     return result

@@ -44,6 +44,7 @@ runs one iteration with the signature and result of
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -107,6 +108,16 @@ class ForecastProblem:
     #: Extra weight per window row on the full-weight samples (the minimax emphasis of
     #: :func:`solve_update`); ``None`` for none.
     emphasis: FloatArray | None = None
+    #: Projection of a whole drive onto the safe set of the drive limits
+    #: (:func:`~hrt_gui.learning.projection.project_drive`); ``None`` for none. With it
+    #: the limits are constraints of the update: every drive the solver judges is safe.
+    project: Callable[[FloatArray], FloatArray] | None = None
+
+    def drive_for(self, p: FloatArray) -> FloatArray:
+        """The drive of window parameters ``p`` (``Δw = T p``), projected if set."""
+        drive = self.drive_V.copy()
+        drive[self.rows] += self.taper[self.rows] * p
+        return drive if self.project is None else self.project(drive)
 
     def velocity_change(self, delta_position_m: FloatArray) -> FloatArray:
         """Measured-velocity change of a position change: derivative + zero-phase filter.
@@ -162,8 +173,7 @@ class ForecastProblem:
 
     def cost(self, p: FloatArray) -> tuple[float, list[Forecast]]:
         """Objective of the update at window parameters ``p`` and the forecasts."""
-        drive = self.drive_V.copy()
-        drive[self.rows] += self.taper[self.rows] * p
+        drive = self.drive_for(p)
         target = self.inputs.target_m_s
         forecasts = [self.forecast(drive, s) for s in range(len(self.coupled))]
         data = 0.0

@@ -125,8 +125,7 @@ def select_update(
             emphasis=None,
         )
         p, info = solve_update(candidate)
-        drive = problem.drive_V.copy()
-        drive[problem.rows] += problem.taper[problem.rows] * p
+        drive = problem.drive_for(p)
         score = worst_forecast(variants, drive, target)
         scores.append(score)
         if best is None or score < best[0]:

@@ -8,10 +8,16 @@ table → × 1/r(c₁F) (eq. 18–19) → eq. 27 → advance by T_d (eq. 24–25
 window → zero-phase ``L`` (eq. 28)), fade the correction in and out at the window edges
 and add it to the previous drive. Outside the window the previous drive is kept bit for
 bit.
+
+Beyond the paper, the drive is then projected onto the safe set of the drive limits
+(:func:`checked_drive`, :mod:`hrt_gui.learning.projection`): the limits are constraints
+of the update, not checks after it, so a method never hands back a drive the safety
+check refuses (unless the previous drive already was unsafe).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -20,6 +26,7 @@ import numpy as np
 from hrt_gui.errors import RecordContentError
 from hrt_gui.learning.alignment.grid import AlignedRecord, AlignedRegion, align_region
 from hrt_gui.learning.paper.initial import target_on_grid
+from hrt_gui.learning.projection import project_drive
 from hrt_gui.learning.safety import (
     DriveLimits,
     SafetyReport,
@@ -223,16 +230,39 @@ def checked_drive(
     limits: DriveLimits | None,
     clip: bool,
 ) -> tuple[DriveSignal, SafetyReport]:
-    """Safety check of a new drive (default limits from the drive's full scale).
+    """Project a new drive onto the safe set and check it (default limits from full scale).
 
-    With ``clip`` an unsafe drive is clipped (:func:`~hrt_gui.learning.safety.clip_drive`)
+    The projection (:func:`~hrt_gui.learning.projection.project_drive`, an addition to
+    the paper) keeps the limits inside the update: after eq. 28 the change is clipped to
+    the amplitude limit (the servo amplifier saturates at full scale anyway), faded in and
+    out where it would step at a window edge, slew-limited, and zero outside the window.
+    The check then fails only when the previous drive itself is unsafe. With ``clip``
+    an unsafe drive is clipped (:func:`~hrt_gui.learning.safety.clip_drive`)
     and the report is that of the clipped drive.
     """
     limits = limits or default_limits(_full_scale(previous))
+    projected = drive_projection(previous, window, limits)(drive.drive_V)
+    drive = DriveSignal(drive.time_s, projected, drive.metadata, drive.source)
     report = check_drive(drive, previous, window, limits)
     if clip and not report.ok:
         drive, report = clip_drive(drive, previous, window, limits)
     return drive, report
+
+
+def drive_projection(
+    previous: DriveSignal, window: tuple[float, float], limits: DriveLimits
+) -> Callable[[FloatArray], FloatArray]:
+    """Projection of a whole drive onto the drives ``check_drive`` accepts after ``previous``.
+
+    An addition to the paper (see :func:`checked_drive`); the model-based update uses it
+    as the constraint of its solver.
+    """
+    old = np.asarray(previous.drive_V, dtype=np.float64)
+
+    def project(drive_V: FloatArray) -> FloatArray:
+        return project_drive(drive_V, old, previous.time_s, window, limits)[0]
+
+    return project
 
 
 class AlignedInputs(Protocol):
