@@ -17,9 +17,10 @@ from hrt_gui.cli.common import (
     existing_file,
     read_record_arg,
 )
+from hrt_gui.errors import UnsafeDriveError
 from hrt_gui.learning.methods import CHECKED_METHODS, METHODS, iterate
 from hrt_gui.learning.output import write_checked_drive
-from hrt_gui.learning.safety import DriveLimits
+from hrt_gui.learning.safety import DriveLimits, SafetyReport, check_drive
 from hrt_gui.learning.settings import (
     DEFAULT_SLEW_FULL_SCALES_PER_S,
     METRIC_VELOCITY_CUTOFF_HZ,
@@ -212,6 +213,8 @@ def run(args: argparse.Namespace) -> int:
         clip=False,  # clipping, if asked, happens (and is reported) when writing
         target_time_s=target_time,
     )  # checks first that the record was made with the drive (refused: exit 2)
+    if not result.safety.ok and not args.clip:
+        raise UnsafeDriveError(_no_safe_drive(drive, limits, result.safety), str(args.output))
     pair: DriveRecordCheck = result.drive_record
     template = (
         args.drive
@@ -251,6 +254,12 @@ def run(args: argparse.Namespace) -> int:
             )
     for reason in pair.warnings:
         print(f"warning: {pair.record_source} with {pair.drive_source}: {reason}", file=sys.stderr)
+    if result.safety.projected:
+        print(
+            "warning: the drive limits shaped this update (the safe drive nearest to it was"
+            " written): " + "; ".join(result.safety.projected),
+            file=sys.stderr,
+        )
     change = written.drive_V - drive.drive_V
     shot_check = _shot_check(model, drive, record, written, target, settings, result, target_time)
     summary = {
@@ -263,6 +272,7 @@ def run(args: argparse.Namespace) -> int:
         "max_change_V": float(np.max(np.abs(change))),
         "safety": report.summary(),
         "clipped": report.clipped,
+        "limits_applied": result.safety.projected,
         "drive_record_check": pair.to_dict(),
         **{k: v for k, v in result.details.items() if isinstance(v, int | float | str)},
     }
@@ -287,6 +297,18 @@ def run(args: argparse.Namespace) -> int:
         for line in shot_check.summary_lines():
             print(f"  {line}")
     return 0
+
+
+def _no_safe_drive(drive: DriveSignal, limits: DriveLimits, report: SafetyReport) -> str:
+    """Why no safe drive can follow ``drive`` (the methods project onto the safe set, so
+    only a drive that is itself unsafe leaves nothing safe to write), and what to do."""
+    own = check_drive(drive, None, None, limits)
+    why = "; ".join(own.problems) if not own.ok else "; ".join(report.problems)
+    return (
+        f"no safe drive can follow {drive.source or 'the drive'}: it fails the checks itself"
+        f" ({why}); every next drive must equal it outside the profiling window, so replay"
+        " the best safe drive so far, or make this one safe first (--clip)"
+    )
 
 
 def _shot_check(

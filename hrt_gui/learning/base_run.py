@@ -83,3 +83,34 @@ def base_run_index(
         if tries > max_replays:
             return measured[-1][1]
     return best
+
+
+def worse_tries(
+    e_max_m_s: Sequence[float | None], learned_from: Sequence[int | None], base: int
+) -> int:
+    """How many runs learnt from run ``base`` came out worse than it (larger e_max)."""
+    reference = e_max_m_s[base]
+    if reference is None or not math.isfinite(float(reference)):
+        return 0
+    count = 0
+    for index, parent in enumerate(learned_from):
+        value = e_max_m_s[index] if index < len(e_max_m_s) else None
+        if parent == base and value is not None and float(value) > float(reference):
+            count += 1
+    return count
+
+
+def trust_scale(
+    e_max_m_s: Sequence[float | None], learned_from: Sequence[int | None], base: int
+) -> float:
+    """Trust-region factor on the next correction learnt from run ``base``.
+
+    Each run learnt from ``base`` that came out worse than it halves the correction that
+    is learnt from ``base`` again (:data:`TRUST_SHRINK`): a worse shot is not learnt from
+    blindly, and the next drive stays nearer to the drive that gave the best run.
+    """
+    return TRUST_SHRINK ** worse_tries(e_max_m_s, learned_from, base)
+
+
+#: Factor on the correction per worse shot learnt from the same base run.
+TRUST_SHRINK = 0.5

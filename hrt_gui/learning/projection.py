@@ -229,7 +229,9 @@ def project_drive(
         ends_before = [] if before is None else [before]
         ends_after = [] if after is None else [after]
         joined = np.concatenate((ends_before, clipped, ends_after))
-        if joined.size > 1 and float(np.max(np.abs(np.diff(joined)))) > step:
+        # Judged without the margin, so a drive projected once is left as it is.
+        slew_step = limits.max_slew_V_s * dt
+        if joined.size > 1 and float(np.max(np.abs(np.diff(joined)))) > slew_step:
             limited = _slew_project(clipped, low, high, step, before, after)
             count = int(np.count_nonzero(limited != clipped))
             clipped = limited

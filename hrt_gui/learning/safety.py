@@ -146,6 +146,9 @@ class SafetyReport:
         One sentence per failed check, naming the first offending sample.
     clipped
         What clipping changed (empty unless the drive was clipped).
+    projected
+        What the learning method's projection onto the safe set changed in its update
+        (:mod:`hrt_gui.learning.projection`; empty when the update was safe as computed).
     max_abs_V, max_slew_V_s, max_edge_step_V
         The measured extremes (for the operator's information).
     """
@@ -153,13 +156,16 @@ class SafetyReport:
     ok: bool
     problems: list[str] = field(default_factory=list)
     clipped: list[str] = field(default_factory=list)
+    projected: list[str] = field(default_factory=list)
     max_abs_V: float = 0.0
     max_slew_V_s: float = 0.0
     max_edge_step_V: float = 0.0
 
     def summary(self) -> str:
-        """One line: "safe" or the problems joined by "; ", plus what was clipped."""
+        """One line: "safe" or the problems joined by "; ", plus what was limited or clipped."""
         text = "safe" if self.ok else "; ".join(self.problems)
+        if self.projected:
+            text += " (limits applied in the update: " + "; ".join(self.projected) + ")"
         if self.clipped:
             text += " (clipped: " + "; ".join(self.clipped) + ")"
         return text

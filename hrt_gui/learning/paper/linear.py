@@ -241,9 +241,11 @@ def checked_drive(
     and the report is that of the clipped drive.
     """
     limits = limits or default_limits(_full_scale(previous))
-    projected = drive_projection(previous, window, limits)(drive.drive_V)
+    old = np.asarray(previous.drive_V, dtype=np.float64)
+    projected, changes = project_drive(drive.drive_V, old, previous.time_s, window, limits)
     drive = DriveSignal(drive.time_s, projected, drive.metadata, drive.source)
     report = check_drive(drive, previous, window, limits)
+    report.projected = changes
     if clip and not report.ok:
         drive, report = clip_drive(drive, previous, window, limits)
     return drive, report
