@@ -179,7 +179,7 @@ def test_iterate_on_records_from_an_independent_script(tmp_path, model_file, cap
     assert history[1].metrics["e_max_m_s"] < history[0].metrics["e_max_m_s"]
 
 
-def test_iterate_refuses_unsafe_output_and_clips_when_asked(tmp_path, model_file, capsys) -> None:
+def test_iterate_keeps_the_user_limit_inside_the_update(tmp_path, model_file, capsys) -> None:
     model, path = model_file
     drive_path = tmp_path / "d0.csv"
     _constant_drive(path, drive_path)
@@ -192,13 +192,33 @@ def test_iterate_refuses_unsafe_output_and_clips_when_asked(tmp_path, model_file
         "1.6",
     ]
     out = tmp_path / "d1.csv"
-    assert main([*base, "-o", str(out)]) == 2
+    # The unconstrained update peaks at 4.7 V (measured): the limit is a constraint of the
+    # update, so the safe drive is written (exit 0) with a warning that says what was limited.
+    assert main([*base, "-o", str(out)]) == 0
     err = capsys.readouterr().err
-    assert "unsafe drive refused" in err and "user limit" in err and not out.exists()
-    assert main([*base, "--clip", "-o", str(out)]) == 0
-    printed = capsys.readouterr().out
-    assert "clipped" in printed
-    assert np.max(read_drive_csv(out).drive_V) <= 1.6
+    assert "limits shaped this update" in err and "clipped to ±1.6 V" in err
+    assert np.max(np.abs(read_drive_csv(out).drive_V)) <= 1.6
+    assert main([*base, "--clip", "--force", "-o", str(out)]) == 0
+    assert np.max(np.abs(read_drive_csv(out).drive_V)) <= 1.6
+
+
+def test_iterate_says_why_nothing_safe_can_follow_an_unsafe_drive(
+    tmp_path, model_file, capsys
+) -> None:
+    model, path = model_file
+    drive_path = tmp_path / "d0.csv"
+    _constant_drive(path, drive_path)
+    level = float(np.max(np.abs(read_drive_csv(drive_path).drive_V)))
+    write_record_csv(tmp_path / "r0.csv", rig_record(read_drive_csv(drive_path), model))
+    capsys.readouterr()
+    out = tmp_path / "d1.csv"
+    args = [*_iterate_args(path, drive_path, tmp_path / "r0.csv"), "--limit", f"{level / 2:g}"]
+    # The drive learnt from is over the limit outside the window too, where every next
+    # drive must equal it: no safe drive exists, and the message says why (exit 2).
+    assert main([*args, "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "no safe drive can follow" in err and "fails the checks itself" in err
+    assert "user limit" in err and not out.exists()
 
 
 def test_iterate_writes_rpc3_by_extension(tmp_path, model_file, capsys) -> None:

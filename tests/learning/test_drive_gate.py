@@ -24,7 +24,7 @@ from hrt_gui.io.drives import read_drive
 from hrt_gui.io.model_file import read_model, write_model
 from hrt_gui.io.rpc3 import DEFAULT_INT_FULL_SCALE, build_header, read_rpc3, rpc3_bytes
 from hrt_gui.learning.output import write_checked_drive
-from hrt_gui.learning.safety import DriveLimits, window_mask
+from hrt_gui.learning.safety import DriveLimits, check_drive, window_mask
 from hrt_gui.model.calibration import CalibrationTable
 from hrt_gui.record import DriveSignal
 from tests.learning.helpers import make_model, rig_record
@@ -296,10 +296,15 @@ def test_6_iterate_with_a_window_before_the_drive_start(tmp_path, model_file, ca
     out = tmp_path / "d1.csv"
     code = _iterate(path, tmp_path / "d0.csv", tmp_path / "r0.csv", out, "--window-before", "1")
     # The window reaches back to t = 0, where the model-based change is 0.74 V (measured):
-    # a jump from rest that used to pass unchecked because no sample lies before it.
+    # a jump from rest. The update fades it in from zero change at t = 0 (the limits are
+    # constraints of the update) and says so; the written drive passes the edge check.
     err = capsys.readouterr().err
-    assert code == 2 and not out.exists()
-    assert "steps by" in err and "at the profiling-window edge t = 0 s" in err
+    assert code == 0 and out.exists()
+    assert "limits shaped this update" in err and "faded in" in err
+    d1 = read_drive_csv(out)
+    assert d1.drive_V[0] == d0.drive_V[0]
+    limits = DriveLimits(float(model.machine.drive_full_scale))
+    assert check_drive(d1, d0, (0.0, float(d0.time_s[-1])), limits).max_edge_step_V == 0.0
 
 
 # ------------------------------------------------------------------ quantisation and clip
