@@ -383,12 +383,25 @@ def run_virtual_test(
 
 
 def iterate(
-    method: str, model: PlantModel, drive: Any, record: Record, target: float, settings: Any
+    method: str,
+    model: PlantModel,
+    drive: Any,
+    record: Record,
+    target: float,
+    settings: Any,
+    trust_scale: float = 1.0,
 ) -> Any:
-    """One learning iteration (:func:`hrt_gui.learning.methods.iterate`)."""
-    from hrt_gui.learning.methods import iterate as learn
+    """One learning iteration (:func:`hrt_gui.learning.methods.iterate`).
 
-    return learn(method, model, drive, record, target, settings)
+    ``trust_scale`` < 1 shrinks the change (:func:`hrt_gui.learning.trust.shrink_result`).
+    """
+    from hrt_gui.learning.methods import iterate as learn
+    from hrt_gui.learning.settings import default_limits
+    from hrt_gui.learning.trust import shrink_result
+
+    result = learn(method, model, drive, record, target, settings)
+    limits = default_limits(model.machine.drive_full_scale)
+    return shrink_result(result, drive, trust_scale, limits)
 
 
 def predicted_velocity(

@@ -23,6 +23,18 @@ learning from the best (median 73 %; the replay limit never acted in three itera
 here); a variant that halves the step instead of replaying
 it gave 114/102/75/43/120 % (median 102 %). Without scatter the model-based errors fall
 from run to run and both policies give the same 54/31/23 %.
+
+``"trust"`` learns from the best run too, but each shot learnt from it that came out
+worse halves the next correction learnt from it (a trust region on the correction): the
+retry is a smaller step in the same direction instead of the same drive again. Measured
+on the *development* machines only (table1, figure2, compact25, heavy45, longhose; all
+four cases each, initial run + 3 iterations, no scatter; held-out machines not used),
+e_max from hit to break at iteration 3 in % of the initial run, mean / median / worst
+over the 20 cases: model-based latest 37.2/22/101, best 38.6/23/101, trust 37.0/22/100;
+linear c₁ = 1 latest 38.9/20/119, best 40.9/26/118, trust 36.7/19/120. With "trust" no
+model-based run after the first shot was worse than the initial run (with "latest" and
+"best" one was: figure2 "90%-long", 101 %). The iteration panel learns with "trust"
+by default.
 """
 
 from __future__ import annotations
@@ -32,8 +44,8 @@ from collections.abc import Sequence
 
 from hrt_gui.errors import InputError
 
-#: Names of the policies (the first is the default: the paper's iteration).
-POLICIES = ("latest", "best")
+#: Names of the policies (the first is the paper's iteration).
+POLICIES = ("latest", "best", "trust")
 #: How often ``"best"`` plays the drive learnt from the best run again after a worse shot.
 MAX_REPLAYS = 1
 
@@ -53,7 +65,9 @@ def base_run_index(
         record yet or no test in it.
     policy
         ``"best"``: the measured run with the smallest e_max (the latest of equal ones);
-        ``"latest"``: the latest measured run (the paper's iteration).
+        ``"latest"``: the latest measured run (the paper's iteration); ``"trust"``: the
+        best run, with the correction halved per worse shot learnt from it
+        (:func:`trust_scale`, applied by :func:`hrt_gui.learning.trust.shrink_result`).
     learned_from
         For ``"best"``: the index of the run each run's drive was learnt from (``None``
         for the initial drive). A best run whose drive was already played more than
@@ -76,6 +90,9 @@ def base_run_index(
         raise InputError("no measured run to learn from")
     if policy == "latest":
         return measured[-1][1]
+    if policy == "trust":
+        # Each retry from the best run is a smaller step (trust_scale), never the same drive.
+        max_replays = len(e_max_m_s)
     smallest = min(e for e, _ in measured)
     best = max(i for e, i in measured if e == smallest)
     if learned_from is not None:

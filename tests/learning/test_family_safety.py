@@ -7,7 +7,9 @@ Section 4.3; never the truth file), then the initial run and three iterations ar
 simulated for two of its four specimen cases ("45%-long" and "90%-short": the cases where
 the unprojected drives stepped at the window edge or exceeded full scale, sampled to
 keep the suite fast; all four cases were measured for the documentation), once with the
-default method and once with the paper's linear method at c₁ = 1, without ``--clip``.
+default method and once with the paper's linear method at c₁ = 1, without ``--clip``,
+learning with the ``"trust"`` policy (:mod:`hrt_gui.learning.base_run`: from the best run,
+the change halved per worse shot learnt from it).
 
 Asserted: every drive passes :func:`~hrt_gui.learning.safety.check_drive` against the
 drive it improves and no iteration is refused. For the default method also: after the
@@ -30,6 +32,7 @@ from hrt_gui.learning.base_run import base_run_index, trust_scale
 from hrt_gui.learning.methods import iterate
 from hrt_gui.learning.safety import check_drive
 from hrt_gui.learning.settings import IterationSettings, default_limits
+from hrt_gui.learning.trust import shrink_result
 from hrt_gui.machine import family
 from hrt_gui.machine.procedures import specimen_test
 from hrt_gui.model.plant_model import PlantModel
@@ -75,20 +78,14 @@ def learn(
     parents: list[int | None] = [None]
     refusals = []
     for shot in range(3):
-        base = base_run_index(errors, "best", parents, max_replays=3)
+        base = base_run_index(errors, "trust", parents)
         previous, record = runs[base]
         result = iterate(method, model, previous, record, case.velocity_m_s, settings)
+        result = shrink_result(result, previous, trust_scale(errors, parents, base), limits)
         if not result.safety.ok:
             refusals.append(result.safety.summary())
             break
         new = result.drive
-        scale = trust_scale(errors, parents, base)
-        if scale != 1.0:
-            new = DriveSignal(
-                new.time_s,
-                previous.drive_V + scale * (new.drive_V - previous.drive_V),
-                new.metadata,
-            )
         report = check_drive(new, previous, result.window, limits)
         if not report.ok:
             refusals.append(report.summary())
