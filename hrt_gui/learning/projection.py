@@ -28,15 +28,29 @@ non-finite input drive, window and limits (property test
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
 from hrt_gui._jit import njit
 from hrt_gui.record import FloatArray
 
-if TYPE_CHECKING:  # the safety module imports this one
-    from hrt_gui.learning.safety import DriveLimits
+
+class DriveLimits(Protocol):
+    """What the projection reads of :class:`hrt_gui.learning.safety.DriveLimits`.
+
+    A protocol, because the safety module imports this one (its ``clip_drive`` projects).
+    """
+
+    @property
+    def amplitude_V(self) -> float: ...
+
+    @property
+    def edge_step_V(self) -> float: ...
+
+    @property
+    def max_slew_V_s(self) -> float | None: ...
+
 
 #: Length of the fade of a change that steps at a window edge, s (as the methods' taper).
 EDGE_FADE_S = 0.001
