@@ -20,7 +20,7 @@ from hrt_gui.cli.common import (
 from hrt_gui.errors import UnsafeDriveError
 from hrt_gui.learning.methods import CHECKED_METHODS, METHODS, iterate
 from hrt_gui.learning.output import write_checked_drive
-from hrt_gui.learning.safety import DriveLimits, SafetyReport, check_drive
+from hrt_gui.learning.safety import DriveLimits, no_safe_drive_reason
 from hrt_gui.learning.settings import (
     DEFAULT_SLEW_FULL_SCALES_PER_S,
     METRIC_VELOCITY_CUTOFF_HZ,
@@ -214,7 +214,7 @@ def run(args: argparse.Namespace) -> int:
         target_time_s=target_time,
     )  # checks first that the record was made with the drive (refused: exit 2)
     if not result.safety.ok and not args.clip:
-        raise UnsafeDriveError(_no_safe_drive(drive, limits, result.safety), str(args.output))
+        raise UnsafeDriveError(no_safe_drive_reason(drive, limits, result.safety), str(args.output))
     pair: DriveRecordCheck = result.drive_record
     template = (
         args.drive
@@ -297,18 +297,6 @@ def run(args: argparse.Namespace) -> int:
         for line in shot_check.summary_lines():
             print(f"  {line}")
     return 0
-
-
-def _no_safe_drive(drive: DriveSignal, limits: DriveLimits, report: SafetyReport) -> str:
-    """Why no safe drive can follow ``drive`` (the methods project onto the safe set, so
-    only a drive that is itself unsafe leaves nothing safe to write), and what to do."""
-    own = check_drive(drive, None, None, limits)
-    why = "; ".join(own.problems) if not own.ok else "; ".join(report.problems)
-    return (
-        f"no safe drive can follow {drive.source or 'the drive'}: it fails the checks itself"
-        f" ({why}); every next drive must equal it outside the profiling window, so replay"
-        " the best safe drive so far, or make this one safe first (--clip)"
-    )
 
 
 def _shot_check(

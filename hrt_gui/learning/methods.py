@@ -43,11 +43,12 @@ from hrt_gui.learning.model_based.iteration import model_based_iteration
 from hrt_gui.learning.model_based.options import ModelBasedOptions
 from hrt_gui.learning.paper.linear import linear_iteration
 from hrt_gui.learning.paper.nonlinear import nonlinear_iteration
-from hrt_gui.learning.safety import DriveLimits
+from hrt_gui.learning.safety import DriveLimits, no_safe_drive_reason
 from hrt_gui.learning.settings import (
     DEFAULT_VELOCITY_CUTOFF_HZ,
     IterationResult,
     IterationSettings,
+    default_limits,
 )
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, FloatArray, Record
@@ -347,8 +348,10 @@ def iterate(
     IterationResult
         ``result.drive`` has the time grid of ``drive``; it is safe to play only if
         ``result.safety.ok`` (the writing functions refuse it otherwise).
-        ``result.drive_record`` is the check that the record belongs to ``drive``
-        (its warnings, if any, are for the caller to show).
+        When it is not safe (only when ``drive`` itself fails the checks: the methods
+        project onto the safe set), ``result.details["no_safe_drive"]`` says why and
+        what to play instead. ``result.drive_record`` is the check that the record
+        belongs to ``drive`` (its warnings, if any, are for the caller to show).
 
     Raises
     ------
@@ -370,5 +373,10 @@ def iterate(
         target_time_s=target_time_s,
     )
     result.details["requested_method"] = method
+    if not result.safety.ok:
+        # Never a bare refusal: the reason, and what to play instead.
+        result.details["no_safe_drive"] = no_safe_drive_reason(
+            drive, limits or default_limits(model.machine.drive_full_scale), result.safety
+        )
     result.drive_record = consistency
     return result

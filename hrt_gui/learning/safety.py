@@ -299,6 +299,25 @@ def check_drive(
     return report
 
 
+def no_safe_drive_reason(
+    previous: DriveSignal, limits: DriveLimits, report: SafetyReport | None = None
+) -> str:
+    """Why no safe drive can follow ``previous``, and what to do instead.
+
+    The learning methods project their drives onto the safe set
+    (:mod:`hrt_gui.learning.projection`), so their drive fails only when the drive it
+    improves fails the checks itself: every next drive must equal it outside the window.
+    """
+    own = check_drive(previous, None, None, limits)
+    problems = own.problems if not own.ok else (report.problems if report is not None else [])
+    why = "; ".join(problems) or "it cannot be held within the limits"
+    return (
+        f"no safe drive can follow {previous.source or 'the drive'}: it fails the checks itself"
+        f" ({why}); every next drive must equal it outside the profiling window, so replay"
+        " the best safe drive so far, or make this one safe first (--clip)"
+    )
+
+
 def clip_drive(
     new: DriveSignal,
     previous: DriveSignal | None,

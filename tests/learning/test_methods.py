@@ -17,6 +17,7 @@ from hrt_gui.learning.methods import (
     resolve_method,
 )
 from hrt_gui.learning.paper.initial import constant_drive
+from hrt_gui.learning.safety import SafetyReport
 from hrt_gui.learning.settings import DEFAULT_METHOD, METHOD_NAMES, IterationSettings
 from tests.learning.helpers import rig_record
 
@@ -66,7 +67,7 @@ def test_iterate_goes_through_the_registered_method(model, monkeypatch) -> None:
 
         def iterate(self, model, drive, record, target, settings, **kwargs):
             calls.append((settings.method, kwargs["clip"]))
-            return types.SimpleNamespace(details={})
+            return types.SimpleNamespace(details={}, safety=SafetyReport(ok=True))
 
     monkeypatch.setitem(REGISTRY, "linear", Recorder())
     drive = constant_drive(model, 3.0, 0.08, 10e3)
