@@ -47,8 +47,10 @@ from hrt_gui.record import DriveSignal, FloatArray
 
 #: Default largest change of the drive difference at a window edge, as a fraction of full
 #: scale. The methods taper their change into the window (1 ms raised cosine), which gives
-#: edge steps of a few millivolts; 1 % of full scale (0.1 V on a 10 V valve) is far above
-#: that and far below a step that would jolt the valve.
+#: edge steps of a few millivolts for changes of a volt or so (a 5-9 V change stepped by
+#: 0.1-0.19 V; the projection of :mod:`hrt_gui.learning.projection` then fades it from
+#: zero); 1 % of full scale (0.1 V on a 10 V valve) is far below a step that would jolt
+#: the valve.
 DEFAULT_EDGE_STEP_FRACTION = 0.01
 
 #: Relative tolerance when comparing the time axes of a new and a previous drive.
