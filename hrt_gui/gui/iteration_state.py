@@ -25,7 +25,7 @@ import numpy as np
 from hrt_gui.errors import InputError
 from hrt_gui.gui import backend
 from hrt_gui.gui.panels.iteration_method import c1_in_use
-from hrt_gui.learning.base_run import base_run_index
+from hrt_gui.learning.base_run import base_run_index, trust_scale
 from hrt_gui.learning.settings import IterationSettings
 
 if TYPE_CHECKING:
@@ -149,19 +149,31 @@ class IterationState:
         runs = [r for r in self.runs if r.record is not None]
         return runs[-1] if runs else None
 
-    def base_run(self) -> IterationRun | None:
-        """The measured run the next drive learns from (the ``learn from`` setting)."""
+    def _errors_and_parents(self) -> tuple[list[float | None], list[int | None]]:
         runs = self.runs
         errors = [None if r.record is None else r.e_max_m_s for r in runs]
         parents = [r.settings.get("learned_from") for r in runs]
         # Runs are listed in index order; parents name runs by index.
         position = {r.index: k for k, r in enumerate(runs)}
-        parents = [None if q is None else position.get(int(q)) for q in parents]
+        return errors, [None if q is None else position.get(int(q)) for q in parents]
+
+    def base_run(self) -> IterationRun | None:
+        """The measured run the next drive learns from (the ``learn from`` setting)."""
+        runs = self.runs
+        errors, parents = self._errors_and_parents()
         policy = str(self.values()["learn_from"])
         try:
             return runs[base_run_index(errors, policy, parents)]
         except InputError:  # no run with a test yet: the newest one explains what is missing
             return self.latest_measured()
+
+    def base_trust_scale(self, run: IterationRun) -> float:
+        """Factor on the next change learnt from ``run``: below 1 only for ``"trust"``."""
+        if str(self.values()["learn_from"]) != "trust":
+            return 1.0
+        errors, parents = self._errors_and_parents()
+        position = [r.index for r in self.runs].index(run.index)
+        return trust_scale(errors, parents, position)
 
     def source_run(self, pending: IterationRun | None) -> IterationRun | None:
         """The run a pending drive was learnt from (else :meth:`base_run`)."""

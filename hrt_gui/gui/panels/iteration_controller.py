@@ -331,13 +331,16 @@ class IterationController:
         method = str(self.state.values()["method"])
         c1 = self.state.c1_setting()
         full_scale = model.machine.drive_full_scale
+        scale = self.state.base_trust_scale(run)
         drive = run.drive.__class__(
             run.drive.time_s, run.drive.drive_V, {**run.drive.metadata, "iteration": str(run.index)}
         )
 
         def work(progress, cancel):
             progress(0.1, f"{method} iteration")
-            result = backend.iterate(method, model, drive, run.record, target, settings)
+            result = backend.iterate(
+                method, model, drive, run.record, target, settings, trust_scale=scale
+            )
             cancel.check()
             progress(0.8, "predicting the next run")
             predicted = result.predicted_velocity
@@ -360,6 +363,11 @@ class IterationController:
     def _apply(
         self, run: IterationRun, model: Any, result: Any, predicted: Any, report: Any, check: Any
     ) -> None:
+        if not report.ok:
+            # Only a drive that is itself unsafe leaves nothing safe to follow it.
+            reason = result.details.get("no_safe_drive", report.summary())
+            self.view.show_error("No safe next drive", InputError(reason))
+            return
         index = self._add_drive(run, model, result, str(result.method), predicted, report, check)
         self.view.set_status(
             f"drive {index} ({result.method}, learnt from run {run.index}) ready:"

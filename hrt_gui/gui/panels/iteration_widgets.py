@@ -134,7 +134,9 @@ class SettingsBox(QGroupBox):
         self.base_combo.setToolTip(
             "latest: learn from the newest run (the paper's iteration);\n"
             "best: learn from the measured run with the smallest e_max so far\n"
-            "(after a worse shot this replays the drive learnt from the best run)"
+            "(after a worse shot this replays the drive learnt from the best run);\n"
+            "trust: learn from the best run, each worse shot learnt from it halving the\n"
+            "next change (a smaller step instead of the same drive again)"
         )
         self.base_combo.currentTextChanged.connect(
             lambda text: self.edited.emit("learn_from", text)
