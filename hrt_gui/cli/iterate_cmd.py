@@ -157,12 +157,12 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from hrt_gui.cli.plausibility_checks import read_model_for_learning
-    from hrt_gui.errors import InputError
+    from hrt_gui.errors import InputError, UnsafeDriveError
     from hrt_gui.learning.methods import iterate
     from hrt_gui.learning.output import write_checked_drive
     from hrt_gui.learning.paper.initial import read_target_profile
     from hrt_gui.learning.plausibility import check_target_in_table
-    from hrt_gui.learning.safety import DriveLimits
+    from hrt_gui.learning.safety import DriveLimits, no_safe_drive_reason
     from hrt_gui.learning.settings import (
         DEFAULT_SLEW_FULL_SCALES_PER_S,
         METRIC_VELOCITY_CUTOFF_HZ,
@@ -216,6 +216,8 @@ def run(args: argparse.Namespace) -> int:
         clip=False,  # clipping, if asked, happens (and is reported) when writing
         target_time_s=target_time,
     )  # checks first that the record was made with the drive (refused: exit 2)
+    if not result.safety.ok and not args.clip:
+        raise UnsafeDriveError(no_safe_drive_reason(drive, limits, result.safety), str(args.output))
     pair: DriveRecordCheck = result.drive_record
     template = (
         args.drive
@@ -255,6 +257,12 @@ def run(args: argparse.Namespace) -> int:
             )
     for reason in pair.warnings:
         print(f"warning: {pair.record_source} with {pair.drive_source}: {reason}", file=sys.stderr)
+    if result.safety.projected:
+        print(
+            "warning: the drive limits shaped this update (the safe drive nearest to it was"
+            " written): " + "; ".join(result.safety.projected),
+            file=sys.stderr,
+        )
     change = written.drive_V - drive.drive_V
     shot_check = _shot_check(model, drive, record, written, target, settings, result, target_time)
     summary = {
@@ -267,6 +275,7 @@ def run(args: argparse.Namespace) -> int:
         "max_change_V": float(np.max(np.abs(change))),
         "safety": report.summary(),
         "clipped": report.clipped,
+        "limits_applied": result.safety.projected,
         "drive_record_check": pair.to_dict(),
         **{k: v for k, v in result.details.items() if isinstance(v, int | float | str)},
     }

@@ -410,14 +410,20 @@ def iterate(
     target: float,
     settings: Any,
     trial: Any = None,
+    trust_scale: float = 1.0,
 ) -> Any:
     """One learning iteration (:func:`hrt_gui.learning.methods.iterate`).
 
-    ``result.trial`` is the prepared record it learnt from (``trial`` if given).
+    ``result.trial`` is the prepared record it learnt from (``trial`` if given);
+    ``trust_scale`` < 1 shrinks the change (:func:`hrt_gui.learning.trust.shrink_result`).
     """
     from hrt_gui.learning.methods import iterate as learn
+    from hrt_gui.learning.settings import default_limits
+    from hrt_gui.learning.trust import shrink_result
 
-    return learn(method, model, drive, record, target, settings, trial=trial)
+    result = learn(method, model, drive, record, target, settings, trial=trial)
+    limits = default_limits(model.machine.drive_full_scale)
+    return shrink_result(result, drive, trust_scale, limits)
 
 
 def predicted_velocity(
