@@ -26,7 +26,7 @@ after the hit, in rounds until ``SHOT_BUDGET`` shots are spent:
 each round on another knot grid (0.2–0.8 ms, later rounds shifted by a random fraction of
 a knot), since the cost is rough (hysteresis, fracture instant, the loaded set changing)
 and a search stalls where a change of grid moves on. Every shot is first made safe as
-:func:`hrt_gui.learning.safety.clip_drive` would (±full scale, forward and backward slew
+:func:`hrt_gui.learning.safety.checks.clip_drive` would (±full scale, forward and backward slew
 limiter at the default limit of :func:`hrt_gui.learning.settings.default_limits`; the
 change faded in and out over ``TAPER_S`` at the span edges), so the
 drive found is one the safety check passes; the note says so per case. The result is an
@@ -52,7 +52,7 @@ from scipy.optimize import linprog
 from benchmarks.common import Result
 from hrt_gui.experiments.identified import identified_model
 from hrt_gui.experiments.table1 import Table1Config, run_table1
-from hrt_gui.learning.safety import check_drive
+from hrt_gui.learning.safety.checks import check_drive
 from hrt_gui.learning.settings import default_limits, edge_taper
 from hrt_gui.machine import VirtualMachine
 from hrt_gui.machine.procedures import (

@@ -52,9 +52,9 @@ def run(args: argparse.Namespace) -> int:
     from hrt_gui.cli.plausibility_checks import print_warnings
     from hrt_gui.errors import InputError
     from hrt_gui.io.model_file import read_model
-    from hrt_gui.learning.output import write_checked_drive
     from hrt_gui.learning.paper.initial import constant_drive, profile_drive, read_target_profile
     from hrt_gui.learning.plausibility import check_constant_target, check_profile_target
+    from hrt_gui.learning.safety.gate import write_checked_drive
     from hrt_gui.learning.settings import default_limits
 
     check_output(args.output, args.force)

@@ -83,7 +83,7 @@ def _convert_drive(args: argparse.Namespace) -> int:
     from hrt_gui.io.drives import read_drive, template_full_scale_V
     from hrt_gui.io.model_file import check_full_scale
     from hrt_gui.io.rpc3 import DEFAULT_DRIVE_FULL_SCALE_V
-    from hrt_gui.learning.output import write_checked_drive
+    from hrt_gui.learning.safety.gate import write_checked_drive
     from hrt_gui.learning.settings import default_limits
 
     channel = None if args.channel is None else _channel_key(args.channel)

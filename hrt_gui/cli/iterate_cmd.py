@@ -23,7 +23,7 @@ if TYPE_CHECKING:  # imported where used: `hrt --help` imports no numpy
     from hrt_gui.learning.drive_record_check import DriveRecordCheck
     from hrt_gui.learning.history import IterationHistory
     from hrt_gui.learning.model_based.forecast import ShotCheck
-    from hrt_gui.learning.safety import DriveLimits, SafetyReport
+    from hrt_gui.learning.safety.checks import DriveLimits, SafetyReport
     from hrt_gui.learning.settings import IterationResult, IterationSettings
     from hrt_gui.model.plant_model import PlantModel
     from hrt_gui.record import DriveSignal, Record
@@ -159,10 +159,10 @@ def run(args: argparse.Namespace) -> int:
     from hrt_gui.cli.plausibility_checks import read_model_for_learning
     from hrt_gui.errors import InputError, UnsafeDriveError
     from hrt_gui.learning.methods import iterate
-    from hrt_gui.learning.output import write_checked_drive
     from hrt_gui.learning.paper.initial import read_target_profile
     from hrt_gui.learning.plausibility import check_target_in_table
-    from hrt_gui.learning.safety import DriveLimits, no_safe_drive_reason
+    from hrt_gui.learning.safety.checks import DriveLimits, no_safe_drive_reason
+    from hrt_gui.learning.safety.gate import write_checked_drive
     from hrt_gui.learning.settings import (
         DEFAULT_SLEW_FULL_SCALES_PER_S,
         METRIC_VELOCITY_CUTOFF_HZ,

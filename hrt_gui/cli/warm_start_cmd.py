@@ -72,8 +72,8 @@ def run(args: argparse.Namespace) -> int:
     from hrt_gui.cli.plausibility_checks import read_model_for_learning
     from hrt_gui.io.drives import RPC3_EXTENSIONS, read_drive
     from hrt_gui.learning.model_based.warm_start import warm_start
-    from hrt_gui.learning.output import write_checked_drive
     from hrt_gui.learning.plausibility import check_target_in_table
+    from hrt_gui.learning.safety.gate import write_checked_drive
     from hrt_gui.learning.settings import default_limits
 
     check_output(args.output, args.force)

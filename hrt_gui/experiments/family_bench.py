@@ -18,7 +18,7 @@ rows. Per machine:
    over the test itself (hit to break, the headline), eq. 35 as written beside it, and
    the post-break overshoot.
 
-A drive the safety gate refuses (:func:`~hrt_gui.learning.safety.check_drive`, no
+A drive the safety gate refuses (:func:`~hrt_gui.learning.safety.checks.check_drive`, no
 clipping) or a method that cannot compute one is counted in its row (``refused``, with
 the reason) and is never played: the operator replays the last drive that was played, and
 that shot's errors fill the row, so the table shows what the operator gets.

@@ -470,7 +470,7 @@ def check_drive(
     drive: Any, previous: Any, window: tuple[float, float] | None, full_scale_V: float
 ) -> Any:
     """The safety report of a drive against the previous one (default limits)."""
-    from hrt_gui.learning.safety import check_drive as check
+    from hrt_gui.learning.safety.checks import check_drive as check
     from hrt_gui.learning.settings import default_limits
 
     return check(drive, previous, window, default_limits(full_scale_V))
@@ -480,7 +480,7 @@ def export_drive(
     path: Any, drive: Any, previous: Any, window: tuple[float, float] | None, full_scale_V: float
 ) -> tuple[Any, Any]:
     """Check and write a drive; an unsafe one raises :class:`UnsafeDriveError`."""
-    from hrt_gui.learning.output import write_checked_drive
+    from hrt_gui.learning.safety.gate import write_checked_drive
     from hrt_gui.learning.settings import default_limits
 
     return write_checked_drive(

@@ -341,7 +341,7 @@ def write_record_csv(path: str | Path, record: Record, *, overwrite: bool = True
 def drive_to_csv_text(drive: DriveSignal) -> str:
     """The drive as CSV text (``time_s,drive_V``).
 
-    Text only: a drive file is written by :func:`hrt_gui.learning.output.write_checked_drive`,
+    Text only: a drive file is written by :func:`hrt_gui.learning.safety.gate.write_checked_drive`,
     which checks what it encodes.
     """
     return _format({"time_s": drive.time_s, "drive_V": drive.drive_V}, drive.metadata)

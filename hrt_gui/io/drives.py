@@ -8,7 +8,7 @@ Reading is :func:`read_drive`. Writing is split so that nothing reaches the disk
 unchecked: :func:`drive_encoding` says how a drive will be stored and
 :class:`DriveEncoding` turns a drive into the file's exact bytes and decodes such bytes
 back to volts; :func:`write_encoded_drive` puts bytes on disk. The only caller of the last
-is the writing gate :func:`hrt_gui.learning.output.write_checked_drive`, which checks the
+is the writing gate :func:`hrt_gui.learning.safety.gate.write_checked_drive`, which checks the
 *decoded* bytes against the limits first (``io`` does not import ``learning``, so the gate
 lives there).
 
@@ -128,7 +128,7 @@ def drive_file_bytes(drive: DriveSignal, **options: object) -> bytes:
     """The bytes of an RPC III drive file in volts (options as :func:`drive_header`).
 
     Encoding only, no safety check: drive files reach the disk through
-    :func:`hrt_gui.learning.output.write_checked_drive` alone.
+    :func:`hrt_gui.learning.safety.gate.write_checked_drive` alone.
     """
     header = drive_header(drive, **options)  # type: ignore[arg-type]
     return rpc3_bytes(header, [np.asarray(drive.drive_V, dtype=np.float64)], source=drive.source)
@@ -298,7 +298,7 @@ def template_full_scale_V(template: str | Path | Rpc3File | dict[str, str]) -> f
 def write_encoded_drive(path: str | Path, data: bytes, *, overwrite: bool = False) -> None:
     """Put the bytes of a checked drive file on disk atomically.
 
-    Only :func:`hrt_gui.learning.output.write_checked_drive` calls this, with bytes it has
+    Only :func:`hrt_gui.learning.safety.gate.write_checked_drive` calls this, with bytes it has
     decoded and checked; it is the one place a drive file is created.
 
     Raises

@@ -21,8 +21,8 @@ Shared by all of them:
   "nonlinear-velocity", "nonlinear-then-linear").
 * :mod:`~hrt_gui.learning.drive_record_check`: that a record was made with the drive it
   is learnt with, checked before every learning step.
-* :mod:`~hrt_gui.learning.safety`: the checks every drive passes before it is written.
-* :mod:`~hrt_gui.learning.output`: the writing gate, the one way a drive reaches the disk
+* :mod:`~hrt_gui.learning.safety.checks`: the checks every drive passes before it is written.
+* :mod:`~hrt_gui.learning.safety.gate`: the writing gate, the one way a drive reaches the disk
   (checks the encoded bytes, then writes them).
 * :mod:`~hrt_gui.learning.history`: the folder of iterations (drive, record, settings,
   metrics); :mod:`~hrt_gui.learning.base_run`: which earlier run to learn from.
@@ -44,7 +44,7 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from hrt_gui.learning.methods import METHODS, iterate
     from hrt_gui.learning.paper.initial import constant_drive, profile_drive
-    from hrt_gui.learning.safety import DriveLimits, SafetyReport, check_drive, clip_drive
+    from hrt_gui.learning.safety.checks import DriveLimits, SafetyReport, check_drive, clip_drive
     from hrt_gui.learning.settings import IterationResult, IterationSettings
 
 #: Public name -> the submodule that defines it.

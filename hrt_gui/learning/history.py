@@ -46,8 +46,8 @@ from hrt_gui.errors import InputError
 from hrt_gui.io.atomic import atomic_write_bytes, atomic_write_text
 from hrt_gui.io.csv_records import read_drive_csv, read_record_csv, write_record_csv
 from hrt_gui.io.runs import IterationRun, ShotLog
-from hrt_gui.learning.output import write_checked_drive
-from hrt_gui.learning.safety import DriveLimits, SafetyReport
+from hrt_gui.learning.safety.checks import DriveLimits, SafetyReport
+from hrt_gui.learning.safety.gate import write_checked_drive
 from hrt_gui.learning.settings import IterationResult, IterationSettings, default_limits
 from hrt_gui.record import DriveSignal, Record
 from hrt_gui.validation import QUANTITY_RANGES, check_number, loads_json

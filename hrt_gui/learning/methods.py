@@ -44,7 +44,7 @@ from hrt_gui.learning.model_based.iteration import model_based_iteration
 from hrt_gui.learning.model_based.options import ModelBasedOptions
 from hrt_gui.learning.paper.linear import linear_iteration
 from hrt_gui.learning.paper.nonlinear import nonlinear_iteration
-from hrt_gui.learning.safety import DriveLimits, no_safe_drive_reason
+from hrt_gui.learning.safety.checks import DriveLimits, no_safe_drive_reason
 from hrt_gui.learning.settings import (
     DEFAULT_VELOCITY_CUTOFF_HZ,
     IterationResult,

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from hrt_gui.errors import InputError
-from hrt_gui.learning.safety import DriveLimits, SafetyReport, window_mask
+from hrt_gui.learning.safety.checks import DriveLimits, SafetyReport, window_mask
 from hrt_gui.record import DriveSignal, FloatArray
 from hrt_gui.signals.metrics import DEFAULT_FORCE_THRESHOLD_N, loading_window
 
@@ -301,7 +301,7 @@ def default_limits(
     """Limits used when the caller gives none: ±full scale and the default slew limit.
 
     ``full_scale_confirmed``: the operator confirmed a full scale above 10 V (see
-    :class:`~hrt_gui.learning.safety.DriveLimits`).
+    :class:`~hrt_gui.learning.safety.checks.DriveLimits`).
     """
     return DriveLimits(
         full_scale_V=full_scale_V,

@@ -39,7 +39,7 @@ from hrt_gui.learning.alignment.grid import (
     align_region,
 )
 from hrt_gui.learning.paper.initial import target_on_grid
-from hrt_gui.learning.safety import window_mask
+from hrt_gui.learning.safety.checks import window_mask
 from hrt_gui.learning.settings import (
     METRIC_VELOCITY_CUTOFF_HZ,
     IterationSettings,

@@ -4,7 +4,7 @@ After a shot that came out worse than the best run so far, the next drive is lea
 the best run (:mod:`hrt_gui.learning.base_run`, policy ``"trust"``) and its change is
 scaled by :func:`~hrt_gui.learning.base_run.trust_scale`. A scaled change stays safe: the
 drive ``previous + s·(new - previous)`` with ``0 < s ≤ 1`` lies between two drives that
-pass :func:`~hrt_gui.learning.safety.check_drive` (amplitude, slew, window and edge
+pass :func:`~hrt_gui.learning.safety.checks.check_drive` (amplitude, slew, window and edge
 checks are all convex), and it is checked again all the same.
 """
 
@@ -14,7 +14,7 @@ import dataclasses
 
 import numpy as np
 
-from hrt_gui.learning.safety import DriveLimits, check_drive
+from hrt_gui.learning.safety.checks import DriveLimits, check_drive
 from hrt_gui.learning.settings import IterationResult, default_limits
 from hrt_gui.record import DriveSignal
 

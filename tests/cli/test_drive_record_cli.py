@@ -112,7 +112,7 @@ def test_a_failed_publish_leaves_the_history_as_it_was(tmp_path, capsys, monkeyp
     def failing_publish(path, *args, **kwargs):
         raise InputError("disk full", path)
 
-    monkeypatch.setattr("hrt_gui.learning.output.write_checked_drive", failing_publish)
+    monkeypatch.setattr("hrt_gui.learning.safety.gate.write_checked_drive", failing_publish)
     out = tmp_path / "d2.csv"
     assert main(_iterate(R50, R50, out, "--history", str(history_dir))) == 2
     assert "disk full" in capsys.readouterr().err

@@ -8,7 +8,7 @@ from PySide6.QtWidgets import QDialog
 
 from hrt_gui.gui.panels import iteration_warm
 from hrt_gui.learning.model_based.warm_start import reference_force
-from hrt_gui.learning.safety import check_drive, window_mask
+from hrt_gui.learning.safety.checks import check_drive, window_mask
 from hrt_gui.learning.settings import default_limits
 
 TIMEOUT_MS = 90_000

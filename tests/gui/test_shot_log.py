@@ -14,7 +14,7 @@ from hrt_gui.gui import project_bridge
 from hrt_gui.gui.shot_log import COLUMNS
 from hrt_gui.io.csv_records import record_to_csv_text
 from hrt_gui.io.runs import IterationRun, ShotLog
-from hrt_gui.learning.output import write_checked_drive
+from hrt_gui.learning.safety.gate import write_checked_drive
 from hrt_gui.learning.settings import default_limits
 from hrt_gui.machine import procedures
 from hrt_gui.machine.virtual_machine import VirtualMachine

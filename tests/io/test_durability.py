@@ -42,8 +42,8 @@ _CHILD = textwrap.dedent(
             return Project(records={"r": ("test", rec)}, settings={"version": k})
         save = lambda k: save_project(path, version(k))
     else:
-        from hrt_gui.learning.output import write_checked_drive
-        from hrt_gui.learning.safety import DriveLimits
+        from hrt_gui.learning.safety.gate import write_checked_drive
+        from hrt_gui.learning.safety.checks import DriveLimits
         n = 400_000
         def save(k):
             drive = DriveSignal.uniform(np.full(n, k * 0.5), 1e4)

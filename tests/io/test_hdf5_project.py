@@ -17,8 +17,8 @@ from hrt_gui.io.hdf5 import (
     write_record_h5,
 )
 from hrt_gui.io.project import IterationEntry, Project, load_project, save_project, sha256_file
-from hrt_gui.learning.output import write_checked_drive
-from hrt_gui.learning.safety import DriveLimits
+from hrt_gui.learning.safety.checks import DriveLimits
+from hrt_gui.learning.safety.gate import write_checked_drive
 from hrt_gui.model.parameters import load_reference_machine
 from tests.io.conftest import make_drive, make_model, make_record
 

@@ -17,8 +17,8 @@ from hrt_gui.io.rpc3 import (
     read_rpc3,
     rpc3_bytes,
 )
-from hrt_gui.learning.output import write_checked_drive
-from hrt_gui.learning.safety import DriveLimits
+from hrt_gui.learning.safety.checks import DriveLimits
+from hrt_gui.learning.safety.gate import write_checked_drive
 from hrt_gui.record import DriveSignal
 from tests.io.conftest import make_drive
 

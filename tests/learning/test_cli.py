@@ -11,7 +11,7 @@ from hrt_gui.cli import main
 from hrt_gui.io.csv_records import read_drive_csv, write_record_csv
 from hrt_gui.io.model_file import write_model
 from hrt_gui.learning.history import IterationHistory
-from hrt_gui.learning.safety import window_mask
+from hrt_gui.learning.safety.checks import window_mask
 from tests.learning.helpers import e_max, make_model, rig_record
 
 TARGET = 3.0

@@ -1,4 +1,4 @@
-"""The drive writing gate: what is on disk is what was checked (learning/output.py).
+"""The drive writing gate: what is on disk is what was checked (learning/safety/gate.py).
 
 Each numbered case reproduces a way an unsafe or wrong drive file used to be written;
 the files are read back with the project's reader and, for RPC III, the independent
@@ -23,8 +23,8 @@ from hrt_gui.io.csv_records import drive_to_csv_text, read_drive_csv, write_reco
 from hrt_gui.io.drives import read_drive
 from hrt_gui.io.model_file import read_model, write_model
 from hrt_gui.io.rpc3 import DEFAULT_INT_FULL_SCALE, build_header, read_rpc3, rpc3_bytes
-from hrt_gui.learning.output import write_checked_drive
-from hrt_gui.learning.safety import DriveLimits, check_drive, window_mask
+from hrt_gui.learning.safety.checks import DriveLimits, check_drive, window_mask
+from hrt_gui.learning.safety.gate import write_checked_drive
 from hrt_gui.model.calibration import CalibrationTable
 from hrt_gui.record import DriveSignal
 from tests.learning.helpers import make_model, rig_record
@@ -403,7 +403,7 @@ def test_only_the_gate_puts_drive_files_on_disk() -> None:
                 func = node.func
                 name = func.attr if isinstance(func, ast.Attribute) else getattr(func, "id", "")
                 callers.setdefault(name, set()).add(str(path.relative_to(package)))
-    assert callers["write_encoded_drive"] == {"learning/output.py"}
+    assert callers["write_encoded_drive"] == {"learning/safety/gate.py"}
     assert "write_drive" not in callers and "write_drive_csv" not in callers
     assert callers["write_checked_drive"] >= {
         "cli/iterate_cmd.py",

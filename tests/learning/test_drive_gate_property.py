@@ -3,7 +3,7 @@
 Arbitrary drives (smooth, noisy, stepped, huge, non-finite), previous drives, profiling
 windows (anywhere, also covering the start or the end), limits (any full scale, user
 limits, slew limits), templates (V/mV, int16/float32), drive metadata and ``--clip`` go
-through every writer: :func:`~hrt_gui.learning.output.write_checked_drive` (CLI
+through every writer: :func:`~hrt_gui.learning.safety.gate.write_checked_drive` (CLI
 ``iterate``/``drive``/``warm-start`` and GUI export call it), the iteration history and
 its restore, and ``hrt convert --drive``. An RPC III file is decoded with the independent
 ``rpc3-file`` package, a CSV with the project's reader. What was written must be finite,
@@ -29,8 +29,8 @@ from hrt_gui.io.csv_records import drive_to_csv_text, read_drive_csv
 from hrt_gui.io.drives import read_drive
 from hrt_gui.io.rpc3 import DEFAULT_INT_FULL_SCALE, build_header, read_rpc3
 from hrt_gui.learning.history import IterationHistory
-from hrt_gui.learning.output import write_checked_drive
-from hrt_gui.learning.safety import DriveLimits
+from hrt_gui.learning.safety.checks import DriveLimits
+from hrt_gui.learning.safety.gate import write_checked_drive
 from hrt_gui.record import DriveSignal
 
 rpc3 = pytest.importorskip("rpc3")

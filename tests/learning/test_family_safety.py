@@ -11,7 +11,7 @@ default method and once with the paper's linear method at c₁ = 1, without ``--
 learning with the ``"trust"`` policy (:mod:`hrt_gui.learning.base_run`: from the best run,
 the change halved per worse shot learnt from it).
 
-Asserted: every drive passes :func:`~hrt_gui.learning.safety.check_drive` against the
+Asserted: every drive passes :func:`~hrt_gui.learning.safety.checks.check_drive` against the
 drive it improves and no iteration is refused. For the default method also: after the
 first shot no run is worse than the initial run (e_max from hit to break,
 :func:`~hrt_gui.signals.metrics.trial_errors`). The linear method at c₁ = 1 does not
@@ -30,7 +30,7 @@ from hrt_gui.identification.pipeline import identify
 from hrt_gui.learning.alignment.grid import record_velocity
 from hrt_gui.learning.base_run import base_run_index, trust_scale
 from hrt_gui.learning.methods import iterate
-from hrt_gui.learning.safety import check_drive
+from hrt_gui.learning.safety.checks import check_drive
 from hrt_gui.learning.settings import IterationSettings, default_limits
 from hrt_gui.learning.trust import shrink_result
 from hrt_gui.machine import family

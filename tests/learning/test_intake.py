@@ -17,7 +17,7 @@ from hrt_gui.io.csv_records import record_to_csv_text
 from hrt_gui.io.project import Project, load_project, save_project
 from hrt_gui.io.runs import IterationRun
 from hrt_gui.learning.intake import ShotIntake
-from hrt_gui.learning.output import write_checked_drive
+from hrt_gui.learning.safety.gate import write_checked_drive
 from hrt_gui.learning.settings import default_limits
 from hrt_gui.machine import procedures
 from hrt_gui.machine.virtual_machine import VirtualMachine

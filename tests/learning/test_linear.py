@@ -12,8 +12,8 @@ from hypothesis import strategies as st
 from hrt_gui.errors import RecordContentError, UnsafeDriveError
 from hrt_gui.learning import IterationSettings, constant_drive, iterate
 from hrt_gui.learning.alignment.grid import align_record, estimate_offset
-from hrt_gui.learning.output import write_checked_drive
-from hrt_gui.learning.safety import check_drive, window_mask
+from hrt_gui.learning.safety.checks import check_drive, window_mask
+from hrt_gui.learning.safety.gate import write_checked_drive
 from hrt_gui.learning.settings import default_limits, edge_taper
 from hrt_gui.record import Record
 from tests.learning.helpers import e_max, rig_record

@@ -17,7 +17,7 @@ from hrt_gui.learning.methods import (
     resolve_method,
 )
 from hrt_gui.learning.paper.initial import constant_drive
-from hrt_gui.learning.safety import SafetyReport
+from hrt_gui.learning.safety.checks import SafetyReport
 from hrt_gui.learning.settings import DEFAULT_METHOD, METHOD_NAMES, IterationSettings
 from tests.learning.helpers import rig_record
 

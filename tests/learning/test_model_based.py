@@ -15,7 +15,7 @@ from hrt_gui.learning.model_based.full_grid import prepare_full
 from hrt_gui.learning.model_based.iteration import model_based_iteration
 from hrt_gui.learning.model_based.options import ModelBasedOptions
 from hrt_gui.learning.model_based.problem import build_problem
-from hrt_gui.learning.safety import window_mask
+from hrt_gui.learning.safety.checks import window_mask
 from hrt_gui.model.linear_plant import simulate_linear
 from tests.learning.helpers import e_max, rig_record
 

@@ -7,7 +7,7 @@ import pytest
 
 from hrt_gui.learning.methods import iterate
 from hrt_gui.learning.paper.initial import constant_drive
-from hrt_gui.learning.safety import DriveLimits, check_drive
+from hrt_gui.learning.safety.checks import DriveLimits, check_drive
 from hrt_gui.learning.settings import IterationSettings
 from tests.learning.helpers import rig_record
 

@@ -11,8 +11,8 @@ from hrt_gui.errors import RecordContentError, UnsafeDriveError
 from hrt_gui.io.csv_records import read_drive_csv
 from hrt_gui.learning import IterationSettings, constant_drive, iterate
 from hrt_gui.learning.methods import resolve_method
-from hrt_gui.learning.output import write_checked_drive
-from hrt_gui.learning.safety import check_drive, window_mask
+from hrt_gui.learning.safety.checks import check_drive, window_mask
+from hrt_gui.learning.safety.gate import write_checked_drive
 from hrt_gui.learning.settings import default_limits
 from hrt_gui.record import Record
 from tests.learning.helpers import e_max, rig_record

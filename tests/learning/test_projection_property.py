@@ -1,10 +1,10 @@
-"""Property: ``--clip`` (:func:`~hrt_gui.learning.safety.clip_drive`) makes every drive safe.
+"""Property: ``--clip`` (:func:`~hrt_gui.learning.safety.checks.clip_drive`) makes every drive safe.
 
 For any previous drive that is itself safe, any finite new drive (a drive signal holds
 only finite samples; the methods' non-finite candidates are tested in test_projection.py),
 any profiling window (inside, overlapping the start or the end, covering all,
 empty, a single sample) and any limits (full scale, user limit, slew limit, edge-step
-limit), the clipped drive passes :func:`~hrt_gui.learning.safety.check_drive`. The slew
+limit), the clipped drive passes :func:`~hrt_gui.learning.safety.checks.check_drive`. The slew
 limits drawn are 100 V/s to 10 MV/s (per sample 0.01 mV to 1 kV at the rates drawn): the
 projection's rounding is ~1e-15 V, far below the check's relative tolerance there.
 """
@@ -15,8 +15,8 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from hrt_gui.learning.projection import project_drive
-from hrt_gui.learning.safety import DriveLimits, check_drive, clip_drive
+from hrt_gui.learning.safety.checks import DriveLimits, check_drive, clip_drive
+from hrt_gui.learning.safety.projection import project_drive
 from hrt_gui.record import DriveSignal
 
 VALUES = st.floats(min_value=-1e6, max_value=1e6, allow_nan=False, allow_infinity=False)

@@ -11,14 +11,14 @@ from hypothesis.extra.numpy import arrays
 
 from hrt_gui.errors import InputError, UnsafeDriveError
 from hrt_gui.io.csv_records import read_drive_csv
-from hrt_gui.learning.output import write_checked_drive
-from hrt_gui.learning.safety import (
+from hrt_gui.learning.safety.checks import (
     DriveLimits,
     check_drive,
     clip_drive,
     ensure_safe,
     window_mask,
 )
+from hrt_gui.learning.safety.gate import write_checked_drive
 from hrt_gui.record import DriveSignal
 
 RATE = 10_000.0

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hrt_gui.learning.base_run import base_run_index, trust_scale, worse_tries
-from hrt_gui.learning.safety import DriveLimits, SafetyReport
+from hrt_gui.learning.safety.checks import DriveLimits, SafetyReport
 from hrt_gui.learning.settings import IterationResult
 from hrt_gui.learning.trust import shrink_result
 from hrt_gui.record import DriveSignal

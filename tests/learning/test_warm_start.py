@@ -9,7 +9,7 @@ from hrt_gui.errors import InputError
 from hrt_gui.learning import IterationSettings, constant_drive
 from hrt_gui.learning.model_based.iteration import model_based_iteration
 from hrt_gui.learning.model_based.warm_start import reference_force, warm_start
-from hrt_gui.learning.safety import window_mask
+from hrt_gui.learning.safety.checks import window_mask
 from tests.learning.helpers import e_max, rig_record
 
 TARGET = 3.0

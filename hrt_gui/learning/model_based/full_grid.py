@@ -7,7 +7,7 @@ The paper's methods work on the region around the test only
 so they take the trial prepared on the whole drive grid
 (:func:`~hrt_gui.learning.trial.prepare_trial` with ``extent="full"``). The window,
 taper and safety check are the shared ones (:mod:`hrt_gui.learning.settings`,
-:mod:`hrt_gui.learning.safety`), so a drive from here passes exactly the checks every
+:mod:`hrt_gui.learning.safety.checks`), so a drive from here passes exactly the checks every
 other drive passes.
 """
 
@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from hrt_gui.learning.paper.linear import checked_drive, common_details, iterated_metadata
-from hrt_gui.learning.safety import DriveLimits
+from hrt_gui.learning.safety.checks import DriveLimits
 from hrt_gui.learning.settings import IterationResult, IterationSettings, edge_taper
 from hrt_gui.learning.trial import Trial, prepare_trial
 from hrt_gui.model.plant_model import PlantModel

@@ -4,7 +4,7 @@ Takes the last test prepared on the drive's whole grid (:mod:`.full_grid`), sets
 problem (:mod:`.problem`), solves it (:mod:`.solver`, or the robust choice of
 regularisation, :mod:`.robust`) and finishes the drive with the shared window, taper and
 safety check. The drive limits are constraints of the update: every drive the solver
-judges is first projected onto the safe set (:mod:`hrt_gui.learning.projection`, with the
+judges is first projected onto the safe set (:mod:`hrt_gui.learning.safety.projection`, with the
 window the safety check uses), so the drive it settles on is the drive that is written.
 It has the signature and result of :func:`hrt_gui.learning.paper.linear.linear_iteration`.
 """
@@ -21,7 +21,7 @@ from hrt_gui.learning.model_based.problem import build_problem, forecast_metrics
 from hrt_gui.learning.model_based.robust import select_update
 from hrt_gui.learning.model_based.solver import solve_update
 from hrt_gui.learning.paper.linear import drive_projection
-from hrt_gui.learning.safety import DriveLimits
+from hrt_gui.learning.safety.checks import DriveLimits
 from hrt_gui.learning.settings import IterationResult, IterationSettings, default_limits
 from hrt_gui.learning.trial import Trial
 from hrt_gui.model.plant_model import PlantModel

@@ -110,7 +110,7 @@ class ForecastProblem:
     #: :func:`solve_update`); ``None`` for none.
     emphasis: FloatArray | None = None
     #: Projection of a whole drive onto the safe set of the drive limits
-    #: (:func:`~hrt_gui.learning.projection.project_drive`); ``None`` for none. With it
+    #: (:func:`~hrt_gui.learning.safety.projection.project_drive`); ``None`` for none. With it
     #: the limits are constraints of the update: every drive the solver judges is safe.
     project: Callable[[FloatArray], FloatArray] | None = None
 

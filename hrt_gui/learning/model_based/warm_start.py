@@ -8,7 +8,7 @@ run of the new specimen does not have to start from the constant drive and spend
 specimen on an error of 50–150 % (Table 1's initial runs).
 
 Two ways, both returning an :class:`~hrt_gui.learning.settings.IterationResult` whose
-drive passed :func:`~hrt_gui.learning.safety.check_drive`:
+drive passed :func:`~hrt_gui.learning.safety.checks.check_drive`:
 
 * ``mode="model"`` (default): the model-based forecast
   (:mod:`hrt_gui.learning.model_based`) of the converged test with the measured specimen
@@ -33,7 +33,7 @@ from hrt_gui.learning.model_based.full_grid import finish, prepare_full
 from hrt_gui.learning.model_based.options import ModelBasedOptions
 from hrt_gui.learning.model_based.problem import build_problem, forecast_metrics
 from hrt_gui.learning.model_based.solver import solve_update
-from hrt_gui.learning.safety import DriveLimits
+from hrt_gui.learning.safety.checks import DriveLimits
 from hrt_gui.learning.settings import IterationResult, IterationSettings, default_limits
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, FloatArray, Record

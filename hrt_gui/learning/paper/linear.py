@@ -10,7 +10,7 @@ and add it to the previous drive. Outside the window the previous drive is kept 
 bit.
 
 Beyond the paper, the drive is then projected onto the safe set of the drive limits
-(:func:`checked_drive`, :mod:`hrt_gui.learning.projection`): the limits are constraints
+(:func:`checked_drive`, :mod:`hrt_gui.learning.safety.projection`): the limits are constraints
 of the update, not checks after it, so a method never hands back a drive the safety
 check refuses (unless the previous drive already was unsafe).
 """
@@ -21,13 +21,13 @@ from collections.abc import Callable
 
 import numpy as np
 
-from hrt_gui.learning.projection import project_drive
-from hrt_gui.learning.safety import (
+from hrt_gui.learning.safety.checks import (
     DriveLimits,
     SafetyReport,
     check_drive,
     clip_drive,
 )
+from hrt_gui.learning.safety.projection import project_drive
 from hrt_gui.learning.settings import (
     IterationResult,
     IterationSettings,
@@ -107,12 +107,12 @@ def checked_drive(
 ) -> tuple[DriveSignal, SafetyReport]:
     """Project a new drive onto the safe set and check it (default limits from full scale).
 
-    The projection (:func:`~hrt_gui.learning.projection.project_drive`, an addition to
+    The projection (:func:`~hrt_gui.learning.safety.projection.project_drive`, an addition to
     the paper) keeps the limits inside the update: after eq. 28 the change is clipped to
     the amplitude limit (the servo amplifier saturates at full scale anyway), faded in and
     out where it would step at a window edge, slew-limited, and zero outside the window.
     The check then fails only when the previous drive itself is unsafe. With ``clip``
-    an unsafe drive is clipped (:func:`~hrt_gui.learning.safety.clip_drive`)
+    an unsafe drive is clipped (:func:`~hrt_gui.learning.safety.checks.clip_drive`)
     and the report is that of the clipped drive.
     """
     limits = limits or default_limits(_full_scale(previous))

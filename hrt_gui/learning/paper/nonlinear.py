@@ -32,7 +32,7 @@ from __future__ import annotations
 import numpy as np
 
 from hrt_gui.learning.paper.linear import blend
-from hrt_gui.learning.safety import DriveLimits
+from hrt_gui.learning.safety.checks import DriveLimits
 from hrt_gui.learning.settings import (
     IterationResult,
     IterationSettings,

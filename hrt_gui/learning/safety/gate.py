@@ -10,7 +10,7 @@ history and its restore; warm start):
    full scale is the machine's (``limits.full_scale_V``, from the model), never a drive's
    metadata; an int16 template must have the same full scale, or it is refused naming
    both files;
-2. checks the drive in volts (:func:`~hrt_gui.learning.safety.check_drive`); an unsafe
+2. checks the drive in volts (:func:`~hrt_gui.learning.safety.checks.check_drive`); an unsafe
    drive is refused, or clipped when the caller asked for it (``--clip``): clipped to
    limits tightened by the encoding's rounding, so that quantising cannot push a clipped
    sample back over a limit;
@@ -44,7 +44,7 @@ from hrt_gui.io.drives import (
     write_encoded_drive,
 )
 from hrt_gui.io.rpc3 import Rpc3File
-from hrt_gui.learning.safety import DriveLimits, SafetyReport, check_drive, clip_drive
+from hrt_gui.learning.safety.checks import DriveLimits, SafetyReport, check_drive, clip_drive
 from hrt_gui.record import DriveSignal
 
 #: Relative tolerance between an int16 template's full scale and the machine's (the
@@ -217,7 +217,7 @@ def write_checked_drive(
     path
         Destination; the extension picks the format (``.csv``, ``.drv``/``.rsp`` RPC III).
     drive, previous, window, limits
-        As :func:`hrt_gui.learning.safety.check_drive`; ``previous`` is the drive as read
+        As :func:`hrt_gui.learning.safety.checks.check_drive`; ``previous`` is the drive as read
         from its file.
     clip
         Clip an unsafe drive (and report what was clipped) instead of refusing it.

@@ -19,14 +19,14 @@ The full scale is the machine's (model or machine file), bounded by
 larger one (:class:`DriveLimits` ``full_scale_confirmed``); never a drive file's metadata.
 
 These checks judge a drive in volts. What reaches the disk is judged by the writing gate
-:func:`hrt_gui.learning.output.write_checked_drive`, which runs them again on the drive
+:func:`hrt_gui.learning.safety.gate.write_checked_drive`, which runs them again on the drive
 decoded from the encoded bytes (after int16 quantisation, float32 rounding, mV units).
 
 A drive that fails is refused with the reasons (:class:`~hrt_gui.errors.UnsafeDriveError`,
 exit status 2 in the CLI). Only when the user asks is it clipped (:func:`clip_drive`),
 and the clipped drive is checked again: only a drive whose previous drive is itself
 unsafe stays unsafe after clipping, and is still refused. The learning methods project
-their drives onto the same safe set themselves (:mod:`hrt_gui.learning.projection`).
+their drives onto the same safe set themselves (:mod:`hrt_gui.learning.safety.projection`).
 
 The profiling window is given as ``(start_s, end_s)``; a sample at time ``t`` belongs to it
 when ``start_s <= t <= end_s`` (:func:`window_mask`), everywhere in the package.
@@ -41,14 +41,14 @@ import numpy as np
 
 from hrt_gui.errors import InputError, UnsafeDriveError
 from hrt_gui.io.model_file import MAX_PLAUSIBLE_FULL_SCALE_V
-from hrt_gui.learning.projection import project_drive
-from hrt_gui.learning.projection import window_indices as _window_indices
+from hrt_gui.learning.safety.projection import project_drive
+from hrt_gui.learning.safety.projection import window_indices as _window_indices
 from hrt_gui.record import DriveSignal, FloatArray
 
 #: Default largest change of the drive difference at a window edge, as a fraction of full
 #: scale. The methods taper their change into the window (1 ms raised cosine), which gives
 #: edge steps of a few millivolts for changes of a volt or so (a 5-9 V change stepped by
-#: 0.1-0.19 V; the projection of :mod:`hrt_gui.learning.projection` then fades it from
+#: 0.1-0.19 V; the projection of :mod:`hrt_gui.learning.safety.projection` then fades it from
 #: zero); 1 % of full scale (0.1 V on a 10 V valve) is far below a step that would jolt
 #: the valve.
 DEFAULT_EDGE_STEP_FRACTION = 0.01
@@ -150,7 +150,7 @@ class SafetyReport:
         What clipping changed (empty unless the drive was clipped).
     projected
         What the learning method's projection onto the safe set changed in its update
-        (:mod:`hrt_gui.learning.projection`; empty when the update was safe as computed).
+        (:mod:`hrt_gui.learning.safety.projection`; empty when the update was safe as computed).
     max_abs_V, max_slew_V_s, max_edge_step_V
         The measured extremes (for the operator's information).
     """
@@ -307,7 +307,7 @@ def no_safe_drive_reason(
     """Why no safe drive can follow ``previous``, and what to do instead.
 
     The learning methods project their drives onto the safe set
-    (:mod:`hrt_gui.learning.projection`), so their drive fails only when the drive it
+    (:mod:`hrt_gui.learning.safety.projection`), so their drive fails only when the drive it
     improves fails the checks itself: every next drive must equal it outside the window.
     """
     own = check_drive(previous, None, None, limits)
@@ -328,7 +328,8 @@ def clip_drive(
 ) -> tuple[DriveSignal, SafetyReport]:
     """Make a drive safe where that is possible, and say what was changed.
 
-    The drive is projected onto the safe set (:func:`~hrt_gui.learning.projection.project_drive`):
+    The drive is projected onto the safe set
+    (:func:`~hrt_gui.learning.safety.projection.project_drive`):
     outside the window the previous drive is restored exactly; non-finite samples become
     the previous drive's (or 0 V without one); a change that steps at a window edge is
     faded in and out; the amplitude is clipped to the limit; the slew rate is limited
@@ -365,7 +366,7 @@ def ensure_safe(
     """Return a safe drive (in volts) or raise.
 
     This judges the drive as computed; a drive bound for a file goes through
-    :func:`hrt_gui.learning.output.write_checked_drive`, which also judges the bytes.
+    :func:`hrt_gui.learning.safety.gate.write_checked_drive`, which also judges the bytes.
 
     Parameters
     ----------

@@ -1,11 +1,11 @@
-"""Projection of a drive onto the safe set of :func:`~hrt_gui.learning.safety.check_drive`.
+"""Projection of a drive onto the safe set of :func:`~hrt_gui.learning.safety.checks.check_drive`.
 
 An addition to the paper (docs/beyond-the-paper.md, "Limits inside the update"): the paper
 adds the filtered correction of eq. 28 to the previous drive and leaves the limits to the
 machine; a drive that asks for 15 V only hides what the valve will do (the servo
 amplifier saturates at full scale). Here every learning method, and ``--clip``, maps its
 candidate drive onto the set of drives that pass the five checks of
-:mod:`hrt_gui.learning.safety`:
+:mod:`hrt_gui.learning.safety.checks`:
 
 1. non-finite samples become the previous drive's (0 V without one);
 2. outside the profiling window the previous drive is restored bit for bit;
@@ -37,7 +37,7 @@ from hrt_gui.record import FloatArray
 
 
 class DriveLimits(Protocol):
-    """What the projection reads of :class:`hrt_gui.learning.safety.DriveLimits`.
+    """What the projection reads of :class:`hrt_gui.learning.safety.checks.DriveLimits`.
 
     A protocol, because the safety module imports this one (its ``clip_drive`` projects).
     """
@@ -56,15 +56,15 @@ class DriveLimits(Protocol):
 EDGE_FADE_S = 0.001
 #: Margin on the limits the projection aims at, relative: the mean of the forward and the
 #: backward pass and the fade are rounded in the last digit, and the checks of
-#: :mod:`hrt_gui.learning.safety` have no tolerance on the edge step.
+#: :mod:`hrt_gui.learning.safety.checks` have no tolerance on the edge step.
 MARGIN = 1e-9
 
 
 def window_indices(time_s: FloatArray, window: tuple[float, float] | None) -> tuple[int, int]:
     """First and last sample index inside the window (``last < first`` when it is empty).
 
-    Same membership as :func:`~hrt_gui.learning.safety.window_mask` (``start <= t <= end``)
-    for a sorted axis; :func:`~hrt_gui.learning.safety.check_drive` judges the edges at
+    Same membership as :func:`~hrt_gui.learning.safety.checks.window_mask` (``start <= t <= end``)
+    for a sorted axis; :func:`~hrt_gui.learning.safety.checks.check_drive` judges the edges at
     these very samples.
     """
     if window is None:
@@ -169,7 +169,7 @@ def project_drive(
     window
         Profiling window ``(start_s, end_s)`` (``None``: the whole drive).
     limits
-        The limits of :func:`~hrt_gui.learning.safety.check_drive`.
+        The limits of :func:`~hrt_gui.learning.safety.checks.check_drive`.
     fade_s
         Length of the edge fade, s.
 
