@@ -45,7 +45,6 @@ from typing import Any
 
 from hrt_gui.errors import Cancelled, HrtError, InputError
 from hrt_gui.experiments.identified import family_identified_model
-from hrt_gui.learning.alignment.grid import record_velocity
 from hrt_gui.learning.methods import iterate
 from hrt_gui.learning.paper.initial import constant_drive
 from hrt_gui.learning.settings import DEFAULT_METHOD, IterationSettings
@@ -54,6 +53,7 @@ from hrt_gui.machine.procedures import slack_for_hit_time, specimen_test
 from hrt_gui.machine.variation import Variation
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import Record
+from hrt_gui.signals.filters import record_velocity
 from hrt_gui.signals.metrics import trial_errors
 from hrt_gui.tasks import CancelToken, ProgressCallback, check, report
 
@@ -209,7 +209,7 @@ def _json_row(row: dict[str, Any]) -> dict[str, Any]:
 
 def measure(record: Record, target_m_s: float) -> dict[str, float]:
     """The row's figures of one run: over the test (hit → break), eq. 35, overshoot."""
-    velocity, _ = record_velocity(record)
+    velocity = record_velocity(record)
     errors = trial_errors(record.time_s, velocity, target_m_s, record.force_N, source=record.source)
     return {
         "e_max_test_m_s": errors.hit_to_break.e_max_m_s,

@@ -27,7 +27,6 @@ import pytest
 
 from hrt_gui.datasheets import load_datasheet
 from hrt_gui.identification.pipeline import identify
-from hrt_gui.learning.alignment.grid import record_velocity
 from hrt_gui.learning.base_run import base_run_index, trust_scale
 from hrt_gui.learning.methods import iterate
 from hrt_gui.learning.safety.checks import check_drive
@@ -37,6 +36,7 @@ from hrt_gui.machine import family
 from hrt_gui.machine.procedures import specimen_test
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, Record
+from hrt_gui.signals.filters import record_velocity
 from hrt_gui.signals.metrics import trial_errors
 
 CASES = ("45%-long", "90%-short")
@@ -59,7 +59,7 @@ def identified(name: str) -> PlantModel:
 
 def hit_to_break_e_max(record: Record, target_m_s: float) -> float:
     """e_max (m/s) of a record from hit to break."""
-    velocity, _ = record_velocity(record)
+    velocity = record_velocity(record)
     errors = trial_errors(record.time_s, velocity, target_m_s, record.force_N)
     return errors.hit_to_break.e_max_m_s
 
