@@ -84,7 +84,7 @@ def test_linear_c1_1_learns_in_every_case(linear_c1_1) -> None:
     " the previous run over-speeds the piston after the new fracture while the load cell"
     " still rings above 1 kN; at 100 kN the released oil column surges the piston after the"
     " fracture and at 5 m/s/100 kN the valve saturates (docs/learning.md). Measured after"
-    " three iterations: 19/27/15/30 % of the initial e_max, iteration 1 above 100 % in three"
+    " three iterations: 19/27/15/27 % of the initial e_max, iteration 1 above 100 % in three"
     " cases; the best drive a direct search finds with 7500 shots on the same specimen"
     " reaches 3.1/6.8/2.9/11.2 % (benchmarks/bench_limits.py)",
 )
