@@ -35,7 +35,7 @@ profiling window); a pair that does not belong together is refused with
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 from hrt_gui.errors import InputError
 from hrt_gui.learning.drive_record_check import ensure_drive_record
@@ -148,6 +148,38 @@ class _Method:
             drive, record, target_velocity_m_s, settings.for_method(self.name), target_time_s
         )
 
+    def update(self, drive: DriveSignal, settings: IterationSettings) -> tuple[Any, dict]:
+        """The iteration function that computes the next drive and its own keywords."""
+        raise NotImplementedError
+
+    def iterate(
+        self,
+        model: PlantModel,
+        drive: DriveSignal,
+        record: Record,
+        target_velocity_m_s: FloatArray | float,
+        settings: IterationSettings,
+        *,
+        limits: DriveLimits | None = None,
+        clip: bool = False,
+        target_time_s: FloatArray | None = None,
+        trial: Trial | None = None,
+    ) -> IterationResult:
+        # One call for every method: the function and its own keywords come from update().
+        function, own = self.update(drive, settings)
+        return function(
+            model,
+            drive,
+            record,
+            target_velocity_m_s,
+            settings,
+            limits=limits,
+            clip=clip,
+            target_time_s=target_time_s,
+            trial=trial,
+            **own,
+        )
+
 
 @dataclass(frozen=True)
 class LinearMethod(_Method):
@@ -157,30 +189,8 @@ class LinearMethod(_Method):
     def shot_check(self) -> bool:
         return True
 
-    def iterate(
-        self,
-        model: PlantModel,
-        drive: DriveSignal,
-        record: Record,
-        target_velocity_m_s: FloatArray | float,
-        settings: IterationSettings,
-        *,
-        limits: DriveLimits | None = None,
-        clip: bool = False,
-        target_time_s: FloatArray | None = None,
-        trial: Trial | None = None,
-    ) -> IterationResult:
-        return linear_iteration(
-            model,
-            drive,
-            record,
-            target_velocity_m_s,
-            settings,
-            limits=limits,
-            clip=clip,
-            target_time_s=target_time_s,
-            trial=trial,
-        )
+    def update(self, drive: DriveSignal, settings: IterationSettings) -> tuple[Any, dict]:
+        return linear_iteration, {}
 
 
 @dataclass(frozen=True)
@@ -189,31 +199,8 @@ class NonlinearMethod(_Method):
 
     perturb_velocity: bool = False
 
-    def iterate(
-        self,
-        model: PlantModel,
-        drive: DriveSignal,
-        record: Record,
-        target_velocity_m_s: FloatArray | float,
-        settings: IterationSettings,
-        *,
-        limits: DriveLimits | None = None,
-        clip: bool = False,
-        target_time_s: FloatArray | None = None,
-        trial: Trial | None = None,
-    ) -> IterationResult:
-        return nonlinear_iteration(
-            model,
-            drive,
-            record,
-            target_velocity_m_s,
-            settings,
-            perturb_velocity=self.perturb_velocity,
-            limits=limits,
-            clip=clip,
-            target_time_s=target_time_s,
-            trial=trial,
-        )
+    def update(self, drive: DriveSignal, settings: IterationSettings) -> tuple[Any, dict]:
+        return nonlinear_iteration, {"perturb_velocity": self.perturb_velocity}
 
 
 @dataclass(frozen=True)
@@ -221,37 +208,20 @@ class PhasedMethod(_Method):
     """``first`` while the drive's iteration index is below ``nonlinear_iterations``, then
     ``then``."""
 
-    first: IterationMethod
-    then: IterationMethod
+    first: _Method
+    then: _Method
 
     def concrete(self, drive: DriveSignal, settings: IterationSettings) -> IterationMethod:
         index = drive_iteration_index(drive)
         return self.first if index < settings.nonlinear_iterations else self.then
 
-    def iterate(
-        self,
-        model: PlantModel,
-        drive: DriveSignal,
-        record: Record,
-        target_velocity_m_s: FloatArray | float,
-        settings: IterationSettings,
-        *,
-        limits: DriveLimits | None = None,
-        clip: bool = False,
-        target_time_s: FloatArray | None = None,
-        trial: Trial | None = None,
-    ) -> IterationResult:
-        return self.concrete(drive, settings).iterate(
-            model,
-            drive,
-            record,
-            target_velocity_m_s,
-            settings,
-            limits=limits,
-            clip=clip,
-            target_time_s=target_time_s,
-            trial=trial,
+    def update(self, drive: DriveSignal, settings: IterationSettings) -> tuple[Any, dict]:
+        phase = (
+            self.first
+            if drive_iteration_index(drive) < settings.nonlinear_iterations
+            else self.then
         )
+        return phase.update(drive, settings)
 
 
 @dataclass(frozen=True)
@@ -287,31 +257,8 @@ class ModelBasedMethod(_Method):
             event_alignment=(self.options or ModelBasedOptions()).event_alignment,
         )
 
-    def iterate(
-        self,
-        model: PlantModel,
-        drive: DriveSignal,
-        record: Record,
-        target_velocity_m_s: FloatArray | float,
-        settings: IterationSettings,
-        *,
-        limits: DriveLimits | None = None,
-        clip: bool = False,
-        target_time_s: FloatArray | None = None,
-        trial: Trial | None = None,
-    ) -> IterationResult:
-        return model_based_iteration(
-            model,
-            drive,
-            record,
-            target_velocity_m_s,
-            settings,
-            limits=limits,
-            clip=clip,
-            target_time_s=target_time_s,
-            options=self.options,
-            trial=trial,
-        )
+    def update(self, drive: DriveSignal, settings: IterationSettings) -> tuple[Any, dict]:
+        return model_based_iteration, {"options": self.options}
 
 
 _LINEAR = LinearMethod("linear", "Section 4.2: velocity error through the linear inverse model")
