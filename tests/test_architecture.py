@@ -2,7 +2,7 @@
 
 Layers, top to bottom (``docs/architecture.md``): ``gui``, ``cli`` → ``experiments`` →
 ``learning`` → ``identification`` → ``model``, ``signals``, ``io``; the shared top-level
-modules (``record``, ``errors``, ``tasks``, ``_jit``, ``validation``) below everything;
+modules (``record``, ``errors``, ``tasks``, ``_jit``, ``_lazy``, ``validation``) below everything;
 ``machine`` (the virtual machine) used only by ``experiments``, ``cli`` and ``gui``. Every
 import counts:
 module level, function level and ``TYPE_CHECKING`` blocks alike, because each is a
@@ -48,6 +48,7 @@ TOP_LEVEL = {
     "errors": "shared",
     "tasks": "shared",
     "_jit": "shared",
+    "_lazy": "shared",
     # Plausibility limits of numbers read from files and arguments: used by every reader.
     "validation": "shared",
     # Operator datasheets of the shipped machines: machine descriptions, as in model/.

@@ -38,8 +38,9 @@ python-control behind it, which keeps the start of ``hrt`` and ``hrt-gui`` short
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from hrt_gui._lazy import lazy_exports
 
 if TYPE_CHECKING:
     from hrt_gui.learning.methods import METHODS, iterate
@@ -53,26 +54,16 @@ _HOME = {
     "iterate": "methods",
     "constant_drive": "paper.initial",
     "profile_drive": "paper.initial",
-    "DriveLimits": "safety",
-    "SafetyReport": "safety",
-    "check_drive": "safety",
-    "clip_drive": "safety",
+    "DriveLimits": "safety.checks",
+    "SafetyReport": "safety.checks",
+    "check_drive": "safety.checks",
+    "clip_drive": "safety.checks",
     "IterationResult": "settings",
     "IterationSettings": "settings",
 }
 
 
-def __getattr__(name: str) -> Any:
-    home = _HOME.get(name)
-    if home is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{home}"), name)
-    globals()[name] = value  # later look-ups skip this function
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *_HOME})
+__getattr__, __dir__ = lazy_exports(__name__, globals(), _HOME)
 
 
 __all__ = [
