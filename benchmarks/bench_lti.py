@@ -17,42 +17,19 @@ from __future__ import annotations
 
 import numpy as np
 
+from benchmarks.bench_model import _plant_model  # the same plausible identified model
 from benchmarks.common import Result, best_time, ms_result
 from hrt_gui.learning.model_based.forecast import convergence_curves, parameter_corners
-from hrt_gui.model.calibration import CalibrationTable
 from hrt_gui.model.discrete import delay_samples, pole_mapped
 from hrt_gui.model.linear import (
-    actuator_omega2,
-    actuator_zeta20,
-    actuator_zeta21,
-    calibration_gain,
     force_factor,
 )
 from hrt_gui.model.linear_plant import simulate_linear
 from hrt_gui.model.lti import drive_to_velocity_tf, frequency_response_Hz, pole_mapped_tf
-from hrt_gui.model.parameters import load_reference_machine
 from hrt_gui.model.plant_model import PlantModel
 
 TS = 1e-4
 VELOCITY = 5.0  # m/s, the faster Table 1 case
-
-
-def _plant_model() -> PlantModel:
-    machine = load_reference_machine()
-    gain = calibration_gain(machine)
-    drive = np.array([-10.0, -0.2, 0.0, 0.2, 10.0])
-    table = CalibrationTable(drive, gain * np.array([-10.0, -0.1, 0.0, 0.1, 10.0]))
-    return PlantModel(
-        omega1=machine.omega1,
-        zeta1=machine.zeta1,
-        delay=machine.delay,
-        omega2=actuator_omega2(machine),
-        zeta20=max(actuator_zeta20(machine), 0.05),
-        zeta21=actuator_zeta21(machine),
-        c1=0.5,
-        calibration=table,
-        machine=machine,
-    )
 
 
 def _us_result(
