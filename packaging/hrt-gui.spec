@@ -18,6 +18,9 @@ from pathlib import Path
 
 from PyInstaller.utils.hooks import collect_data_files, collect_submodules
 
+sys.path.insert(0, SPECPATH)  # noqa: F821 - SPECPATH is set by PyInstaller
+import bundle_config  # noqa: E402 - packaging/bundle_config.py: what is left out, and why
+
 ROOT = Path(SPECPATH).resolve().parent  # noqa: F821 - SPECPATH is set by PyInstaller
 WORK = Path(workpath)  # noqa: F821 - workpath is set by PyInstaller
 AOT_DIR = Path(os.environ["HRT_AOT_DIR"]).resolve() if os.environ.get("HRT_AOT_DIR") else None
@@ -55,22 +58,9 @@ hiddenimports = (
     + ["PySide6.QtSvg"]
 )
 
-excludes = [
-    # Only PySide6 is used; keep other Qt bindings and unused GUI stacks out. matplotlib
-    # (and with it Pillow) stays: python-control imports it when it is imported.
-    "PyQt5", "PyQt6", "PySide2", "tkinter", "IPython", "pytest",
-    # Qt modules nothing imports at run time (pyqtgraph needs QtOpenGL(Widgets), QtSvg, QtTest).
-    "PySide6.QtNetwork", "PySide6.QtQml", "PySide6.QtQuick", "PySide6.QtQuickWidgets",
-    "PySide6.QtPrintSupport", "PySide6.QtDBus", "PySide6.QtMultimedia", "PySide6.QtWebEngineCore",
-    "PySide6.QtPdf", "PySide6.Qt3DCore", "PySide6.QtCharts", "PySide6.QtDataVisualization",
-    "PySide6.QtSql", "PySide6.QtXml", "PySide6.QtConcurrent", "PySide6.QtHelp",
-    "PySide6.QtDesigner", "PySide6.QtUiTools", "PySide6.QtBluetooth", "PySide6.QtSerialPort",
-    # Test suites and tooling of the scientific stack.
-    # (numpy.f2py stays: scipy's array-API layer touches it on import.)
-    "numpy.tests", "scipy.tests", "lib2to3", "setuptools", "distutils", "pkg_resources",
-]
+excludes = list(bundle_config.EXCLUDES)
 if AOT_DIR is not None:
-    excludes += ["numba", "llvmlite"]
+    excludes += bundle_config.AOT_EXCLUDES
 
 
 def analysis(script, hidden, excluded):
@@ -81,7 +71,7 @@ def analysis(script, hidden, excluded):
         datas=datas,
         hiddenimports=hidden,
         hookspath=[],
-        runtime_hooks=[],
+        runtime_hooks=[str(ROOT / "packaging" / hook) for hook in bundle_config.RUNTIME_HOOKS],
         excludes=excluded,
         noarchive=False,
         # With numba bundled, the package's sources sit beside the archive: numba uses the
@@ -90,25 +80,16 @@ def analysis(script, hidden, excluded):
     )
 
 
-def _unused(dest):
-    """Collected files the application never loads (translations, tests, unused Qt plugins)."""
-    parts = Path(dest).parts
-    if "tests" in parts:
-        return True
-    if parts[:3] == ("PySide6", "Qt", "translations"):
-        return True
-    if parts[:3] == ("PySide6", "Qt", "plugins") and len(parts) > 3:
-        # Kept: X11 and Wayland platforms, offscreen, themes, SVG icons and image formats.
-        if parts[3] == "platforms":
-            return not parts[-1].startswith(("libqxcb", "libqwayland", "libqoffscreen"))
-        return parts[3] in {"tls", "networkinformation", "egldeviceintegrations", "generic",
-                            "platforminputcontexts"}
-    # Only the EGLFS platform plugins (embedded, no window system) load these.
-    return parts[-1].startswith("libQt6EglFs") or parts[-1].startswith("libQt6EglFS")
-
-
 def _trim(toc):
-    return [entry for entry in toc if not _unused(entry[0])]
+    """The TOC without unused files; on Linux also without libraries nothing links."""
+    if sys.platform.startswith("linux"):
+        kept = bundle_config.prune(toc)
+    else:
+        kept = [entry for entry in toc if not bundle_config.unused(entry[0])]
+    dropped = sorted({entry[0] for entry in toc} - {entry[0] for entry in kept})
+    if dropped:
+        print(f"left out {len(dropped)} files: {', '.join(dropped)}")
+    return kept
 
 
 gui = analysis("hrt_gui_launcher.py", hiddenimports, excludes)
@@ -116,11 +97,11 @@ gui = analysis("hrt_gui_launcher.py", hiddenimports, excludes)
 cli = analysis(
     "hrt_launcher.py",
     collect_submodules("hrt_gui", filter=lambda name: not name.startswith("hrt_gui.gui")),
-    excludes + ["PySide6", "shiboken6", "pyqtgraph"],
+    excludes + bundle_config.CLI_EXCLUDES,
 )
 for a in (gui, cli):
     a.binaries = _trim(a.binaries)
-    a.datas = _trim(a.datas)
+    a.datas = [entry for entry in a.datas if not bundle_config.unused(entry[0])]
     a.pure = [entry for entry in a.pure if ".tests" not in entry[0]]
 
 gui_exe = EXE(  # noqa: F821
@@ -184,3 +165,6 @@ def _strip(folder):
 
 
 _strip(Path(DISTPATH) / "hrt-gui")  # noqa: F821 - DISTPATH is set by PyInstaller
+if sys.platform.startswith("linux"):
+    _saved = bundle_config.link_duplicates(Path(DISTPATH) / "hrt-gui" / "_internal")  # noqa: F821
+    print(f"linked duplicated libraries: {_saved / 1e6:.0f} MB")
