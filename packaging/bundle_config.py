@@ -18,14 +18,17 @@ from pathlib import Path, PurePosixPath
 EXCLUDES = [
     # Only PySide6 is used; keep other Qt bindings and unused GUI stacks out.
     "PyQt5", "PyQt6", "PySide2", "tkinter", "IPython", "pytest",
-    # Qt modules nothing imports at run time (pyqtgraph needs QtOpenGL(Widgets), QtSvg, QtTest).
+    # Qt modules nothing imports at run time (pyqtgraph needs QtOpenGLWidgets, QtSvg, QtTest).
+    # pyqtgraph imports QtOpenGL too but draws with it only when told to use OpenGL, which
+    # hrt_gui never does: rthook_placeholders.py answers that import in the bundle.
+    "PySide6.QtOpenGL",
     "PySide6.QtNetwork", "PySide6.QtQml", "PySide6.QtQuick", "PySide6.QtQuickWidgets",
     "PySide6.QtPrintSupport", "PySide6.QtDBus", "PySide6.QtMultimedia", "PySide6.QtWebEngineCore",
     "PySide6.QtPdf", "PySide6.Qt3DCore", "PySide6.QtCharts", "PySide6.QtDataVisualization",
     "PySide6.QtSql", "PySide6.QtXml", "PySide6.QtConcurrent", "PySide6.QtHelp",
     "PySide6.QtDesigner", "PySide6.QtUiTools", "PySide6.QtBluetooth", "PySide6.QtSerialPort",
     # matplotlib and what only it uses: python-control imports it but hrt_gui never plots
-    # with it; rthook_no_matplotlib.py answers those imports in the bundle.
+    # with it; rthook_placeholders.py answers those imports in the bundle.
     "matplotlib", "mpl_toolkits", "PIL", "fontTools", "kiwisolver", "contourpy", "cycler",
     # TLS and OpenSSL's hashes (libssl, libcrypto): no network use; hashlib's sha256 (the only
     # hash the package uses) comes from Python's own _sha256 without _hashlib.
@@ -42,7 +45,7 @@ CLI_EXCLUDES = ["PySide6", "shiboken6", "pyqtgraph"]
 AOT_EXCLUDES = ["numba", "llvmlite"]
 
 #: Runtime hooks, relative to packaging/.
-RUNTIME_HOOKS = ["rthook_no_matplotlib.py"]
+RUNTIME_HOOKS = ["rthook_placeholders.py"]
 
 #: Qt plugin folders of which nothing is used (TLS, network information, EGLFS devices,
 #: generic input, input methods).
@@ -195,15 +198,18 @@ def link_duplicates(folder: Path) -> int:
     int
         Bytes saved.
     """
-    first: dict[str, Path] = {}
+    originals: dict[str, list[Path]] = {}
     saved = 0
     for path in sorted(folder.glob("*.libs/*")):
         if path.is_symlink() or not path.is_file():
             continue
-        original = first.setdefault(path.name, path)
-        if original == path or original.read_bytes() != path.read_bytes():
+        same_name = originals.setdefault(path.name, [])
+        content = path.read_bytes()
+        original = next((other for other in same_name if other.read_bytes() == content), None)
+        if original is None:
+            same_name.append(path)
             continue
-        size = path.stat().st_size
+        size = len(content)
         link = path.with_name(path.name + ".link")
         link.symlink_to(Path("..") / original.parent.name / original.name)
         link.replace(path)

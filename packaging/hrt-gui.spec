@@ -92,44 +92,54 @@ def _trim(toc):
     return kept
 
 
+# With the kernels compiled ahead of time, on Linux, the hrt command is a symbolic link to
+# hrt-gui, whose launcher runs the command line when started as hrt: one archive of Python
+# modules instead of two (10 MB). With numba bundled each executable keeps its own, because
+# numba stamps a frozen application's cache entries with its executable.
+ONE_EXECUTABLE = AOT_DIR is not None and sys.platform.startswith("linux")
+
 gui = analysis("hrt_gui_launcher.py", hiddenimports, excludes)
-# The hrt command is Qt-free: its archive leaves the GUI out (its libraries are shared anyway).
-cli = analysis(
-    "hrt_launcher.py",
-    collect_submodules("hrt_gui", filter=lambda name: not name.startswith("hrt_gui.gui")),
-    excludes + bundle_config.CLI_EXCLUDES,
-)
-for a in (gui, cli):
+analyses = [gui]
+if not ONE_EXECUTABLE:
+    # The hrt command is Qt-free: its archive leaves the GUI out (libraries are shared anyway).
+    cli = analysis(
+        "hrt_launcher.py",
+        collect_submodules("hrt_gui", filter=lambda name: not name.startswith("hrt_gui.gui")),
+        excludes + bundle_config.CLI_EXCLUDES,
+    )
+    analyses.append(cli)
+for a in analyses:
     a.binaries = _trim(a.binaries)
     a.datas = [entry for entry in a.datas if not bundle_config.unused(entry[0])]
     a.pure = [entry for entry in a.pure if ".tests" not in entry[0]]
 
-gui_exe = EXE(  # noqa: F821
-    PYZ(gui.pure),  # noqa: F821
-    gui.scripts,
-    [],
-    exclude_binaries=True,
-    name="hrt-gui",
-    console=False,
-    strip=False,
-    icon=str(ROOT / "resources" / "hrt-gui-256.png"),
-)
-cli_exe = EXE(  # noqa: F821
-    PYZ(cli.pure),  # noqa: F821
-    cli.scripts,
-    [],
-    exclude_binaries=True,
-    name="hrt",
-    console=True,
-    strip=False,
-)
+executables = [
+    EXE(  # noqa: F821
+        PYZ(gui.pure),  # noqa: F821
+        gui.scripts,
+        [],
+        exclude_binaries=True,
+        name="hrt-gui",
+        console=False,
+        strip=False,
+        icon=str(ROOT / "resources" / "hrt-gui-256.png"),
+    )
+]
+if not ONE_EXECUTABLE:
+    executables.append(
+        EXE(  # noqa: F821
+            PYZ(cli.pure),  # noqa: F821
+            cli.scripts,
+            [],
+            exclude_binaries=True,
+            name="hrt",
+            console=True,
+            strip=False,
+        )
+    )
 coll = COLLECT(  # noqa: F821
-    gui_exe,
-    cli_exe,
-    gui.binaries,
-    gui.datas,
-    cli.binaries,
-    cli.datas,
+    *executables,
+    *[toc for a in analyses for toc in (a.binaries, a.datas)],
     # Stripped below, selectively: see _strip.
     strip=False,
     upx=False,
@@ -168,3 +178,5 @@ _strip(Path(DISTPATH) / "hrt-gui")  # noqa: F821 - DISTPATH is set by PyInstalle
 if sys.platform.startswith("linux"):
     _saved = bundle_config.link_duplicates(Path(DISTPATH) / "hrt-gui" / "_internal")  # noqa: F821
     print(f"linked duplicated libraries: {_saved / 1e6:.0f} MB")
+if ONE_EXECUTABLE:
+    (Path(DISTPATH) / "hrt-gui" / "hrt").symlink_to("hrt-gui")  # noqa: F821
