@@ -215,3 +215,29 @@ def link_duplicates(folder: Path) -> int:
         link.replace(path)
         saved += size
     return saved
+
+
+def swap_libraries(
+    binaries: Iterable[tuple[str, str, str]], folder: Path
+) -> list[tuple[str, str, str]]:
+    """The TOC with each library that ``folder`` holds under the same name taken from there.
+
+    For the reduced ICU data library of ``packaging/build_icu.py`` (``HRT_ICU_DIR``).
+
+    Raises
+    ------
+    FileNotFoundError
+        When no library of ``folder`` replaces one of the TOC.
+    """
+    replacements = {path.name: path for path in folder.glob("*.so*") if path.is_file()}
+    result = []
+    swapped = set()
+    for dest, source, typecode in binaries:
+        name = PurePosixPath(dest.replace("\\", "/")).name
+        if typecode != "SYMLINK" and name in replacements:
+            source = str(replacements[name])
+            swapped.add(name)
+        result.append((dest, source, typecode))
+    if not swapped:
+        raise FileNotFoundError(f"{folder}: no library that replaces one of the bundle")
+    return result

@@ -2,14 +2,16 @@
 # the hrt command, sharing one _internal/ folder.
 #
 #   python packaging/build_aot.py --out build/aot   # optional: numba kernels compiled ahead of time
-#   HRT_AOT_DIR=build/aot pyinstaller --noconfirm --distpath dist --workpath build \
-#       packaging/hrt-gui.spec
+#   python packaging/build_icu.py --out build/icu   # optional: Qt's ICU data reduced to what it uses
+#   HRT_AOT_DIR=build/aot HRT_ICU_DIR=build/icu pyinstaller --noconfirm --distpath dist \
+#       --workpath build packaging/hrt-gui.spec
 #   dist/hrt-gui/hrt-gui --demo
 #
 # One folder rather than one file: a one-file bundle would extract ~200 MB to a temporary
 # folder on every start. With HRT_AOT_DIR pointing at the output of build_aot.py the kernels
 # come from that extension module and numba/llvmlite (170 MB) stay out; without it numba is
 # bundled and compiles the kernels on the first start (cached per user, see hrt_gui/_jit.py).
+# What is left out, and why: bundle_config.py (and packaging/README.md).
 # -*- mode: python ; coding: utf-8 -*-
 import os
 import subprocess
@@ -24,6 +26,9 @@ import bundle_config  # noqa: E402 - packaging/bundle_config.py: what is left ou
 ROOT = Path(SPECPATH).resolve().parent  # noqa: F821 - SPECPATH is set by PyInstaller
 WORK = Path(workpath)  # noqa: F821 - workpath is set by PyInstaller
 AOT_DIR = Path(os.environ["HRT_AOT_DIR"]).resolve() if os.environ.get("HRT_AOT_DIR") else None
+# With HRT_ICU_DIR pointing at the output of build_icu.py, Qt's ICU data library is the
+# reduced one (16 instead of 32 MB: only the data Qt Core reads).
+ICU_DIR = Path(os.environ["HRT_ICU_DIR"]).resolve() if os.environ.get("HRT_ICU_DIR") else None
 
 # The user guide as HTML, rendered now with Qt's Markdown reader; images stay beside it.
 guide_html = WORK / "guide" / "user-guide.html"
@@ -110,6 +115,8 @@ if not ONE_EXECUTABLE:
     analyses.append(cli)
 for a in analyses:
     a.binaries = _trim(a.binaries)
+    if ICU_DIR is not None:
+        a.binaries = bundle_config.swap_libraries(a.binaries, ICU_DIR)
     a.datas = [entry for entry in a.datas if not bundle_config.unused(entry[0])]
     a.pure = [entry for entry in a.pure if ".tests" not in entry[0]]
 

@@ -181,3 +181,19 @@ def test_spec_takes_its_exclusions_and_hooks_from_bundle_config() -> None:
     assert not literals & {"matplotlib", "PIL", "PySide6.QtOpenGL", "PySide6.QtNetwork"}
     for hook in config.RUNTIME_HOOKS:
         assert (PACKAGING / hook).is_file(), hook
+
+
+def test_swap_libraries_takes_the_reduced_library_by_name(tmp_path: Path) -> None:
+    (tmp_path / "libicudata.so.73").write_bytes(b"reduced")
+    toc = [
+        ("PySide6/Qt/lib/libicudata.so.73", "/wheel/libicudata.so.73", "BINARY"),
+        ("libicudata.so.73", "PySide6/Qt/lib/libicudata.so.73", "SYMLINK"),
+        ("PySide6/Qt/lib/libicuuc.so.73", "/wheel/libicuuc.so.73", "BINARY"),
+    ]
+    assert config.swap_libraries(toc, tmp_path) == [
+        ("PySide6/Qt/lib/libicudata.so.73", str(tmp_path / "libicudata.so.73"), "BINARY"),
+        toc[1],
+        toc[2],
+    ]
+    with pytest.raises(FileNotFoundError, match="no library that replaces"):
+        config.swap_libraries(toc[2:], tmp_path)
