@@ -107,18 +107,22 @@ def needed_libraries(path: str | Path) -> list[str]:
 def is_root(dest: str, typecode: str) -> bool:
     """Whether a binary is loaded for its own sake rather than as another one's dependency.
 
-    Extension modules (Python imports them), Qt plugins (Qt loads them by folder) and
-    ``libpython`` (the bootloader loads it). Qt's own libraries are not roots: a binding or
-    a plugin links each one that is used.
+    Extension modules (Python imports them), every file a package keeps in its own folders:
+    Qt plugins (Qt loads them by folder), libraries loaded with ``ctypes`` (llvmlite's, in
+    the numba variant), and ``libpython`` (the bootloader loads it). Not roots: what
+    PyInstaller collected as a dependency — the top-level libraries, the wheels' ``*.libs``
+    folders and Qt's own libraries in ``PySide6/Qt/lib`` (a binding or a plugin links each
+    one that is used).
     """
     parts = PurePosixPath(dest.replace("\\", "/")).parts
-    return (
-        typecode == "EXTENSION"
-        or _EXTENSION.search(parts[-1]) is not None
-        or parts[:3] == ("PySide6", "Qt", "plugins")
-        or parts[-1].startswith("libpython")
-        or parts[-1] in DLOPENED
+    if typecode == "EXTENSION" or _EXTENSION.search(parts[-1]) is not None:
+        return True
+    if parts[-1].startswith("libpython") or parts[-1] in DLOPENED:
+        return True
+    dependency_folder = (
+        len(parts) == 1 or parts[0].endswith(".libs") or parts[:3] == ("PySide6", "Qt", "lib")
     )
+    return not dependency_folder
 
 
 def reachable(

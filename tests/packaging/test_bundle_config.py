@@ -75,6 +75,9 @@ _TOC = {
     "libgtk-3.so.0": ("BINARY", ["libcairo.so.2", "libglib-2.0.so.0"]),
     "libcairo.so.2": ("BINARY", []),
     "libpython3.11.so.1.0": ("BINARY", []),
+    # Loaded with ctypes (numba variant): a root because it sits in its package's folder.
+    "llvmlite/binding/libllvmlite.so": ("BINARY", ["libz.so.1"]),
+    "libz.so.1": ("BINARY", []),
 }
 _LINKS = [
     ("libQt6XcbQpa.so.6", "PySide6/Qt/lib/libQt6XcbQpa.so.6", "SYMLINK"),
@@ -104,6 +107,8 @@ def test_prune_drops_what_only_dropped_files_link() -> None:
         "libX11.so.6",
         "libpython3.11.so.1.0",
         "libQt6XcbQpa.so.6",
+        "llvmlite/binding/libllvmlite.so",
+        "libz.so.1",
     }
 
 
