@@ -115,10 +115,10 @@ if not ONE_EXECUTABLE:
     analyses.append(cli)
 for a in analyses:
     a.binaries = _trim(a.binaries)
-    if ICU_DIR is not None:
-        a.binaries = bundle_config.swap_libraries(a.binaries, ICU_DIR)
     a.datas = [entry for entry in a.datas if not bundle_config.unused(entry[0])]
     a.pure = [entry for entry in a.pure if ".tests" not in entry[0]]
+if ICU_DIR is not None:  # Qt, and with it ICU, is in the desktop application's part only
+    gui.binaries = bundle_config.swap_libraries(gui.binaries, ICU_DIR)
 
 executables = [
     EXE(  # noqa: F821

@@ -176,7 +176,12 @@ def test_spec_takes_its_exclusions_and_hooks_from_bundle_config() -> None:
         for node in ast.walk(tree)
         if isinstance(node, ast.Call)
     }
-    assert {"bundle_config.prune", "bundle_config.unused", "bundle_config.link_duplicates"} <= calls
+    assert {
+        "bundle_config.prune",
+        "bundle_config.unused",
+        "bundle_config.link_duplicates",
+        "bundle_config.swap_libraries",
+    } <= calls
     # No package name is excluded in the spec itself, beside the list of bundle_config.
     literals = {
         node.value
