@@ -2,14 +2,16 @@
 # the hrt command, sharing one _internal/ folder.
 #
 #   python packaging/build_aot.py --out build/aot   # optional: numba kernels compiled ahead of time
-#   HRT_AOT_DIR=build/aot pyinstaller --noconfirm --distpath dist --workpath build \
-#       packaging/hrt-gui.spec
+#   python packaging/build_icu.py --out build/icu   # optional: Qt's ICU data reduced to what it uses
+#   HRT_AOT_DIR=build/aot HRT_ICU_DIR=build/icu pyinstaller --noconfirm --distpath dist \
+#       --workpath build packaging/hrt-gui.spec
 #   dist/hrt-gui/hrt-gui --demo
 #
 # One folder rather than one file: a one-file bundle would extract ~200 MB to a temporary
 # folder on every start. With HRT_AOT_DIR pointing at the output of build_aot.py the kernels
 # come from that extension module and numba/llvmlite (170 MB) stay out; without it numba is
 # bundled and compiles the kernels on the first start (cached per user, see hrt_gui/_jit.py).
+# What is left out, and why: bundle_config.py (and packaging/README.md).
 # -*- mode: python ; coding: utf-8 -*-
 import os
 import subprocess
@@ -18,9 +20,15 @@ from pathlib import Path
 
 from PyInstaller.utils.hooks import collect_data_files, collect_submodules
 
+sys.path.insert(0, SPECPATH)  # noqa: F821 - SPECPATH is set by PyInstaller
+import bundle_config  # noqa: E402 - packaging/bundle_config.py: what is left out, and why
+
 ROOT = Path(SPECPATH).resolve().parent  # noqa: F821 - SPECPATH is set by PyInstaller
 WORK = Path(workpath)  # noqa: F821 - workpath is set by PyInstaller
 AOT_DIR = Path(os.environ["HRT_AOT_DIR"]).resolve() if os.environ.get("HRT_AOT_DIR") else None
+# With HRT_ICU_DIR pointing at the output of build_icu.py, Qt's ICU data library is the
+# reduced one (16 instead of 32 MB: only the data Qt Core reads).
+ICU_DIR = Path(os.environ["HRT_ICU_DIR"]).resolve() if os.environ.get("HRT_ICU_DIR") else None
 
 # The user guide as HTML, rendered now with Qt's Markdown reader; images stay beside it.
 guide_html = WORK / "guide" / "user-guide.html"
@@ -55,22 +63,9 @@ hiddenimports = (
     + ["PySide6.QtSvg"]
 )
 
-excludes = [
-    # Only PySide6 is used; keep other Qt bindings and unused GUI stacks out. matplotlib
-    # (and with it Pillow) stays: python-control imports it when it is imported.
-    "PyQt5", "PyQt6", "PySide2", "tkinter", "IPython", "pytest",
-    # Qt modules nothing imports at run time (pyqtgraph needs QtOpenGL(Widgets), QtSvg, QtTest).
-    "PySide6.QtNetwork", "PySide6.QtQml", "PySide6.QtQuick", "PySide6.QtQuickWidgets",
-    "PySide6.QtPrintSupport", "PySide6.QtDBus", "PySide6.QtMultimedia", "PySide6.QtWebEngineCore",
-    "PySide6.QtPdf", "PySide6.Qt3DCore", "PySide6.QtCharts", "PySide6.QtDataVisualization",
-    "PySide6.QtSql", "PySide6.QtXml", "PySide6.QtConcurrent", "PySide6.QtHelp",
-    "PySide6.QtDesigner", "PySide6.QtUiTools", "PySide6.QtBluetooth", "PySide6.QtSerialPort",
-    # Test suites and tooling of the scientific stack.
-    # (numpy.f2py stays: scipy's array-API layer touches it on import.)
-    "numpy.tests", "scipy.tests", "lib2to3", "setuptools", "distutils", "pkg_resources",
-]
+excludes = list(bundle_config.EXCLUDES)
 if AOT_DIR is not None:
-    excludes += ["numba", "llvmlite"]
+    excludes += bundle_config.AOT_EXCLUDES
 
 
 def analysis(script, hidden, excluded):
@@ -81,7 +76,7 @@ def analysis(script, hidden, excluded):
         datas=datas,
         hiddenimports=hidden,
         hookspath=[],
-        runtime_hooks=[],
+        runtime_hooks=[str(ROOT / "packaging" / hook) for hook in bundle_config.RUNTIME_HOOKS],
         excludes=excluded,
         noarchive=False,
         # With numba bundled, the package's sources sit beside the archive: numba uses the
@@ -90,65 +85,68 @@ def analysis(script, hidden, excluded):
     )
 
 
-def _unused(dest):
-    """Collected files the application never loads (translations, tests, unused Qt plugins)."""
-    parts = Path(dest).parts
-    if "tests" in parts:
-        return True
-    if parts[:3] == ("PySide6", "Qt", "translations"):
-        return True
-    if parts[:3] == ("PySide6", "Qt", "plugins") and len(parts) > 3:
-        # Kept: X11 and Wayland platforms, offscreen, themes, SVG icons and image formats.
-        if parts[3] == "platforms":
-            return not parts[-1].startswith(("libqxcb", "libqwayland", "libqoffscreen"))
-        return parts[3] in {"tls", "networkinformation", "egldeviceintegrations", "generic",
-                            "platforminputcontexts"}
-    # Only the EGLFS platform plugins (embedded, no window system) load these.
-    return parts[-1].startswith("libQt6EglFs") or parts[-1].startswith("libQt6EglFS")
-
-
 def _trim(toc):
-    return [entry for entry in toc if not _unused(entry[0])]
+    """The TOC without unused files; on Linux also without libraries nothing links."""
+    if sys.platform.startswith("linux"):
+        kept = bundle_config.prune(toc)
+    else:
+        kept = [entry for entry in toc if not bundle_config.unused(entry[0])]
+    dropped = sorted({entry[0] for entry in toc} - {entry[0] for entry in kept})
+    if dropped:
+        print(f"left out {len(dropped)} files: {', '.join(dropped)}")
+    return kept
 
+
+# With the kernels compiled ahead of time, on Linux, the hrt command is a symbolic link to
+# hrt-gui, whose launcher runs the command line when started as hrt: one archive of Python
+# modules instead of two (10 MB). With numba bundled each executable keeps its own, because
+# numba stamps a frozen application's cache entries with its executable.
+ONE_EXECUTABLE = AOT_DIR is not None and sys.platform.startswith("linux")
 
 gui = analysis("hrt_gui_launcher.py", hiddenimports, excludes)
-# The hrt command is Qt-free: its archive leaves the GUI out (its libraries are shared anyway).
-cli = analysis(
-    "hrt_launcher.py",
-    collect_submodules("hrt_gui", filter=lambda name: not name.startswith("hrt_gui.gui")),
-    excludes + ["PySide6", "shiboken6", "pyqtgraph"],
-)
-for a in (gui, cli):
+analyses = [gui]
+if not ONE_EXECUTABLE:
+    # The hrt command is Qt-free: its archive leaves the GUI out (libraries are shared anyway).
+    cli = analysis(
+        "hrt_launcher.py",
+        collect_submodules("hrt_gui", filter=lambda name: not name.startswith("hrt_gui.gui")),
+        excludes + bundle_config.CLI_EXCLUDES,
+    )
+    analyses.append(cli)
+for a in analyses:
     a.binaries = _trim(a.binaries)
-    a.datas = _trim(a.datas)
+    a.datas = [entry for entry in a.datas if not bundle_config.unused(entry[0])]
     a.pure = [entry for entry in a.pure if ".tests" not in entry[0]]
+if ICU_DIR is not None:  # Qt, and with it ICU, is in the desktop application's part only
+    gui.binaries = bundle_config.swap_libraries(gui.binaries, ICU_DIR)
 
-gui_exe = EXE(  # noqa: F821
-    PYZ(gui.pure),  # noqa: F821
-    gui.scripts,
-    [],
-    exclude_binaries=True,
-    name="hrt-gui",
-    console=False,
-    strip=False,
-    icon=str(ROOT / "resources" / "hrt-gui-256.png"),
-)
-cli_exe = EXE(  # noqa: F821
-    PYZ(cli.pure),  # noqa: F821
-    cli.scripts,
-    [],
-    exclude_binaries=True,
-    name="hrt",
-    console=True,
-    strip=False,
-)
+executables = [
+    EXE(  # noqa: F821
+        PYZ(gui.pure),  # noqa: F821
+        gui.scripts,
+        [],
+        exclude_binaries=True,
+        name="hrt-gui",
+        console=False,
+        strip=False,
+        icon=str(ROOT / "resources" / "hrt-gui-256.png"),
+    )
+]
+if not ONE_EXECUTABLE:
+    executables.append(
+        EXE(  # noqa: F821
+            PYZ(cli.pure),  # noqa: F821
+            cli.scripts,
+            [],
+            exclude_binaries=True,
+            name="hrt",
+            console=True,
+            strip=False,
+        )
+    )
 coll = COLLECT(  # noqa: F821
-    gui_exe,
-    cli_exe,
-    gui.binaries,
-    gui.datas,
-    cli.binaries,
-    cli.datas,
+    *executables,
+    *[toc for a in analyses for toc in (a.binaries, a.datas)],
     # Stripped below, selectively: see _strip.
     strip=False,
     upx=False,
@@ -184,3 +182,8 @@ def _strip(folder):
 
 
 _strip(Path(DISTPATH) / "hrt-gui")  # noqa: F821 - DISTPATH is set by PyInstaller
+if sys.platform.startswith("linux"):
+    _saved = bundle_config.link_duplicates(Path(DISTPATH) / "hrt-gui" / "_internal")  # noqa: F821
+    print(f"linked duplicated libraries: {_saved / 1e6:.0f} MB")
+if ONE_EXECUTABLE:
+    (Path(DISTPATH) / "hrt-gui" / "hrt").symlink_to("hrt-gui")  # noqa: F821
