@@ -10,8 +10,15 @@ that imports numpy and scipy (``python -c "import numpy, scipy"``).
   with the physical-estimate model (goal: 1.5 s on the second call).
 * ``hrt-gui --screenshot`` (start window): Qt's import, the window built and rendered
   offscreen (goal: 2 s).
+* ``hrt-gui --startup-probe`` (start window) and ``hrt-gui --demo --startup-probe`` (the
+  demo loading in the background): from the moment this process starts the new one to
+  the first event-loop tick after the window is shown, which the new process reports as
+  wall-clock time (:func:`hrt_gui.gui.app.run_startup_probe`; goal: 1.5 s warm).
 * ``hrt-gui --demo --screenshot``: the demo built, every panel's fit and two
   iterations run and waited for, then rendered (no goal: the user guide's pictures).
+
+The machine may be shared: each figure's note gives the 1-minute load average just
+before it was measured (``os.getloadavg``); repeat the run when it is high.
 
 *Cold* is the first run with an empty numba cache (``NUMBA_CACHE_DIR`` pointed at a new
 temporary folder: every kernel compiled); *warm* is the best of the following runs
@@ -29,7 +36,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from benchmarks.common import Result, ms_result
@@ -40,6 +47,8 @@ WARM_RUNS = 3
 HELP_GOAL_S = 0.3
 ITERATE_GOAL_S = 1.5
 START_WINDOW_GOAL_S = 2.0
+INTERACTIVE_GOAL_S = 1.5
+PROBE_PREFIX = "interactive_at_unix_s"
 
 
 def _environment(cache_dir: Path, home: Path) -> dict[str, str]:
@@ -68,10 +77,30 @@ def _wall_s(args: Sequence[str], env: dict[str, str], cwd: Path) -> float:
     return elapsed
 
 
-def _cold_and_warm(args: Sequence[str], env: dict[str, str], cwd: Path) -> tuple[float, float]:
-    cold = _wall_s(args, env, cwd)
-    warm = min(_wall_s(args, env, cwd) for _ in range(WARM_RUNS))
+def _interactive_s(args: Sequence[str], env: dict[str, str], cwd: Path) -> float:
+    """Seconds from starting ``hrt-gui --startup-probe`` to its window's first event tick."""
+    start = time.time()  # the probe reports time.time() too: one clock for both ends
+    done = subprocess.run([sys.executable, *args], env=env, cwd=cwd, capture_output=True, text=True)
+    lines = [line for line in done.stdout.splitlines() if line.startswith(PROBE_PREFIX)]
+    if done.returncode != 0 or not lines:
+        raise RuntimeError(f"{' '.join(args)} failed ({done.returncode}): {done.stderr[-800:]}")
+    return float(lines[-1].split()[1]) - start
+
+
+def _cold_and_warm(
+    args: Sequence[str],
+    env: dict[str, str],
+    cwd: Path,
+    measure: Callable[[Sequence[str], dict[str, str], Path], float] = _wall_s,
+) -> tuple[float, float]:
+    cold = measure(args, env, cwd)
+    warm = min(measure(args, env, cwd) for _ in range(WARM_RUNS))
     return cold, warm
+
+
+def _load() -> str:
+    """The 1-minute load average now, for a figure's note."""
+    return f"load {os.getloadavg()[0]:.1f}"
 
 
 def _iterate_inputs(folder: Path, env: dict[str, str]) -> list[str]:
@@ -96,11 +125,12 @@ def bench_startup() -> list[Result]:
         env = _environment(folder / "numba-cache", folder)
         bare = min(_wall_s(["-c", "pass"], env, folder) for _ in range(WARM_RUNS))
         numeric = min(_wall_s(["-c", "import numpy, scipy"], env, folder) for _ in range(WARM_RUNS))
-        results.append(ms_result("baseline: python -c pass", bare))
+        results.append(ms_result("baseline: python -c pass", bare, note=_load()))
         results.append(ms_result("baseline: python -c 'import numpy, scipy'", numeric))
 
         # Cold for each command: the numba cache emptied into a new folder before it.
         env = _environment(folder / "cache-help", folder)
+        load = _load()
         cold, warm = _cold_and_warm(["-m", "hrt_gui", "--help"], env, folder)
         for label, seconds in (("cold", cold), ("warm", warm)):
             results.append(
@@ -111,11 +141,13 @@ def bench_startup() -> list[Result]:
                     baseline_s=bare,
                     goal=f"<= bare + {HELP_GOAL_S * 1e3:.0f} ms",
                     met=seconds <= bare + HELP_GOAL_S,
+                    note=load,
                 )
             )
 
         env = _environment(folder / "cache-iterate", folder)
         iterate = _iterate_inputs(folder, _environment(folder / "cache-inputs", folder))
+        load = _load()
         cold, warm = _cold_and_warm(iterate, env, folder)
         results.append(
             ms_result(
@@ -123,6 +155,7 @@ def bench_startup() -> list[Result]:
                 cold,
                 baseline_name="numpy+scipy",
                 baseline_s=numeric,
+                note=load,
             )
         )
         results.append(
@@ -133,11 +166,13 @@ def bench_startup() -> list[Result]:
                 baseline_s=numeric,
                 goal=f"<= {ITERATE_GOAL_S * 1e3:.0f} ms",
                 met=warm <= ITERATE_GOAL_S,
+                note=load,
             )
         )
 
         env = _environment(folder / "cache-gui", folder)
         start = ["-m", "hrt_gui.gui.app", "--screenshot", str(folder / "start.png")]
+        load = _load()
         cold, warm = _cold_and_warm(start, env, folder)
         for label, seconds in (("cold", cold), ("warm", warm)):
             results.append(
@@ -148,11 +183,31 @@ def bench_startup() -> list[Result]:
                     baseline_s=numeric,
                     goal=f"<= {START_WINDOW_GOAL_S * 1e3:.0f} ms",
                     met=seconds <= START_WINDOW_GOAL_S,
+                    note=load,
                 )
             )
 
+        for label, extra in (("start window", []), ("demo loading", ["--demo"])):
+            env = _environment(folder / f"cache-probe-{len(extra)}", folder)
+            probe = ["-m", "hrt_gui.gui.app", "--startup-probe", *extra]
+            load = _load()
+            cold, warm = _cold_and_warm(probe, env, folder, _interactive_s)
+            for run, seconds in (("cold", cold), ("warm", warm)):
+                results.append(
+                    ms_result(
+                        f"hrt-gui interactive, {label} ({run})",
+                        seconds,
+                        baseline_name="numpy+scipy",
+                        baseline_s=numeric,
+                        goal=f"<= {INTERACTIVE_GOAL_S * 1e3:.0f} ms",
+                        met=seconds <= INTERACTIVE_GOAL_S,
+                        note=f"{load}; first event-loop tick after show",
+                    )
+                )
+
         env = _environment(folder / "cache-demo", folder)
         demo = ["-m", "hrt_gui.gui.app", "--demo", "--screenshot", str(folder / "demo.png")]
+        load = _load()
         cold = _wall_s(demo, env, folder)
         warm = _wall_s(demo, env, folder)  # one warm run: it takes tens of seconds
         for label, seconds in (("cold", cold), ("warm", warm)):
@@ -162,7 +217,7 @@ def bench_startup() -> list[Result]:
                     seconds,
                     baseline_name="numpy+scipy",
                     baseline_s=numeric,
-                    note="waits for the demo's fits and two iterations",
+                    note=f"{load}; waits for the demo's fits and two iterations",
                 )
             )
     return results

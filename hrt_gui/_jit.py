@@ -20,16 +20,29 @@ In a frozen application that does use numba, its cache goes to a per-user folder
 bundle compiles once per user rather than once per working directory. numba honours that
 folder only for functions whose source file exists, so such a bundle carries the package's
 ``.py`` files (``packaging/hrt-gui.spec``).
+
+numba is imported on the first call of a kernel, not when a module defining one is
+imported: :func:`njit` returns a :class:`LazyKernel`, which builds numba's dispatcher
+(``numba.njit(cache=True)``, loading the compiled code from the disk cache when it is
+there) when it is first called. Importing numba takes about half a second, and more in the
+GUI, where PySide6 inspects every module imported after it; the start window and the
+commands that never run a kernel (``hrt metrics``, ``hrt drive`` of a file) do not pay for
+it. A kernel that calls another compiles as before: numba types a :class:`LazyKernel` as
+its dispatcher, and on first use the defining module's name is rebound to numba's
+dispatcher, so tools that look for numba dispatchers in modules
+(``packaging/build_aot.py``) find every kernel that has run.
 """
 
 from __future__ import annotations
 
 import functools
 import importlib
+import importlib.util
 import json
 import numbers
 import os
 import sys
+import threading
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
@@ -74,15 +87,9 @@ if frozen() and not os.environ.get("NUMBA_CACHE_DIR"):
     # hrt and hrt-gui sharing one folder would invalidate each other's kernels.
     os.environ["NUMBA_CACHE_DIR"] = str(user_cache_dir() / Path(sys.executable).stem)
 
-try:  # pragma: no cover - depends on the environment
-    if os.environ.get("HRT_DISABLE_JIT"):
-        raise ImportError("disabled by HRT_DISABLE_JIT")
-    from numba import njit as _njit
-
-    HAVE_NUMBA = True
-except ImportError:  # pragma: no cover
-    _njit = None
-    HAVE_NUMBA = False
+#: numba is installed and not disabled by ``HRT_DISABLE_JIT``; it is imported on the first
+#: kernel call (:class:`LazyKernel`), so finding it here costs no import.
+HAVE_NUMBA = not os.environ.get("HRT_DISABLE_JIT") and importlib.util.find_spec("numba") is not None
 
 
 def _load_aot() -> tuple[Any, dict[str, Any]] | None:
@@ -169,11 +176,79 @@ def njit(func: F) -> F:
         # Not compiled ahead of time: plain Python, since numba could not compile a kernel
         # that calls one of the AOT wrappers above.
         return func
-    if _njit is None:
+    if not HAVE_NUMBA:
         return func
     if frozen() and not os.path.isabs(func.__code__.co_filename):
         # PyInstaller stores module paths relative to the bundle; numba's cache folder is
         # derived from the absolute path, which would then depend on the working directory.
         absolute = os.path.join(getattr(sys, "_MEIPASS", ""), func.__code__.co_filename)
         func.__code__ = func.__code__.replace(co_filename=absolute)
-    return _njit(cache=True, nogil=True)(func)
+    return LazyKernel(func)  # type: ignore[return-value]
+
+
+#: Held while a dispatcher is built: two threads calling one kernel first build it once.
+#: Re-entrant, because typing a kernel builds the dispatchers of the kernels it calls.
+_BUILD_LOCK = threading.RLock()
+_numba_ready = False
+
+
+def _import_numba() -> Any:
+    """``numba``, with :class:`LazyKernel` made known to its type inference (once)."""
+    global _numba_ready
+    import numba
+
+    if not _numba_ready:
+        from numba.core import types
+        from numba.extending import typeof_impl
+
+        @typeof_impl.register(LazyKernel)
+        def _typeof_lazy_kernel(value: LazyKernel, context: Any) -> Any:
+            # A kernel calling another sees the callee's global: type it as the dispatcher.
+            return types.Dispatcher(value.dispatcher())
+
+        _numba_ready = True
+    return numba
+
+
+class LazyKernel:
+    """A kernel whose numba dispatcher is built on its first call (module docstring).
+
+    Calls, and any attribute numba's dispatcher has (``stats``, ``signatures``,
+    ``_cache``), go to the dispatcher; ``py_func`` is the Python function, available
+    without numba.
+
+    Parameters
+    ----------
+    func
+        The kernel's Python function.
+    """
+
+    def __init__(self, func: Callable[..., Any]) -> None:
+        functools.update_wrapper(self, func)
+        self.py_func = func
+        self._dispatcher: Any = None
+
+    def dispatcher(self) -> Any:
+        """numba's dispatcher (``numba.njit(cache=True, nogil=True)``), built on first use."""
+        if self._dispatcher is None:
+            with _BUILD_LOCK:
+                if self._dispatcher is None:
+                    numba = _import_numba()
+                    self._dispatcher = numba.njit(cache=True, nogil=True)(self.py_func)
+                    module = sys.modules.get(self.py_func.__module__)
+                    name = self.py_func.__name__
+                    if module is not None and vars(module).get(name) is self:
+                        setattr(module, name, self._dispatcher)
+        return self._dispatcher
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        return self.dispatcher()(*args, **kwargs)
+
+    def __getattr__(self, name: str) -> Any:
+        if name.startswith("__") or name in ("_dispatcher", "py_func"):
+            raise AttributeError(name)
+        return getattr(self.dispatcher(), name)
+
+    def __repr__(self) -> str:
+        state = "built" if self._dispatcher is not None else "not built yet"
+        return f"<LazyKernel {self.py_func.__module__}.{self.py_func.__qualname__} ({state})>"

@@ -34,10 +34,17 @@ needs_numba = pytest.mark.skipif(not _jit.HAVE_NUMBA, reason="numba not availabl
 
 
 def _dispatchers(module_name: str) -> dict[str, object]:
+    """numba's dispatcher of every kernel of the module (built here if not run yet)."""
     from numba.core.registry import CPUDispatcher
 
     module = importlib.import_module(module_name)
-    return {n: f for n, f in vars(module).items() if isinstance(f, CPUDispatcher)}
+    found = {}
+    for name, value in vars(module).items():
+        if isinstance(value, _jit.LazyKernel):
+            value = value.dispatcher()
+        if isinstance(value, CPUDispatcher):
+            found[name] = value
+    return found
 
 
 @needs_numba

@@ -14,6 +14,15 @@ window as it appears at launch (what ``benchmarks/bench_startup.py`` times). Wit
 ``--demo`` it builds the demo, runs every panel's fit and two iterations and waits for
 them before rendering the main window (or one panel) — the images of the user guide are
 made this way.
+
+``--startup-probe`` measures when the window becomes interactive: the window is shown as
+at launch (an empty project, or with ``--demo`` the demo loading in the background; never
+the first start's demo or a recovery question), and the first event-loop tick after the
+show — a zero-delay timer, which Qt runs once the window's pending show and paint events
+are processed — prints ``interactive_at_unix_s <seconds since the epoch>`` and ends the
+process at once. The caller subtracts the time it started the process
+(``benchmarks/bench_startup.py``), so the figure includes the interpreter's start and every
+import.
 """
 
 from __future__ import annotations
@@ -55,7 +64,37 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--no-recovery", action="store_true", help="do not offer to recover an autosave"
     )
+    parser.add_argument(
+        "--startup-probe",
+        action="store_true",
+        help="print when the shown window first processes events (interactive_at_unix_s) and exit",
+    )
     return parser
+
+
+def run_startup_probe(app, window, *, demo: bool) -> int:
+    """Show the start window (the demo loading with ``demo``), report the first tick, exit.
+
+    See the module docstring. The process ends with ``os._exit`` right after the report:
+    the demo's background work is not waited for, and nothing is saved.
+    """
+    from PySide6.QtCore import QTimer
+
+    window.ask_before_close = False
+    window.use_recovery = False
+    window.show()
+    if demo:
+        window.open_demo()
+    else:
+        window.new_project()
+
+    def report() -> None:
+        visible = window.isVisible()
+        print(f"interactive_at_unix_s {time.time():.6f} visible={visible}", flush=True)
+        os._exit(0 if visible else 1)
+
+    QTimer.singleShot(0, report)
+    return app.exec()
 
 
 def create_application(argv: Sequence[str] | None = None):
@@ -208,6 +247,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return take_screenshot(
             window, args.screenshot, args.panel, parse_sizes(args.size), showcase=args.demo
         )
+    if args.startup_probe:
+        return run_startup_probe(app, window, demo=args.demo)
     window.show()
     settings = QSettings()
     first_start = not settings.value("first_start_done", False, type=bool)

@@ -41,6 +41,7 @@ from hrt_gui.gui.plots import LOD_SAMPLES, cached_envelope
 from hrt_gui.gui.project_controller import ProjectController
 from hrt_gui.gui.record_import import NO_OVERLAY_ROLES, PrepareWhileReading
 from hrt_gui.gui.state import Session
+from hrt_gui.gui.tab_panels import TabPanels
 from hrt_gui.gui.workers import TaskBar, TaskRunner, start_once
 from hrt_gui.io.import_options import ImportOptions, read_imported
 from hrt_gui.model.parameters import load_reference_machine
@@ -106,11 +107,11 @@ class MainWindow(QMainWindow):
 
         self.tabs = QTabWidget()
         self.tabs.setDocumentMode(True)
-        self.panels: dict[str, Panel] = {"parameters": self.parameters_panel}
+        # Each tab's panel (and its plots) is built on the tab's first show, or when code
+        # asks for it: the window shows without the plots of the hidden tabs.
+        self.panels = TabPanels(self.tabs, {"parameters": self.parameters_panel})
         for cls in (CalibrationPanel, ShutValvePanel, SquareWavePanel, C1Panel, IterationPanel):
-            panel = cls(self.session, self.undo_stack)
-            self.panels[panel.name] = panel
-            self.tabs.addTab(panel, panel.title)
+            self.panels.add(cls.name, cls.title, lambda cls=cls: cls(self.session, self.undo_stack))
         self.setCentralWidget(self.tabs)
         from hrt_gui.gui.shot_log import ShotLogView
 
@@ -125,6 +126,7 @@ class MainWindow(QMainWindow):
         self.setAcceptDrops(True)
         self.resize(1400, 860)
         self._restore_settings()
+        self.panels.build_current()
         self._update_title()
 
     # -- project files (the controller's) ------------------------------------------------
@@ -524,7 +526,7 @@ class MainWindow(QMainWindow):
 
     def cancel_all(self) -> None:
         self.project_runner.cancel()
-        for panel in self.panels.values():
+        for panel in self.panels.built_panels():
             panel.runner.cancel()
 
     def export_plot_dialog(self) -> None:

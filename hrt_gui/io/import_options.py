@@ -27,13 +27,15 @@ import os
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from hrt_gui.errors import InputError
 from hrt_gui.io.atomic import atomic_write_text
 from hrt_gui.io.csv_import import CsvImportOptions, CsvTable
-from hrt_gui.io.hdf5 import ReadObserver
 from hrt_gui.record import Record
+
+if TYPE_CHECKING:  # h5py, behind it, is imported only when an HDF5 file is read
+    from hrt_gui.io.hdf5 import ReadObserver
 
 PROFILE_FILE_VERSION = 1
 #: The project settings key holding the project's import profiles.

@@ -36,7 +36,8 @@ inverse and fit (one call per model evaluation); a test holds it equal to :func:
 
 from __future__ import annotations
 
-import control
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from hrt_gui.model.discrete import delay_samples
@@ -44,9 +45,17 @@ from hrt_gui.model.linear import ActuatorLinearisation, force_factor
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import FloatArray
 
+if TYPE_CHECKING:
+    # python-control is imported by the functions that build or evaluate a system: it
+    # imports matplotlib.pyplot, about half a second, which importing this module (for
+    # its names) should not cost.
+    import control
+
 
 def second_order_tf(omega_rad_s: float, zeta: float) -> control.TransferFunction:
     """``ω²/(s² + 2ζωs + ω²)``: unity DC gain, no zeros (the denominators of eq. 4 and 16)."""
+    import control
+
     w = float(omega_rad_s)
     return control.tf([w * w], [1.0, 2.0 * float(zeta) * w, w * w])
 
@@ -73,6 +82,8 @@ def valve_tf(
     ValueError
         If ``delay_s > 0`` without ``pade_order``, or ``delay_s < 0``.
     """
+    import control
+
     valve = second_order_tf(omega1_rad_s, zeta1)
     if delay_s < 0:
         raise ValueError(f"valve delay must not be negative, got {delay_s!r} s")
@@ -93,6 +104,8 @@ def actuator_tf(omega2_rad_s: float, zeta2: float, mass_kg: float) -> control.Tr
     ``u = (ω₂² x_v − (s + 2ζ₂ω₂)/M · f)/(s² + 2ζ₂ω₂s + ω₂²)``, which is eq. 14 with
     ``ω₂² = 2kA²/M`` and ``2ζ₂ω₂ = k(AU/(Ps − Pr) + 2c_l)`` (eq. 15).
     """
+    import control
+
     w, z, m = float(omega2_rad_s), float(zeta2), float(mass_kg)
     den = [1.0, 2.0 * z * w, w * w]
     return control.tf([[[w * w], [-1.0 / m, -2.0 * z * w / m]]], [[den, den]])
@@ -119,6 +132,8 @@ def matched(system: control.TransferFunction, sample_time_s: float) -> control.T
         If python-control's result has other zeros than the mapped continuous ones (a
         change of its convention, e.g. zeros at ``z = −1`` for the pole excess).
     """
+    import control
+
     if not (system.issiso() and system.isctime(strict=True)):
         raise ValueError("matched discretisation needs a continuous SISO transfer function")
     discrete = control.sample_system(system, sample_time_s, method="matched")
@@ -150,6 +165,8 @@ def series(*systems: control.TransferFunction, gain: float = 1.0) -> control.Tra
     once: python-control's operators build an intermediate system per product, which made
     building a plant of the convergence check take about 1.6 times as long.
     """
+    import control
+
     num, den = np.array([float(gain)]), np.array([1.0])
     for system in systems:
         if not system.issiso() or system.dt != systems[0].dt:
@@ -161,6 +178,8 @@ def series(*systems: control.TransferFunction, gain: float = 1.0) -> control.Tra
 
 def delay_tf(samples: int, sample_time_s: float) -> control.TransferFunction:
     """``D(z) = z^{−T_d}`` (eq. 24)."""
+    import control
+
     return control.tf([1.0], [1.0] + [0.0] * int(samples), sample_time_s)
 
 
@@ -176,6 +195,8 @@ def force_gain_tf(
     zeta2: float, omega2_rad_s: float, mass_kg: float, sample_time_s: float
 ) -> control.TransferFunction:
     """Euler force gain ``((1 − z⁻¹)/T_s + 2ζ₂ω₂)/M`` (eq. 21), in 1/(kg·s)."""
+    import control
+
     ts = float(sample_time_s)
     lead = (1.0 / ts + 2.0 * zeta2 * omega2_rad_s) / mass_kg
     return control.tf([lead, -1.0 / (ts * mass_kg)], [1.0, 0.0], ts)
@@ -189,6 +210,8 @@ def actuator_discrete_tf(
     ``A(z)`` is eq. 22 and ``E(z)`` the Euler force gain of eq. 21: the force path of eq. 16
     over the same denominator, as in :func:`hrt_gui.model.linear_plant.simulate_linear`.
     """
+    import control
+
     a = pole_mapped_tf(omega2_rad_s, zeta2, sample_time_s)
     gain = force_gain_tf(zeta2, omega2_rad_s, mass_kg, sample_time_s)
     force = series(a, gain, gain=-1.0 / omega2_rad_s**2)
@@ -247,6 +270,8 @@ def frequency_response_Hz(system: control.LTI, frequencies_Hz: FloatArray) -> np
     Discrete systems are evaluated on the unit circle, ``z = e^{j2πfT_s}``
     (``control.frequency_response``); frequencies must lie below Nyquist.
     """
+    import control
+
     omega = 2.0 * np.pi * np.atleast_1d(np.asarray(frequencies_Hz, dtype=np.float64))
     response = control.frequency_response(system, omega, squeeze=False).complex
     return np.asarray(response[0, 0], dtype=np.complex128)

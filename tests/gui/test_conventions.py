@@ -33,6 +33,7 @@ def test_undo_redo_shortcuts(window, qtbot):
 
 
 def test_every_parameter_control_names_its_unit(window):
+    window.panels.build_all()  # the hidden tabs' panels too
     spins = window.findChildren(ModelParameterSpin)
     assert spins
     for spin in spins:

@@ -106,6 +106,7 @@ def test_spin_boxes_convert_at_their_boundary_only(window):
 
 def test_every_numeric_field_shows_a_unit(window, qtbot):
     run_iteration(window, qtbot)
+    window.panels.build_all()  # the hidden tabs' panels too
     checked = 0
     for spin in window.findChildren(QDoubleSpinBox) + window.findChildren(QSpinBox):
         if spin.suffix().strip():
