@@ -1,8 +1,11 @@
 """Start-up times of ``hrt`` and ``hrt-gui``, wall clock, each in a fresh interpreter.
 
-Every figure is the wall time of a new process, as the operator starts it, against two
-baselines measured in the same run: a bare interpreter (``python -c pass``) and one
-that imports numpy and scipy (``python -c "import numpy, scipy"``).
+Every figure is the wall time of a new process, as the operator starts it, against
+baselines measured in the same run: a bare interpreter (``python -c pass``), one that
+imports numpy and scipy (``python -c "import numpy, scipy"``), and for ``hrt iterate`` one
+that imports what its linear update and the check before the shot cannot do without
+(``python -c "import numpy, scipy.signal, control, numba"``: the filters, python-control's
+model of the check, the compiled kernels).
 
 * ``hrt --help``: the parser is built without numpy (goal: at most 0.3 s over the bare
   interpreter).
@@ -127,6 +130,9 @@ def bench_startup() -> list[Result]:
         numeric = min(_wall_s(["-c", "import numpy, scipy"], env, folder) for _ in range(WARM_RUNS))
         results.append(ms_result("baseline: python -c pass", bare, note=_load()))
         results.append(ms_result("baseline: python -c 'import numpy, scipy'", numeric))
+        floor_code = "import numpy, scipy.signal, control, numba"
+        floor = min(_wall_s(["-c", floor_code], env, folder) for _ in range(WARM_RUNS))
+        results.append(ms_result(f"baseline: python -c '{floor_code}'", floor))
 
         # Cold for each command: the numba cache emptied into a new folder before it.
         env = _environment(folder / "cache-help", folder)
@@ -162,8 +168,8 @@ def bench_startup() -> list[Result]:
             ms_result(
                 "hrt iterate linear (warm: second call)",
                 warm,
-                baseline_name="numpy+scipy",
-                baseline_s=numeric,
+                baseline_name="its imports",
+                baseline_s=floor,
                 goal=f"<= {ITERATE_GOAL_S * 1e3:.0f} ms",
                 met=warm <= ITERATE_GOAL_S,
                 note=load,
