@@ -26,11 +26,11 @@ imported: :func:`njit` returns a :class:`LazyKernel`, which builds numba's dispa
 (``numba.njit(cache=True)``, loading the compiled code from the disk cache when it is
 there) when it is first called. Importing numba takes about half a second, and more in the
 GUI, where PySide6 inspects every module imported after it; the start window and the
-commands that never run a kernel (``hrt metrics``, ``hrt drive`` of a file) do not pay for
-it. A kernel that calls another compiles as before: numba types a :class:`LazyKernel` as
-its dispatcher, and on first use the defining module's name is rebound to numba's
-dispatcher, so tools that look for numba dispatchers in modules
-(``packaging/build_aot.py``) find every kernel that has run.
+commands that never run a kernel (``hrt metrics``, for one) do not pay for it. A kernel
+that calls another compiles as before: numba types a :class:`LazyKernel` as its
+dispatcher. On first use the defining module's name is rebound to numba's dispatcher, so
+tools that look for numba dispatchers in modules (``packaging/build_aot.py``) find every
+kernel that has run.
 """
 
 from __future__ import annotations
@@ -82,7 +82,7 @@ def export_name(module: str, qualname: str, index: int) -> str:
 
 
 if frozen() and not os.environ.get("NUMBA_CACHE_DIR"):
-    # numba reads this when it is first imported, which happens below. One folder per
+    # numba reads this when it is first imported (on the first kernel call). One folder per
     # executable: a frozen application's cache entries are stamped with its executable, so
     # hrt and hrt-gui sharing one folder would invalidate each other's kernels.
     os.environ["NUMBA_CACHE_DIR"] = str(user_cache_dir() / Path(sys.executable).stem)
@@ -233,7 +233,12 @@ class LazyKernel:
         if self._dispatcher is None:
             with _BUILD_LOCK:
                 if self._dispatcher is None:
-                    numba = _import_numba()
+                    try:
+                        numba = _import_numba()
+                    except ImportError:  # pragma: no cover - a broken numba installation
+                        # As when numba is missing: the kernel runs as plain Python.
+                        self._dispatcher = self.py_func
+                        return self._dispatcher
                     self._dispatcher = numba.njit(cache=True, nogil=True)(self.py_func)
                     module = sys.modules.get(self.py_func.__module__)
                     name = self.py_func.__name__

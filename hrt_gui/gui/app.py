@@ -7,7 +7,10 @@ Start-up: the window is shown first, with an empty project (the start window), a
 usable at once; the demo's records, a project file and the compiled kernels load in the
 background with progress in the status bar (the panels' runners,
 :mod:`hrt_gui.gui.workers`). Nothing numerical beyond numpy is imported before the window
-is up: the learning and identification packages import their members on first use.
+is up: the learning and identification packages import their members on first use, and
+numba is imported by the first kernel call (:mod:`hrt_gui._jit`). Only the shown tab's
+panel and its plots are built; the others are built when first shown
+(:mod:`hrt_gui.gui.tab_panels`).
 
 ``--screenshot PATH`` renders offscreen into PATH and exits. Alone it renders the start
 window as it appears at launch (what ``benchmarks/bench_startup.py`` times). With

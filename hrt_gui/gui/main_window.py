@@ -5,7 +5,9 @@ overlay; the identification steps 2–5 of Section 4.3 and the iteration are tab
 menus, drag-and-drop of record files and the window's QSettings live here; project files
 (new/open/save/save-as, recent files, autosave and recovery) belong to the window's
 :class:`~hrt_gui.gui.project_controller.ProjectController` (:attr:`MainWindow.projects`),
-and the computations to the panels' workers and the core.
+and the computations to the panels' workers and the core. A tab's panel is built when the
+tab is first shown or asked for (:class:`~hrt_gui.gui.tab_panels.TabPanels`,
+:attr:`MainWindow.panels`).
 """
 
 from __future__ import annotations
