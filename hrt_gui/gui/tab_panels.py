@@ -40,6 +40,7 @@ class TabPanels(Mapping[str, Panel]):
         self.tabs = tabs
         self._panels: dict[str, Panel] = dict(fixed or {})
         self._placeholders: dict[str, tuple[QWidget, str, Callable[[], Panel]]] = {}
+        self._order = list(self._panels)  # the fixed panels, then the tabs in order
         tabs.currentChanged.connect(self._on_current_changed)
 
     def add(self, name: str, title: str, factory: Callable[[], Panel]) -> None:
@@ -47,6 +48,7 @@ class TabPanels(Mapping[str, Panel]):
         placeholder = QWidget()
         placeholder.setObjectName(f"{name}-placeholder")
         self._placeholders[name] = (placeholder, title, factory)
+        self._order.append(name)
         self.tabs.addTab(placeholder, title)
 
     def is_built(self, name: str) -> bool:
@@ -56,8 +58,8 @@ class TabPanels(Mapping[str, Panel]):
         return name in self._panels
 
     def built_panels(self) -> list[Panel]:
-        """The panels built so far, without building the others."""
-        return list(self._panels.values())
+        """The panels built so far (in tab order), without building the others."""
+        return [self._panels[name] for name in self._order if name in self._panels]
 
     def build_all(self) -> None:
         """Build every panel (for code that walks the whole window's widgets)."""
@@ -76,11 +78,10 @@ class TabPanels(Mapping[str, Panel]):
         return self._panels[name]
 
     def __iter__(self) -> Iterator[str]:
-        yield from self._panels
-        yield from (name for name in self._placeholders if name not in self._panels)
+        return iter(self._order)
 
     def __len__(self) -> int:
-        return len(self._panels) + len(self._placeholders)
+        return len(self._order)
 
     def _on_current_changed(self, index: int) -> None:
         widget = self.tabs.widget(index)

@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from PySide6.QtGui import QImage
 
 from hrt_gui.gui import app, crash, demo
@@ -87,6 +88,11 @@ def test_the_start_window_builds_the_plots_of_the_shown_tab_only(qtbot):
     shown = window.current_panel()
     assert isinstance(shown, Panel) and _plot_views(shown)
     assert [n for n in tab_names if window.panels.is_built(n)] == [shown.name]
+    # Every panel is named, in tab order, without being built.
+    assert list(window.panels) == ["parameters", *tab_names] and len(window.panels) == 6
+    assert window.panels.built_panels() == [window.parameters_panel, shown]
+    with pytest.raises(KeyError):
+        window.panels.is_built("no-such-panel")
     hidden = [i for i in range(window.tabs.count()) if i != window.tabs.currentIndex()]
     assert hidden
     for index in hidden:
