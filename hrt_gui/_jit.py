@@ -186,9 +186,10 @@ def njit(func: F) -> F:
     return LazyKernel(func)  # type: ignore[return-value]
 
 
-#: Held while a dispatcher is built: two threads calling one kernel first build it once.
-#: Re-entrant, because typing a kernel builds the dispatchers of the kernels it calls.
-_BUILD_LOCK = threading.RLock()
+#: Held while LazyKernel is registered with numba and while a built dispatcher is stored;
+#: never while numba works (a compilation holds numba's own lock and may type another
+#: LazyKernel, which would then wait on this one).
+_LOCK = threading.Lock()
 _numba_ready = False
 
 
@@ -197,16 +198,17 @@ def _import_numba() -> Any:
     global _numba_ready
     import numba
 
-    if not _numba_ready:
-        from numba.core import types
-        from numba.extending import typeof_impl
+    with _LOCK:
+        if not _numba_ready:
+            from numba.core import types
+            from numba.extending import typeof_impl
 
-        @typeof_impl.register(LazyKernel)
-        def _typeof_lazy_kernel(value: LazyKernel, context: Any) -> Any:
-            # A kernel calling another sees the callee's global: type it as the dispatcher.
-            return types.Dispatcher(value.dispatcher())
+            @typeof_impl.register(LazyKernel)
+            def _typeof_lazy_kernel(value: LazyKernel, context: Any) -> Any:
+                # A kernel calling another sees the callee's global: type it as the dispatcher.
+                return types.Dispatcher(value.dispatcher())
 
-        _numba_ready = True
+            _numba_ready = True
     return numba
 
 
@@ -230,20 +232,24 @@ class LazyKernel:
 
     def dispatcher(self) -> Any:
         """numba's dispatcher (``numba.njit(cache=True, nogil=True)``), built on first use."""
-        if self._dispatcher is None:
-            with _BUILD_LOCK:
-                if self._dispatcher is None:
-                    try:
-                        numba = _import_numba()
-                    except ImportError:  # pragma: no cover - a broken numba installation
-                        # As when numba is missing: the kernel runs as plain Python.
-                        self._dispatcher = self.py_func
-                        return self._dispatcher
-                    self._dispatcher = numba.njit(cache=True, nogil=True)(self.py_func)
-                    module = sys.modules.get(self.py_func.__module__)
-                    name = self.py_func.__name__
-                    if module is not None and vars(module).get(name) is self:
-                        setattr(module, name, self._dispatcher)
+        if self._dispatcher is not None:
+            return self._dispatcher
+        try:
+            numba = _import_numba()
+        except ImportError:  # pragma: no cover - a broken numba installation
+            # As when numba is missing: the kernel runs as plain Python.
+            built: Any = self.py_func
+        else:
+            # Two threads calling a kernel first may both build a dispatcher (cheap: it
+            # compiles nothing yet); the first stored is the one every caller uses.
+            built = numba.njit(cache=True, nogil=True)(self.py_func)
+        with _LOCK:
+            if self._dispatcher is None:
+                self._dispatcher = built
+                module = sys.modules.get(self.py_func.__module__)
+                name = self.py_func.__name__
+                if module is not None and vars(module).get(name) is self:
+                    setattr(module, name, built)
         return self._dispatcher
 
     def __call__(self, *args: Any, **kwargs: Any) -> Any:

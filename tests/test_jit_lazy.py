@@ -151,3 +151,34 @@ def test_without_numba_the_kernel_is_the_python_function(tmp_path):
         [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True
     )
     assert json.loads(done.stdout.splitlines()[-1]) == [False, "function", False]
+
+
+@needs_numba
+def test_threads_calling_a_kernel_first_together_share_one_dispatcher(tmp_path):
+    same, results_equal = _run(
+        """
+        import json, threading
+        import numpy as np
+        from hrt_gui.model import inverse
+        kernel = inverse._forward_backward
+        reference = np.ones(16)
+        kernel.py_func(reference, 0.5)  # the Python function: the expected result
+        barrier = threading.Barrier(4)
+        outputs = [np.ones(16) for _ in range(4)]
+
+        def call(x):
+            barrier.wait()
+            kernel(x, 0.5)
+
+        threads = [threading.Thread(target=call, args=(x,)) for x in outputs]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        same = kernel.dispatcher() is vars(inverse)["_forward_backward"]
+        print(json.dumps([same, all(np.allclose(x, reference) for x in outputs)]))
+        """,
+        tmp_path,
+    )
+    assert same is True
+    assert results_equal is True
