@@ -15,9 +15,9 @@ from hrt_gui.gui import app, crash, demo
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 
-#: Imports that take seconds and that the start window does not need: the fitters'
-#: and the learning methods' scipy modules, python-control (and matplotlib behind it), and
-#: numba (imported on the first kernel call).
+#: Imports of tenths of a second to seconds that the start window does not need: the fitters'
+#: and the learning methods' scipy modules, python-control (and matplotlib behind it),
+#: numba (imported on the first kernel call) and h5py (on the first HDF5 file).
 DEFERRED = (
     "scipy.signal",
     "scipy.optimize",
@@ -25,6 +25,7 @@ DEFERRED = (
     "scipy.ndimage",
     "control",
     "numba",
+    "h5py",
 )
 
 _PROBE = f"""
