@@ -5,7 +5,9 @@ overlay; the identification steps 2–5 of Section 4.3 and the iteration are tab
 menus, drag-and-drop of record files and the window's QSettings live here; project files
 (new/open/save/save-as, recent files, autosave and recovery) belong to the window's
 :class:`~hrt_gui.gui.project_controller.ProjectController` (:attr:`MainWindow.projects`),
-and the computations to the panels' workers and the core.
+and the computations to the panels' workers and the core. A tab's panel is built when the
+tab is first shown or asked for (:class:`~hrt_gui.gui.tab_panels.TabPanels`,
+:attr:`MainWindow.panels`).
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ from hrt_gui.gui.plots import LOD_SAMPLES, cached_envelope
 from hrt_gui.gui.project_controller import ProjectController
 from hrt_gui.gui.record_import import NO_OVERLAY_ROLES, PrepareWhileReading
 from hrt_gui.gui.state import Session
+from hrt_gui.gui.tab_panels import TabPanels
 from hrt_gui.gui.workers import TaskBar, TaskRunner, start_once
 from hrt_gui.io.import_options import ImportOptions, read_imported
 from hrt_gui.model.parameters import load_reference_machine
@@ -106,11 +109,11 @@ class MainWindow(QMainWindow):
 
         self.tabs = QTabWidget()
         self.tabs.setDocumentMode(True)
-        self.panels: dict[str, Panel] = {"parameters": self.parameters_panel}
+        # Each tab's panel (and its plots) is built on the tab's first show, or when code
+        # asks for it: the window shows without the plots of the hidden tabs.
+        self.panels = TabPanels(self.tabs, {"parameters": self.parameters_panel})
         for cls in (CalibrationPanel, ShutValvePanel, SquareWavePanel, C1Panel, IterationPanel):
-            panel = cls(self.session, self.undo_stack)
-            self.panels[panel.name] = panel
-            self.tabs.addTab(panel, panel.title)
+            self.panels.add(cls.name, cls.title, lambda cls=cls: cls(self.session, self.undo_stack))
         self.setCentralWidget(self.tabs)
         from hrt_gui.gui.shot_log import ShotLogView
 
@@ -125,6 +128,7 @@ class MainWindow(QMainWindow):
         self.setAcceptDrops(True)
         self.resize(1400, 860)
         self._restore_settings()
+        self.panels.build_current()
         self._update_title()
 
     # -- project files (the controller's) ------------------------------------------------
@@ -524,7 +528,7 @@ class MainWindow(QMainWindow):
 
     def cancel_all(self) -> None:
         self.project_runner.cancel()
-        for panel in self.panels.values():
+        for panel in self.panels.built_panels():
             panel.runner.cancel()
 
     def export_plot_dialog(self) -> None:
