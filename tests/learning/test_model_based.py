@@ -206,3 +206,27 @@ def test_forecast_counts_at_least_post_break_min_after_the_fracture(
     expected = forecast.break_time_s + max(rang_s, floor_s) + options.timing_margin_s
     assert counted.max() < t[problem.rows].max(), "the window must not cut the region"
     assert counted.max() == pytest.approx(expected, abs=1.5 / RATE)
+
+
+@pytest.mark.parametrize("test_weight", [1.0, 5.0])
+def test_forecast_weights_the_samples_from_impact_to_fracture_by_test_weight(
+    model, first_run, test_weight
+) -> None:
+    """Reference: the definition of ``test_weight`` (the headline e_max's samples, hit to
+    break, weigh ``test_weight``; the rest of the counted region 1)."""
+    drive, record = first_run
+    settings = IterationSettings()
+    options = ModelBasedOptions(plant="linear", test_weight=test_weight)
+    inputs = prepare_full(model, drive, record, TARGET, settings)
+    problem = build_problem(model, drive, inputs, settings, options)
+    forecast = problem.forecast(problem.drive_V)
+    t = inputs.aligned.time_s
+    assert forecast.impact_time_s is not None and forecast.break_time_s is not None
+    test = (t >= forecast.impact_time_s) & (t <= forecast.break_time_s)
+    counted = forecast.weights >= 1.0
+    assert np.count_nonzero(test) > 5
+    assert np.all(forecast.weights[test] == test_weight)
+    rest = counted & ~test
+    assert np.any(rest), "the run-up and the ringing are counted too"
+    assert np.all(forecast.weights[rest] == 1.0)
+    assert ModelBasedOptions().test_weight == 5.0

@@ -35,6 +35,18 @@ class ModelBasedOptions:
     before_weight
         Weight of window samples before the forecast impact: the specimen should be
         hit at the target velocity, not just loaded at it.
+    test_weight
+        Weight of the samples between the forecast impact and fracture (the samples of
+        the headline e_max, hit → break) relative to the rest of the full-weight region
+        (run-up before the impact, ringing after the fracture). With equal weights a
+        short test (1 ms: ten samples) is a few per cent of the objective and the least
+        squares trade its error for the run-up's; the headline metric is the largest
+        error over those few samples. Measured on the development machines (table1,
+        figure2, compact25, heavy45, longhose; 4 cases each, no scatter; ``hrt bench
+        machines``), e_max hit → break in % of the initial run after iterations 1/2/3,
+        mean 44.9/37.8/31.9 → 43.0/30.5/26.7, median 31.4/27.0/22.8 → 27.5/21.1/17.7,
+        worst 103/100/98 → 104/77/76 (weight 1 → 5; 3 gave median 36/25/20 and worst
+        100/99/99, 8 gave 32/24/21 and 100/76/77, 20 gave 31/23/18 and 100/94/106).
     timing_margin_s
         The full-weight region is widened by this on both sides (impact timing scatter).
     post_break_min_s
@@ -100,6 +112,7 @@ class ModelBasedOptions:
     q_cutoff_factor: float = 2.0
     outside_weight: float = 0.05
     before_weight: float = 1.0
+    test_weight: float = 5.0
     timing_margin_s: float = 2e-4
     post_break_min_s: float = 2.5e-3
     gauss_newton_steps: int = 6

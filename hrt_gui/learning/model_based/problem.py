@@ -23,7 +23,9 @@ of the *measured* force. This method uses more of what the tool knows:
    ``min_p  Σ q_i (r_i − v̂_i(p))² / Σq + g²/n (λ_c‖Tp‖² + λ_Q‖(I − Q)Tp‖² + λ_e‖w_k + Tp − w_0‖²)``
 
    ``q_i`` is 1 where the forecast says the force will exceed the threshold (the samples
-   that count in eq. 35, widened by a timing margin) and small elsewhere in the window;
+   that count in eq. 35, widened by a timing margin), ``test_weight`` between the forecast
+   impact and fracture (the samples of the headline e_max, hit → break) and small
+   elsewhere in the window;
    ``λ_c`` penalises the change from the last drive (noise robustness), ``λ_e`` the
    effort (drive away from the steady drive ``w_0``), and ``λ_Q`` the part of the change
    above the robustness filter ``Q``: a zero-phase Butterworth at ``κ·ω₁`` (the identified
@@ -150,7 +152,8 @@ class ForecastProblem:
         )
 
     def _weights(self, force: FloatArray) -> tuple[FloatArray, int | None, int | None]:
-        """Weights per sample: 1 where the forecast test is, ``outside_weight`` elsewhere."""
+        """Weights per sample: 1 where the forecast test is (``test_weight`` from its impact
+        to its fracture), ``outside_weight`` elsewhere."""
         n = force.size
         weights = np.zeros(n)
         weights[self.rows] = self.options.outside_weight
@@ -169,6 +172,8 @@ class ForecastProblem:
         full[lo:hi] = True
         full &= weights > 0
         weights[full] = 1.0
+        if self.options.test_weight != 1.0:
+            weights[first : fracture + 1] *= self.options.test_weight
         return weights, first, fracture
 
     def cost(self, p: FloatArray) -> tuple[float, list[Forecast]]:
