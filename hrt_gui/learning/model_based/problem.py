@@ -176,14 +176,21 @@ class ForecastProblem:
             weights[first : fracture + 1] *= self.options.test_weight
         return weights, first, fracture
 
-    def cost(self, p: FloatArray) -> tuple[float, list[Forecast]]:
-        """Objective of the update at window parameters ``p`` and the forecasts."""
+    def cost(
+        self, p: FloatArray, row_weights: list[FloatArray] | None = None
+    ) -> tuple[float, list[Forecast]]:
+        """Objective of the update at window parameters ``p`` and the forecasts.
+
+        ``row_weights`` (one array per scenario, as :meth:`row_weights` returns) holds the
+        data weights fixed instead of taking them from the forecasts at ``p`` (the
+        fallback of :func:`~hrt_gui.learning.model_based.solver.solve_update`).
+        """
         drive = self.drive_for(p)
         target = self.inputs.target_m_s
         forecasts = [self.forecast(drive, s) for s in range(len(self.coupled))]
         data = 0.0
-        for weight, fc in zip(self.scenario_weights, forecasts, strict=True):
-            q = self.row_weights(fc)
+        for s, (weight, fc) in enumerate(zip(self.scenario_weights, forecasts, strict=True)):
+            q = self.row_weights(fc) if row_weights is None else row_weights[s]
             e = target[self.rows] - fc.velocity_m_s[self.rows]
             data += weight * float(np.dot(q, e * e)) / max(float(q.sum()), 1e-12)
         return data + self._penalty(p), forecasts
