@@ -78,6 +78,36 @@ def test_coupled_nonlinear_model_reaches_the_steady_velocity_of_eq_7(model) -> N
     assert v0 == pytest.approx(float(model.calibration.velocity(2.0)) * supply, rel=0.01)
 
 
+@pytest.mark.parametrize("scale", [0.8, 1.2])
+def test_pressure_scale_moves_the_stall_force_and_keeps_the_no_load_velocity(model, scale) -> None:
+    """Eq. 7 with the pressure drop ``scale·(Ps − Pr)`` and the spool opening of eq. 13
+    read from the same calibration (``X`` divided by ``√scale``)."""
+    machine = model.machine
+    n = 300
+    drive = np.full(n, 2.0)
+    force = np.full(n, 30e3)
+    base = CoupledNonlinear.build(model, 1.0 / RATE, specimen_map_stub(), -0.15)
+    coupled = base.with_pressure_scale(scale)
+    position, _, _ = coupled.run(drive, np.zeros(n), prescribed_N=force)
+    velocity = np.diff(position[-50:]).mean() * RATE
+    leak = coupled.parameters[8]
+    drop = scale * (machine.Ps0 - machine.Pr)
+    ps = machine.Pr + drop - machine.d_acc * (-0.15 + position[-1])
+    x = 2.0 / machine.drive_full_scale / np.sqrt(scale)
+    area = machine.area
+    expected = (
+        machine.Kv * x * np.sqrt((ps - machine.Pr - 30e3 / area) / 2.0) - 30e3 / area * leak
+    ) / area
+    assert velocity == pytest.approx(expected, rel=0.01)
+    loaded_base, _, _ = base.run(drive, np.zeros(n), prescribed_N=force)
+    slower = np.diff(loaded_base[-50:]).mean() * RATE
+    assert (velocity > slower) == (scale > 1.0)
+    free, _, _ = coupled.run(drive, np.zeros(n), prescribed_N=np.zeros(n))
+    free_base, _, _ = base.run(drive, np.zeros(n), prescribed_N=np.zeros(n))
+    v_free = np.diff(free[-50:]).mean() * RATE
+    assert v_free == pytest.approx(np.diff(free_base[-50:]).mean() * RATE, rel=0.01)
+
+
 def specimen_map_stub():
     from hrt_gui.learning.alignment.events import SpecimenMap
 

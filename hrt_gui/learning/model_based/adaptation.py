@@ -33,6 +33,8 @@ def load_regularisation(
 SPOOL_RATE_CANDIDATES = (np.inf, 300.0, 200.0, 150.0, 120.0, 100.0, 80.0, 60.0, 45.0, 30.0)
 #: Candidate load influence factors c₁ (eq. 19).
 C1_CANDIDATES = tuple(np.round(np.linspace(0.0, 1.2, 13), 3))
+#: Candidate factors on the nonlinear plant's pressure drop ``Ps − Pr`` (its stall force).
+PRESSURE_CANDIDATES = (0.8, 0.85, 0.9, 0.95, 1.0, 1.05, 1.1, 1.15, 1.2)
 #: A re-fitted model must explain the last test this much better (relative) to be used.
 ADAPT_MIN_GAIN = 0.05
 
@@ -48,6 +50,7 @@ def adapt_to_trial(
     fit_c1: bool = True,
     adapt: bool = True,
     fit_rate: bool = True,
+    fit_pressure: bool = False,
 ) -> tuple[Any, dict[str, Any]]:
     """Re-fit c₁ (eq. 19) and a spool rate limit to the last test.
 
@@ -94,30 +97,38 @@ def adapt_to_trial(
         r for r in SPOOL_RATE_CANDIDATES if r == np.inf or (fit_rate and r < fastest_commanded)
     ]
     base_c1 = coupled.c1
-    best = (misfit(coupled), base_c1, np.inf)
+    best = (misfit(coupled), base_c1, np.inf, 1.0)
     nominal_cost = best[0]
     c1_candidates = C1_CANDIDATES if fit_c1 else (base_c1,)
+    scales = PRESSURE_CANDIDATES if fit_pressure else (1.0,)
     for c1 in c1_candidates if adapt else ():
         for rate in rate_candidates:
-            cost = misfit(coupled.with_parameters(c1=c1, spool_rate_V_s=rate * full_scale_V))
-            if cost < best[0]:
-                best = (cost, c1, rate)
-    cost, c1, rate = best
+            fitted = coupled.with_parameters(c1=c1, spool_rate_V_s=rate * full_scale_V)
+            for scale in scales:
+                candidate = fitted if scale == 1.0 else fitted.with_pressure_scale(scale)
+                cost = misfit(candidate)
+                if cost < best[0]:
+                    best = (cost, c1, rate, scale)
+    cost, c1, rate, scale = best
     info = {
         "adapted": False,
         "adapted_c1": base_c1,
         "adapted_spool_rate_per_s": float("inf"),
+        "adapted_pressure_scale": 1.0,
         "adapt_misfit_identified": nominal_cost,
         "adapt_misfit_best": cost,
         "adapt_misfit_used": nominal_cost,
     }
     if cost < (1.0 - ADAPT_MIN_GAIN) * nominal_cost:
         coupled = coupled.with_parameters(c1=float(c1), spool_rate_V_s=rate * full_scale_V)
+        if scale != 1.0:
+            coupled = coupled.with_pressure_scale(scale)
         info.update(
             {
                 "adapted": True,
                 "adapted_c1": float(c1),
                 "adapted_spool_rate_per_s": float(rate),
+                "adapted_pressure_scale": float(scale),
                 "adapt_misfit_used": cost,
             }
         )

@@ -266,6 +266,20 @@ class CoupledNonlinear:
         p[_P["spool_rate"]] = spool_rate_V_s / p[_P["drive_full_scale"]]
         return replace(self, parameters=p)
 
+    def with_pressure_scale(self, scale: float) -> CoupledNonlinear:
+        """The same plant with the pressure drop ``Ps − Pr`` times ``scale``.
+
+        The zero-load gain of eq. 13 is scaled with it, so the spool opening read from the
+        calibration still gives the calibrated velocity without load; what changes is how
+        much of it a force takes away (``sqrt(1 − F/(A(Ps − Pr)))``, eq. 3), i.e. the stall
+        force.
+        """
+        p = self.parameters.copy()
+        drop = p[_P["Ps0"]] - p[_P["Pr"]]
+        p[_P["Ps0"]] = p[_P["Pr"]] + scale * drop
+        p[_P["inverse_zero_load_gain"]] /= math.sqrt(scale)
+        return replace(self, parameters=p)
+
     def with_delay_shift(self, samples: int, sample_time_s: float) -> CoupledNonlinear:
         """The same plant with its valve dead time moved by ``samples`` sample times."""
         p = self.parameters.copy()

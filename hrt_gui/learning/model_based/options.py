@@ -98,6 +98,19 @@ class ModelBasedOptions:
         without it the worst case was as good or better in every measured scenario
         (Table 1 nominal after iteration 2: 44 → 39 %; five held-out cases 60 → 36 %;
         docs/beyond-the-paper.md).
+    adapt_pressure
+        With ``adapt``: also fit a factor on the nonlinear plant's pressure drop ``Ps − Pr``
+        (its stall force, :meth:`~.coupled_nonlinear.CoupledNonlinear.with_pressure_scale`)
+        to the last test. Near stall the velocity a force leaves, ``sqrt(1 − F/(A(Ps −
+        Pr)))`` (eq. 3), is steep in the pressure drop, and the datasheet's supply
+        pressure need not be the machine's. Off by default: measured on the development
+        machines (``hrt bench machines``, 20 cases, e_max hit → break in % of the initial
+        run after iterations 1/2/3) it moved the figures both ways: sensor-noise seed 0,
+        mean 39.3/30.7/26.8 → 39.0/33.1/26.4, median 26.7/21.1/19.2 → 27.2/21.5/18.2,
+        worst 104/77/76 → 99/99/99 (figure2 "90%-long" stopped improving); seed 1, mean
+        43.6/38.8/29.7 → 44.2/35.9/27.4, median 28.7/24.5/20.8 → 32.2/22.7/19.2, worst
+        100/100/100 → 100/101/100. The first iteration of the 90 % long cases, which the
+        forecast misses most (table1 forecast 32 %, measured 90 %), is not helped.
     robust_strength, robust_grip_m, robust_elongation
         Scenario spread for the expected-cost update (0 = nominal only): relative
         strength, grip position (m) and relative elongation at break. The nominal
@@ -123,6 +136,7 @@ class ModelBasedOptions:
     event_alignment: bool = True
     adapt: bool = True
     adapt_spool_rate: bool = False
+    adapt_pressure: bool = False
     plant: str = "auto"
     nonlinear_load_ratio: float = 0.5
     robust_strength: float = 0.0
@@ -132,7 +146,14 @@ class ModelBasedOptions:
 
     def __post_init__(self) -> None:
         for name, value in asdict(self).items():
-            flags = ("event_alignment", "adapt", "gauss_newton_steps", "plant", "stall_scaling")
+            flags = (
+                "event_alignment",
+                "adapt",
+                "adapt_pressure",
+                "gauss_newton_steps",
+                "plant",
+                "stall_scaling",
+            )
             if name in flags or name == "select_regularisation" or value is None:
                 continue
             if not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
