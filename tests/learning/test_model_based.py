@@ -78,6 +78,36 @@ def test_coupled_nonlinear_model_reaches_the_steady_velocity_of_eq_7(model) -> N
     assert v0 == pytest.approx(float(model.calibration.velocity(2.0)) * supply, rel=0.01)
 
 
+@pytest.mark.parametrize("scale", [0.8, 1.2])
+def test_pressure_scale_moves_the_stall_force_and_keeps_the_no_load_velocity(model, scale) -> None:
+    """Eq. 7 with the pressure drop ``scale·(Ps − Pr)`` and the spool opening of eq. 13
+    read from the same calibration (``X`` divided by ``√scale``)."""
+    machine = model.machine
+    n = 300
+    drive = np.full(n, 2.0)
+    force = np.full(n, 30e3)
+    base = CoupledNonlinear.build(model, 1.0 / RATE, specimen_map_stub(), -0.15)
+    coupled = base.with_pressure_scale(scale)
+    position, _, _ = coupled.run(drive, np.zeros(n), prescribed_N=force)
+    velocity = np.diff(position[-50:]).mean() * RATE
+    leak = coupled.parameters[8]
+    drop = scale * (machine.Ps0 - machine.Pr)
+    ps = machine.Pr + drop - machine.d_acc * (-0.15 + position[-1])
+    x = 2.0 / machine.drive_full_scale / np.sqrt(scale)
+    area = machine.area
+    expected = (
+        machine.Kv * x * np.sqrt((ps - machine.Pr - 30e3 / area) / 2.0) - 30e3 / area * leak
+    ) / area
+    assert velocity == pytest.approx(expected, rel=0.01)
+    loaded_base, _, _ = base.run(drive, np.zeros(n), prescribed_N=force)
+    slower = np.diff(loaded_base[-50:]).mean() * RATE
+    assert (velocity > slower) == (scale > 1.0)
+    free, _, _ = coupled.run(drive, np.zeros(n), prescribed_N=np.zeros(n))
+    free_base, _, _ = base.run(drive, np.zeros(n), prescribed_N=np.zeros(n))
+    v_free = np.diff(free[-50:]).mean() * RATE
+    assert v_free == pytest.approx(np.diff(free_base[-50:]).mean() * RATE, rel=0.01)
+
+
 def specimen_map_stub():
     from hrt_gui.learning.alignment.events import SpecimenMap
 
@@ -206,3 +236,27 @@ def test_forecast_counts_at_least_post_break_min_after_the_fracture(
     expected = forecast.break_time_s + max(rang_s, floor_s) + options.timing_margin_s
     assert counted.max() < t[problem.rows].max(), "the window must not cut the region"
     assert counted.max() == pytest.approx(expected, abs=1.5 / RATE)
+
+
+@pytest.mark.parametrize("test_weight", [1.0, 5.0])
+def test_forecast_weights_the_samples_from_impact_to_fracture_by_test_weight(
+    model, first_run, test_weight
+) -> None:
+    """Reference: the definition of ``test_weight`` (the headline e_max's samples, hit to
+    break, weigh ``test_weight``; the rest of the counted region 1)."""
+    drive, record = first_run
+    settings = IterationSettings()
+    options = ModelBasedOptions(plant="linear", test_weight=test_weight)
+    inputs = prepare_full(model, drive, record, TARGET, settings)
+    problem = build_problem(model, drive, inputs, settings, options)
+    forecast = problem.forecast(problem.drive_V)
+    t = inputs.aligned.time_s
+    assert forecast.impact_time_s is not None and forecast.break_time_s is not None
+    test = (t >= forecast.impact_time_s) & (t <= forecast.break_time_s)
+    counted = forecast.weights >= 1.0
+    assert np.count_nonzero(test) > 5
+    assert np.all(forecast.weights[test] == test_weight)
+    rest = counted & ~test
+    assert np.any(rest), "the run-up and the ringing are counted too"
+    assert np.all(forecast.weights[rest] == 1.0)
+    assert ModelBasedOptions().test_weight == 5.0

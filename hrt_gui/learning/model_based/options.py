@@ -35,6 +35,18 @@ class ModelBasedOptions:
     before_weight
         Weight of window samples before the forecast impact: the specimen should be
         hit at the target velocity, not just loaded at it.
+    test_weight
+        Weight of the samples between the forecast impact and fracture (the samples of
+        the headline e_max, hit → break) relative to the rest of the full-weight region
+        (run-up before the impact, ringing after the fracture). With equal weights a
+        short test (1 ms: ten samples) is a few per cent of the objective and the least
+        squares trade its error for the run-up's; the headline metric is the largest
+        error over those few samples. Measured on the development machines (table1,
+        figure2, compact25, heavy45, longhose; 4 cases each, no scatter; ``hrt bench
+        machines``), e_max hit → break in % of the initial run after iterations 1/2/3,
+        mean 44.9/37.8/31.9 → 43.0/30.5/26.7, median 31.4/27.0/22.8 → 27.5/21.1/17.7,
+        worst 103/100/98 → 104/77/76 (weight 1 → 5; 3 gave median 36/25/20 and worst
+        100/99/99, 8 gave 32/24/21 and 100/76/77, 20 gave 31/23/18 and 100/94/106).
     timing_margin_s
         The full-weight region is widened by this on both sides (impact timing scatter).
     post_break_min_s
@@ -86,6 +98,19 @@ class ModelBasedOptions:
         without it the worst case was as good or better in every measured scenario
         (Table 1 nominal after iteration 2: 44 → 39 %; five held-out cases 60 → 36 %;
         docs/beyond-the-paper.md).
+    adapt_pressure
+        With ``adapt``: also fit a factor on the nonlinear plant's pressure drop ``Ps − Pr``
+        (its stall force, :meth:`~.coupled_nonlinear.CoupledNonlinear.with_pressure_scale`)
+        to the last test. Near stall the velocity a force leaves, ``sqrt(1 − F/(A(Ps −
+        Pr)))`` (eq. 3), is steep in the pressure drop, and the datasheet's supply
+        pressure need not be the machine's. Off by default: measured on the development
+        machines (``hrt bench machines``, 20 cases, e_max hit → break in % of the initial
+        run after iterations 1/2/3) it moved the figures both ways: sensor-noise seed 0,
+        mean 39.3/30.7/26.8 → 39.0/33.1/26.4, median 26.7/21.1/19.2 → 27.2/21.5/18.2,
+        worst 104/77/76 → 99/99/99 (figure2 "90%-long" stopped improving); seed 1, mean
+        43.6/38.8/29.7 → 44.2/35.9/27.4, median 28.7/24.5/20.8 → 32.2/22.7/19.2, worst
+        100/100/100 → 100/101/100. The first iteration of the 90 % long cases, which the
+        forecast misses most (table1 forecast 32 %, measured 90 %), is not helped.
     robust_strength, robust_grip_m, robust_elongation
         Scenario spread for the expected-cost update (0 = nominal only): relative
         strength, grip position (m) and relative elongation at break. The nominal
@@ -100,6 +125,7 @@ class ModelBasedOptions:
     q_cutoff_factor: float = 2.0
     outside_weight: float = 0.05
     before_weight: float = 1.0
+    test_weight: float = 5.0
     timing_margin_s: float = 2e-4
     post_break_min_s: float = 2.5e-3
     gauss_newton_steps: int = 6
@@ -110,6 +136,7 @@ class ModelBasedOptions:
     event_alignment: bool = True
     adapt: bool = True
     adapt_spool_rate: bool = False
+    adapt_pressure: bool = False
     plant: str = "auto"
     nonlinear_load_ratio: float = 0.5
     robust_strength: float = 0.0
@@ -119,7 +146,14 @@ class ModelBasedOptions:
 
     def __post_init__(self) -> None:
         for name, value in asdict(self).items():
-            flags = ("event_alignment", "adapt", "gauss_newton_steps", "plant", "stall_scaling")
+            flags = (
+                "event_alignment",
+                "adapt",
+                "adapt_pressure",
+                "gauss_newton_steps",
+                "plant",
+                "stall_scaling",
+            )
             if name in flags or name == "select_regularisation" or value is None:
                 continue
             if not isinstance(value, int | float) or not math.isfinite(value) or value < 0:

@@ -23,7 +23,9 @@ of the *measured* force. This method uses more of what the tool knows:
    ``min_p  Σ q_i (r_i − v̂_i(p))² / Σq + g²/n (λ_c‖Tp‖² + λ_Q‖(I − Q)Tp‖² + λ_e‖w_k + Tp − w_0‖²)``
 
    ``q_i`` is 1 where the forecast says the force will exceed the threshold (the samples
-   that count in eq. 35, widened by a timing margin) and small elsewhere in the window;
+   that count in eq. 35, widened by a timing margin), ``test_weight`` between the forecast
+   impact and fracture (the samples of the headline e_max, hit → break) and small
+   elsewhere in the window;
    ``λ_c`` penalises the change from the last drive (noise robustness), ``λ_e`` the
    effort (drive away from the steady drive ``w_0``), and ``λ_Q`` the part of the change
    above the robustness filter ``Q``: a zero-phase Butterworth at ``κ·ω₁`` (the identified
@@ -150,7 +152,8 @@ class ForecastProblem:
         )
 
     def _weights(self, force: FloatArray) -> tuple[FloatArray, int | None, int | None]:
-        """Weights per sample: 1 where the forecast test is, ``outside_weight`` elsewhere."""
+        """Weights per sample: 1 where the forecast test is (``test_weight`` from its impact
+        to its fracture), ``outside_weight`` elsewhere."""
         n = force.size
         weights = np.zeros(n)
         weights[self.rows] = self.options.outside_weight
@@ -169,16 +172,25 @@ class ForecastProblem:
         full[lo:hi] = True
         full &= weights > 0
         weights[full] = 1.0
+        if self.options.test_weight != 1.0:
+            weights[first : fracture + 1] *= self.options.test_weight
         return weights, first, fracture
 
-    def cost(self, p: FloatArray) -> tuple[float, list[Forecast]]:
-        """Objective of the update at window parameters ``p`` and the forecasts."""
+    def cost(
+        self, p: FloatArray, row_weights: list[FloatArray] | None = None
+    ) -> tuple[float, list[Forecast]]:
+        """Objective of the update at window parameters ``p`` and the forecasts.
+
+        ``row_weights`` (one array per scenario, as :meth:`row_weights` returns) holds the
+        data weights fixed instead of taking them from the forecasts at ``p`` (the
+        fallback of :func:`~hrt_gui.learning.model_based.solver.solve_update`).
+        """
         drive = self.drive_for(p)
         target = self.inputs.target_m_s
         forecasts = [self.forecast(drive, s) for s in range(len(self.coupled))]
         data = 0.0
-        for weight, fc in zip(self.scenario_weights, forecasts, strict=True):
-            q = self.row_weights(fc)
+        for s, (weight, fc) in enumerate(zip(self.scenario_weights, forecasts, strict=True)):
+            q = self.row_weights(fc) if row_weights is None else row_weights[s]
             e = target[self.rows] - fc.velocity_m_s[self.rows]
             data += weight * float(np.dot(q, e * e)) / max(float(q.sum()), 1e-12)
         return data + self._penalty(p), forecasts
@@ -303,6 +315,7 @@ def build_problem(
             fit_c1=name == "linear" and options.c1 is None,
             adapt=options.adapt,
             fit_rate=options.adapt_spool_rate,
+            fit_pressure=name == "nonlinear" and options.adapt_pressure,
         )
         if info["adapt_misfit_used"] < best_misfit:
             best_misfit = info["adapt_misfit_used"]
