@@ -1,4 +1,4 @@
-"""``hrt report``: an HTML report (and CSV tables) of a project's machine, model and shots."""
+"""``hrt report``: an HTML or PDF report (and CSV tables) of a project's machine, model, shots."""
 
 from __future__ import annotations
 
@@ -12,14 +12,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``report`` sub-command."""
     parser = subparsers.add_parser(
         "report",
-        help="write an HTML report of a project (machine, model, shots), optionally as CSV",
+        help="write an HTML or PDF report of a project (machine, model, shots), optionally CSV",
         description="Render a project's machine datasheet, identified model with 1σ and fit"
         " figures, and every shot with both error figures (over the test from hit to break,"
-        " and eq. 35 as written) and its velocity, force and drive, as one self-contained"
-        " HTML file. Print it to PDF from any browser.",
+        " and eq. 35 as written), its velocity, force and drive and the check before it, as one"
+        " self-contained HTML file or as a PDF file of numbered A4 pages (by the suffix).",
     )
     parser.add_argument("project", type=existing_file, help="project file (.h5)")
-    parser.add_argument("-o", "--output", type=Path, required=True, help="report file (.html)")
+    parser.add_argument(
+        "-o", "--output", type=Path, required=True, help="report file (.html or .pdf)"
+    )
     parser.add_argument("--csv", type=Path, metavar="DIR", help="also write the tables as CSV here")
     parser.add_argument("--title", default=None, help="heading (default: the project's name)")
     parser.add_argument("--force", action="store_true", help="replace existing files")
@@ -28,14 +30,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Build and write the report."""
-    from hrt_gui.errors import InputError
     from hrt_gui.io.project import load_project
     from hrt_gui.report import build_report, write_report
+    from hrt_gui.report.render import report_format
 
-    if args.output.suffix.lower() not in (".html", ".htm"):
-        raise InputError(
-            "the report is HTML: name it .html (print it to PDF from a browser)", args.output
-        )
+    report_format(args.output)  # a wrong suffix fails before the project is read
     project = load_project(args.project)
     content = build_report(project, title=args.title or f"hrt_gui report: {args.project.stem}")
     written = write_report(content, args.output, csv_dir=args.csv, overwrite=args.force)

@@ -49,6 +49,8 @@ from hrt_gui.io.import_options import ImportOptions, read_imported
 from hrt_gui.model.parameters import load_reference_machine
 
 log = logging.getLogger(__name__)
+#: File types File → Export report offers (the report's format follows the suffix).
+REPORT_FILTERS = ("HTML report (*.html)", "PDF report (*.pdf)")
 
 
 def _warm_up_overlay_kernels() -> None:
@@ -226,7 +228,7 @@ class MainWindow(QMainWindow):
             "Export &report…",
             self.export_report_dialog,
             None,
-            "HTML report of machine, model and shots (with the shot log), tables as CSV",
+            "HTML or PDF report of machine, model and shots (with the shot log), tables as CSV",
         )
         self._action(
             file_menu, "Export shot &log…", self.shot_log.export_dialog, None, "CSV, a row per run"
@@ -546,10 +548,15 @@ class MainWindow(QMainWindow):
             show_error(self, "Plot not exported", exc)
 
     def export_report_dialog(self) -> None:
-        """Ask for an HTML file and write the report of the open project there."""
-        path, _ = QFileDialog.getSaveFileName(self, "Export report", "", "HTML report (*.html)")
+        """Ask for an HTML or PDF file and write the report of the open project there."""
+        path, chosen = QFileDialog.getSaveFileName(
+            self, "Export report", "", ";;".join(REPORT_FILTERS)
+        )
         if path:
-            self.export_report(Path(path))
+            path = Path(path)
+            if path.suffix.lower() not in (".html", ".htm", ".pdf"):
+                path = path.with_suffix(".pdf" if chosen == REPORT_FILTERS[1] else ".html")
+            self.export_report(path)
 
     def export_report(self, path: Path, csv_dir: Path | None = None) -> list[Path]:
         """Write the report of the session (:mod:`hrt_gui.report`) to ``path``.
@@ -559,7 +566,7 @@ class MainWindow(QMainWindow):
         from hrt_gui.errors import WriteError
         from hrt_gui.report import build_report, write_report
 
-        if path.suffix.lower() not in (".html", ".htm"):
+        if path.suffix.lower() not in (".html", ".htm", ".pdf"):
             path = path.with_suffix(".html")
         name = self.session.path.stem if self.session.path is not None else "unsaved project"
         content = build_report(

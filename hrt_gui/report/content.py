@@ -1,10 +1,12 @@
-"""What a report says: collected once from a project, rendered as HTML or CSV.
+"""What a report says: collected once from a project, rendered as HTML, PDF or CSV.
 
 The report is what an operator hands on after a series of shots: the machine, the
 identified model with its 1σ uncertainties and fit figures (Section 4.3), and one row
 per shot with both error figures — over the test itself, from the hit to the break, and
 eq. 35 as written (every sample above the force threshold, which also counts the load
-cell's ringing after the break) — plus the velocity, force and drive of each shot.
+cell's ringing after the break) — plus the velocity, force and drive of each shot and
+the check made before it (the drive's safety check and the model's forecast, as the
+iteration panel stored them with the shot).
 
 Everything here is computed from the project's records with the package's one reported
 velocity (zero-phase 4th-order Butterworth of the position at
@@ -90,6 +92,8 @@ class ShotRow:
     material: str = ""
     operator: str = ""
     date_utc: str = ""
+    safety: str = ""
+    check: tuple[str, ...] = ()
 
 
 @dataclass
@@ -156,6 +160,14 @@ def _errors(record: Any, velocity: FloatArray, target: float, threshold_N: float
     except RecordContentError:
         return None, None
     return test, eq35
+
+
+def _check_lines(settings: dict[str, Any]) -> tuple[str, ...]:
+    """The check before the shot as the iteration panel stored it (one fact per line)."""
+    lines = settings.get("check_before_shot")
+    if isinstance(lines, list | tuple):
+        return tuple(str(line) for line in lines)
+    return ()
 
 
 def build_report(project: Any, *, title: str = "hrt_gui report") -> ReportContent:
@@ -228,6 +240,8 @@ def build_report(project: Any, *, title: str = "hrt_gui report") -> ReportConten
                 material=entry.shot.material,
                 operator=entry.shot.operator,
                 date_utc=entry.shot.date_utc,
+                safety=str((entry.settings or {}).get("safety", "")),
+                check=_check_lines(entry.settings or {}),
             )
         )
     if not project.iterations:

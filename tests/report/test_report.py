@@ -10,38 +10,12 @@ import numpy as np
 import pytest
 
 from hrt_gui.cli import main
-from hrt_gui.io.model_file import read_model
-from hrt_gui.io.project import IterationEntry, Project, save_project
-from hrt_gui.learning import constant_drive, iterate
-from hrt_gui.machine import VirtualMachine, table1_specimen
+from hrt_gui.io.project import Project, save_project
 from hrt_gui.report import build_report, csv_files, render_html
 from hrt_gui.report.svg import decimate, nice_ticks
 from hrt_gui.signals.filters import velocity_from_position
 from hrt_gui.signals.metrics import velocity_errors
-
-DEMO_MODEL = Path(__file__).resolve().parents[2] / "hrt_gui" / "data" / "demo_model.json"
-TARGET_M_S = 5.0
-
-
-@pytest.fixture(scope="module")
-def project() -> Project:
-    """Two shots on the virtual machine: the constant drive and one linear iteration."""
-    model = read_model(DEMO_MODEL)
-    vm = VirtualMachine.default()
-    specimen = table1_specimen(50e3)
-    drive0 = constant_drive(model, TARGET_M_S, 0.075, 10_000.0)
-    record0 = vm.run(drive0, specimen, seed=0)
-    result = iterate("linear", model, drive0, record0, TARGET_M_S)
-    record1 = vm.run(result.drive, specimen, seed=1)
-    settings = {"target_velocity_m_s": TARGET_M_S}
-    return Project(
-        machine=model.machine,
-        model=model,
-        iterations=[
-            IterationEntry(0, drive0, record0, {"method": "initial", **settings}),
-            IterationEntry(1, result.drive, record1, {"method": "linear", **settings}),
-        ],
-    )
+from tests.report.conftest import TARGET_M_S
 
 
 def test_shot_rows_carry_both_metrics_computed_from_the_records(project: Project) -> None:
@@ -97,8 +71,6 @@ def test_report_command_writes_html_and_csv_and_refuses_to_overwrite(
     assert (tmp_path / "csv" / "shots.csv").is_file()
     assert main(["report", str(path), "-o", str(out)]) == 2
     assert "exists" in capsys.readouterr().err
-    assert main(["report", str(path), "-o", str(tmp_path / "r.pdf")]) == 2
-    assert "HTML" in capsys.readouterr().err
 
 
 def test_empty_project_reports_what_is_missing() -> None:
