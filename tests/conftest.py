@@ -11,7 +11,11 @@ os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
 import pytest
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
-SHARED = REPO_ROOT.parent / "shared"
+# Beside the checkout; a git worktree under <checkout's parent>/wt/ finds it one level up.
+SHARED = next(
+    (p for p in (REPO_ROOT.parent / "shared", REPO_ROOT.parent.parent / "shared") if p.is_dir()),
+    REPO_ROOT.parent / "shared",
+)
 
 
 @pytest.fixture

@@ -1,10 +1,19 @@
-"""The record import dialog: preview, mapping, units and import profiles.
+"""The record import dialog: preview, mapping, units and import profiles, for every format.
 
-A controller's CSV export rarely matches the project's own form. The dialog shows the
-first rows of the file as :func:`hrt_gui.io.csv_import.preview` splits them and the
-mapping it detects, and lets the user correct every choice: delimiter, decimal mark,
-encoding, skipped banner lines, the units row, the sample rate, and per record channel
-the file's column, its unit (converted to SI, ``kN`` → N, ``mm`` → m) and a sign flip.
+A controller's export rarely matches the project's own form. The dialog shows the first
+rows of the file and the mapping it detects, and lets the user correct every choice,
+the same way for every format (:func:`hrt_gui.io.import_options.preview_file`):
+
+* **CSV**: the rows as :func:`hrt_gui.io.csv_import.preview` splits them; delimiter,
+  decimal mark, encoding, skipped banner lines and the units row can be chosen.
+* **RPC III**: the channels as columns, named and with units as the header's
+  ``DESC.CHAN_n`` / ``UNITS.CHAN_n`` state them; time from ``DELTA_T``.
+* **TDMS**: the *group* to import, its channels as columns with their
+  ``unit_string``; time from a time channel or the waveform increment.
+* **HDF5**: for a project file the *record* to import; its channels (SI) as columns.
+
+For every format: the sample rate, and per record channel the file's column, its unit
+(converted to SI, ``kN`` → N, ``mm`` → m) and a sign flip (:mod:`hrt_gui.io.mapping`).
 Every change re-previews at once. *Save as profile* stores the options under a name in
 the same store the CLI reads (:class:`hrt_gui.io.import_options.ProfileStore`,
 ``hrt ... --import-profile NAME``), with the file's names row, so the next file from
@@ -41,9 +50,14 @@ from PySide6.QtWidgets import (
 )
 
 from hrt_gui.errors import InputError
+from hrt_gui.io.channel_preview import (
+    CHANNEL_FILE_SUFFIXES,
+    FileChoices,
+    file_choices,
+    format_name,
+)
 from hrt_gui.io.csv_import import CsvImportOptions, CsvTable
 from hrt_gui.io.import_options import (
-    CHANNEL_FILE_SUFFIXES,
     ImportOptions,
     ImportProfile,
     ProfileStore,
@@ -117,6 +131,12 @@ class ImportDialog(QDialog):
         self.store = store or ProfileStore()
         self.table: CsvTable | None = None
         self.problems: list[str] = []
+        self.format = format_name(self.path)
+        try:
+            self.choices = file_choices(self.path)
+        except InputError as exc:
+            self.choices = FileChoices()
+            self.problems = [exc.reason]
         # Choices made by hand or by a profile; the rest is detected per file.
         self._mapping: dict[str, str] = {}
         self._unit_override: dict[str, str] = {}
@@ -146,8 +166,20 @@ class ImportDialog(QDialog):
         top.addWidget(self.profile_box, 1)
         layout.addLayout(top)
 
-        file_group = QGroupBox("File layout")
+        file_group = QGroupBox(f"File layout ({self.format})")
         form = QFormLayout(file_group)
+        # The record inside the file: a TDMS group or a record of an HDF5 project.
+        self.source_box = QComboBox()
+        self.source_box.addItems(self.choices.names)
+        self.source_box.setToolTip(
+            "the TDMS group whose channels are the record"
+            if self.choices.kind == "group"
+            else "the record of the project file to import"
+        )
+        if self.choices.kind:
+            form.addRow(self.choices.kind.capitalize(), self.source_box)
+        else:
+            self.source_box.hide()
         self.delimiter = _combo(_DELIMITERS)
         self.decimal = _combo(_DECIMALS)
         self.encoding = QComboBox()
@@ -161,13 +193,15 @@ class ImportDialog(QDialog):
         self.sample_rate.setRange(0.0, 1e8)
         self.sample_rate.setDecimals(1)
         self.sample_rate.setSuffix(" Hz")
-        self.sample_rate.setSpecialValueText("from the time column")
-        # An RPC III file names its channels and sample interval: only the CSV
-        # layout choices are moot.
+        # RPC III, TDMS and HDF5 files name their channels and sample interval: the
+        # CSV layout choices are moot there (disabled and hidden).
         is_channel_file = self.path.suffix.lower() in CHANNEL_FILE_SUFFIXES
-        for widget in (self.delimiter, self.decimal, self.encoding, self.skip_rows):
+        self.sample_rate.setSpecialValueText(
+            "from the file" if is_channel_file else "from the time column"
+        )
+        csv_widgets = (self.delimiter, self.decimal, self.encoding, self.skip_rows, self.units_row)
+        for widget in csv_widgets:
             widget.setEnabled(not is_channel_file)
-        self.units_row.setEnabled(not is_channel_file)
         for label, widget in (
             ("Delimiter", self.delimiter),
             ("Decimal mark", self.decimal),
@@ -177,6 +211,8 @@ class ImportDialog(QDialog):
             ("Sample rate", self.sample_rate),
         ):
             form.addRow(label, widget)
+        for widget in csv_widgets:
+            form.setRowVisible(widget, not is_channel_file)
 
         channel_group = QGroupBox("Channels")
         grid = QGridLayout(channel_group)
@@ -225,6 +261,7 @@ class ImportDialog(QDialog):
         for box in (self.delimiter, self.decimal, self.units_row):
             box.currentIndexChanged.connect(self.refresh)
         self.encoding.currentTextChanged.connect(self.refresh)
+        self.source_box.currentIndexChanged.connect(self.refresh)
         self.skip_rows.valueChanged.connect(self.refresh)
         self.sample_rate.valueChanged.connect(self.refresh)
         for channel, row in self.rows.items():
@@ -277,7 +314,16 @@ class ImportDialog(QDialog):
         csv.columns = columns
         csv.units = units
         csv.flip = tuple(c for c, row in self.rows.items() if row.flip.isChecked())
-        return ImportOptions(csv)
+        return ImportOptions(csv, *self._source())
+
+    def _source(self) -> tuple[str | None, str | None]:
+        """(TDMS group, HDF5 record name) chosen in the dialog."""
+        name = self.source_box.currentText() or None
+        if self.choices.kind == "group":
+            return name, None
+        if self.choices.kind == "record":
+            return None, name
+        return None, None
 
     def set_options(self, options: ImportOptions) -> None:
         """Show ``options`` in the widgets (then re-preview)."""
@@ -291,6 +337,9 @@ class ImportDialog(QDialog):
         self.sample_rate.setValue(csv.sample_rate_Hz or 0.0)
         for channel, row in self.rows.items():
             row.flip.setChecked(channel in csv.flip)
+        source = options.group if self.choices.kind == "group" else options.record_name
+        if source is not None:
+            _select_text(self.source_box, source)
         del blockers
         self._mapping = {k: str(v) for k, v in csv.columns.items()}
         self._unit_override = dict(csv.units)
@@ -298,6 +347,7 @@ class ImportDialog(QDialog):
 
     def _option_widgets(self) -> list[QWidget]:
         widgets: list[QWidget] = [
+            self.source_box,
             self.delimiter,
             self.decimal,
             self.units_row,
@@ -355,7 +405,8 @@ class ImportDialog(QDialog):
         else:
             layout.columns = dict(self._mapping)
             try:
-                self.table = preview_file(self.path, ImportOptions(layout), PREVIEW_ROWS)
+                options = ImportOptions(layout, *self._source())
+                self.table = preview_file(self.path, options, PREVIEW_ROWS)
             except InputError as exc:
                 self.table = None
                 self.problems = [exc.reason]
@@ -440,9 +491,15 @@ class ImportDialog(QDialog):
                 self.buttons.button(QDialogButtonBox.StandardButton.Ok).setEnabled(False)
                 return
         if ok and not self.table.delimiter:
+            meta = self.table.metadata
+            which = meta.get("group") or meta.get("record")
+            which = f" ({self.choices.kind} {which!r})" if which and self.choices.kind else ""
+            rate = meta.get("sample_rate_Hz")
+            rate_text = f" at {rate} Hz" if rate else ", time from its time channel"
+            article = "an" if self.format in ("HDF5", "RPC III") else "a"
             self.problem_label.setText(
-                f"{len(self.table.rows)} rows shown; channels of an RPC III file at"
-                f" {self.table.metadata.get('sample_rate_Hz', '?')} Hz"
+                f"{len(self.table.rows)} rows shown; channels of {article} {self.format} file"
+                f"{which}{rate_text}"
             )
         elif ok:
             self.problem_label.setText(

@@ -5,8 +5,8 @@ Every command that reads a record (``hrt metrics``, ``iterate``, ``identify``,
 :func:`read_imported` with one :class:`ImportOptions`: the CSV layout
 (:class:`~hrt_gui.io.csv_import.CsvImportOptions`: delimiter, decimal comma, encoding,
 units row, skipped rows), the channel mapping, unit scaling and sign flips shared with
-RPC III and TDMS (:mod:`hrt_gui.io.mapping`), the TDMS group and the record name inside
-an HDF5 project. Options that do not apply to a file's format are ignored, so one set
+RPC III, TDMS and HDF5 (:mod:`hrt_gui.io.mapping`), the TDMS group and the record name
+inside an HDF5 project. Options that do not apply to a file's format are ignored, so one set
 of options (or one profile) can serve every file a controller exports.
 
 An :class:`ImportProfile` is a named :class:`ImportOptions`, optionally with the names
@@ -53,7 +53,7 @@ class ImportOptions:
     ----------
     csv
         CSV layout, channel mapping, units and sign flips (the mapping fields also apply
-        to RPC III and TDMS files).
+        to RPC III, TDMS and HDF5 files).
     group
         TDMS group (``None``: the first).
     record_name
@@ -193,10 +193,20 @@ def read_imported(
     InputError
         Unknown extension, or any problem in the file, naming file and place.
     """
-    from hrt_gui.io.records import read_record
+    from hrt_gui.io.channel_preview import HDF5_SUFFIXES, has_mapping, remap_record
+    from hrt_gui.io.records import observe, read_record
 
     path = Path(path)
-    return read_record(path, observer=observer, **_read_kwargs(path, options or ImportOptions()))
+    options = options or ImportOptions()
+    kwargs = _read_kwargs(path, options)
+    if path.suffix.lower() in HDF5_SUFFIXES and has_mapping(options.csv):
+        # An HDF5 record's channels are named and in SI already; a mapping (from the
+        # import dialog or --map/--unit/--flip) applies to them as to any other format.
+        record = remap_record(read_record(path, **kwargs), options.csv)
+        if observer is not None:
+            observe(record, observer)
+        return record
+    return read_record(path, observer=observer, **kwargs)
 
 
 @dataclass
@@ -346,91 +356,83 @@ class ProfileStore:
         return None
 
 
-#: Record files the import dialog previews as a table of channels (not CSV text).
-CHANNEL_FILE_SUFFIXES = (".rsp", ".tim", ".rpc")
-
-
 def preview_file(
     path: str | Path, options: ImportOptions | None = None, n_rows: int = 20
 ) -> CsvTable:
-    """The first rows of a CSV or RPC III record file as the import dialog shows them.
+    """The first rows of a record file of any format as the import dialog shows them.
 
-    CSV: :func:`hrt_gui.io.csv_import.preview`. RPC III: the channels (descriptor and
-    ``UNITS.CHAN_n``) as columns, their first values as cells, the mapping detected from
-    the descriptors plus ``options``' explicit one; time follows from ``DELTA_T``.
-    Problems that stop an import are listed in ``problems``; an unreadable file raises.
+    CSV: :func:`hrt_gui.io.csv_import.preview`. RPC III, TDMS and HDF5: the channels
+    (names and units as the file states them) as columns, their first values as cells,
+    the mapping detected from the names plus ``options``' explicit one, for the TDMS
+    group or HDF5 record the options choose
+    (:func:`hrt_gui.io.channel_preview.channel_preview`). Problems that stop an import
+    are listed in ``problems``; an unreadable file raises.
 
     Raises
     ------
     InputError
-        Unreadable file, or a type without a preview (HDF5, TDMS: read directly).
+        Unreadable file, unknown group or record, or an unknown file type.
     """
+    from hrt_gui.io.channel_preview import CHANNEL_FILE_SUFFIXES, channel_preview
     from hrt_gui.io.csv_import import preview
-    from hrt_gui.io.mapping import REQUIRED, Column, auto_mapping
-    from hrt_gui.io.rpc3 import read_rpc3
 
     path = Path(path)
-    csv = (options or ImportOptions()).csv
+    options = options or ImportOptions()
     suffix = path.suffix.lower()
     if suffix == ".csv":
-        return preview(path, csv, n_rows)
+        return preview(path, options.csv, n_rows)
     if suffix not in CHANNEL_FILE_SUFFIXES:
-        raise InputError("no preview for this file type; it is read as it is", path)
-    parsed = read_rpc3(path)
-    names = [c.name for c in parsed.channels]
-    rows = [[f"{c.values[i]:.6g}" for c in parsed.channels] for i in range(
-        min(n_rows, parsed.n_samples))]  # fmt: skip
-    mapping = auto_mapping([Column(c.name, c.values[:0], c.units) for c in parsed.channels])
-    for channel, key in csv.columns.items():
-        mapping[channel] = names[key] if isinstance(key, int) and key < len(names) else str(key)
-    table = CsvTable(
-        names,
-        [c.units for c in parsed.channels],
-        rows,
-        first_data_line=0,
-        delimiter="",
-        decimal=".",
-        metadata={"sample_rate_Hz": f"{1.0 / parsed.dt_s:.6g}"},
-        mapping=mapping,
+        raise InputError("no preview for this file type", path)
+    return channel_preview(
+        path, options.csv, n_rows, group=options.group, record_name=options.record_name
     )
-    table.problems = [f"no column mapped to {c}" for c in REQUIRED if c not in mapping]
-    return table
 
 
 def needs_import_choices(path: str | Path) -> bool:
     """Whether a record file needs the import dialog before it is read.
 
     A CSV not in the project's own form (a controller's export: its layout needs
-    confirming) and an RPC III file whose descriptors leave a required channel unmapped.
-    The project's CSV and HDF5 files and TDMS files are read directly.
+    confirming); an RPC III or TDMS file whose channel names leave a required channel
+    unmapped; a TDMS file of several groups and an HDF5 project (which record?). The
+    project's CSV files, HDF5 record files and TDMS files of one recognised group are
+    read directly.
     """
+    from hrt_gui.io.channel_preview import RPC3_SUFFIXES, TDMS_SUFFIXES, file_choices
     from hrt_gui.io.records import _is_project_csv
 
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix == ".csv":
         return not _is_project_csv(path)
-    if suffix in CHANNEL_FILE_SUFFIXES:
-        # Descriptors that name no record channel: the user maps them in the dialog.
-        try:
+    try:
+        choices = file_choices(path)
+        if choices.kind == "record" or len(choices.names) > 1:
+            return True
+        if suffix in RPC3_SUFFIXES + TDMS_SUFFIXES:
+            # Channel names that name no record channel: the user maps them in the dialog.
             return bool(preview_file(path, n_rows=1).problems)
-        except InputError:
-            return False  # the import itself reports what is wrong
+    except InputError:
+        return False  # the import itself reports what is wrong
     return False
 
 
 def file_header(path: str | Path, options: ImportOptions | None = None) -> tuple[str, ...]:
     """The names row of a CSV file as ``options`` read it (empty if it has none).
 
-    Used to find the profile made from a file of the same controller; any problem reading
-    the file gives an empty header (the import itself reports it).
+    For RPC III, TDMS and HDF5 files: the channel names (of the options' group or
+    record). Used to find the profile made from a file of the same controller; any
+    problem reading the file gives an empty header (the import itself reports it).
     """
+    from hrt_gui.io.channel_preview import CHANNEL_FILE_SUFFIXES
     from hrt_gui.io.csv_import import preview
 
     path = Path(path)
-    if path.suffix.lower() != ".csv":
+    suffix = path.suffix.lower()
+    if suffix not in (".csv", *CHANNEL_FILE_SUFFIXES):
         return ()
     try:
+        if suffix != ".csv":
+            return tuple(preview_file(path, options, n_rows=1).names)
         return tuple(preview(path, (options or ImportOptions()).csv, n_rows=2).names)
     except InputError:
         return ()

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -35,23 +36,36 @@ def _nptdms(source: str) -> Any:
         ) from None
 
 
-def read_record_tdms(
-    path: str | Path,
-    *,
-    group: str | None = None,
-    columns: Mapping[str, str | int] | None = None,
-    units: Mapping[str, str] | None = None,
-    flip: Sequence[str] = (),
-    time_column: str | int | None = None,
-    sample_rate_Hz: float | None = None,
-) -> Record:
-    """Import a record from a TDMS file (options as in the CSV importer).
+@dataclass
+class TdmsChannels:
+    """The numeric channels of one group of a TDMS file, as the import reads them.
+
+    Attributes
+    ----------
+    group
+        The group the channels come from.
+    groups
+        Every group of the file, in file order (the import dialog's choice).
+    columns
+        The group's numeric channels with their ``unit_string``.
+    increment_s
+        The first channel's ``wf_increment`` (waveform sample interval), if any.
+    """
+
+    group: str
+    groups: list[str]
+    columns: list[Column]
+    increment_s: float | None
+
+
+def read_tdms_channels(path: str | Path, group: str | None = None) -> TdmsChannels:
+    """The numeric channels of ``group`` (default: the first) of a TDMS file.
 
     Raises
     ------
     InputError
-        npTDMS missing, file unreadable or malformed, group or channel missing, channels
-        of unequal length, or any mapping problem.
+        npTDMS missing, file unreadable or malformed, group missing, no numeric
+        channels or channels of unequal length.
     """
     path = Path(path)
     src = str(path)
@@ -97,18 +111,44 @@ def read_record_tdms(
     lengths = {c.values.size for c in found}
     if len(lengths) != 1:
         raise InputError(f"channels have different lengths {sorted(lengths)}", path)
-    has_time = time_column is not None or any(
-        c.name.strip().lower() in ("time", "time_s", "t") for c in found
-    )
+    return TdmsChannels(chosen.name, [g.name for g in groups], found, increment)
+
+
+def has_time_channel(columns: Sequence[Column]) -> bool:
+    """Whether one of the channels is a time axis by its name."""
+    return any(c.name.strip().lower() in ("time", "time_s", "t") for c in columns)
+
+
+def read_record_tdms(
+    path: str | Path,
+    *,
+    group: str | None = None,
+    columns: Mapping[str, str | int] | None = None,
+    units: Mapping[str, str] | None = None,
+    flip: Sequence[str] = (),
+    time_column: str | int | None = None,
+    sample_rate_Hz: float | None = None,
+) -> Record:
+    """Import a record from a TDMS file (options as in the CSV importer).
+
+    Raises
+    ------
+    InputError
+        npTDMS missing, file unreadable or malformed, group or channel missing, channels
+        of unequal length, or any mapping problem.
+    """
+    read = read_tdms_channels(path, group)
+    has_time = time_column is not None or has_time_channel(read.columns)
+    increment = read.increment_s
     if sample_rate_Hz is None and not has_time and increment and increment > 0:
         sample_rate_Hz = 1.0 / increment
     return build_record(
-        found,
+        read.columns,
         mapping=columns,
         units=units,
         flip=flip,
         time_column=time_column,
         sample_rate_Hz=sample_rate_Hz,
-        metadata={"tdms_group": chosen.name},
-        source=src,
+        metadata={"tdms_group": read.group},
+        source=str(path),
     )
