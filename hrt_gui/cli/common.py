@@ -205,7 +205,7 @@ def add_import_options(parser: argparse.ArgumentParser) -> None:
     explicit options override it.
     """
     group = parser.add_argument_group(
-        "record import options (CSV layout; --map/--unit/--flip also RPC III and TDMS)"
+        "record import options (CSV layout; --map/--unit/--flip also RPC III, TDMS, HDF5)"
     )
     group.add_argument(
         "--import-profile",

@@ -9,7 +9,9 @@ first values as cells, the mapping detected from the names
 (:func:`hrt_gui.io.mapping.auto_mapping`) with the options' explicit one on top, and
 the sample rate the file implies. The mapping, unit overrides and sign flips then apply
 the same way as for CSV (:func:`hrt_gui.io.mapping.build_record`), for HDF5 records
-too (:func:`remap_record`).
+too (:func:`remap_record`) when the options name the record's own channels
+(:func:`maps_record_channels`; options made for a CSV export leave an HDF5 record as it
+is).
 
 Some files hold several records: a TDMS file one per *group*, an HDF5 project one per
 entry under ``/records``. :func:`file_choices` lists them; the choice is
@@ -180,6 +182,22 @@ def has_mapping(csv: CsvImportOptions) -> bool:
     return bool(
         csv.columns or csv.units or csv.flip or csv.time_column is not None or csv.sample_rate_Hz
     )
+
+
+def maps_record_channels(csv: CsvImportOptions) -> bool:
+    """Whether the options' mapping was made for the channels of an HDF5 record.
+
+    True when the options map channels (as the import dialog always does) and every
+    column they name (mapping, units, time column) is a record channel (``time_s``,
+    ``drive_V``, …), none by index. Options made for a controller's CSV name its columns
+    (``Kraft [kN]``, index 0) or leave them to auto-detection: they do not apply to an
+    HDF5 record, which is then read as it is, never flipped twice.
+    """
+    names = set(CHANNEL_UNITS)
+    keys = [*csv.columns.values(), *csv.units]
+    if csv.time_column is not None:
+        keys.append(csv.time_column)
+    return bool(csv.columns) and all(isinstance(key, str) and key in names for key in keys)
 
 
 def remap_record(record: Record, csv: CsvImportOptions) -> Record:

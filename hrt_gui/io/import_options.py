@@ -193,16 +193,23 @@ def read_imported(
     InputError
         Unknown extension, or any problem in the file, naming file and place.
     """
-    from hrt_gui.io.channel_preview import HDF5_SUFFIXES, has_mapping, remap_record
+    from hrt_gui.io.channel_preview import (
+        HDF5_SUFFIXES,
+        has_mapping,
+        maps_record_channels,
+        remap_record,
+    )
     from hrt_gui.io.records import observe, read_record
 
     path = Path(path)
     options = options or ImportOptions()
     kwargs = _read_kwargs(path, options)
-    if path.suffix.lower() in HDF5_SUFFIXES and has_mapping(options.csv):
-        # An HDF5 record's channels are named and in SI already; a mapping (from the
-        # import dialog or --map/--unit/--flip) applies to them as to any other format.
-        record = remap_record(read_record(path, **kwargs), options.csv)
+    csv = options.csv
+    if path.suffix.lower() in HDF5_SUFFIXES and has_mapping(csv) and maps_record_channels(csv):
+        # An HDF5 record's channels are named and in SI already; a mapping of them (from
+        # the import dialog or --map/--unit/--flip) applies as to any other format, one
+        # made for a CSV export's columns does not (the file is read as it is).
+        record = remap_record(read_record(path, **kwargs), csv)
         if observer is not None:
             observe(record, observer)
         return record

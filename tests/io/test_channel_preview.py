@@ -138,11 +138,22 @@ def test_hdf5_project_offers_its_records_and_applies_the_mapping(h5_project: Pat
     )
     np.testing.assert_array_equal(read_imported(h5_project, identity).position_m, plain.position_m)
     scaled = ImportOptions(
-        CsvImportOptions(units={"position_m": "mm"}, flip=("force_N",)), record_name="Versuch 2"
+        CsvImportOptions(
+            columns={"position_m": "position_m"}, units={"position_m": "mm"}, flip=("force_N",)
+        ),
+        record_name="Versuch 2",
     )
     record = read_imported(h5_project, scaled)
     np.testing.assert_allclose(record.position_m, original.position_m * 1e-3)
     np.testing.assert_array_equal(record.force_N, -original.force_N)
+    # Options made for a CSV export name its columns or leave them to detection: the
+    # HDF5 record is read as it is.
+    for columns in ({"force_N": "Kraft", "time_s": 0}, {}):
+        for_csv = ImportOptions(
+            CsvImportOptions(columns=columns, flip=("force_N",)), record_name="Versuch 2"
+        )
+        read = read_imported(h5_project, for_csv)
+        np.testing.assert_array_equal(read.force_N, original.force_N)
 
 
 def test_profiles_match_channel_files_by_their_channel_names(tdms_file, tmp_path) -> None:
@@ -184,9 +195,8 @@ def test_metrics_command_reads_every_format_with_its_mapping(
     assert tdms["window_start_s"] == pytest.approx(reference["window_start_s"])
     h5 = _metrics(["--record", str(h5_project), "--name", "Versuch 2"], capsys)
     assert h5["e_max_m_s"] == pytest.approx(reference["e_max_m_s"], rel=1e-12)
-    flipped = _metrics(
-        ["--record", str(h5_project), "--name", "Versuch 2", "--flip", "force_N"], capsys
-    )
+    flip = ["--map", "force_N=force_N", "--flip", "force_N"]
+    flipped = _metrics(["--record", str(h5_project), "--name", "Versuch 2", *flip], capsys)
     assert flipped["window_start_s"] != pytest.approx(reference["window_start_s"])
     assert main(["metrics", "--record", str(tdms_file), "--velocity", "2.5"]) == 2
     err = capsys.readouterr().err
