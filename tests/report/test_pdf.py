@@ -17,7 +17,17 @@ from hrt_gui.io.project import IterationEntry, Project, save_project
 from hrt_gui.report import build_report, render_html, render_pdf
 from hrt_gui.report.chart import Chart, Series, layout_chart
 from hrt_gui.report.document import Table, report_blocks, shot_table
-from hrt_gui.report.pdf import CONTENT_WIDTH, PAGE_HEIGHT, PAGE_WIDTH, text_runs, text_width, wrap
+from hrt_gui.report.pdf import (
+    CELL_PAD,
+    CONTENT_WIDTH,
+    PAGE_HEIGHT,
+    PAGE_WIDTH,
+    TABLE_MIN_SIZE,
+    _column_widths,
+    text_runs,
+    text_width,
+    wrap,
+)
 from hrt_gui.report.svg import render_chart
 
 WHEN = datetime(2026, 12, 17, 8, 0, tzinfo=UTC)
@@ -128,6 +138,21 @@ def test_greek_letters_and_subscripts_use_the_symbol_font() -> None:
     assert ("F1", b" \xb11", 0) in fonts  # ± is WinAnsi 0xB1
     # Widths from the AFM metrics: "H" is 722/1000 em in Helvetica (phvr8a.afm).
     assert text_width("H", 10.0) == pytest.approx(7.22)
+
+
+def test_a_character_no_standard_font_has_is_a_question_mark() -> None:
+    assert [(r.font, r.codes) for r in text_runs("Probe 试")] == [("F1", b"Probe ?")]
+
+
+def test_a_table_too_wide_for_the_page_shrinks_and_wraps() -> None:
+    header = [f"column with a long heading {i}" for i in range(13)]
+    rows = [["2026-12-17T06:00:00+00:00 specimen AA6082-T6"] * 13 for _ in range(3)]
+    size, widths = _column_widths(Table(header, rows, text_columns=13))
+    assert size == TABLE_MIN_SIZE
+    assert sum(widths) == pytest.approx(CONTENT_WIDTH)
+    for cell, width in zip(rows[0], widths, strict=True):
+        lines = wrap(cell, width - 2 * CELL_PAD, size)
+        assert len(lines) > 1 and all(text_width(x, size) <= width - 2 * CELL_PAD for x in lines)
 
 
 def test_wrap_keeps_every_word_and_the_width() -> None:
