@@ -294,4 +294,34 @@ def read_record_arg(path: Path, args: argparse.Namespace) -> Record:
     options = getattr(args, "_import_options", None)
     if options is None:
         options = args._import_options = import_options_from_args(args)
+    _refuse_ignored_hdf5_options(Path(path), args)
     return read_imported(path, options)
+
+
+def _refuse_ignored_hdf5_options(path: Path, args: argparse.Namespace) -> None:
+    """Refuse ``--map``/``--unit``/``--flip`` an HDF5 record would silently ignore.
+
+    An HDF5 record's channels are named and in SI; options apply to it only when they name
+    its own channels (:func:`hrt_gui.io.channel_preview.maps_record_channels`), so a profile
+    made for a controller's CSV does not flip a record twice. Typed on the command line,
+    options that would be ignored are an error instead of a surprise.
+    """
+    from hrt_gui.io.channel_preview import HDF5_SUFFIXES, maps_record_channels
+    from hrt_gui.io.csv_import import CsvImportOptions
+
+    typed = bool(getattr(args, "map", None) or getattr(args, "unit", None))
+    typed = typed or bool(getattr(args, "flip", None))
+    if not typed or path.suffix.lower() not in HDF5_SUFFIXES:
+        return
+    explicit = CsvImportOptions(
+        columns={k: _column_key(v) for k, v in args.map},
+        units=dict(args.unit),
+        flip=tuple(args.flip),
+    )
+    if not maps_record_channels(explicit):
+        raise InputError(
+            "--map/--unit/--flip apply to an HDF5 record only when --map names its own "
+            "channels (time_s, drive_V, position_m, force_N, ...), e.g. "
+            "--map force_N=force_N --flip force_N",
+            location=str(path),
+        )

@@ -147,6 +147,19 @@ def test_read_imported_ignores_options_of_other_formats(export, tmp_path, capsys
     )
 
 
+def test_typed_flip_on_an_hdf5_record_is_applied_or_refused(export, tmp_path, capsys) -> None:
+    h5 = tmp_path / "r.h5"
+    assert main(["convert", str(export), "-o", str(h5), *EXPLICIT]) == 0
+    capsys.readouterr()
+    base = ["metrics", "--velocity", "2.5", "--json", "--record", str(h5)]
+    # A flip alone would be ignored for an HDF5 record: one line naming the file, exit 2.
+    assert main([*base, "--flip", "force_N"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "r.h5" in err and "--map force_N=force_N" in err
+    # Naming the record's own channel applies it.
+    assert main([*base, "--map", "force_N=force_N", "--flip", "force_N"]) == 0
+
+
 def test_model_from_a_project_and_a_project_without_one(tmp_path, capsys) -> None:
     from hrt_gui.io.project import Project, save_project
 
