@@ -91,7 +91,15 @@ ROUND_SHOTS = 3750
 #: so that the change enters and leaves without a step (safety check 5).
 TAPER_S = 1e-3
 
+#: One shot as the searches read it: the velocity error per sample (m/s), the weight of
+#: each sample in the objective (in [0, 1]; the samples above 0.5 are the minimax's
+#: constraints) and the e_max the search minimises (inf when the specimen was never loaded).
 Shot = tuple[np.ndarray, np.ndarray, float]
+
+
+def force_weight(force_N: np.ndarray) -> np.ndarray:
+    """Eq. 35's samples as a smooth weight: a sigmoid of the force around 1 kN."""
+    return 1.0 / (1.0 + np.exp(-(np.asarray(force_N) - 1000.0) / 100.0))
 
 
 def _spline_basis(time_s: np.ndarray, start_s: float, end_s: float, spacing_s: float) -> np.ndarray:
@@ -135,13 +143,12 @@ def _levenberg_marquardt(
     e_initial: float,
     exhausted: Callable[[], bool],
 ) -> tuple[np.ndarray, float]:
-    """LM on ``Σ w_i (e_i/e_0)^power``; returns the drive of the lowest e_max seen."""
+    """LM on ``Σ w_i (e_i/e_0)^power`` (``w`` from the shot); returns the best drive seen."""
 
     def residual(x: np.ndarray) -> tuple[np.ndarray, float]:
-        error, force, e_max = shoot(start_V + x @ basis)
+        error, weight, e_max = shoot(start_V + x @ basis)
         if not np.isfinite(e_max):  # never loaded: a residual no step is kept for
-            return np.full(force.size, 1e6), e_max
-        weight = 1.0 / (1.0 + np.exp(-(force - 1000.0) / 100.0))
+            return np.full(weight.size, 1e6), e_max
         return np.sqrt(weight) * (np.abs(error) / e_initial) ** (power / 2), e_max
 
     x = np.zeros(basis.shape[0])
@@ -179,8 +186,9 @@ def _minimax(
     """Trust-region sequential LP on eq. 35's maximum, with the drive limits as constraints.
 
     ``limits`` is (full scale V, largest step between samples V). A step is kept when the
-    measured e_max falls; after a refused step the samples the trial loaded are added to
-    the constraints (the loaded set moves with the fracture instant) and Δ shrinks.
+    measured e_max falls; after a refused step the samples the trial counted (weight above
+    0.5) are added to the constraints (the counted set moves with the fracture instant) and
+    Δ shrinks.
     """
     full_scale, step_limit = limits
     n = basis.shape[0]
@@ -190,7 +198,7 @@ def _minimax(
     slew = np.diff(local, axis=0)
     zeros = np.zeros((local.shape[0], 1))
     x = np.zeros(n)
-    error, force, e_max = shoot(start_V)
+    error, weight, e_max = shoot(start_V)
     best, best_x, delta = e_max, x, 0.3
     while not exhausted() and delta > 1e-3:
         jacobian = np.empty((error.size, n))
@@ -198,7 +206,7 @@ def _minimax(
             probe = x.copy()
             probe[j] += fd_step_V
             jacobian[:, j] = (shoot(start_V + probe @ basis)[0] - error) / fd_step_V
-        active = force > 1000.0
+        active = weight > 0.5
         while not exhausted() and delta > 1e-3:
             rows, r = jacobian[active], error[active]
             current = (start_V + x @ basis)[lo : hi + 1]
@@ -236,18 +244,86 @@ def _minimax(
                 delta /= 2.0
                 continue
             d, predicted = solution.x[:n], solution.x[n]
-            trial_error, trial_force, trial_max = shoot(start_V + (x + d) @ basis)
+            trial_error, trial_weight, trial_max = shoot(start_V + (x + d) @ basis)
             if trial_max < e_max:
                 ratio = (e_max - trial_max) / max(e_max - predicted, 1e-12)
-                x, error, force, e_max = x + d, trial_error, trial_force, trial_max
+                x, error, weight, e_max = x + d, trial_error, trial_weight, trial_max
                 if e_max < best:
                     best, best_x = e_max, x.copy()
                 delta = min(2.0 * delta, 5.0) if ratio > 0.75 else delta
                 delta = delta / 2.0 if ratio < 0.25 else delta
                 break
-            active |= trial_force > 1000.0
+            active |= trial_weight > 0.5
             delta /= 4.0
     return start_V + best_x @ basis, best
+
+
+def direct_search(
+    shoot: Callable[[np.ndarray], Shot],
+    safe: Callable[[np.ndarray], np.ndarray],
+    shots: Callable[[], int],
+    time_s: np.ndarray,
+    start_V: np.ndarray,
+    span: tuple[float, float],
+    e_initial: float,
+    limits: tuple[float, float],
+    budget: int,
+    *,
+    round_shots: int = ROUND_SHOTS,
+    seed: int = 0,
+) -> tuple[np.ndarray, float]:
+    """The rounds of the module docstring from ``start_V`` until ``budget`` shots are spent.
+
+    Parameters
+    ----------
+    shoot
+        Plays a drive and returns its :data:`Shot`; every call is one shot.
+    safe
+        The drive made safe (what ``shoot`` plays), for the drive returned.
+    shots
+        Shots spent so far (by ``shoot``).
+    time_s
+        The drive's time axis, s.
+    start_V, span, e_initial
+        First drive, span of the spline correction (s), and the initial run's e_max (the
+        scale of the LM objective).
+    limits
+        (full scale V, largest step between samples V) of the minimax's constraints.
+    round_shots
+        Most shots of one round: a fixed count, so a shorter budget is a prefix of a
+        longer one.
+    seed
+        Seed of the knot shifts after the first pass over the grids.
+
+    Returns
+    -------
+    (drive_V, e_max)
+        The safe drive of the lowest e_max of a round's best, and that e_max.
+    """
+    best_V = safe(np.asarray(start_V, dtype=np.float64))
+    best = shoot(best_V)[2]
+    rng = np.random.default_rng(seed)
+    round_index = 0
+    while shots() < budget:
+        method, power, spacing, fd_step = ROUNDS[round_index % len(ROUNDS)]
+        # After one pass over the grids, shift the knots so a stalled search sees new ones.
+        offset = 0.0 if round_index < len(ROUNDS) else rng.uniform(0.0, spacing)
+        basis = _spline_basis(time_s, span[0] + offset, span[1], spacing)
+        round_end = min(shots() + round_shots, budget)
+
+        def exhausted(end: int = round_end) -> bool:
+            return shots() >= end
+
+        if method == "lm":
+            drive, e_max = _levenberg_marquardt(
+                shoot, best_V, basis, power, fd_step, e_initial, exhausted
+            )
+        else:
+            drive, e_max = _minimax(shoot, best_V, basis, fd_step, limits, exhausted)
+        if e_max < best:
+            best, best_V = e_max, safe(drive)
+        round_index += 1
+    return best_V, best
 
 
 def _search(case_index: int, model) -> tuple[float, float, float, int, DriveSignal, object]:
@@ -285,33 +361,20 @@ def _search(case_index: int, model) -> tuple[float, float, float, int, DriveSign
         loaded = record.force_N > 1000.0
         # A drive that never loads the specimen has no eq. 35 samples: it counts as worst.
         e_max = float(np.abs(error[loaded]).max()) if np.any(loaded) else np.inf
-        return error, record.force_N, e_max
+        return error, force_weight(record.force_N), e_max
 
-    best_V = safe(start_drive.drive_V)
-    best = shoot(best_V)[2]
-    rng = np.random.default_rng(case_index)
-    round_index = 0
-    while shots < SHOT_BUDGET:
-        method, power, spacing, fd_step = ROUNDS[round_index % len(ROUNDS)]
-        # After one pass over the grids, shift the knots so a stalled search sees new ones.
-        offset = 0.0 if round_index < len(ROUNDS) else rng.uniform(0.0, spacing)
-        basis = _spline_basis(time_s, span[0] + offset, span[1], spacing)
-        round_end = min(shots + ROUND_SHOTS, SHOT_BUDGET)
-
-        def exhausted(end: int = round_end) -> bool:
-            return shots >= end
-
-        if method == "lm":
-            drive, e_max = _levenberg_marquardt(
-                shoot, best_V, basis, power, fd_step, e_initial, exhausted
-            )
-        else:
-            drive, e_max = _minimax(
-                shoot, best_V, basis, fd_step, (limits.amplitude_V, step_V), exhausted
-            )
-        if e_max < best:
-            best, best_V = e_max, safe(drive)
-        round_index += 1
+    best_V, best = direct_search(
+        shoot,
+        safe,
+        lambda: shots,
+        time_s,
+        start_drive.drive_V,
+        span,
+        e_initial,
+        (limits.amplitude_V, step_V),
+        SHOT_BUDGET,
+        seed=case_index,
+    )
     best_drive = DriveSignal(time_s, best_V)
     # The start is the initial drive, so the search span is the profiling window.
     window = span

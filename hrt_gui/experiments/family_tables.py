@@ -13,7 +13,10 @@ as the headline and eq. 35 as written beside it.
 
 Goals of the default method (:data:`NOMINAL_WORST_GOAL_PERCENT` and the others), judged
 on the headline metric, on the held-out machines as on the others, are reported as met or
-not; nothing here tunes anything.
+not; nothing here tunes anything. The nominal worst-case goals are judged per row against
+the physical bound of that machine × case (:mod:`.family_bounds`): where even the best
+drive a direct search found is above two thirds of the goal, the row's goal is 1.5× its
+bound, and the rows so adapted are printed with their bound.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from collections.abc import Iterable
 from typing import Any
 
 from hrt_gui.experiments.family_bench import METHOD_LABELS, METHODS, MachinesResult
+from hrt_gui.experiments.family_bounds import FamilyBounds, load_bounds, row_goal
 from hrt_gui.learning.settings import DEFAULT_METHOD
 
 #: Goals of the default method, nominal: worst case over machines × cases after
@@ -117,11 +121,26 @@ def _json_safe(value: Any) -> Any:
     return None if isinstance(value, float) and value != value else value
 
 
-def goals(result: MachinesResult, table: dict[str, Any] | None = None) -> list[dict[str, Any]]:
-    """The default method's goals, each ``{goal, group, iteration, measured, limit, met}``."""
+def goals(
+    result: MachinesResult,
+    table: dict[str, Any] | None = None,
+    bounds: FamilyBounds | None = None,
+) -> list[dict[str, Any]]:
+    """The default method's goals, each ``{goal, group, iteration, measured, limit, met}``.
+
+    The nominal worst-case goals are judged per row (machine × case) against the row's
+    goal of :func:`~hrt_gui.experiments.family_bounds.row_goal`: a row whose physical bound
+    (``bounds``, default the shipped :func:`~hrt_gui.experiments.family_bounds.load_bounds`)
+    is above two thirds of the goal gets 1.5× its bound. Such a goal also holds
+    ``margin`` (the largest row figure minus row goal; met when at most 0) and ``rows``
+    (per row: figure, goal, bound, adapted, met). ``measured`` and ``limit`` stay the
+    plain worst case and goal. The median and scatter goals are unchanged.
+    """
     table = table or summary(result)
     entry = table["methods"][DEFAULT_METHOD]
     scatter = result.config.scatter > 0
+    if bounds is None and not scatter:
+        bounds = load_bounds()
     out = []
     groups = [g for g in ("development", "held_out") if entry[g]["shots"]]
     for group in groups:
@@ -141,9 +160,36 @@ def goals(result: MachinesResult, table: dict[str, Any] | None = None) -> list[d
             ]
         for name, key, limits in checks:
             for k, (value, limit) in enumerate(zip(figures[key], limits, strict=False), 1):
-                out.append(_goal(f"{name} after iteration {k}", group, k, value, limit))
+                goal = _goal(f"{name} after iteration {k}", group, k, value, limit)
+                if key == "worst_test" and bounds is not None:
+                    held = group == "held_out"
+                    rows = _select(result.rows, method=DEFAULT_METHOD, iteration=k, held_out=held)
+                    goal.update(_row_goals(rows, limit, bounds))
+                out.append(goal)
         out.append(_goal("refused drives", group, None, figures["refused"], 0))
     return out
+
+
+def _row_goals(rows: list[dict[str, Any]], limit: float, bounds: FamilyBounds) -> dict[str, Any]:
+    """The worst-case goal judged per row against its bound-aware goal (see :func:`goals`)."""
+    judged = []
+    for r in rows:
+        bound = bounds.percent(r["machine"], r["case"])
+        goal = row_goal(limit, bound)
+        figure = r[METRICS["test"]]
+        judged.append(
+            {
+                "machine": r["machine"],
+                "case": r["case"],
+                "figure": figure,
+                "goal": goal,
+                "bound": bound,
+                "adapted": goal != limit,
+                "met": bool(figure <= goal),
+            }
+        )
+    margin = max((j["figure"] - j["goal"] for j in judged), default=float("nan"))
+    return {"margin": margin, "rows": judged, "met": bool(margin <= 0.0)}
 
 
 def _goal(name: str, group: str, k: int | None, value: float, limit: float) -> dict[str, Any]:
@@ -239,8 +285,27 @@ def summary_lines(result: MachinesResult) -> str:
     for g in table["goals"]:
         state = "met" if g["met"] else "NOT met"
         unit = "" if g["iteration"] is None else " %"
+        per_row = ""
+        if any(j["adapted"] for j in g.get("rows", ())):
+            per_row = f"; per row with bound-aware goals, worst margin {g['margin']:+.0f} %"
         lines.append(
             f"goal ({g['group'].replace('_', '-')}) {g['goal']}: {g['measured']:.0f}{unit}"
-            f" (at most {g['limit']:g}{unit}): {state}"
+            f" (at most {g['limit']:g}{unit}{per_row}): {state}"
         )
+        lines += _row_goal_lines(g)
     return "\n".join(lines)
+
+
+def _row_goal_lines(goal: dict[str, Any]) -> list[str]:
+    """One line per adapted row and per row that misses its goal (with its bound)."""
+    lines = []
+    for j in goal.get("rows", ()):
+        if not (j["adapted"] or not j["met"]):
+            continue
+        bound = "no bound" if j["bound"] is None else f"bound {j['bound']:.0f} %"
+        why = "goal 1.5x bound" if j["adapted"] else "goal unchanged"
+        lines.append(
+            f"  row {j['machine']} {j['case']}: {j['figure']:.0f} % ({bound}, {why}:"
+            f" at most {j['goal']:.0f} %): {'met' if j['met'] else 'NOT met'}"
+        )
+    return lines

@@ -1,0 +1,318 @@
+"""The physical bound of every machine × case of the family on the error over the test.
+
+``hrt bench machines`` (:mod:`hrt_gui.experiments.family_bench`) judges the learning methods
+on the eight shipped machines × four specimen cases by e_max over the test itself (hit to
+break, :func:`hrt_gui.signals.metrics.trial_errors`). Near the machine's stall force the
+orifice law (eq. 3) leaves little flow, and it may be that *no* feed-forward drive within
+the drive's limits tracks the target: a goal there measures the plant, not the method.
+This search asks, per machine and case, what the best drive found by direct search
+reaches, with many shots on the same specimen:
+
+* **Start**: the family bench's own initial run of that case: the identified model's
+  constant drive (:func:`hrt_gui.learning.paper.initial.constant_drive`), the grips set so
+  they take the specimen at 42 ms, the shot seed of
+  :meth:`hrt_gui.experiments.family_bench.CaseTask.shot_seed` (iteration 0). Its e_max is
+  the 100 % of the bench's rows, so the bound is in the same per cent.
+* **Shots**: black-box as on a real machine: a drive is played
+  (:func:`hrt_gui.machine.procedures.specimen_test`), the record is read (velocity via
+  :func:`hrt_gui.signals.filters.record_velocity`, the one reported velocity; the test's
+  samples from the shared fracture detector through ``trial_errors``); the simulator's
+  parameters are never read. Every shot is first projected onto the safe set by
+  :func:`hrt_gui.learning.safety.projection.project_drive`, the projection every learning
+  method uses, against the initial drive with the default limits
+  (:func:`hrt_gui.learning.settings.default_limits` at the identified model's full scale)
+  in the profiling window the methods use on the initial run
+  (:func:`hrt_gui.learning.settings.profiling_window` with the default settings: 10 ms
+  before the hit to 5 ms after the last loaded sample). So the bound holds for drives the
+  safety gate passes and that change the initial drive only where the first iteration
+  may; the best drive is checked once more with
+  :func:`~hrt_gui.learning.safety.checks.check_drive`.
+* **Search**: the rounds of :func:`benchmarks.bench_limits.direct_search` (Levenberg–
+  Marquardt on a smooth power of the error, and a trust-region minimax LP, on cubic
+  B-spline corrections of several knot grids over the window), with the objective on the
+  hit→break samples (weight 1 inside the test of the latest shot, 0 outside). The bound is
+  the lowest e_max over the test of *any* shot played (every one is a real, safe drive);
+  eq. 35 as written of that drive is reported beside it.
+
+The figure is an **upper** bound on what the best fixed drive reaches on the nominal test:
+a longer or better search could go lower. Each row also holds the bound after half the
+shot budget (the schedule is a fixed count of shots per round, so the half budget is a
+prefix of the full run), so the reader sees how far it still moved.
+
+Run (writes the file :func:`hrt_gui.experiments.family_tables.load_bounds` reads)::
+
+    nice -n 5 python -m benchmarks.bench_family_limits --jobs 1 \\
+        --out hrt_gui/data/family_bounds.json
+
+``python -m benchmarks limits`` lists the shipped file's rows (no search).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import functools
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from benchmarks.bench_limits import Shot, direct_search
+from benchmarks.common import Result
+from hrt_gui.errors import HrtError, InputError, RecordContentError
+from hrt_gui.experiments.family_bench import CaseTask, MachinesConfig, _pool_map, measure
+from hrt_gui.experiments.family_bounds import BOUNDS_FORMAT, FamilyBounds, load_bounds, row_goal
+from hrt_gui.experiments.family_tables import NOMINAL_WORST_GOAL_PERCENT
+from hrt_gui.experiments.identified import family_identified_model
+from hrt_gui.io.atomic import atomic_write_text
+from hrt_gui.learning.paper.initial import constant_drive
+from hrt_gui.learning.safety.checks import check_drive
+from hrt_gui.learning.safety.projection import project_drive
+from hrt_gui.learning.settings import IterationSettings, default_limits, profiling_window
+from hrt_gui.machine.procedures import slack_for_hit_time, specimen_test
+from hrt_gui.model.plant_model import PlantModel
+from hrt_gui.record import DriveSignal
+from hrt_gui.signals.filters import record_velocity
+from hrt_gui.signals.metrics import trial_errors
+
+#: Shots of the machine per case: a count, so the result does not depend on the host's
+#: load (~9 ms of CPU each, ~40 s per case, ~25 min for the 32 cases on one core).
+SHOT_BUDGET = 4000
+#: Most shots of one search round; fixed, so half the budget is a prefix of the full run.
+ROUND_SHOTS = 1500
+
+
+@functools.lru_cache(maxsize=2)
+def _model(machine: str, seed: int) -> PlantModel:
+    """The machine's model identified from its records (once per worker and machine)."""
+    return family_identified_model(machine, seed)
+
+
+def search_case(item: tuple[str, str, int, int]) -> dict[str, Any]:
+    """Worker entry: the bound row of ``(machine, case, shot budget, seed)``."""
+    machine, case_name, budget, seed = item
+    began, began_cpu = time.perf_counter(), time.process_time()
+    config = MachinesConfig(machines=(machine,), cases=(case_name,), jobs=1, seed=seed)
+    ((index, member),) = config.selected()
+    ((case_index, case),) = config.selected_cases(member)
+    model = _model(member.name, seed)
+    task = CaseTask(member.name, index, member.held_out, case, case_index, None, model, config)
+    vm = member.machine()
+    target = case.velocity_m_s
+    initial = constant_drive(model, target, config.duration_s, config.rate_Hz)
+    specimen = case.specimen(slack_for_hit_time(vm, initial, config.hit_time_s))
+    shot_seed = task.shot_seed(0)
+    first = specimen_test(vm, initial, specimen, seed=shot_seed)
+    initial_figures = measure(first, target)
+    window = profiling_window(first.time_s, first.force_N, IterationSettings(), first.source)
+    limits = default_limits(model.machine.drive_full_scale)
+    time_s, initial_V = initial.time_s, initial.drive_V
+    step_V = limits.max_slew_V_s * initial.dt_s * (1.0 - 1e-9)
+    best: dict[str, Any] = {"e": np.inf, "drive": initial_V, "shot": 0}
+    # The best so far after 1/8, 1/4 and 1/2 of the budget: how far the bound still moved.
+    checkpoints = {max(1, budget // 8), max(1, budget // 4), max(1, budget // 2)}
+    trace: dict[int, float] = {}
+    shots = 0
+
+    def safe(drive_V: np.ndarray) -> np.ndarray:
+        return project_drive(drive_V, initial_V, time_s, window, limits)[0]
+
+    def shoot(drive_V: np.ndarray) -> Shot:
+        nonlocal shots
+        shots += 1
+        played = safe(drive_V)
+        record = specimen_test(vm, DriveSignal(time_s, played), specimen, seed=shot_seed)
+        velocity = record_velocity(record)
+        error = velocity - target
+        try:
+            errors = trial_errors(
+                record.time_s, velocity, target, record.force_N, source=record.source
+            )
+        except RecordContentError:  # never loaded: no test, the worst shot
+            e_max, weight = np.inf, np.zeros(error.size)
+        else:
+            test = errors.hit_to_break
+            weight = (
+                (record.time_s >= test.window_start_s) & (record.time_s <= test.window_end_s)
+            ).astype(np.float64)
+            e_max = test.e_max_m_s
+        if e_max < best["e"]:
+            best.update(e=e_max, drive=played.copy(), shot=shots)
+        if shots in checkpoints:
+            trace[shots] = best["e"]
+        return error, weight, e_max
+
+    direct_search(
+        shoot,
+        safe,
+        lambda: shots,
+        time_s,
+        initial_V,
+        window,
+        initial_figures["e_max_test_m_s"],
+        (limits.amplitude_V, step_V),
+        budget,
+        round_shots=ROUND_SHOTS,
+        seed=seed + index * 100 + case_index,
+    )
+    drive = DriveSignal(time_s, best["drive"])
+    safety = check_drive(drive, initial, window, limits)
+    # The bound's figures from a replay of its drive (same seed: the same record).
+    figures = measure(specimen_test(vm, drive, specimen, seed=shot_seed), target)
+    e0_test, e0_eq35 = initial_figures["e_max_test_m_s"], initial_figures["e_max_eq35_m_s"]
+    return {
+        "machine": member.name,
+        "held_out": member.held_out,
+        "case": case.name,
+        "velocity_m_s": target,
+        "breaking_force_N": case.breaking_force_N,
+        "initial_e_max_test_m_s": e0_test,
+        "initial_e_max_eq35_m_s": e0_eq35,
+        "bound_e_max_test_m_s": figures["e_max_test_m_s"],
+        "bound_percent_of_initial_test": 100.0 * figures["e_max_test_m_s"] / e0_test,
+        "bound_e_max_eq35_m_s": figures["e_max_eq35_m_s"],
+        "bound_percent_of_initial_eq35": 100.0 * figures["e_max_eq35_m_s"] / e0_eq35,
+        "half_budget_percent_of_initial_test": 100.0 * trace.get(budget // 2, best["e"]) / e0_test,
+        "progress_percent_of_initial_test": {
+            str(n): 100.0 * e / e0_test for n, e in sorted(trace.items())
+        },
+        "best_shot": best["shot"],
+        "shots": shots + 2,  # the initial run and the replay
+        "budget_shots": budget,
+        "window_s": [window[0], window[1]],
+        "safety_ok": bool(safety.ok),
+        "safety": safety.summary(),
+        "seconds": round(time.perf_counter() - began, 1),
+        "cpu_seconds": round(time.process_time() - began_cpu, 1),
+    }
+
+
+def run_bounds(
+    machines: tuple[str, ...] = (),
+    cases: tuple[str, ...] = (),
+    budget: int = SHOT_BUDGET,
+    jobs: int = 1,
+    seed: int = 0,
+) -> list[dict[str, Any]]:
+    """The bound rows of the selected machines × cases, catalogue order (one task per case)."""
+    if budget < 2:
+        raise InputError(f"the shot budget must be at least 2, got {budget}", "--budget")
+    if jobs < 1:
+        raise InputError(f"jobs must be at least 1, got {jobs}", "--jobs")
+    config = MachinesConfig(machines=machines, cases=cases, jobs=jobs, seed=seed)
+    items = [
+        (m.name, c.name, budget, seed)
+        for _, m in config.selected()
+        for _, c in config.selected_cases(m)
+    ]
+
+    def done(i: int, row: dict[str, Any]) -> None:
+        print(
+            f"{row['machine']} {row['case']}: bound {row['bound_percent_of_initial_test']:.1f} %"
+            f" of the initial run ({row['bound_e_max_test_m_s']:.3f} m/s; half budget"
+            f" {row['half_budget_percent_of_initial_test']:.1f} %), {row['seconds']:.0f} s",
+            flush=True,
+        )
+
+    return _pool_map(search_case, items, jobs, done, None)
+
+
+def bounds_json(rows: list[dict[str, Any]], command: str, budget: int) -> dict[str, Any]:
+    """The bound file's content: format, command, date, budget and the rows."""
+    return {
+        "format": BOUNDS_FORMAT,
+        "metric": "e_max over the test (hit to break), % of the case's initial run",
+        "command": command,
+        "date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "budget_shots": budget,
+        "rows": rows,
+    }
+
+
+def markdown_table(bounds: FamilyBounds) -> str:
+    """The bound file as the table of docs/validation.md (which goals each row adapts)."""
+    lines = [
+        "| machine | case | initial e_max test, m/s | bound over the test, m/s (%) |"
+        " half budget, % | eq. 35 of that drive, m/s (%) | adapted worst-case goals |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in bounds.rows:
+        bound = r["bound_percent_of_initial_test"]
+        adapted = [
+            f"it. {k} {goal:g} → {row_goal(goal, bound):.0f} %"
+            for k, goal in enumerate(NOMINAL_WORST_GOAL_PERCENT, 1)
+            if row_goal(goal, bound) != goal
+        ]
+        name = f"{r['machine']} (held out)" if r.get("held_out") else r["machine"]
+        lines.append(
+            f"| {name} | {r['case']} | {r['initial_e_max_test_m_s']:.2f} |"
+            f" {r['bound_e_max_test_m_s']:.2f} ({bound:.0f}) |"
+            f" {r['half_budget_percent_of_initial_test']:.0f} |"
+            f" {r['bound_e_max_eq35_m_s']:.2f} ({r['bound_percent_of_initial_eq35']:.0f}) |"
+            f" {', '.join(adapted) or 'none'} |"
+        )
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m benchmarks.bench_family_limits``: search and optionally write the file."""
+    parser = argparse.ArgumentParser(
+        prog="python -m benchmarks.bench_family_limits",
+        description="Direct-search bound of e_max over the test per machine and case.",
+    )
+    parser.add_argument("--machines", nargs="*", default=[], help="machine names (default all)")
+    parser.add_argument("--cases", nargs="*", default=[], help="case names (default all four)")
+    parser.add_argument("--budget", type=int, default=SHOT_BUDGET, help="shots per case")
+    parser.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    parser.add_argument("--seed", type=int, default=0, help="base seed (as hrt bench machines)")
+    parser.add_argument("--out", type=Path, help="write the rows as JSON here (atomic)")
+    parser.add_argument(
+        "--table", type=Path, help="only print this bound file as a Markdown table (no search)"
+    )
+    args = parser.parse_args(argv)
+    if args.table is not None:
+        try:
+            print(markdown_table(load_bounds(args.table)))
+        except HrtError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        return 0
+    command = "python -m benchmarks.bench_family_limits " + " ".join(
+        sys.argv[1:] if argv is None else argv
+    )
+    try:
+        selection = (tuple(args.machines), tuple(args.cases))
+        rows = run_bounds(*selection, args.budget, args.jobs, args.seed)
+        if args.out is not None:
+            text = json.dumps(bounds_json(rows, command.strip(), args.budget), indent=1)
+            atomic_write_text(args.out, text + "\n")
+    except HrtError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def bench_family_bounds() -> list[Result]:
+    """The shipped bound file's rows (the search itself is :func:`main`, ~30 min)."""
+    bounds = load_bounds()
+    return [
+        Result(
+            f"limits: family bound over the test, {row['machine']} {row['case']}",
+            row["bound_percent_of_initial_test"],
+            "%",
+            note=f"{row['bound_e_max_test_m_s']:.3f} m/s; eq. 35 of that drive"
+            f" {row['bound_percent_of_initial_eq35']:.0f} %; {row['shots']} shots"
+            f" ({bounds.date}); half budget {row['half_budget_percent_of_initial_test']:.1f} %",
+        )
+        for row in bounds.rows
+    ]
+
+
+BENCHMARKS = [bench_family_bounds]
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,76 @@
+"""The family bound search: the bench's own initial run, safe shots, the shared rounds."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from benchmarks.bench_family_limits import _model, main, search_case
+from benchmarks.bench_limits import direct_search
+from hrt_gui.experiments.family_bench import MachinesConfig, rows_where, run_machines
+from hrt_gui.learning.settings import DEFAULT_METHOD
+
+
+def test_direct_search_lowers_the_maximum_of_a_linear_black_box() -> None:
+    # A made-up plant: the "velocity" is the drive smoothed by a 5-sample moving average;
+    # the target 1 V everywhere in the counted span. A drive that tracks it exists, so the
+    # search must move far below the start's error of 1.
+    time_s = np.arange(400) * 1e-4
+    counted = (time_s > 0.012) & (time_s < 0.028)
+    shots = 0
+
+    def shoot(drive_V):
+        nonlocal shots
+        shots += 1
+        response = np.convolve(drive_V, np.ones(5) / 5, mode="same")
+        error = response - 1.0
+        return error, counted.astype(float), float(np.abs(error[counted]).max())
+
+    budget = 400
+    drive, best = direct_search(
+        shoot,
+        lambda d: np.clip(d, -10.0, 10.0),
+        lambda: shots,
+        time_s,
+        np.zeros(time_s.size),
+        (0.01, 0.03),
+        1.0,
+        (10.0, 1.0),
+        budget,
+        round_shots=200,
+    )
+    assert best < 0.3
+    assert shots >= budget
+    assert np.all(np.abs(drive) <= 10.0)
+
+
+def test_the_bound_search_starts_from_the_family_bench_initial_run() -> None:
+    machine, case = "compact25", "45%-short"
+    model = _model(machine, 0)
+    bench = run_machines(
+        MachinesConfig(machines=(machine,), cases=(case,), iterations=1, jobs=1),
+        models={machine: model},
+    )
+    (initial,) = rows_where(bench.rows, method=DEFAULT_METHOD, iteration=0)
+    row = search_case((machine, case, 40, 0))
+    # Same model, drive, specimen and shot seed: the very same initial run.
+    assert row["initial_e_max_test_m_s"] == pytest.approx(initial["e_max_test_m_s"], rel=1e-12)
+    assert row["initial_e_max_eq35_m_s"] == pytest.approx(initial["e_max_eq35_m_s"], rel=1e-12)
+    assert row["bound_e_max_test_m_s"] <= row["initial_e_max_test_m_s"]
+    assert row["safety_ok"] and row["shots"] >= 40
+    start, end = row["window_s"]
+    assert start < 0.042 < end  # the profiling window holds the hit of the initial run
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["--budget", "1"], "the shot budget must be at least 2"),
+        (["--jobs", "0"], "jobs must be at least 1"),
+        (["--machines", "nope"], "no shipped machine 'nope'"),
+    ],
+)
+def test_bad_arguments_exit_2_with_one_line(argv, needle, capsys) -> None:
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert needle in err and "Traceback" not in err
