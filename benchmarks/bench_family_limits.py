@@ -232,12 +232,29 @@ def bounds_json(rows: list[dict[str, Any]], command: str, budget: int) -> dict[s
     }
 
 
+def merged(old: FamilyBounds, new: dict[str, Any]) -> dict[str, Any]:
+    """``new``'s rows in place of ``old``'s of the same machine × case, the others kept.
+
+    The rows keep ``old``'s order (new machine × cases at the end); the command and the
+    date list both runs, the file's budget stays ``old``'s (each row has its own).
+    """
+    fresh = {(r["machine"], r["case"]): r for r in new["rows"]}
+    rows = [fresh.pop((r["machine"], r["case"]), r) for r in old.rows]
+    return {
+        **new,
+        "command": f"{old.command} && {new['command']}",
+        "date": f"{old.date}; {new['date']}",
+        "budget_shots": old.budget_shots,
+        "rows": rows + list(fresh.values()),
+    }
+
+
 def markdown_table(bounds: FamilyBounds) -> str:
     """The bound file as the table of docs/validation.md (which goals each row adapts)."""
     lines = [
         "| machine | case | initial e_max test, m/s | bound over the test, m/s (%) |"
-        " half budget, % | eq. 35 of that drive, m/s (%) | adapted worst-case goals |",
-        "|---|---|---|---|---|---|---|",
+        " shots | at half of them, % | eq. 35 of that drive, m/s (%) | adapted worst-case goals |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in bounds.rows:
         bound = r["bound_percent_of_initial_test"]
@@ -250,7 +267,7 @@ def markdown_table(bounds: FamilyBounds) -> str:
         lines.append(
             f"| {name} | {r['case']} | {r['initial_e_max_test_m_s']:.2f} |"
             f" {r['bound_e_max_test_m_s']:.2f} ({bound:.0f}) |"
-            f" {r['half_budget_percent_of_initial_test']:.0f} |"
+            f" {r['budget_shots']} | {r['half_budget_percent_of_initial_test']:.0f} |"
             f" {r['bound_e_max_eq35_m_s']:.2f} ({r['bound_percent_of_initial_eq35']:.0f}) |"
             f" {', '.join(adapted) or 'none'} |"
         )
@@ -270,6 +287,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0, help="base seed (as hrt bench machines)")
     parser.add_argument("--out", type=Path, help="write the rows as JSON here (atomic)")
     parser.add_argument(
+        "--merge",
+        action="store_true",
+        help="replace only the searched rows of an existing --out file (longer searches of"
+        " single rows)",
+    )
+    parser.add_argument(
         "--table", type=Path, help="only print this bound file as a Markdown table (no search)"
     )
     args = parser.parse_args(argv)
@@ -287,8 +310,10 @@ def main(argv: list[str] | None = None) -> int:
         selection = (tuple(args.machines), tuple(args.cases))
         rows = run_bounds(*selection, args.budget, args.jobs, args.seed)
         if args.out is not None:
-            text = json.dumps(bounds_json(rows, command.strip(), args.budget), indent=1)
-            atomic_write_text(args.out, text + "\n")
+            content = bounds_json(rows, command.strip(), args.budget)
+            if args.merge and args.out.is_file():
+                content = merged(load_bounds(args.out), content)
+            atomic_write_text(args.out, json.dumps(content, indent=1) + "\n")
     except HrtError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -74,3 +74,28 @@ def test_bad_arguments_exit_2_with_one_line(argv, needle, capsys) -> None:
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert needle in err and "Traceback" not in err
+
+
+def test_a_longer_search_of_some_rows_replaces_only_those_rows() -> None:
+    from benchmarks.bench_family_limits import merged
+    from hrt_gui.experiments.family_bounds import FamilyBounds
+
+    old = FamilyBounds(
+        [
+            {"machine": "a", "case": "c1", "bound_percent_of_initial_test": 50.0},
+            {"machine": "a", "case": "c2", "bound_percent_of_initial_test": 5.0},
+        ],
+        "first",
+        "d1",
+        100,
+    )
+    new = {
+        "format": "f",
+        "command": "second",
+        "date": "d2",
+        "budget_shots": 300,
+        "rows": [{"machine": "a", "case": "c1", "bound_percent_of_initial_test": 40.0}],
+    }
+    out = merged(old, new)
+    assert [r["bound_percent_of_initial_test"] for r in out["rows"]] == [40.0, 5.0]
+    assert out["command"] == "first && second" and out["budget_shots"] == 100
