@@ -12,7 +12,13 @@ reaches, with many shots on the same specimen:
   constant drive (:func:`hrt_gui.learning.paper.initial.constant_drive`), the grips set so
   they take the specimen at 42 ms, the shot seed of
   :meth:`hrt_gui.experiments.family_bench.CaseTask.shot_seed` (iteration 0). Its e_max is
-  the 100 % of the bench's rows, so the bound is in the same per cent.
+  the 100 % of the bench's rows, so the bound is in the same per cent. The search starts
+  from the best (on this shot seed) of that constant drive and the drives both methods
+  of the bench play in their iterations 1-3 (:func:`~hrt_gui.experiments.family_bench.run_case`),
+  each first made safe as below: from the constant drive alone the search stalls in a
+  poor basin on some strong specimens (heavy45 and table1 90%-long: 45 % where the
+  default method's second iteration reached 14-22 %). The learning methods serve only as
+  starting points; the search reads nothing of them but the drives.
 * **Shots**: black-box as on a real machine: a drive is played
   (:func:`hrt_gui.machine.procedures.specimen_test`), the record is read (velocity via
   :func:`hrt_gui.signals.filters.record_velocity`, the one reported velocity; the test's
@@ -63,7 +69,14 @@ import numpy as np
 from benchmarks.bench_limits import Shot, direct_search
 from benchmarks.common import Result
 from hrt_gui.errors import HrtError, InputError, RecordContentError
-from hrt_gui.experiments.family_bench import CaseTask, MachinesConfig, _pool_map, measure
+from hrt_gui.experiments.family_bench import (
+    METHOD_LABELS,
+    CaseTask,
+    MachinesConfig,
+    _pool_map,
+    measure,
+    run_case,
+)
 from hrt_gui.experiments.family_bounds import BOUNDS_FORMAT, FamilyBounds, load_bounds, row_goal
 from hrt_gui.experiments.family_tables import NOMINAL_WORST_GOAL_PERCENT
 from hrt_gui.experiments.identified import family_identified_model
@@ -145,12 +158,24 @@ def search_case(item: tuple[str, str, int, int]) -> dict[str, Any]:
             trace[shots] = best["e"]
         return error, weight, e_max
 
+    # The start: the best of the initial drive and the drives both methods of the family
+    # bench played (their iterations 1-3, made safe against the initial drive), each shot
+    # once here. A search from the constant drive alone stalls in a poor basin on some
+    # strong specimens where a method's drive is far better.
+    candidates = {"initial drive": initial_V}
+    played: list[tuple[str, int, np.ndarray]] = []
+    run_case(task, lambda method, k, record: played.append((method, k, record.drive_V.copy())))
+    for method, k, drive_V in played:
+        if k >= 1:
+            candidates[f"{METHOD_LABELS[method]} iteration {k}"] = drive_V
+    start_errors = {name: shoot(drive_V)[2] for name, drive_V in candidates.items()}
+    start = min(start_errors, key=start_errors.__getitem__)
     direct_search(
         shoot,
         safe,
         lambda: shots,
         time_s,
-        initial_V,
+        candidates[start],
         window,
         initial_figures["e_max_test_m_s"],
         (limits.amplitude_V, step_V),
@@ -179,6 +204,8 @@ def search_case(item: tuple[str, str, int, int]) -> dict[str, Any]:
         "progress_percent_of_initial_test": {
             str(n): 100.0 * e / e0_test for n, e in sorted(trace.items())
         },
+        "start": start,
+        "start_percent_of_initial_test": 100.0 * start_errors[start] / e0_test,
         "best_shot": best["shot"],
         "shots": shots + 2,  # the initial run and the replay
         "budget_shots": budget,
@@ -266,7 +293,7 @@ def markdown_table(bounds: FamilyBounds) -> str:
         name = f"{r['machine']} (held out)" if r.get("held_out") else r["machine"]
         lines.append(
             f"| {name} | {r['case']} | {r['initial_e_max_test_m_s']:.2f} |"
-            f" {r['bound_e_max_test_m_s']:.2f} ({bound:.0f}) |"
+            f" {r['bound_e_max_test_m_s']:.3f} ({bound:.1f}) |"
             f" {r['budget_shots']} | {r['half_budget_percent_of_initial_test']:.0f} |"
             f" {r['bound_e_max_eq35_m_s']:.2f} ({r['bound_percent_of_initial_eq35']:.0f}) |"
             f" {', '.join(adapted) or 'none'} |"

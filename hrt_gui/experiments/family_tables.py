@@ -297,15 +297,17 @@ def summary_lines(result: MachinesResult) -> str:
 
 
 def _row_goal_lines(goal: dict[str, Any]) -> list[str]:
-    """One line per adapted row and per row that misses its goal (with its bound)."""
+    """One line per adapted row (with its bound), one listing the other rows that miss."""
     lines = []
+    missed = []
     for j in goal.get("rows", ()):
-        if not (j["adapted"] or not j["met"]):
-            continue
-        bound = "no bound" if j["bound"] is None else f"bound {j['bound']:.0f} %"
-        why = "goal 1.5x bound" if j["adapted"] else "goal unchanged"
-        lines.append(
-            f"  row {j['machine']} {j['case']}: {j['figure']:.0f} % ({bound}, {why}:"
-            f" at most {j['goal']:.0f} %): {'met' if j['met'] else 'NOT met'}"
-        )
+        if j["adapted"]:
+            lines.append(
+                f"  row {j['machine']} {j['case']}: {j['figure']:.0f} % (bound {j['bound']:.1f} %,"
+                f" goal 1.5x bound: at most {j['goal']:.0f} %): {'met' if j['met'] else 'NOT met'}"
+            )
+        elif not j["met"]:
+            missed.append(f"{j['machine']} {j['case']} {j['figure']:.0f} %")
+    if missed and lines:
+        lines.append(f"  rows NOT met with the goal unchanged: {', '.join(missed)}")
     return lines

@@ -7,7 +7,12 @@ import pytest
 
 from benchmarks.bench_family_limits import _model, main, search_case
 from benchmarks.bench_limits import direct_search
-from hrt_gui.experiments.family_bench import MachinesConfig, rows_where, run_machines
+from hrt_gui.experiments.family_bench import (
+    METHOD_LABELS,
+    MachinesConfig,
+    rows_where,
+    run_machines,
+)
 from hrt_gui.learning.settings import DEFAULT_METHOD
 
 
@@ -58,6 +63,12 @@ def test_the_bound_search_starts_from_the_family_bench_initial_run() -> None:
     assert row["initial_e_max_eq35_m_s"] == pytest.approx(initial["e_max_eq35_m_s"], rel=1e-12)
     assert row["bound_e_max_test_m_s"] <= row["initial_e_max_test_m_s"]
     assert row["safety_ok"] and row["shots"] >= 40
+    # The search starts from the best of the initial drive and both methods' drives.
+    starts = {"initial drive"} | {
+        f"{label} iteration {k}" for label in METHOD_LABELS.values() for k in (1, 2, 3)
+    }
+    assert row["start"] in starts
+    assert row["bound_percent_of_initial_test"] <= row["start_percent_of_initial_test"]
     start, end = row["window_s"]
     assert start < 0.042 < end  # the profiling window holds the hit of the initial run
 

@@ -99,8 +99,8 @@ def test_the_summary_names_the_adapted_rows_with_their_bound(monkeypatch) -> Non
 
     monkeypatch.setattr(tables, "load_bounds", lambda: _bounds(a__c1=25.0, a__c2=5.0))
     text = summary_lines(_result({"c1": 35.0, "c2": 31.0}))
-    assert "row a c1: 35 % (bound 25 %, goal 1.5x bound: at most 38 %): met" in text
-    assert "row a c2: 31 % (bound 5 %, goal unchanged: at most 30 %): NOT met" in text
+    assert "row a c1: 35 % (bound 25.0 %, goal 1.5x bound: at most 38 %): met" in text
+    assert "rows NOT met with the goal unchanged: a c2 31 %" in text
     assert "worst margin +1 %" in text
 
 
@@ -122,8 +122,8 @@ def test_the_shipped_bound_file_names_every_machine_and_case_of_the_family() -> 
 
 
 def test_every_shipped_bound_is_a_safe_drive_no_worse_than_the_initial_run() -> None:
-    # The search starts from the initial drive, so its best shot is at most the initial
-    # run's e_max; every drive it reports passed the safety check.
+    # The initial drive is one of the search's starts, so its best shot is at most the
+    # initial run's e_max (and the start's); every drive it reports passed the safety check.
     rows = load_bounds(shipped_bounds_path()).rows
     assert rows
     for r in rows:
@@ -131,6 +131,7 @@ def test_every_shipped_bound_is_a_safe_drive_no_worse_than_the_initial_run() -> 
         assert r["safety_ok"], where
         assert r["shots"] >= r["budget_shots"], where
         assert 0.0 < r["bound_percent_of_initial_test"] <= 100.0, where
+        assert r["bound_percent_of_initial_test"] <= r["start_percent_of_initial_test"], where
         ratio = r["bound_e_max_test_m_s"] / r["initial_e_max_test_m_s"]
         assert 100.0 * ratio == pytest.approx(r["bound_percent_of_initial_test"]), where
 
