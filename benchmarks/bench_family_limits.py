@@ -12,13 +12,16 @@ reaches, with many shots on the same specimen:
   constant drive (:func:`hrt_gui.learning.paper.initial.constant_drive`), the grips set so
   they take the specimen at 42 ms, the shot seed of
   :meth:`hrt_gui.experiments.family_bench.CaseTask.shot_seed` (iteration 0). Its e_max is
-  the 100 % of the bench's rows, so the bound is in the same per cent. The search starts
-  from the best (on this shot seed) of that constant drive and the drives both methods
-  of the bench play in their iterations 1-3 (:func:`~hrt_gui.experiments.family_bench.run_case`),
-  each first made safe as below: from the constant drive alone the search stalls in a
-  poor basin on some strong specimens (heavy45 and table1 90%-long: 45 % where the
-  default method's second iteration reached 14-22 %). The learning methods serve only as
-  starting points; the search reads nothing of them but the drives.
+  the 100 % of the bench's rows, so the bound is in the same per cent. Two searches per
+  case (``--start``): from that constant drive (``initial``), and from the best, on this
+  shot seed, of it and the drives both methods of the bench play in their iterations 1-3
+  (``best``; :func:`~hrt_gui.experiments.family_bench.run_case`, each drive first made
+  safe as below). Neither start is better everywhere: from the constant drive alone the
+  search stalls near 45 % on heavy45 and table1 90%-long, where the default method's
+  second iteration reached 14-22 %; from a method's drive it stalls at 15 % on figure2
+  45%-short, where the constant start reaches 1 %. The bound is the lower of the two
+  (``--best-of``). The learning methods serve only as starting points; the search reads
+  nothing of them but the drives.
 * **Shots**: black-box as on a real machine: a drive is played
   (:func:`hrt_gui.machine.procedures.specimen_test`), the record is read (velocity via
   :func:`hrt_gui.signals.filters.record_velocity`, the one reported velocity; the test's
@@ -45,9 +48,11 @@ a longer or better search could go lower. Each row also holds the bound after ha
 shot budget (the schedule is a fixed count of shots per round, so the half budget is a
 prefix of the full run), so the reader sees how far it still moved.
 
-Run (writes the file :func:`hrt_gui.experiments.family_tables.load_bounds` reads)::
+Run (writes the file :func:`hrt_gui.experiments.family_bounds.load_bounds` reads)::
 
-    nice -n 5 python -m benchmarks.bench_family_limits --jobs 1 \\
+    nice -n 5 python -m benchmarks.bench_family_limits --jobs 1 --start initial --out a.json
+    nice -n 5 python -m benchmarks.bench_family_limits --jobs 1 --start best --out b.json
+    python -m benchmarks.bench_family_limits --best-of a.json b.json \\
         --out hrt_gui/data/family_bounds.json
 
 ``python -m benchmarks limits`` lists the shipped file's rows (no search).
@@ -96,6 +101,8 @@ from hrt_gui.signals.metrics import trial_errors
 SHOT_BUDGET = 4000
 #: Most shots of one search round; fixed, so half the budget is a prefix of the full run.
 ROUND_SHOTS = 1500
+#: Where a search starts: the constant drive, or the best of it and the methods' drives.
+STARTS = ("best", "initial")
 
 
 @functools.lru_cache(maxsize=2)
@@ -104,9 +111,13 @@ def _model(machine: str, seed: int) -> PlantModel:
     return family_identified_model(machine, seed)
 
 
-def search_case(item: tuple[str, str, int, int]) -> dict[str, Any]:
-    """Worker entry: the bound row of ``(machine, case, shot budget, seed)``."""
-    machine, case_name, budget, seed = item
+def search_case(item: tuple[str, str, int, int, str]) -> dict[str, Any]:
+    """Worker entry: the bound row of ``(machine, case, shot budget, seed, start)``.
+
+    ``start`` is one of :data:`STARTS`: ``"initial"`` searches from the constant drive,
+    ``"best"`` from the best of it and the methods' drives (module docstring).
+    """
+    machine, case_name, budget, seed, start_mode = item
     began, began_cpu = time.perf_counter(), time.process_time()
     config = MachinesConfig(machines=(machine,), cases=(case_name,), jobs=1, seed=seed)
     ((index, member),) = config.selected()
@@ -163,12 +174,16 @@ def search_case(item: tuple[str, str, int, int]) -> dict[str, Any]:
     # once here. A search from the constant drive alone stalls in a poor basin on some
     # strong specimens where a method's drive is far better.
     candidates = {"initial drive": initial_V}
-    played: list[tuple[str, int, np.ndarray]] = []
-    run_case(task, lambda method, k, record: played.append((method, k, record.drive_V.copy())))
-    for method, k, drive_V in played:
-        if k >= 1:
-            candidates[f"{METHOD_LABELS[method]} iteration {k}"] = drive_V
-    start_errors = {name: shoot(drive_V)[2] for name, drive_V in candidates.items()}
+    # The initial drive is the initial run itself (same drive, same seed): no shot needed.
+    start_errors = {"initial drive": initial_figures["e_max_test_m_s"]}
+    if start_mode == "best":
+        played: list[tuple[str, int, np.ndarray]] = []
+        run_case(task, lambda method, k, rec: played.append((method, k, rec.drive_V.copy())))
+        for method, k, drive_V in played:
+            if k >= 1:
+                name = f"{METHOD_LABELS[method]} iteration {k}"
+                candidates[name] = drive_V
+                start_errors[name] = shoot(drive_V)[2]
     start = min(start_errors, key=start_errors.__getitem__)
     direct_search(
         shoot,
@@ -204,6 +219,7 @@ def search_case(item: tuple[str, str, int, int]) -> dict[str, Any]:
         "progress_percent_of_initial_test": {
             str(n): 100.0 * e / e0_test for n, e in sorted(trace.items())
         },
+        "start_mode": start_mode,
         "start": start,
         "start_percent_of_initial_test": 100.0 * start_errors[start] / e0_test,
         "best_shot": best["shot"],
@@ -223,15 +239,18 @@ def run_bounds(
     budget: int = SHOT_BUDGET,
     jobs: int = 1,
     seed: int = 0,
+    start: str = "best",
 ) -> list[dict[str, Any]]:
     """The bound rows of the selected machines × cases, catalogue order (one task per case)."""
+    if start not in STARTS:
+        raise InputError(f"start must be one of {', '.join(STARTS)}, got {start!r}", "--start")
     if budget < 2:
         raise InputError(f"the shot budget must be at least 2, got {budget}", "--budget")
     if jobs < 1:
         raise InputError(f"jobs must be at least 1, got {jobs}", "--jobs")
     config = MachinesConfig(machines=machines, cases=cases, jobs=jobs, seed=seed)
     items = [
-        (m.name, c.name, budget, seed)
+        (m.name, c.name, budget, seed, start)
         for _, m in config.selected()
         for _, c in config.selected_cases(m)
     ]
@@ -255,6 +274,42 @@ def bounds_json(rows: list[dict[str, Any]], command: str, budget: int) -> dict[s
         "command": command,
         "date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC"),
         "budget_shots": budget,
+        "rows": rows,
+    }
+
+
+def best_of(first: FamilyBounds, second: FamilyBounds) -> dict[str, Any]:
+    """Per machine × case the row of the lower bound of two searches (e.g. both starts).
+
+    Each row keeps in ``searches`` what each search found (start, bound, at half budget,
+    shots), so the file says which start won and how far the other got.
+    """
+    other = {(r["machine"], r["case"]): r for r in second.rows}
+    rows = []
+    for a in first.rows:
+        b = other.get((a["machine"], a["case"]))
+        both = [a] if b is None else [a, b]
+        winner = min(both, key=lambda r: r["bound_percent_of_initial_test"])
+        searches = [
+            {
+                "start_mode": r.get("start_mode", "initial"),
+                "start": r.get("start", "initial drive"),
+                "start_percent_of_initial_test": r.get("start_percent_of_initial_test", 100.0),
+                "bound_percent_of_initial_test": r["bound_percent_of_initial_test"],
+                "half_budget_percent_of_initial_test": r["half_budget_percent_of_initial_test"],
+                "shots": r["shots"],
+            }
+            for r in both
+        ]
+        start = {"start_mode": "initial", "start": "initial drive"}
+        start["start_percent_of_initial_test"] = 100.0  # the initial run itself
+        rows.append({**start, **winner, "searches": searches})
+    return {
+        "format": BOUNDS_FORMAT,
+        "metric": "e_max over the test (hit to break), % of the case's initial run",
+        "command": f"{first.command} && {second.command}",
+        "date": f"{first.date}; {second.date}",
+        "budget_shots": first.budget_shots,
         "rows": rows,
     }
 
@@ -320,9 +375,38 @@ def main(argv: list[str] | None = None) -> int:
         " single rows)",
     )
     parser.add_argument(
+        "--start",
+        choices=STARTS,
+        default="best",
+        help="search from the best of the constant drive and the methods' drives (default)"
+        " or from the constant drive alone",
+    )
+    parser.add_argument(
+        "--best-of",
+        nargs=2,
+        type=Path,
+        metavar=("A", "B"),
+        help="no search: write to --out per row the lower bound of two bound files",
+    )
+    parser.add_argument(
         "--table", type=Path, help="only print this bound file as a Markdown table (no search)"
     )
     args = parser.parse_args(argv)
+    command = "python -m benchmarks.bench_family_limits " + " ".join(
+        sys.argv[1:] if argv is None else argv
+    )
+    if args.best_of is not None:
+        if args.out is None:
+            print("error: --best-of needs --out", file=sys.stderr)
+            return 2
+        try:
+            content = best_of(*(load_bounds(path) for path in args.best_of))
+            content["command"] += f" && {command.strip()}"
+            atomic_write_text(args.out, json.dumps(content, indent=1) + "\n")
+        except HrtError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        return 0
     if args.table is not None:
         try:
             print(markdown_table(load_bounds(args.table)))
@@ -330,12 +414,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"error: {exc}", file=sys.stderr)
             return 2
         return 0
-    command = "python -m benchmarks.bench_family_limits " + " ".join(
-        sys.argv[1:] if argv is None else argv
-    )
     try:
         selection = (tuple(args.machines), tuple(args.cases))
-        rows = run_bounds(*selection, args.budget, args.jobs, args.seed)
+        rows = run_bounds(*selection, args.budget, args.jobs, args.seed, args.start)
         if args.out is not None:
             content = bounds_json(rows, command.strip(), args.budget)
             if args.merge and args.out.is_file():

@@ -57,7 +57,7 @@ def test_the_bound_search_starts_from_the_family_bench_initial_run() -> None:
         models={machine: model},
     )
     (initial,) = rows_where(bench.rows, method=DEFAULT_METHOD, iteration=0)
-    row = search_case((machine, case, 40, 0))
+    row = search_case((machine, case, 40, 0, "best"))
     # Same model, drive, specimen and shot seed: the very same initial run.
     assert row["initial_e_max_test_m_s"] == pytest.approx(initial["e_max_test_m_s"], rel=1e-12)
     assert row["initial_e_max_eq35_m_s"] == pytest.approx(initial["e_max_eq35_m_s"], rel=1e-12)
@@ -110,3 +110,33 @@ def test_a_longer_search_of_some_rows_replaces_only_those_rows() -> None:
     out = merged(old, new)
     assert [r["bound_percent_of_initial_test"] for r in out["rows"]] == [40.0, 5.0]
     assert out["command"] == "first && second" and out["budget_shots"] == 100
+
+
+def test_the_lower_bound_of_two_searches_wins_per_row() -> None:
+    from benchmarks.bench_family_limits import best_of
+    from hrt_gui.experiments.family_bounds import FamilyBounds
+
+    def row(case: str, pct: float, start: str) -> dict:
+        return {
+            "machine": "a",
+            "case": case,
+            "bound_percent_of_initial_test": pct,
+            "half_budget_percent_of_initial_test": pct + 1.0,
+            "shots": 10,
+            "start_mode": start,
+        }
+
+    first = FamilyBounds([row("c1", 5.0, "initial"), row("c2", 50.0, "initial")], "A", "d1", 10)
+    second = FamilyBounds([row("c1", 15.0, "best"), row("c2", 9.0, "best")], "B", "d2", 10)
+    out = best_of(first, second)
+    assert [r["bound_percent_of_initial_test"] for r in out["rows"]] == [5.0, 9.0]
+    assert [r["start_mode"] for r in out["rows"]] == ["initial", "best"]
+    assert [s["bound_percent_of_initial_test"] for s in out["rows"][1]["searches"]] == [50.0, 9.0]
+    assert out["command"] == "A && B"
+
+
+def test_a_search_from_the_constant_drive_alone_starts_at_the_initial_run() -> None:
+    row = search_case(("compact25", "45%-short", 10, 0, "initial"))
+    assert row["start"] == "initial drive"
+    assert row["start_percent_of_initial_test"] == pytest.approx(100.0)
+    assert row["bound_percent_of_initial_test"] <= 100.0
