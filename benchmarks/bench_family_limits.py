@@ -335,8 +335,9 @@ def markdown_table(bounds: FamilyBounds) -> str:
     """The bound file as the table of docs/validation.md (which goals each row adapts)."""
     lines = [
         "| machine | case | initial e_max test, m/s | bound over the test, m/s (%) |"
-        " shots | at half of them, % | eq. 35 of that drive, m/s (%) | adapted worst-case goals |",
-        "|---|---|---|---|---|---|---|---|",
+        " budget, shots | at half budget, % | start | eq. 35 of that drive, m/s (%) |"
+        " adapted worst-case goals |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in bounds.rows:
         bound = r["bound_percent_of_initial_test"]
@@ -349,7 +350,8 @@ def markdown_table(bounds: FamilyBounds) -> str:
         lines.append(
             f"| {name} | {r['case']} | {r['initial_e_max_test_m_s']:.2f} |"
             f" {r['bound_e_max_test_m_s']:.3f} ({bound:.1f}) |"
-            f" {r['budget_shots']} | {r['half_budget_percent_of_initial_test']:.0f} |"
+            f" {r['budget_shots']} | {r['half_budget_percent_of_initial_test']:.1f} |"
+            f" {r.get('start', 'initial drive')} |"
             f" {r['bound_e_max_eq35_m_s']:.2f} ({r['bound_percent_of_initial_eq35']:.0f}) |"
             f" {', '.join(adapted) or 'none'} |"
         )
