@@ -177,6 +177,8 @@ def search_case(item: tuple[str, str, int, int, str]) -> dict[str, Any]:
     # The initial drive is the initial run itself (same drive, same seed): no shot needed.
     start_errors = {"initial drive": initial_figures["e_max_test_m_s"]}
     if start_mode == "best":
+        # Shot again with the others, so every start is judged the same way.
+        start_errors["initial drive"] = shoot(initial_V)[2]
         played: list[tuple[str, int, np.ndarray]] = []
         run_case(task, lambda method, k, rec: played.append((method, k, rec.drive_V.copy())))
         for method, k, drive_V in played:
