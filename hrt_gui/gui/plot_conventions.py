@@ -13,6 +13,10 @@
   to the whole record and back. Panels link their time axes to the plot it zooms.
 * **Crosshair readout.** :class:`Crosshair` follows the mouse with a vertical line and
   writes time and value in the strip above the plot.
+* **Nothing clipped on a small screen.** :func:`fit_title` shows the longest form of a
+  title that fits the plot's width (the full text in its tooltip), and
+  :func:`keep_label_inside` puts a marker line's label on the side of the line, and in
+  the form (long or short), that stays inside the view box.
 """
 
 from __future__ import annotations
@@ -38,6 +42,9 @@ AXIS_QUANTITIES = {
 
 #: Height of the strip above a plot without a legend (the readout's line).
 STRIP_PX = 18
+
+#: Distance in pixels a marker label keeps from the line it names and the view's edge.
+LABEL_GAP_PX = 4
 
 
 def set_axis_quantity(plot: pg.PlotItem, side: str, label: str, si_unit: str) -> None:
@@ -94,7 +101,10 @@ class OutsideLegend(pg.LegendItem):
         self.plot: pg.PlotItem | None = None
         self.readouts: list[pg.GraphicsObject] = []
         self._fitting = False
-        super().__init__(offset=None, labelTextSize="8pt", colCount=columns, horSpacing=8)
+        self._fitted: tuple = ()
+        super().__init__(offset=None, labelTextSize="8pt", colCount=columns, horSpacing=5)
+        # Tight entries: two columns of the iteration plots' names fit 200 px.
+        self.layout.setContentsMargins(2, 0, 2, 0)
         self.plot = plot
         plot.legend = self  # PlotItem.addItem registers named curves here
         self.setParentItem(plot)
@@ -108,22 +118,48 @@ class OutsideLegend(pg.LegendItem):
         self.readouts.insert(0 if first else len(self.readouts), item)
         self.reposition()
 
+    def addItem(self, item: pg.GraphicsObject, name: str) -> None:
+        super().addItem(item, name)
+        label = self.items[-1][1]
+        label.item.document().setDocumentMargin(1)  # Qt's 4 px each side, per entry
+        label.updateMin()
+        self.updateSize()
+
     def updateSize(self) -> None:
-        super().updateSize()
+        # The layout's own preferred size: pyqtgraph sums the entries' current widths,
+        # which a previous, wider arrangement has stretched.
+        hint = self.layout.effectiveSizeHint(Qt.SizeHint.PreferredSize)
+        self.setGeometry(0, 0, hint.width(), hint.height())
         self.reposition()
 
+    def row_width(self, columns: int) -> float:
+        """Width in pixels of the legend laid out in ``columns`` columns.
+
+        Measured on the legend's own grid layout (each column as wide as its widest
+        entry, spacing and margins included), so short entries share a row with long
+        ones. Leaves the legend in ``columns`` columns.
+        """
+        self._fitting = True
+        try:
+            self.setColumnCount(columns)
+        finally:
+            self._fitting = False
+        return self.layout.effectiveSizeHint(Qt.SizeHint.PreferredSize).width()
+
     def _fit_columns(self, room: float) -> None:
-        """As many columns as fit beside the readouts (fewer rows, a lower strip)."""
+        """As many columns as fit the view box's width (fewer rows, a lower strip)."""
         if self._fitting or not self.items or room <= 0:
             return
-        widest = max(label.item.boundingRect().width() for _s, label in self.items) + 30
-        columns = max(1, min(len(self.items), int(room // max(widest, 60.0))))
-        if columns != self.columnCount:
-            self._fitting = True
-            try:
-                self.setColumnCount(columns)
-            finally:
-                self._fitting = False
+        key = (round(room), tuple(label.text for _s, label in self.items))
+        if key == self._fitted:
+            return
+        wanted = next((c for c in range(len(self.items), 1, -1) if self.row_width(c) <= room), 1)
+        self._fitted = key
+        self._fitting = True
+        try:
+            self.setColumnCount(wanted)
+        finally:
+            self._fitting = False
 
     def reposition(self) -> None:
         """Keep the strip as tall as the legend and the legend at its right end."""
@@ -141,7 +177,11 @@ class OutsideLegend(pg.LegendItem):
         height = max(legend_height + (STRIP_PX if below else 0), STRIP_PX)
         plot.layout.setRowFixedHeight(1, height)
         if shown:
-            self.setPos(QPointF(box.right() - self.width(), box.top() - self.height() - 1))
+            # Right-aligned over the view box; a legend wider than the box (one column
+            # of long names on a narrow plot) starts at the plot's left edge instead of
+            # reaching over the plot beside it.
+            left = max(box.right() - self.width(), 0.0)
+            self.setPos(QPointF(left, box.top() - self.height() - 1))
         x = box.left()
         for item in self.readouts:
             item.setPos(QPointF(x, box.top() - height - 1))
@@ -159,6 +199,69 @@ def outside_legend(plot: pg.PlotItem, columns: int = 4) -> OutsideLegend:
     for item, name in entries:
         legend.addItem(item, name)
     return legend
+
+
+def fit_title(plot: pg.PlotItem, forms: Sequence[str], room_px: float, size: str = "9pt") -> str:
+    """Title a plot with the first of ``forms`` (longest first) that fits ``room_px``.
+
+    pyqtgraph keeps a title's minimum width at its text width, so a long title would
+    widen its column (or be cut off at the widget's edge) on a small screen. The full
+    text (``forms[0]``, HTML line breaks as spaces) stays in the title's tooltip. The
+    last form is used when none fits. Returns the form shown.
+    """
+    label = plot.titleLabel
+    chosen = forms[-1]
+    for form in forms:
+        plot.setTitle(form, size=size)
+        if label.item.boundingRect().width() <= room_px:
+            chosen = form
+            break
+    if label.text != chosen:
+        plot.setTitle(chosen, size=size)
+    # setTitle fixes the title row at one line's height; a wrapped form needs more.
+    height = max(30.0, float(np.ceil(label.item.boundingRect().height())) + 4)
+    label.setMaximumHeight(height)
+    plot.layout.setRowFixedHeight(0, height)
+    label.setToolTip(forms[0].replace("<br>", " "))
+    return chosen
+
+
+def keep_label_inside(
+    line: pg.InfiniteLine, forms: Sequence[str] = (), prefer: str = "right"
+) -> str:
+    """Label a vertical line on the side, and in the form, that stays inside the view.
+
+    ``forms`` are the label's texts, longest first (none: keep its text). The first
+    form that fits between the line and the ``prefer`` edge ("right" or "left") of the
+    view box is put there, else the first that fits on the other side, else the last
+    form on the side with more room. The label keeps its height (its ``position``
+    along the line). Returns the text shown.
+    """
+    label = getattr(line, "label", None)
+    box = line.getViewBox()
+    if label is None or box is None or not line.isVisible():
+        return "" if label is None else label.toPlainText()
+    view = box.sceneBoundingRect()
+    x = box.mapViewToScene(QPointF(line.value(), 0.0)).x()
+    room = {"right": view.right() - x, "left": x - view.left()}
+    other = "left" if prefer == "right" else "right"
+    texts = list(forms) or [label.toPlainText()]
+
+    def width(text: str) -> float:
+        label.setText(text)
+        return label.boundingRect().width() + LABEL_GAP_PX
+
+    choice = next(
+        ((text, side) for side in (prefer, other) for text in texts if width(text) <= room[side]),
+        (texts[-1], max(room, key=room.__getitem__)),
+    )
+    text, side = choice
+    label.format = text  # what pyqtgraph's label redraws on a move of the line
+    label.setText(text)
+    anchor = (0.0, 0.5) if side == "right" else (1.0, 0.5)
+    label.anchors = [anchor, anchor]
+    label.updatePosition()
+    return text
 
 
 class Crosshair:

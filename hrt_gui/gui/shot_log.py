@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pyqtgraph as pg
-from PySide6.QtCore import QSignalBlocker, Qt, QTimer, Signal
+from PySide6.QtCore import QSignalBlocker, QSize, Qt, QTimer, Signal
 from PySide6.QtGui import QUndoStack
 from PySide6.QtWidgets import (
     QAbstractItemView,
@@ -100,7 +100,8 @@ class ShotLogView(QWidget):
         self.table.itemChanged.connect(self._edited)
 
         self.graphics = pg.GraphicsLayoutWidget()
-        self.graphics.setMinimumHeight(240)
+        # Low enough that the window, with this dock open, fits a 768 px high screen.
+        self.graphics.setMinimumHeight(120)
         self.drive_plot = self.graphics.addPlot(row=0, col=0)
         configure_plot(self.drive_plot, "drive", "V")
         # Side by side, time axes linked: drives left, measured velocities right.
@@ -141,6 +142,11 @@ class ShotLogView(QWidget):
         session.iterations_changed.connect(self.refresh)
         session.replaced.connect(self.refresh)
         self.refresh()
+
+    def sizeHint(self) -> QSize:
+        """Compact: the dock opens low and leaves the height to the panels above it."""
+        hint = super().sizeHint()
+        return QSize(hint.width(), self.minimumSizeHint().height() + 24)
 
     # -- table -------------------------------------------------------------------------
     def _cells(self, run: IterationRun) -> list[str]:

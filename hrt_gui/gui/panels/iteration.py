@@ -22,7 +22,9 @@ The panel is a composition, in the manner of glue's state / artist / options spl
 * widgets that show what they are given and signal what the operator does:
   :class:`~hrt_gui.gui.panels.iteration_widgets.SettingsBox`,
   :class:`~hrt_gui.gui.panels.iteration_widgets.ActionButtons`,
-  :class:`~hrt_gui.gui.panels.iteration_widgets.RunTable`,
+  :class:`~hrt_gui.gui.panels.iteration_widgets.StatusLines`,
+  :class:`~hrt_gui.gui.panels.iteration_widgets.RunTable` (below a splitter, so four
+  runs stay in view at 1366 × 768; the settings scroll on a low screen),
   :class:`~hrt_gui.gui.panels.iteration_consistency.DriveRecordBanner`,
   :class:`~hrt_gui.gui.panels.iteration_plots.IterationPlots` (with the check's banner)
   and the :class:`~hrt_gui.gui.panels.iteration_warm.WarmStartDialog`.
@@ -58,7 +60,14 @@ from hrt_gui.gui.panels.iteration_consistency import DriveRecordBanner
 from hrt_gui.gui.panels.iteration_controller import IterationController
 from hrt_gui.gui.panels.iteration_plots import IterationPlots
 from hrt_gui.gui.panels.iteration_warm import WarmStartDialog
-from hrt_gui.gui.panels.iteration_widgets import ActionButtons, RunTable, SettingsBox
+from hrt_gui.gui.panels.iteration_widgets import (
+    ActionButtons,
+    RunTable,
+    SettingsBox,
+    SettingsScroll,
+    SettingsTableSplitter,
+    StatusLines,
+)
 
 __all__ = ["DEFAULTS", "SETTINGS_KEY", "IterationPanel"]
 
@@ -73,9 +82,13 @@ class IterationPanel(Panel):
     controller
         The :class:`~hrt_gui.gui.panels.iteration_controller.IterationController`.
     settings_box, buttons, pair_banner, safety_label, table, plots, plausibility
-        The widgets (see the module docstring); ``safety_label`` shows the safety report
-        and the facts of the check of the pending drive, ``plausibility`` the doubts about
-        the model in use (:mod:`hrt_gui.learning.plausibility`).
+        The widgets (see the module docstring); ``safety_label`` holds the safety report
+        and the facts of the check of the pending drive (folded to its first line in
+        ``status_lines``), ``plausibility`` the doubts about the model in use
+        (:mod:`hrt_gui.learning.plausibility`).
+    left_splitter, settings_scroll
+        Settings and buttons above, the run table below; the settings in a scroll area
+        for a low screen.
     """
 
     name = "iteration"
@@ -88,12 +101,17 @@ class IterationPanel(Panel):
         self.controller = IterationController(session, undo_stack, self.state, self)
         layout = self.outer_layout()
         splitter = QSplitter(Qt.Orientation.Horizontal)
-        left = QWidget()
-        left_layout = QVBoxLayout(left)
+        # Settings above, the run table below, a handle between: the table keeps four
+        # runs in view (at 1366 × 768 too); on a low screen the settings scroll, the
+        # buttons below them stay in view.
+        left = SettingsTableSplitter()
+        controls = QWidget()
+        left_layout = QVBoxLayout(controls)
         left_layout.setContentsMargins(0, 0, 0, 0)
         self.settings_box = SettingsBox()
         self.settings_box.edited.connect(self.controller.set_value)
-        left_layout.addWidget(self.settings_box)
+        self.settings_scroll = SettingsScroll(self.settings_box)
+        left_layout.addWidget(self.settings_scroll, 1)
         self.buttons = ActionButtons()
         actions: dict[str, Callable[[], Any]] = {
             "initial": self.make_initial_drive,
@@ -108,14 +126,16 @@ class IterationPanel(Panel):
         left_layout.addWidget(self.buttons)
         self.pair_banner = DriveRecordBanner()
         left_layout.addWidget(self.pair_banner)
-        self.safety_label = QLabel("")
-        self.safety_label.setWordWrap(True)
-        self.safety_label.setToolTip(
-            "Safety check of the newest drive (amplitude, slew, window edges)"
+        self.status_lines = StatusLines(
+            "Safety check of the newest drive (amplitude, slew, window edges)\n"
+            "and the facts of its check before the shot"
         )
-        left_layout.addWidget(self.safety_label)
+        self.safety_label = self.status_lines.label
+        left_layout.addWidget(self.status_lines)
+        left.addWidget(controls)
         self.table = RunTable()
-        left_layout.addWidget(self.table, 1)
+        left.addWidget(self.table)
+        self.left_splitter = left
         splitter.addWidget(left)
         self.plots = IterationPlots()
         self.plots.window_moved.connect(lambda t0, t1, _done: self.controller.set_window(t0, t1))
@@ -179,7 +199,7 @@ class IterationPanel(Panel):
         )
         self.plots.set_window(self.state.window())
         self.plots.set_prediction(*(self.state.prediction() or (None, None)))
-        self.safety_label.setText(self.state.pending_summary())
+        self.status_lines.set_text(self.state.pending_summary())
         self.plots.show_check(self.state.check_view())
         self.table.show_runs(self.state.runs)
 

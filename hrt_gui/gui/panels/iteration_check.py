@@ -7,7 +7,9 @@ model where the update converges and what the next test will look like. This mod
 * :class:`ConvergencePlot` draws ``|1 − L·G|`` against frequency (log axis, Hz) for the
   identified model and the worst corner of its uncertainty box, the line at 1 above which
   the error grows from one iteration to the next, the frequency up to which the update is
-  trusted (the untrusted band shaded) and the identified valve bandwidth ω₁/2π.
+  trusted (the untrusted band shaded) and the identified valve bandwidth ω₁/2π. On a
+  narrow plot its title wraps or shortens and the lines' labels turn to the side that
+  is in view (:mod:`hrt_gui.gui.plot_conventions`).
 * :class:`ShotCheckBanner` says in one glance whether the check passed: a warning icon on
   an amber background with every warning when it did not, a green one when it did, and a
   note when the model changed after the check.
@@ -28,6 +30,7 @@ from PySide6.QtCore import Qt
 from PySide6.QtWidgets import QStyle, QWidget
 
 from hrt_gui.gui.panels.banner import Banner
+from hrt_gui.gui.plot_conventions import fit_title, keep_label_inside
 
 if TYPE_CHECKING:  # the learning package is imported lazily (see backend's docstring)
     from hrt_gui.learning.model_based.forecast import ShotCheck
@@ -42,6 +45,13 @@ BANNER_STYLES = {
     "ok": ("#d1e7dd", "#0f5132", "#a3cfbb"),
     "warning": ("#fff3cd", "#664d03", "#e0a800"),
 }
+#: The plot's title, longest first: the first that fits the plot's width is shown
+#: (:func:`~hrt_gui.gui.plot_conventions.fit_title`), the full text in its tooltip.
+TITLE_FORMS = (
+    "check before the shot: |1 − L·G| per frequency",
+    "check before the shot:<br>|1 − L·G| per frequency",
+    "|1 − L·G| per frequency",
+)
 NOMINAL_COLOUR = "#1f77b4"
 WORST_COLOUR = "#d62728"
 TRUST_COLOUR = "#2ca02c"
@@ -68,7 +78,7 @@ class ConvergencePlot:
     def __init__(self, plot: pg.PlotItem) -> None:
         self.plot = plot
         plot.setLogMode(x=True, y=False)
-        plot.setTitle("check before the shot: |1 − L·G| per frequency", size="9pt")
+        self.fit_width(float("inf"))
         plot.setLabel("bottom", "frequency", units="Hz")
         plot.setLabel("left", "|1 − L·G|", units="–")
         # Plain Hz on the log axis (10¹ … 10³) and no "m–" prefix on a ratio below 1.
@@ -114,7 +124,35 @@ class ConvergencePlot:
         )
         self.trusted_Hz: float | None = None
         self.valve_bandwidth_Hz: float | None = None
+        # The labels turn to the side of their line that is in view, whatever the width.
+        plot.vb.sigResized.connect(self.place_labels)
+        plot.vb.sigXRangeChanged.connect(self.place_labels)
         self.set_check(None)
+
+    def fit_width(self, room_px: float) -> str:
+        """Title the plot in the longest of :data:`TITLE_FORMS` that fits ``room_px``."""
+        return fit_title(self.plot, TITLE_FORMS, room_px)
+
+    def place_labels(self, *_args: object) -> None:
+        """Keep the trusted and valve labels inside the view (anchor flipped at an edge).
+
+        The trusted label goes in the untrusted band, the valve's left of its line
+        (clear of the curves' rise), each shortened when the plot is narrow.
+        """
+        if self.trusted_Hz is not None:
+            trusted = f"{self.trusted_Hz:.0f} Hz"
+            keep_label_inside(
+                self.trusted_line,
+                (f"trusted up to\n{trusted}", f"trusted\n{trusted}", trusted),
+                prefer="right",
+            )
+        if self.valve_bandwidth_Hz is not None:
+            valve = f"{self.valve_bandwidth_Hz:.0f} Hz"
+            keep_label_inside(
+                self.valve_line,
+                (f"valve ω₁/2π\n{valve}", f"ω₁/2π\n{valve}", valve),
+                prefer="left",
+            )
 
     def set_check(self, check: ShotCheck | None) -> None:
         """Draw the curves of a check (or clear the plot)."""
@@ -137,10 +175,6 @@ class ConvergencePlot:
         # Visible first: a hidden line's label ignores text updates.
         self.trusted_line.setVisible(True)
         self.trusted_line.setValue(trusted)
-        # The label sits in the untrusted band when that is wide enough for it (about a
-        # quarter of the axis), else left of the line.
-        side = (0.0, 0.5) if hi - trusted > 0.28 * (hi - lo) else (1.0, 0.5)
-        self.trusted_line.label.anchors = [side, side]
         self.trusted_line.label.setFormat(f"trusted up to\n{self.trusted_Hz:.0f} Hz")
         self.trusted_line.label.valueChanged()  # setFormat alone does not redraw the text
         self.trusted_line.setToolTip(
@@ -151,12 +185,13 @@ class ConvergencePlot:
         valve = math.log10(self.valve_bandwidth_Hz) if self.valve_bandwidth_Hz > 0 else lo
         self.valve_line.setVisible(lo <= valve <= hi)
         self.valve_line.setValue(valve)
-        self.valve_line.label.setFormat(f"valve ω₁/2π {self.valve_bandwidth_Hz:.0f} Hz")
+        self.valve_line.label.setFormat(f"valve ω₁/2π\n{self.valve_bandwidth_Hz:.0f} Hz")
         self.valve_line.label.valueChanged()
         finite = worst[np.isfinite(worst)]
         top = float(finite.max()) if finite.size else 1.0
         self.plot.setXRange(lo, hi, padding=0.02)
         self.plot.setYRange(0.0, min(max(1.2, 1.05 * top), Y_MAX_LIMIT), padding=0)
+        self.place_labels()
 
 
 class ShotCheckBanner(Banner):

@@ -33,6 +33,11 @@ if TYPE_CHECKING:
     from hrt_gui.gui.iteration_state import CheckView
 
 
+#: Share of the plots' width the error history and the check take at most: the time
+#: plots keep the rest (at 1366 × 768 their legends then fit in one or two rows).
+RIGHT_COLUMN_SHARE = 0.4
+
+
 class WindowDrawingViewBox(pg.ViewBox):
     """A view box on which Shift + drag draws a new profiling window."""
 
@@ -93,13 +98,13 @@ class IterationPlots(QWidget):
         super().__init__(parent)
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
-        self.check_banner = ShotCheckBanner()
-        layout.addWidget(self.check_banner)
+        # The check's banner and the zoom button share a row: the plots get the height.
         bar = QHBoxLayout()
         bar.setContentsMargins(0, 0, 0, 0)
-        bar.addStretch(1)
+        self.check_banner = ShotCheckBanner()
+        bar.addWidget(self.check_banner, 1)
         self.zoom_button = QToolButton()
-        bar.addWidget(self.zoom_button)
+        bar.addWidget(self.zoom_button, 0, Qt.AlignmentFlag.AlignTop)
         layout.addLayout(bar)
         self.graphics = pg.GraphicsLayoutWidget()
         self.graphics.setToolTip(
@@ -125,7 +130,7 @@ class IterationPlots(QWidget):
         )
         self.test_span: tuple[float, float] | None = None
         lay = self.graphics.ci.layout
-        lay.setRowStretchFactor(0, 3)
+        lay.setRowStretchFactor(0, 4)  # the velocity plot is the one read first
         lay.setRowStretchFactor(1, 1)
         lay.setRowStretchFactor(2, 1)
         self.error_plot: pg.PlotItem = self.graphics.addPlot(row=0, col=1)
@@ -172,10 +177,12 @@ class IterationPlots(QWidget):
         # The time plots get two thirds: the right column's titles and legends would
         # otherwise claim their preferred width first on a small screen.
         width = event.size().width() - 4  # the graphics view fills this widget
-        # At least the width of the check's title (pyqtgraph keeps a label's minimum
-        # at its text width), else that plot is clipped at the right edge.
-        title = self.convergence.plot.titleLabel
-        right = max(title.effectiveSizeHint(Qt.SizeHint.MinimumSize).width() + 8, 0.4 * width)
+        right = RIGHT_COLUMN_SHARE * width
+        # The check's title takes the longest form that fits (pyqtgraph keeps a label's
+        # minimum at its text width: a long title would widen the column again).
+        # Its title row spans the view box's column only, right of the left axis.
+        axis = self.convergence.plot.getAxis("left").width()
+        self.convergence.fit_width(right - axis - 12)
         for plot in (self.error_plot, self.convergence.plot):
             plot.setMaximumWidth(right)
         # Only a maximum on the right: a minimum on the left would feed back into this

@@ -10,6 +10,8 @@ wires them to its :class:`~hrt_gui.gui.iteration_state.IterationState` and
   tooltip saying why (:mod:`~hrt_gui.gui.panels.iteration_method`);
 * :class:`ActionButtons` — the steps of the loop, and the export blocked while the record
   learnt from does not belong to its drive;
+* :class:`StatusLines` — the safety report and the check's facts of the newest drive,
+  one line until the operator opens it (the run table keeps the room);
 * :class:`RunTable` — the velocity errors of eq. 35 per run, as in Table 1.
 
 Model-to-widget updates run under a signal blocker, so showing a value never echoes an
@@ -21,7 +23,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from PySide6.QtCore import QSignalBlocker, Qt, Signal
+from PySide6.QtCore import QSignalBlocker, QSize, Qt, Signal
 from PySide6.QtWidgets import (
     QCheckBox,
     QComboBox,
@@ -30,8 +32,12 @@ from PySide6.QtWidgets import (
     QGroupBox,
     QLabel,
     QPushButton,
+    QScrollArea,
+    QSplitter,
     QTableWidget,
     QTableWidgetItem,
+    QToolButton,
+    QVBoxLayout,
     QWidget,
 )
 
@@ -123,6 +129,9 @@ class SettingsBox(QGroupBox):
     def __init__(self, parent: QWidget | None = None) -> None:
         super().__init__("Target, method and settings", parent)
         form = QFormLayout(self)
+        # Tight rows: the run table below gets the height (four runs at 1366 × 768).
+        form.setVerticalSpacing(2)
+        form.setContentsMargins(6, 4, 6, 4)
         self.method_combo = QComboBox()
         self.method_combo.addItems(METHOD_NAMES)
         self.method_combo.setToolTip("linear: eq. 26–28 (Figure 4); nonlinear: eq. 32–34 inverse")
@@ -259,6 +268,7 @@ class ActionButtons(QWidget):
         super().__init__(parent)
         grid = QGridLayout(self)
         grid.setContentsMargins(0, 0, 0, 0)
+        grid.setVerticalSpacing(2)
         self.buttons: dict[str, QPushButton] = {}
         last = len(self.ACTIONS) - 1
         for i, (action, text, tip) in enumerate(self.ACTIONS):
@@ -279,14 +289,117 @@ class ActionButtons(QWidget):
         )
 
 
+class SettingsTableSplitter(QSplitter):
+    """Settings above, the run table below: the settings get their height first.
+
+    On every resize the upper part gets the height it asks for as long as the table
+    keeps its minimum (four runs); the table takes the rest. The handle moves the
+    split until the next resize.
+    """
+
+    def __init__(self, parent: QWidget | None = None) -> None:
+        super().__init__(Qt.Orientation.Vertical, parent)
+        self.setChildrenCollapsible(False)
+
+    def resizeEvent(self, event: Any) -> None:
+        super().resizeEvent(event)
+        self.balance()
+
+    def balance(self) -> None:
+        """Give the upper part its size hint, the table at least its minimum."""
+        if self.count() != 2:
+            return
+        total = sum(self.sizes())
+        upper, table = self.widget(0), self.widget(1)
+        top = min(upper.sizeHint().height(), total - table.minimumSizeHint().height())
+        top = max(top, upper.minimumSizeHint().height())
+        self.setSizes([top, max(total - top, 0)])
+
+
+class SettingsScroll(QScrollArea):
+    """The settings box, scrolled vertically when the panel is lower than the box.
+
+    As wide as the box (no horizontal scrolling) and as tall as it when there is room;
+    at least three rows tall.
+    """
+
+    def __init__(self, box: QWidget, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.setWidget(box)
+        self.setWidgetResizable(True)
+        self.setFrameShape(QScrollArea.Shape.NoFrame)
+        self.setHorizontalScrollBarPolicy(Qt.ScrollBarPolicy.ScrollBarAlwaysOff)
+
+    def sizeHint(self) -> QSize:
+        hint = self.widget().sizeHint()
+        return QSize(hint.width() + self.verticalScrollBar().sizeHint().width(), hint.height())
+
+    def minimumSizeHint(self) -> QSize:
+        box = self.widget().minimumSizeHint()
+        rows = 3 * (self.fontMetrics().height() + 12)
+        return QSize(box.width() + self.verticalScrollBar().sizeHint().width(), rows)
+
+
+class StatusLines(QWidget):
+    """The newest drive's safety report and check facts, folded to one line.
+
+    Folded, the button shows the first line (the safety verdict) and the whole text is
+    its tooltip; opened, the label below lists every line.
+
+    Attributes
+    ----------
+    toggle
+        The fold button (checked: open).
+    label
+        The whole text (shown when open).
+    """
+
+    def __init__(self, tooltip: str, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        layout = QVBoxLayout(self)
+        layout.setContentsMargins(0, 0, 0, 0)
+        layout.setSpacing(0)
+        self.toggle = QToolButton()
+        self.toggle.setCheckable(True)
+        self.toggle.setAutoRaise(True)
+        self.toggle.setToolButtonStyle(Qt.ToolButtonStyle.ToolButtonTextBesideIcon)
+        self.toggle.toggled.connect(self._show_open)
+        layout.addWidget(self.toggle)
+        self.label = QLabel("")
+        self.label.setWordWrap(True)
+        self.label.setToolTip(tooltip)
+        self.label.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
+        layout.addWidget(self.label)
+        self._show_open(False)
+
+    def set_text(self, text: str) -> None:
+        """Show ``text`` (lines); hidden when empty."""
+        self.label.setText(text)
+        self.setVisible(bool(text))
+        self._show_open(self.toggle.isChecked())
+
+    def _show_open(self, shown: bool) -> None:
+        text = self.label.text()
+        first = text.split("\n", 1)[0]
+        more = "\n" in text
+        self.toggle.setArrowType(Qt.ArrowType.DownArrow if shown else Qt.ArrowType.RightArrow)
+        self.toggle.setText("newest drive and its check" if shown else first)
+        self.toggle.setToolTip(
+            "Hide the details" if shown else (text + "\n\nClick: show every line" if more else text)
+        )
+        self.toggle.setEnabled(more or shown)
+        self.label.setVisible(shown)
+
+
 class RunTable(QTableWidget):
     """Velocity errors of eq. 35 of every run, as in Table 1 (read-only)."""
 
-    #: e_max names its metric: the reported figure, as ``hrt metrics`` prints it.
+    #: e_max names its metric: the reported figure, as ``hrt metrics`` prints it (over
+    #: two lines: the column stays as narrow as its figures).
     HEADERS = (
         "run",
         "method",
-        f"e_max (m/s)\n{metric_label(METRIC_VELOCITY_CUTOFF_HZ)}",
+        "e_max (m/s)\n" + metric_label(METRIC_VELOCITY_CUTOFF_HZ).replace(", ", ",\n"),
         "(%)",
         "e_mean\n(m/s)",
         "(%)",
@@ -295,7 +408,7 @@ class RunTable(QTableWidget):
 
     def __init__(self, parent: QWidget | None = None) -> None:
         super().__init__(0, len(self.HEADERS), parent)
-        # Two-line headers: every column fits beside the plots at 1366 × 768.
+        # Headers over lines: every column fits beside the plots at 1366 × 768.
         self.setHorizontalHeaderLabels(list(self.HEADERS))
         for col in (3, 5):
             self.horizontalHeaderItem(col).setToolTip("percent of the first measured run")
@@ -305,6 +418,27 @@ class RunTable(QTableWidget):
         )
         self.setToolTip("Velocity errors of eq. 35 over the loading (F > 1 kN), as in Table 1")
         self.verticalHeader().setVisible(False)
+        # Rows one text line high: more runs in view on a small screen.
+        self.verticalHeader().setDefaultSectionSize(self.fontMetrics().height() + 8)
+
+    #: Runs the table shows at least (its minimum height) and when there is room.
+    MIN_ROWS, HINT_ROWS = 4, 6
+
+    def _height_for(self, rows: int) -> int:
+        header = self.horizontalHeader().sizeHint().height()
+        scroll = self.horizontalScrollBar().sizeHint().height()
+        return (
+            header
+            + rows * self.verticalHeader().defaultSectionSize()
+            + 2 * self.frameWidth()
+            + scroll
+        )
+
+    def minimumSizeHint(self) -> QSize:
+        return QSize(super().minimumSizeHint().width(), self._height_for(self.MIN_ROWS))
+
+    def sizeHint(self) -> QSize:
+        return QSize(super().sizeHint().width(), self._height_for(self.HINT_ROWS))
 
     def show_runs(self, runs: list[IterationRun]) -> None:
         """One row per run; percentages of the first measured run."""
