@@ -139,8 +139,12 @@ def _is_number(text: str) -> bool:
 # -- legends ---------------------------------------------------------------------------
 
 
-def test_no_legend_covers_plotted_data_on_any_panel(window, qtbot):
+@pytest.mark.parametrize(
+    "size", [(1200, 800), (1366, 768), (1920, 1080)], ids=["1200x800", "1366x768", "1920x1080"]
+)
+def test_no_legend_covers_plotted_data_on_any_panel(window, qtbot, size):
     run_iteration(window, qtbot)
+    window.resize(*size)
     legends = 0
     for name in ("calibration", "shut-valve", "square-wave", "c1", "iteration"):
         panel = show(window, name)
@@ -152,6 +156,15 @@ def test_no_legend_covers_plotted_data_on_any_panel(window, qtbot):
             legends += 1
             box = legend.sceneBoundingRect()
             view = plot.vb.sceneBoundingRect()
+            # Above the view box; in rows no wider than the view box unless a single
+            # column is; within its plot (not over the plot beside it) when it fits.
+            assert box.bottom() <= view.top() + 1, f"{name}: legend {box} inside {view}"
+            assert box.width() <= view.width() + 1 or legend.columnCount == 1
+            outer = plot.sceneBoundingRect()
+            if box.width() <= outer.width():
+                assert outer.left() - 1 <= box.left() and box.right() <= outer.right() + 1, (
+                    f"{name}: legend {box} reaches out of its plot {outer}"
+                )
             for item in plot.listDataItems():
                 if not item.isVisible():
                     continue

@@ -36,6 +36,9 @@ if TYPE_CHECKING:
 #: Share of the plots' width the error history and the check take at most: the time
 #: plots keep the rest (at 1366 × 768 their legends then fit in one or two rows).
 RIGHT_COLUMN_SHARE = 0.4
+#: ... but at least this wide (pixels): the check's legend in one column, its axis and
+#: its shortest title.
+RIGHT_COLUMN_MIN_PX = 180
 
 
 class WindowDrawingViewBox(pg.ViewBox):
@@ -177,7 +180,7 @@ class IterationPlots(QWidget):
         # The time plots get two thirds: the right column's titles and legends would
         # otherwise claim their preferred width first on a small screen.
         width = event.size().width() - 4  # the graphics view fills this widget
-        right = RIGHT_COLUMN_SHARE * width
+        right = max(RIGHT_COLUMN_SHARE * width, RIGHT_COLUMN_MIN_PX)
         # The check's title takes the longest form that fits (pyqtgraph keeps a label's
         # minimum at its text width: a long title would widen the column again).
         # Its title row spans the view box's column only, right of the left axis.
