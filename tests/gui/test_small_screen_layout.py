@@ -141,10 +141,15 @@ def test_settings_need_no_scrolling_at_1920x1080(window):
 # -- the check plot --------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("size", [SMALL, LARGE], ids=["1366x768", "1920x1080"])
-def test_check_plot_title_and_labels_lie_inside_the_plot(window, qtbot, size):
+@pytest.mark.parametrize(
+    "sizes",
+    [(SMALL,), (LARGE,), (LARGE, SMALL)],
+    ids=["1366x768", "1920x1080", "1920x1080-then-1366x768"],
+)
+def test_check_plot_title_and_labels_lie_inside_the_plot(window, qtbot, sizes):
     panel = checked_panel(window, qtbot)
-    at_size(window, size)
+    for size in sizes:
+        at_size(window, size)
     check = panel.plots.convergence
     plot = check.plot
     view = plot.vb.sceneBoundingRect()

@@ -51,6 +51,7 @@ TITLE_FORMS = (
     "check before the shot: |1 − L·G| per frequency",
     "check before the shot:<br>|1 − L·G| per frequency",
     "|1 − L·G| per frequency",
+    "|1 − L·G|<br>per frequency",
     "|1 − L·G|",
 )
 NOMINAL_COLOUR = "#1f77b4"

@@ -143,8 +143,9 @@ class IterationPlots(QWidget):
         outside_legend(self.error_plot)
         self.convergence = ConvergencePlot(self.graphics.addPlot(row=1, col=1, rowspan=2))
         outside_legend(self.convergence.plot)
-        lay.setColumnStretchFactor(0, 2)
-        lay.setColumnStretchFactor(1, 1)
+        # The right column's share (RIGHT_COLUMN_SHARE), the most resizeEvent allows.
+        lay.setColumnStretchFactor(0, 3)
+        lay.setColumnStretchFactor(1, 2)
         self.e_max_curve = self.error_plot.plot(
             pen=pg.mkPen("#d62728", width=2),
             symbol="o",
@@ -185,11 +186,16 @@ class IterationPlots(QWidget):
         # minimum at its text width: a long title would widen the column again).
         # Its title row spans the view box's column only, right of the left axis.
         axis = self.convergence.plot.getAxis("left").width()
-        self.convergence.fit_width(right - axis - 12)
+        self.convergence.fit_width(right - axis - 6)
+        # The right column at exactly that width (the stretch factors of pyqtgraph's
+        # grid only approximate it). No minimum on the left: that would feed back into
+        # this widget's own minimum size and keep it from ever shrinking again.
         for plot in (self.error_plot, self.convergence.plot):
+            plot.setMinimumWidth(right)
             plot.setMaximumWidth(right)
-        # Only a maximum on the right: a minimum on the left would feed back into this
-        # widget's own minimum size and keep it from ever shrinking again.
+        # The graphics view sized its plots before this, held at the old widths'
+        # minimum when shrinking: size them again to the view.
+        self.graphics.ci.setGeometry(self.graphics.range)
 
     def _region_moved(self) -> None:
         t0, t1 = self.window_region.getRegion()
