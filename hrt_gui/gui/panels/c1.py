@@ -59,6 +59,7 @@ class C1Panel(Panel):
         form.addRow(self.slider)
         form.addRow("c₁", self.spin)
         self.by_velocity = QLabel("")
+        self.by_velocity.setWordWrap(True)  # one line per few velocities: a narrow column
         self.by_velocity.setToolTip("c₁ fitted per test velocity (m/s)")
         form.addRow("per velocity", self.by_velocity)
         left_layout.addWidget(control)
@@ -77,6 +78,7 @@ class C1Panel(Panel):
         self.force_plot: pg.PlotItem = self.force_widget.getPlotItem()
         configure_plot(self.force_plot, "force", "N")
         self.force_plot.setXLink(self.overlay.signal_plot)
+        self.force_widget.setToolTip("Measured force; colours as in the velocity plot above")
         right_layout.addWidget(self.force_widget, 1)
         splitter.addWidget(right)
         splitter.setStretchFactor(1, 3)
@@ -130,6 +132,10 @@ class C1Panel(Panel):
             ]
             for curve, (_name, record) in zip(self.force_curves, selected, strict=True):
                 curve.setData(record.time_s, record.force_N)
+                # Named for the CSV export, but no legend entry: the colours are the
+                # velocity plot's, whose legend names them; a second legend of every
+                # record would take the force plot's height on a small screen.
+                self.force_plot.legend.removeItem(curve)
 
     def _on_slider(self, value: int) -> None:
         if self.session.model is not None:
