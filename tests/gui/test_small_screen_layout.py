@@ -232,3 +232,18 @@ def test_legend_takes_as_many_columns_as_its_view_box_holds(bare_plot):
     assert legend.columnCount < 4
     assert legend.width() <= view.width() or legend.columnCount == 1
     assert legend.sceneBoundingRect().bottom() <= plot.vb.sceneBoundingRect().top() + 1
+
+
+def test_c1_force_plot_shares_the_velocity_plots_legend(window):
+    panel = window.panels["c1"]
+    window.tabs.setCurrentWidget(panel)
+    panel.refresh_model_overlay()
+    QApplication.processEvents()
+    names = [name for name, _record in panel.selected()]
+    assert len(names) >= 2
+    # Every record named once, in the velocity plot's legend; the force curves keep
+    # their names (CSV export) but add no second legend of the same colours.
+    shown = {label.text for _sample, label in panel.overlay.signal_plot.legend.items}
+    assert set(names) <= shown
+    assert [curve.name() for curve in panel.force_curves] == names
+    assert not panel.force_plot.legend.items and not panel.force_plot.legend.isVisible()
