@@ -441,19 +441,24 @@ def predicted_velocity(
     )
 
 
-def errors(record: Record, target: float, threshold_N: float = 1e3) -> tuple[float, float, float]:
-    """e_max and e_mean of eq. 35 and e_max up to the fracture (NaN without a test)."""
+def errors(
+    record: Record, target: float, threshold_N: float = 1e3
+) -> tuple[float, float, float, float]:
+    """e_max, e_mean of eq. 35 as written and e_max, e_mean over the test (hit to break).
+
+    NaN without a test. Both pairs come from :func:`hrt_gui.signals.metrics.record_errors`,
+    as in ``hrt metrics`` and the report.
+    """
     from hrt_gui.errors import RecordContentError
     from hrt_gui.signals.metrics import record_errors
 
     velocity = measured_velocity(record)
     try:
-        metrics, loading = record_errors(
-            record.time_s, velocity, target, record.force_N, threshold_N
-        )
+        eq35, test = record_errors(record.time_s, velocity, target, record.force_N, threshold_N)
     except (RecordContentError, ValueError):
-        return float("nan"), float("nan"), float("nan")
-    return metrics.e_max_m_s, metrics.e_mean_m_s, loading.e_max_m_s
+        nan = float("nan")
+        return nan, nan, nan, nan
+    return eq35.e_max_m_s, eq35.e_mean_m_s, test.e_max_m_s, test.e_mean_m_s
 
 
 def loading_span(record: Record, threshold_N: float = 1e3) -> tuple[float, float] | None:

@@ -147,21 +147,20 @@ def record_errors(
     threshold_N: float = DEFAULT_FORCE_THRESHOLD_N,
     source: str | None = None,
 ) -> tuple[ErrorMetrics, ErrorMetrics]:
-    """The two error figures every report of a test shows: eq. 35, and eq. 35 to the break.
+    """The two error figures every report of a test shows: eq. 35 as written, and over the test.
 
-    ``(velocity_errors(...), velocity_errors(..., until_fracture=True))``: the figures of
-    the paper's Table 1 and the same figures up to the fracture (:func:`velocity_errors`).
+    ``(eq35, test)`` of :func:`trial_errors`: the figures of the paper's Table 1 (every
+    sample above the threshold, the load cell's ringing after the break included) and
+    the headline figures over the test itself, from the hit to the break. Every command,
+    panel and report takes both from here, so one record gives one pair of figures.
 
     Raises
     ------
     RecordContentError
         If the force never exceeds the threshold.
     """
-    eq35 = velocity_errors(time_s, velocity_m_s, target_m_s, force_N, threshold_N, source)
-    loading = velocity_errors(
-        time_s, velocity_m_s, target_m_s, force_N, threshold_N, source, until_fracture=True
-    )
-    return eq35, loading
+    errors = trial_errors(time_s, velocity_m_s, target_m_s, force_N, threshold_N, source)
+    return errors.eq35, errors.hit_to_break
 
 
 def _errors_over(

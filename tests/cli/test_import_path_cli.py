@@ -56,7 +56,7 @@ def test_metrics_with_profile_options_and_without(export, capsys) -> None:
     # 500 Hz velocity slightly (measured 1.3433 vs 1.3414 m/s), nothing more.
     assert main(["metrics", "--record", str(RECORD), "--velocity", "2.5", "--json"]) == 0
     original = _json(capsys)
-    assert by_profile["e_max_m_s"] == pytest.approx(original["e_max_m_s"], rel=5e-3)
+    assert by_profile["test"]["e_max_m_s"] == pytest.approx(original["test"]["e_max_m_s"], rel=5e-3)
     # Without the options: one line naming the file and what to give.
     assert main(base[:-1]) == 2
     err = capsys.readouterr().err
@@ -139,7 +139,7 @@ def test_read_imported_ignores_options_of_other_formats(export, tmp_path, capsys
     assert main([*base, str(h5)]) == 0
     from_h5 = json.loads(capsys.readouterr().out)
     assert main([*base, str(export), "--import-profile", PROFILE]) == 0
-    assert json.loads(capsys.readouterr().out)["e_max_m_s"] == from_h5["e_max_m_s"]
+    assert json.loads(capsys.readouterr().out)["test"]["e_max_m_s"] == from_h5["test"]["e_max_m_s"]
     # A profile made for CSV exports reads the HDF5 file as it is (no second sign flip).
     profile = ProfileStore().get(PROFILE)
     np.testing.assert_array_equal(

@@ -74,7 +74,13 @@ def test_iteration_loop_shows_errors_prediction_and_exports(window, qtbot, tmp_p
     assert panel.table.rowCount() == 2
     ex, ey = panel.plots.e_max_curve.xData, panel.plots.e_max_curve.yData
     np.testing.assert_array_equal(ex, [0, 1])
-    np.testing.assert_allclose(ey, [run0.e_max_m_s, run1.e_max_m_s])
+    # The headline curve is over the test (hit to break); eq. 35 as written beside it.
+    np.testing.assert_allclose(ey, [run0.e_max_to_fracture_m_s, run1.e_max_to_fracture_m_s])
+    eq35 = panel.plots.e_max_eq35_curve.yData
+    np.testing.assert_allclose(eq35, [run0.e_max_m_s, run1.e_max_m_s])
+    assert panel.table.item(1, 2).text() == f"{run1.e_max_to_fracture_m_s:.3f}"
+    assert panel.table.item(1, 6).text() == f"{run1.e_max_m_s:.3f}"
+    assert np.isfinite(run1.e_mean_to_fracture_m_s)
 
 
 def test_dragging_the_profiling_window_changes_the_settings(window, qtbot):

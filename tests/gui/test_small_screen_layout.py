@@ -37,7 +37,7 @@ def iteration_panel(window):
 
 
 def synthetic_runs(count):
-    """Made-up runs: e_max falls by a third per run, e_mean is half of it."""
+    """Made-up runs: the errors fall by a third per run."""
     return [
         SimpleNamespace(
             index=i,
@@ -46,6 +46,7 @@ def synthetic_runs(count):
             e_max_m_s=1.6 * (2 / 3) ** i,
             e_mean_m_s=0.8 * (2 / 3) ** i,
             e_max_to_fracture_m_s=1.5 * (2 / 3) ** i,
+            e_mean_to_fracture_m_s=0.7 * (2 / 3) ** i,
         )
         for i in range(count)
     ]
@@ -99,8 +100,9 @@ def test_run_table_shows_four_runs_and_every_column_at_1366x768(window):
     for col in range(table.columnCount()):
         lines = table.horizontalHeaderItem(col).text().split("\n")
         assert table.columnWidth(col) >= max(metrics.horizontalAdvance(t) for t in lines)
-    # The percentages of the made-up runs: run 1's e_max is 2/3 of run 0's.
-    assert table.item(1, 3).text() == "66.7" and table.item(1, 2).text() == "1.067"
+    # The percentages of the made-up runs: run 1's e_max over the test is 2/3 of run 0's.
+    assert table.item(1, 3).text() == "66.7" and table.item(1, 2).text() == "1.000"
+    assert table.item(1, 6).text() == "1.067"  # eq. 35 as written beside it
     # The loop's buttons stay in view above the table.
     for action, button in panel.buttons.buttons.items():
         assert not button.visibleRegion().isEmpty(), f"button {action!r} out of view"

@@ -191,13 +191,13 @@ def test_metrics_command_reads_every_format_with_its_mapping(
         capsys,
     )
     # The same test in kN and mm: the same error figures once converted to SI.
-    assert tdms["e_max_m_s"] == pytest.approx(reference["e_max_m_s"], rel=1e-9)
-    assert tdms["window_start_s"] == pytest.approx(reference["window_start_s"])
+    assert tdms["test"]["e_max_m_s"] == pytest.approx(reference["test"]["e_max_m_s"], rel=1e-9)
+    assert tdms["test"]["window_start_s"] == pytest.approx(reference["test"]["window_start_s"])
     h5 = _metrics(["--record", str(h5_project), "--name", "Versuch 2"], capsys)
-    assert h5["e_max_m_s"] == pytest.approx(reference["e_max_m_s"], rel=1e-12)
+    assert h5["test"]["e_max_m_s"] == pytest.approx(reference["test"]["e_max_m_s"], rel=1e-12)
     flip = ["--map", "force_N=force_N", "--flip", "force_N"]
     flipped = _metrics(["--record", str(h5_project), "--name", "Versuch 2", *flip], capsys)
-    assert flipped["window_start_s"] != pytest.approx(reference["window_start_s"])
+    assert flipped["test"]["window_start_s"] != pytest.approx(reference["test"]["window_start_s"])
     assert main(["metrics", "--record", str(tdms_file), "--velocity", "2.5"]) == 2
     err = capsys.readouterr().err
     assert "no column for drive_V" in err and "Traceback" not in err

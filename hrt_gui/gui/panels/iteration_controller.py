@@ -283,9 +283,11 @@ class IterationController:
                 "No pending drive", InputError("there is no drive waiting for a record")
             )
             return
-        e_max, e_mean, to_fracture = backend.errors(record, self.state.target_velocity_m_s())
+        e_max, e_mean, test_max, test_mean = backend.errors(
+            record, self.state.target_velocity_m_s()
+        )
         pending.record, pending.e_max_m_s, pending.e_mean_m_s = record, e_max, e_mean
-        pending.e_max_to_fracture_m_s = to_fracture
+        pending.e_max_to_fracture_m_s, pending.e_mean_to_fracture_m_s = test_max, test_mean
         self.session.update_iteration(len(self.session.iterations) - 1, pending)
         self.view.set_status(
             f"run {pending.index}: e_max {METRIC} {e_max:.3f} m/s, e_mean {e_mean:.3f} m/s"

@@ -146,13 +146,22 @@ class IterationPlots(QWidget):
         # The right column's share (RIGHT_COLUMN_SHARE), the most resizeEvent allows.
         lay.setColumnStretchFactor(0, 3)
         lay.setColumnStretchFactor(1, 2)
+        # The headline over the test (hit to break), eq. 35 as written beside it (dashed).
         self.e_max_curve = self.error_plot.plot(
-            pen=pg.mkPen("#d62728", width=2),
-            symbol="o",
-            name=f"e_max {metric_label(METRIC_VELOCITY_CUTOFF_HZ)}",
+            pen=pg.mkPen("#d62728", width=2), symbol="o", name="e_max test"
         )
         self.e_mean_curve = self.error_plot.plot(
-            pen=pg.mkPen("#1f77b4", width=2), symbol="s", name="e_mean"
+            pen=pg.mkPen("#1f77b4", width=2), symbol="s", name="e_mean test"
+        )
+        self.e_max_eq35_curve = self.error_plot.plot(
+            pen=pg.mkPen("#d62728", width=1, style=Qt.PenStyle.DashLine),
+            symbol="o",
+            symbolSize=5,
+            name="e_max eq. 35",
+        )
+        self.error_plot.setToolTip(
+            "e_max / e_mean over the test (hit to break) and e_max of eq. 35 as written,"
+            f" velocity {metric_label(METRIC_VELOCITY_CUTOFF_HZ)}"
         )
 
         self.window_region = pg.LinearRegionItem(brush=pg.mkBrush(128, 128, 128, 50))
@@ -251,8 +260,12 @@ class IterationPlots(QWidget):
         else:
             self.target_curve.setData([], [])
         done = [r for r in runs if r.record is not None and np.isfinite(r.e_max_m_s)]
-        self.e_max_curve.setData([r.index for r in done], [r.e_max_m_s for r in done])
-        self.e_mean_curve.setData([r.index for r in done], [r.e_mean_m_s for r in done])
+        index = [r.index for r in done]
+        self.e_max_curve.setData(index, [r.e_max_to_fracture_m_s for r in done])
+        self.e_mean_curve.setData(
+            index, [getattr(r, "e_mean_to_fracture_m_s", np.nan) for r in done]
+        )
+        self.e_max_eq35_curve.setData(index, [r.e_max_m_s for r in done])
         show_counts(self.error_plot, [r.index for r in done])
         measured = [r for r in runs if r.record is not None]
         span = (

@@ -20,6 +20,7 @@ edit back.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -392,18 +393,25 @@ class StatusLines(QWidget):
 
 
 class RunTable(QTableWidget):
-    """Velocity errors of eq. 35 of every run, as in Table 1 (read-only)."""
+    """Velocity errors of every run: over the test (the headline), and eq. 35 as written.
 
-    #: e_max names its metric: the reported figure, as ``hrt metrics`` prints it (over
-    #: two lines: the column stays as narrow as its figures).
+    The test runs from the hit (force above the threshold) to the break; eq. 35 as
+    written also counts the load cell's ringing above the threshold after the break.
+    Both come from :func:`hrt_gui.signals.metrics.record_errors`, as ``hrt metrics``
+    prints them. Read-only.
+    """
+
+    #: Over lines, so each column stays as narrow as its figures. The velocity filter of
+    #: every figure is the reported one (``hrt metrics``), named in the tooltip.
     HEADERS = (
         "run",
         "method",
-        "e_max (m/s)\n" + metric_label(METRIC_VELOCITY_CUTOFF_HZ).replace(", ", ",\n"),
+        "e_max\ntest\n(m/s)",
         "(%)",
-        "e_mean\n(m/s)",
+        "e_mean\ntest\n(m/s)",
         "(%)",
-        "to break\n(m/s)",
+        "e_max\neq. 35\n(m/s)",
+        "e_mean\neq. 35\n(m/s)",
     )
 
     def __init__(self, parent: QWidget | None = None) -> None:
@@ -412,11 +420,20 @@ class RunTable(QTableWidget):
         self.setHorizontalHeaderLabels(list(self.HEADERS))
         for col in (3, 5):
             self.horizontalHeaderItem(col).setToolTip("percent of the first measured run")
-        self.horizontalHeaderItem(6).setToolTip(
-            "e_max (m/s) over the test up to the fracture: the load cell's ringing\n"
-            "after the break (counted by eq. 35 while above 1 kN) left out"
+        label = metric_label(METRIC_VELOCITY_CUTOFF_HZ)
+        for col in (2, 4):
+            self.horizontalHeaderItem(col).setToolTip(
+                f"over the test itself, from the hit (force above 1 kN) to the break {label}"
+            )
+        for col in (6, 7):
+            self.horizontalHeaderItem(col).setToolTip(
+                f"eq. 35 as written {label}: every sample above 1 kN, the load cell's\n"
+                "ringing after the break included"
+            )
+        self.setToolTip(
+            "Velocity errors over the test (hit to break) and by eq. 35 as written,"
+            f" velocity {label}"
         )
-        self.setToolTip("Velocity errors of eq. 35 over the loading (F > 1 kN), as in Table 1")
         self.verticalHeader().setVisible(False)
         # Rows one text line high: more runs in view on a small screen.
         self.verticalHeader().setDefaultSectionSize(self.fontMetrics().height() + 8)
@@ -442,19 +459,22 @@ class RunTable(QTableWidget):
 
     def show_runs(self, runs: list[IterationRun]) -> None:
         """One row per run; percentages of the first measured run."""
-        base = next((r for r in runs if r.record is not None and np.isfinite(r.e_max_m_s)), None)
+        base = next(
+            (r for r in runs if r.record is not None and np.isfinite(r.e_max_to_fracture_m_s)),
+            None,
+        )
         self.setRowCount(len(runs))
         for row, run in enumerate(runs):
             cells = [str(run.index), run.method]
             for value, ref in (
-                (run.e_max_m_s, base and base.e_max_m_s),
-                (run.e_mean_m_s, base and base.e_mean_m_s),
+                (run.e_max_to_fracture_m_s, base and base.e_max_to_fracture_m_s),
+                (getattr(run, "e_mean_to_fracture_m_s", math.nan), base and _mean(base)),
             ):
                 ok = np.isfinite(value)
                 cells.append(f"{value:.3f}" if ok else "—")
                 cells.append(f"{100 * value / ref:.1f}" if ok and ref else "—")
-            to_fracture = run.e_max_to_fracture_m_s
-            cells.append(f"{to_fracture:.3f}" if np.isfinite(to_fracture) else "—")
+            for value in (run.e_max_m_s, run.e_mean_m_s):
+                cells.append(f"{value:.3f}" if np.isfinite(value) else "—")
             for col, text in enumerate(cells):
                 item = QTableWidgetItem(text)
                 item.setFlags(item.flags() & ~Qt.ItemFlag.ItemIsEditable)
@@ -464,3 +484,8 @@ class RunTable(QTableWidget):
         width = self.horizontalHeader().length() + 2 * self.frameWidth()
         width += self.verticalScrollBar().sizeHint().width()
         self.setMinimumWidth(width)
+
+
+def _mean(run: IterationRun) -> float:
+    """e_mean over the test of ``run`` (NaN for a run stored without it)."""
+    return float(getattr(run, "e_mean_to_fracture_m_s", math.nan))
