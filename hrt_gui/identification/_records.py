@@ -6,10 +6,10 @@ import hashlib
 from pathlib import Path
 
 import numpy as np
-from scipy import signal
 
 from hrt_gui.model.calibration import CalibrationTable
 from hrt_gui.record import FloatArray, Record
+from hrt_gui.signals import iir
 from hrt_gui.signals.filters import (
     DEFAULT_VELOCITY_CUTOFF_HZ,
     cutoff_for_rate,
@@ -48,7 +48,7 @@ def filter_like_measurement(
     """
     values = np.asarray(values, dtype=np.float64)
     sos = velocity_filter_sos(cutoff_for_rate(cutoff_Hz, sample_rate_Hz), sample_rate_Hz)
-    return signal.sosfiltfilt(sos, values, padlen=odd_padlen(sos, values.size), padtype="odd")
+    return iir.sosfiltfilt(sos, values, padlen=odd_padlen(sos, values.size), padtype="odd")
 
 
 def initial_drive(record: Record, table: CalibrationTable, velocity_m_s: FloatArray) -> float:

@@ -11,7 +11,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
 from hrt_gui.errors import RecordContentError
 from hrt_gui.record import FloatArray
@@ -120,6 +119,8 @@ def steady_window(
     # the end stops (or the drive being switched off) affects only half a window.
     width = max(5, round(cfg.trend_window_s * sample_rate_Hz) | 1)
     width = min(width, (m1 - m0) - (1 - (m1 - m0) % 2))
+    from scipy import signal  # scipy.signal: ~1 s to import (scipy.stats), only when used
+
     trend = signal.savgol_filter(v[m0:m1], width, 1)
     slope = np.abs(signal.savgol_filter(v[m0:m1], width, 1, deriv=1, delta=dt))
     scale = max(float(np.max(np.abs(trend))), cfg.velocity_floor_m_s)

@@ -51,7 +51,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy import ndimage, optimize, signal
 
 from hrt_gui.errors import InputError
 from hrt_gui.record import DriveSignal, FloatArray, Record
@@ -256,6 +255,8 @@ def coarse_lag(record: Record, drive: DriveSignal, prior_s: float, max_lag_s: fl
     start, r = _record_on_drive_rate(record, rate)
     d = np.asarray(drive.drive_V, dtype=np.float64)
     n = r.size
+    from scipy import signal  # scipy.signal: ~1 s to import (scipy.stats), only when used
+
     cross = signal.correlate(r, d, mode="full", method="fft")
     energy = signal.correlate(np.ones(n), d * d, mode="full", method="fft")
     cost = float(np.dot(r, r)) - 2.0 * cross + energy
@@ -286,6 +287,8 @@ def _padded_envelope(drive: DriveSignal) -> tuple[FloatArray, FloatArray]:
     """Max and min of the drive over two samples either side, on ``[0 V, drive, last]``."""
     d = np.asarray(drive.drive_V, dtype=np.float64)
     padded = np.concatenate(([0.0], d, [d[-1]]))
+    from scipy import ndimage
+
     high = ndimage.maximum_filter1d(padded, size=5, mode="nearest")
     low = ndimage.minimum_filter1d(padded, size=5, mode="nearest")
     return high, low
@@ -317,6 +320,8 @@ def refine_lag(record: Record, drive: DriveSignal, lag_s: float) -> float:
 
     def cost(lag: float) -> float:
         return float(np.sum((values - _expected(drive, times - lag)) ** 2))
+
+    from scipy import optimize  # imports scipy.stats too: only for the fine search
 
     found = optimize.minimize_scalar(
         cost, bounds=(lag_s - dt, lag_s + dt), method="bounded", options={"xatol": 1e-3 * dt}

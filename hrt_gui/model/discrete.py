@@ -19,9 +19,9 @@ import cmath
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
 from hrt_gui.record import FloatArray
+from hrt_gui.signals import iir
 
 
 @dataclass(frozen=True)
@@ -34,16 +34,16 @@ class SecondOrderDiscrete:
 
     @property
     def denominator(self) -> FloatArray:
-        """``[1, a1, a2]``: the coefficients for :func:`scipy.signal.lfilter`."""
+        """``[1, a1, a2]``: the denominator for :func:`hrt_gui.signals.iir.lfilter`."""
         return np.array([1.0, self.a1, self.a2])
 
     def filter(self, values: FloatArray, initial_value: float | None = None) -> FloatArray:
         """Apply the forward model; ``initial_value`` starts it in steady state at that level."""
         values = np.asarray(values, dtype=np.float64)
         if initial_value is None:
-            return signal.lfilter([self.b], self.denominator, values)
-        zi = signal.lfilter_zi([self.b], self.denominator) * initial_value
-        return signal.lfilter([self.b], self.denominator, values, zi=zi)[0]
+            return iir.lfilter([self.b], self.denominator, values)
+        zi = iir.lfilter_zi([self.b], self.denominator) * initial_value
+        return iir.lfilter([self.b], self.denominator, values, zi=zi)[0]
 
     def inverse(self, values: FloatArray) -> FloatArray:
         """Apply the inverse model ``(1 + a1 z⁻¹ + a2 z⁻²) / b`` (eq. 26/27).

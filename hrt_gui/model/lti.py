@@ -41,7 +41,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from hrt_gui.model.discrete import delay_samples
-from hrt_gui.model.linear import ActuatorLinearisation, force_factor
+from hrt_gui.model.frequency import operating_point
+from hrt_gui.model.linear import ActuatorLinearisation
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import FloatArray
 
@@ -232,6 +233,8 @@ def drive_to_velocity_tf(
 
     ``G(z) = D(z)·V(z)·slope·r(c₁F)·A(z)`` (eq. 18–19, 22–25) with the calibration table's
     slope at the drive of the operating velocity and the load factor at the static force.
+    The numpy evaluation of its frequency response, without python-control, is
+    :func:`hrt_gui.model.frequency.drive_to_velocity_response_Hz`.
 
     Parameters
     ----------
@@ -250,17 +253,12 @@ def drive_to_velocity_tf(
         Replacements for model parameters (omega1, zeta1, delay, omega2, zeta20, zeta21),
         for the perturbed plants of the robustness check.
     """
-    values = {**model.parameters(), **overrides}
-    c1_value = model.c1_at(operating_velocity_m_s) if c1 is None else float(c1)
-    drive0 = float(model.calibration.drive(operating_velocity_m_s))
-    slope = float(model.calibration.slope(drive0))
-    r = float(force_factor(force_N, c1_value, model.machine.area, model.machine.pressure_drop))
-    zeta2 = values["zeta21"] * abs(operating_velocity_m_s) + values["zeta20"]
+    point = operating_point(model, sample_time_s, operating_velocity_m_s, force_N, c1, **overrides)
     return series(
-        delay_tf(delay_samples(values["delay"], sample_time_s), sample_time_s),
-        pole_mapped_tf(values["omega1"], values["zeta1"], sample_time_s),
-        pole_mapped_tf(values["omega2"], zeta2, sample_time_s),
-        gain=slope * r,
+        delay_tf(point.delay_samples, sample_time_s),
+        pole_mapped_tf(point.valve_omega_rad_s, point.valve_zeta, sample_time_s),
+        pole_mapped_tf(point.actuator_omega_rad_s, point.actuator_zeta, sample_time_s),
+        gain=point.gain,
     )
 
 

@@ -40,7 +40,6 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from scipy import signal
 
 from hrt_gui._jit import njit
 from hrt_gui.errors import InputError
@@ -408,6 +407,8 @@ def smooth_with_derivatives(
     padded = np.pad(x, radius, mode="edge")  # ends held
     # FFT convolution: with σ of tens of samples (100 kHz logging) a direct convolution
     # of three kernels would take most of the inverse model's time budget.
+    from scipy import signal  # scipy.signal: ~1 s to import (scipy.stats), only when used
+
     return [
         signal.fftconvolve(padded, kernel * factors[k], mode="valid") / ts**k
         for k in range(n_derivatives + 1)

@@ -13,10 +13,10 @@ import functools
 from collections.abc import Callable
 
 import numpy as np
-from scipy import signal
 
 from hrt_gui.errors import InputError
 from hrt_gui.record import FloatArray, Record
+from hrt_gui.signals import iir
 
 DEFAULT_VELOCITY_CUTOFF_HZ = 500.0
 #: Highest velocity-filter cut-off as a share of the sample rate: the paper's 500 Hz
@@ -58,7 +58,13 @@ def _cached_sos(cutoff_Hz: float, rate_Hz: float, order: int) -> FloatArray:
         raise InputError(
             f"cut-off {cutoff_Hz:g} Hz must lie between 0 and the Nyquist frequency {nyquist:g} Hz"
         )
-    return signal.butter(order, cutoff_Hz / nyquist, btype="low", output="sos")
+    if order % 2:
+        # Odd orders pair a real pole (scipy's zpk2sos special case), which no filter of
+        # the project needs; scipy.signal designs them.
+        from scipy import signal
+
+        return signal.butter(order, cutoff_Hz / nyquist, btype="low", output="sos")
+    return iir.butter_lowpass_sos(order, cutoff_Hz / nyquist)
 
 
 def odd_padlen(sos: FloatArray, n: int) -> int:
@@ -89,7 +95,7 @@ def zero_phase_lowpass(
     """
     values = np.asarray(values, dtype=np.float64)
     sos = velocity_filter_sos(cutoff_Hz, sample_rate_Hz, order)
-    return signal.sosfiltfilt(sos, values, padlen=odd_padlen(sos, values.size), padtype="odd")
+    return iir.sosfiltfilt(sos, values, padlen=odd_padlen(sos, values.size), padtype="odd")
 
 
 def derivative(values: FloatArray, sample_rate_Hz: float) -> FloatArray:

@@ -33,7 +33,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage, signal
 
 from hrt_gui.errors import RecordContentError
 from hrt_gui.record import DriveSignal, FloatArray, Record
@@ -155,6 +154,8 @@ def estimate_offset(record: Record, drive: DriveSignal) -> float:
         )
     # E(L) = Σ r_i² - 2 Σ r_i d_{i-L} + Σ_{i in record} d_{i-L}², for lags L at which the
     # drive's first sample sits at record sample L (L from -(len d - 1) to n - 1).
+    from scipy import signal  # scipy.signal: ~1 s to import (scipy.stats), only when used
+
     cross = signal.correlate(r, d, mode="full", method="fft")
     energy = signal.correlate(np.ones(n), d * d, mode="full", method="fft")
     cost = float(np.dot(r, r)) - 2.0 * cross + energy
@@ -227,6 +228,8 @@ def align_region(
     else:
         width = round(record.sample_rate_Hz / drive.sample_rate_Hz)
         if width >= 2:
+            from scipy import ndimage
+
             force = ndimage.uniform_filter1d(force, size=width, mode="nearest")
         force_grid = np.zeros(drive_t.size)
         force_grid[first : last + 1] = np.interp(
@@ -293,6 +296,8 @@ def align_record(
     force = np.asarray(record.force_N, dtype=np.float64)
     width = round(record.sample_rate_Hz / drive.sample_rate_Hz)
     if width >= 2:
+        from scipy import ndimage
+
         force = ndimage.uniform_filter1d(force, size=width, mode="nearest")
     query = np.asarray(drive.time_s, dtype=np.float64) + offset
     tolerance = 1e-6 * record.dt_s

@@ -9,13 +9,13 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy import signal
 
 from hrt_gui.learning.model_based.full_grid import FullInputs
 from hrt_gui.learning.model_based.options import ModelBasedOptions
 from hrt_gui.learning.settings import IterationSettings
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import FloatArray
+from hrt_gui.signals import iir
 from hrt_gui.signals.filters import velocity_filter_sos
 
 
@@ -79,7 +79,7 @@ def adapt_to_trial(
     def misfit(candidate: Any) -> float:
         y, _, _ = candidate.run(drive_V, zero, prescribed_N=force, stop=segment.stop)
         part = y[: segment.stop]
-        v = signal.sosfiltfilt(sos, np.gradient(part, aligned.dt_s), padtype="odd")[rows]
+        v = iir.sosfiltfilt(sos, np.gradient(part, aligned.dt_s), padtype="odd")[rows]
         residual = measured - v
         residual -= np.average(residual, weights=weights)
         return float(np.dot(weights, residual * residual))

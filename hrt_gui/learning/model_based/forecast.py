@@ -7,9 +7,11 @@ Before a specimen is spent on a new drive, the identified model answers two ques
    Bristow, Tharayil & Alleyne 2006, "A survey of iterative learning control", eq. 7).
    Per frequency, ``|1 − L·G| < 1`` means the error shrinks there. ``G`` is the linear
    model of Figure 3 at the operating point: ``D(z)·V(z)`` (eq. 23–25), the calibration
-   slope, ``r(c₁F)`` (eq. 18–19) and ``A(z)`` (eq. 22), a python-control transfer function
-   (:func:`hrt_gui.model.lti.drive_to_velocity_tf`) evaluated on the unit circle by
-   :func:`hrt_gui.model.lti.convergence_factor`. ``L`` is the update's own
+   slope, ``r(c₁F)`` (eq. 18–19) and ``A(z)`` (eq. 22), the transfer function of
+   :func:`hrt_gui.model.lti.drive_to_velocity_tf` evaluated on the unit circle with numpy
+   (:func:`hrt_gui.model.frequency.drive_to_velocity_response_Hz`, equal to python-control's
+   response; :func:`hrt_gui.model.lti.convergence_factor` is ``|1 − L·G|``). ``L`` is the
+   update's own
    frequency response: for the paper's linear method (Figure 4) the inverse model
    ``z^{T_d}·V⁻¹·(1/(slope·r))·A⁻¹`` times the low-pass of eq. 28; for the model-based
    method the frequency-domain image of its norm-optimal update,
@@ -44,7 +46,7 @@ from hrt_gui.learning.model_based.options import ModelBasedOptions
 from hrt_gui.learning.model_based.problem import build_problem, forecast_metrics
 from hrt_gui.learning.settings import METRIC_VELOCITY_CUTOFF_HZ, IterationSettings
 from hrt_gui.learning.trial import Trial
-from hrt_gui.model.lti import convergence_factor, drive_to_velocity_tf, frequency_response_Hz
+from hrt_gui.model.frequency import drive_to_velocity_response_Hz
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, FloatArray, Record
 from hrt_gui.signals.metrics import metric_label
@@ -77,14 +79,15 @@ def plant_response(
 ) -> FloatArray:
     """Frequency response drive → velocity, (m/s)/V, of the linear model (Figure 3).
 
-    The python-control model :func:`hrt_gui.model.lti.drive_to_velocity_tf` on the unit
-    circle. ``overrides`` replace model parameters (omega1, zeta1, delay, omega2, zeta20,
-    zeta21) for the perturbed plants of the robustness check.
+    The model :func:`hrt_gui.model.lti.drive_to_velocity_tf` on the unit circle, evaluated
+    with numpy (:func:`hrt_gui.model.frequency.drive_to_velocity_response_Hz`: python-control's
+    import would double the start-up time of ``hrt iterate``). ``overrides`` replace model
+    parameters (omega1, zeta1, delay, omega2, zeta20, zeta21) for the perturbed plants of
+    the robustness check.
     """
-    plant = drive_to_velocity_tf(
-        model, sample_time_s, operating_velocity_m_s, force_N, c1, **overrides
+    return drive_to_velocity_response_Hz(
+        model, frequencies_Hz, sample_time_s, operating_velocity_m_s, force_N, c1, **overrides
     )
-    return frequency_response_Hz(plant, frequencies_Hz)
 
 
 def linear_update_response(
@@ -264,14 +267,14 @@ def convergence_curves(
             model, f, sample_time_s, operating_velocity_m_s, options, force_N
         )
     c1_g = c1 if method == "linear" else (options or ModelBasedOptions()).c1
-    plant = drive_to_velocity_tf(model, sample_time_s, operating_velocity_m_s, force_N, c1_g)
-    nominal = convergence_factor(update, plant, f)
+    plant = plant_response(model, f, sample_time_s, operating_velocity_m_s, force_N, c1_g)
+    nominal = np.abs(1.0 - update * plant)  # convergence_factor of hrt_gui.model.lti
     worst = nominal.copy()
     for corner in parameter_corners(model):
-        perturbed = drive_to_velocity_tf(
-            model, sample_time_s, operating_velocity_m_s, force_N, c1_g, **corner
+        perturbed = plant_response(
+            model, f, sample_time_s, operating_velocity_m_s, force_N, c1_g, **corner
         )
-        worst = np.maximum(worst, convergence_factor(update, perturbed, f))
+        worst = np.maximum(worst, np.abs(1.0 - update * perturbed))
     bad = np.flatnonzero(worst >= 1.0)
     trusted = float(f[bad[0]]) if bad.size else float(nyquist)
     return f, nominal, worst, trusted
