@@ -54,6 +54,7 @@ import numpy as np
 
 from hrt_gui.errors import InputError
 from hrt_gui.record import DriveSignal, FloatArray, Record
+from hrt_gui.signals.running import running_max, running_min
 
 #: Quantisation budget of the drive channel, in LSB of a 16-bit ±full-scale converter
 #: (module docstring: ½ file + ½ D/A + ½ logging A/D + 2½ resampling).
@@ -287,11 +288,7 @@ def _padded_envelope(drive: DriveSignal) -> tuple[FloatArray, FloatArray]:
     """Max and min of the drive over two samples either side, on ``[0 V, drive, last]``."""
     d = np.asarray(drive.drive_V, dtype=np.float64)
     padded = np.concatenate(([0.0], d, [d[-1]]))
-    from scipy import ndimage
-
-    high = ndimage.maximum_filter1d(padded, size=5, mode="nearest")
-    low = ndimage.minimum_filter1d(padded, size=5, mode="nearest")
-    return high, low
+    return running_max(padded, 5), running_min(padded, 5)
 
 
 def _positions(drive: DriveSignal, times_s: FloatArray) -> FloatArray:

@@ -44,6 +44,7 @@ import numpy as np
 
 from hrt_gui.errors import RecordContentError
 from hrt_gui.record import FloatArray
+from hrt_gui.signals.running import running_median
 
 #: Force threshold of the test window (eq. 35), N: the hit is where the force rises above it.
 DEFAULT_HIT_THRESHOLD_N = 1000.0
@@ -126,9 +127,7 @@ def ringing_median(force_N: FloatArray, sample_rate_Hz: float, length_s: float) 
     force = np.asarray(force_N, dtype=np.float64)
     width = round(length_s * sample_rate_Hz) | 1
     if 3 <= width < force.size:
-        from scipy.ndimage import median_filter  # ~0.3 s to import: only when filtering
-
-        return median_filter(force, size=width, mode="nearest")
+        return running_median(force, width)  # ndimage's median_filter, mode "nearest"
     return force
 
 

@@ -10,7 +10,8 @@ forecast, and the pole-mapped valve and actuator models of eq. 22–23 — so th
 computes exactly those with numpy and one compiled sample loop, the same numbers as
 the library:
 
-* :func:`butter_lowpass_sos` is ``scipy.signal.butter(order, Wn, output="sos")``: the
+* :func:`butter_lowpass_sos` (and :func:`butter` with scipy's signature) is
+  ``scipy.signal.butter(order, Wn, output="sos")``: the
   analog prototype's poles ``−exp(jπm/2N)``, the pre-warped cut-off ``4·tan(πWn/2)``, the
   bilinear transform at ``fs = 2``, and the sections ordered as scipy's ``zpk2sos``
   (pairing "nearest": the pole pair closest to the unit circle last, the gain in the
@@ -82,6 +83,23 @@ def butter_lowpass_sos(order: int, cutoff: float) -> FloatArray:
         sos[row, 3:] = np.poly([pole, pole.conjugate()]).real
     sos[0, :3] *= gain
     return sos
+
+
+def butter(order: int, cutoff: float, btype: str = "low", output: str = "sos") -> FloatArray:
+    """``scipy.signal.butter`` for what the project designs: even-order low-pass sections.
+
+    Lets a module that filters with ``signal.butter(..., output="sos")`` and
+    ``signal.sosfiltfilt`` take this module in scipy.signal's place unchanged.
+
+    Raises
+    ------
+    ValueError
+        For another band type or output than a low-pass as sections, and as
+        :func:`butter_lowpass_sos`.
+    """
+    if btype not in ("low", "lowpass") or output != "sos":
+        raise ValueError(f"only low-pass sections here, not btype={btype!r}, output={output!r}")
+    return butter_lowpass_sos(order, cutoff)
 
 
 @njit

@@ -16,6 +16,7 @@ import numpy as np
 from hrt_gui.errors import RecordContentError
 from hrt_gui.record import FloatArray
 from hrt_gui.signals.fracture import FractureEvents, detect_fracture
+from hrt_gui.signals.running import running_median
 
 DEFAULT_FORCE_THRESHOLD_N = 1000.0
 #: Length of the running median that takes the load cell's ringing out of a force peak,
@@ -39,9 +40,7 @@ def _without_ringing(force_N: FloatArray, sample_rate_Hz: float) -> FloatArray:
     force = np.asarray(force_N, dtype=np.float64)
     width = round(SPECIMEN_FORCE_MEDIAN_S * sample_rate_Hz) | 1
     if 3 <= width < force.size:
-        from scipy.ndimage import median_filter  # ~0.3 s to import: only when filtering
-
-        return median_filter(force, size=width, mode="nearest")
+        return running_median(force, width)  # ndimage's median_filter, mode "nearest"
     return force
 
 
