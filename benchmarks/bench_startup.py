@@ -3,9 +3,12 @@
 Every figure is the wall time of a new process, as the operator starts it, against
 baselines measured in the same run: a bare interpreter (``python -c pass``), one that
 imports numpy and scipy (``python -c "import numpy, scipy"``), and for ``hrt iterate`` one
-that imports what its linear update and the check before the shot cannot do without
-(``python -c "import numpy, scipy.signal, control, numba"``: the filters, python-control's
-model of the check, the compiled kernels).
+that imports what it still imports beyond those (``python -c "import numpy, scipy.signal,
+numba"``: scipy.signal for the forecast problem of the check before the shot,
+``hrt_gui/learning/model_based/problem.py``, the compiled kernels). Its filters and the
+check's frequency responses no longer import scipy.signal, scipy.ndimage or python-control
+(:mod:`hrt_gui.signals.iir`, :mod:`hrt_gui.signals.running`,
+:mod:`hrt_gui.model.frequency`).
 
 * ``hrt --help``: the parser is built without numpy (goal: at most 0.3 s over the bare
   interpreter).
@@ -130,7 +133,7 @@ def bench_startup() -> list[Result]:
         numeric = min(_wall_s(["-c", "import numpy, scipy"], env, folder) for _ in range(WARM_RUNS))
         results.append(ms_result("baseline: python -c pass", bare, note=_load()))
         results.append(ms_result("baseline: python -c 'import numpy, scipy'", numeric))
-        floor_code = "import numpy, scipy.signal, control, numba"
+        floor_code = "import numpy, scipy.signal, numba"
         floor = min(_wall_s(["-c", floor_code], env, folder) for _ in range(WARM_RUNS))
         results.append(ms_result(f"baseline: python -c '{floor_code}'", floor))
 
