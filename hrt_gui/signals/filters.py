@@ -4,7 +4,9 @@ Velocity is derived from LVDT position by differentiation followed by a zero-pha
 4th-order Butterworth low-pass (the paper uses 300–500 Hz, 500 Hz by default). "Zero
 phase" means forward-backward filtering (:func:`scipy.signal.sosfiltfilt`, the paper's
 ref. 11): a 4th-order design run forwards and backwards, so the phase cancels and the
-magnitude is squared (-6 dB at the cut-off).
+magnitude is squared (-6 dB at the cut-off). The design and the filtering are scipy's
+numbers computed by :mod:`hrt_gui.signals.iir`, which does not import scipy.signal (about
+1 s of a command's start-up; that module's docstring says why).
 """
 
 from __future__ import annotations
