@@ -144,12 +144,15 @@ def test_identify_and_iterate_run_with_placeholder_matplotlib(tmp_path: Path) ->
             from hrt_gui.cli import main
             args = json.loads(sys.argv[1])
             print(main(args[0]), main(args[1]))
-            print(type(sys.modules["matplotlib"]).__name__)
+            print(type(sys.modules.get("matplotlib")).__name__)
             """,
             __import__("json").dumps([identify, iterate]),
         )
     )
-    assert out.splitlines()[-2:] == ["0 0", "_PlaceholderModule"]
+    # The check before the shot no longer imports python-control (hrt_gui.model.frequency):
+    # matplotlib is then not imported at all; where it is, it is the placeholder.
+    assert out.splitlines()[-2] == "0 0"
+    assert out.splitlines()[-1] in ("_PlaceholderModule", "NoneType")
     assert model.is_file() and drive.is_file()
 
 
