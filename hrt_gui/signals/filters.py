@@ -4,7 +4,9 @@ Velocity is derived from LVDT position by differentiation followed by a zero-pha
 4th-order Butterworth low-pass (the paper uses 300–500 Hz, 500 Hz by default). "Zero
 phase" means forward-backward filtering (:func:`scipy.signal.sosfiltfilt`, the paper's
 ref. 11): a 4th-order design run forwards and backwards, so the phase cancels and the
-magnitude is squared (-6 dB at the cut-off).
+magnitude is squared (-6 dB at the cut-off). The design and the filtering are scipy's
+numbers computed by :mod:`hrt_gui.signals.iir`, which does not import scipy.signal (about
+1 s of a command's start-up; that module's docstring says why).
 """
 
 from __future__ import annotations
@@ -13,10 +15,10 @@ import functools
 from collections.abc import Callable
 
 import numpy as np
-from scipy import signal
 
 from hrt_gui.errors import InputError
 from hrt_gui.record import FloatArray, Record
+from hrt_gui.signals import iir
 
 DEFAULT_VELOCITY_CUTOFF_HZ = 500.0
 #: Highest velocity-filter cut-off as a share of the sample rate: the paper's 500 Hz
@@ -58,7 +60,13 @@ def _cached_sos(cutoff_Hz: float, rate_Hz: float, order: int) -> FloatArray:
         raise InputError(
             f"cut-off {cutoff_Hz:g} Hz must lie between 0 and the Nyquist frequency {nyquist:g} Hz"
         )
-    return signal.butter(order, cutoff_Hz / nyquist, btype="low", output="sos")
+    if order % 2:
+        # Odd orders pair a real pole (scipy's zpk2sos special case), which no filter of
+        # the project needs; scipy.signal designs them.
+        from scipy import signal
+
+        return signal.butter(order, cutoff_Hz / nyquist, btype="low", output="sos")
+    return iir.butter_lowpass_sos(order, cutoff_Hz / nyquist)
 
 
 def odd_padlen(sos: FloatArray, n: int) -> int:
@@ -89,7 +97,7 @@ def zero_phase_lowpass(
     """
     values = np.asarray(values, dtype=np.float64)
     sos = velocity_filter_sos(cutoff_Hz, sample_rate_Hz, order)
-    return signal.sosfiltfilt(sos, values, padlen=odd_padlen(sos, values.size), padtype="odd")
+    return iir.sosfiltfilt(sos, values, padlen=odd_padlen(sos, values.size), padtype="odd")
 
 
 def derivative(values: FloatArray, sample_rate_Hz: float) -> FloatArray:
