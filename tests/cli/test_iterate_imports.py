@@ -137,15 +137,10 @@ def test_linear_iterate_imports_scipy_signal_only_through_the_forecast_problem(i
     )
     first = json.loads(done.stderr.strip().splitlines()[-1])
     from_package = {lib: who for lib, who in first.items() if who.startswith("hrt_gui")}
-    assert from_package == {"scipy.signal": "hrt_gui.learning.model_based.problem"}
+    assert from_package == {}
     assert (iterate_inputs / "hook.csv").is_file()
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="learning/model_based/problem.py imports scipy.signal at module level;"
-    " hrt_gui.signals.iir has its butter(output='sos') and sosfiltfilt(axis=0) to replace it",
-)
 def test_linear_iterate_of_csv_files_imports_no_slow_library(iterate_inputs):
     files = "--model model.json --drive record.csv --record record.csv"
     code = (

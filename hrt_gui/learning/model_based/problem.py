@@ -51,7 +51,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy import signal
 
 from hrt_gui.learning.alignment.events import SpecimenMap, specimen_map
 from hrt_gui.learning.model_based.adaptation import adapt_to_trial, load_regularisation
@@ -63,6 +62,7 @@ from hrt_gui.learning.model_based.plant import CoupledPlant
 from hrt_gui.learning.settings import IterationSettings, edge_taper
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, FloatArray
+from hrt_gui.signals import iir as signal  # scipy.signal's calls here, without its ~1 s import
 from hrt_gui.signals.filters import odd_padlen, velocity_filter_sos
 from hrt_gui.signals.metrics import specimen_peak_force
 
