@@ -7,7 +7,7 @@ import pytest
 
 from hrt_gui.errors import RecordContentError
 from hrt_gui.signals.filters import complementary_velocity, velocity_from_position
-from hrt_gui.signals.metrics import fracture_index, record_errors, velocity_errors
+from hrt_gui.signals.metrics import fracture_index, record_errors, trial_errors, velocity_errors
 
 
 def test_metrics_on_a_hand_computable_signal() -> None:
@@ -84,10 +84,12 @@ def test_errors_until_fracture_without_load_names_the_problem() -> None:
         )
 
 
-def test_record_errors_are_eq35_and_eq35_to_the_break() -> None:
+def test_record_errors_are_eq35_and_the_test_from_hit_to_break() -> None:
     t, force, velocity = _ringing_fracture()
-    eq35, loading = record_errors(t, velocity, 5.0, force)
+    eq35, test = record_errors(t, velocity, 5.0, force)
     # The figures of the ringing fracture above: 1.5 m/s with the ringing, 0.4 m/s without.
     assert eq35.e_max_m_s == pytest.approx(1.5)
-    assert loading.e_max_m_s == pytest.approx(0.4)
-    assert loading == velocity_errors(t, velocity, 5.0, force, until_fracture=True)
+    assert test.e_max_m_s == pytest.approx(0.4)
+    # One pair of figures for every caller: those of trial_errors (the one detector).
+    errors = trial_errors(t, velocity, 5.0, force)
+    assert (eq35, test) == (errors.eq35, errors.hit_to_break)
