@@ -10,8 +10,11 @@ rows. Per machine:
    read by the controller.
 2. Per specimen case (:data:`hrt_gui.machine.family.SPECIMEN_CASES`) the initial run plays
    the identified model's constant drive (:func:`constant_drive`); the grips are set once,
-   as an operator would, so they take the specimen at 42 ms on that drive. Each method
-   then iterates from its latest run; iteration ``k`` of both methods shares one sensor
+   as an operator would, so they take the specimen at 42 ms on that drive. The default
+   method learns from the run the product's default policy picks
+   (:data:`~hrt_gui.learning.settings.DEFAULT_LEARN_FROM`, :mod:`hrt_gui.learning.base_run`,
+   the GUI's default too; ``learn_from`` in the configuration), the paper's method from its
+   latest run; iteration ``k`` of both methods shares one sensor
    noise seed (and, in scatter mode, one specimen draw), so the methods differ by what
    they do.
 3. Every run is measured by :func:`hrt_gui.signals.metrics.trial_errors`: e_max / e_mean
@@ -45,9 +48,16 @@ from typing import Any
 
 from hrt_gui.errors import Cancelled, HrtError, InputError
 from hrt_gui.experiments.identified import family_identified_model
+from hrt_gui.learning.base_run import POLICIES, base_run_index, trust_scale
 from hrt_gui.learning.methods import iterate
 from hrt_gui.learning.paper.initial import constant_drive
-from hrt_gui.learning.settings import DEFAULT_METHOD, IterationSettings
+from hrt_gui.learning.settings import (
+    DEFAULT_LEARN_FROM,
+    DEFAULT_METHOD,
+    IterationSettings,
+    default_limits,
+)
+from hrt_gui.learning.trust import shrink_result
 from hrt_gui.machine import family
 from hrt_gui.machine.procedures import slack_for_hit_time, specimen_test
 from hrt_gui.machine.variation import Variation
@@ -99,6 +109,10 @@ class MachinesConfig:
         Drive rate, drive length, and when the grips take the specimen on the initial run.
     settings
         Iteration settings shared by both methods (method and c₁ are set per method).
+    learn_from
+        Which earlier run the default method learns from (:mod:`hrt_gui.learning.base_run`;
+        default the product's, :data:`~hrt_gui.learning.settings.DEFAULT_LEARN_FROM`).
+        The paper's linear method always learns from its latest run.
     """
 
     machines: tuple[str, ...] = ()
@@ -111,8 +125,13 @@ class MachinesConfig:
     duration_s: float = family.FAMILY_SPECIMEN_DURATION_S
     hit_time_s: float = 0.042
     settings: IterationSettings = field(default_factory=IterationSettings)
+    learn_from: str = DEFAULT_LEARN_FROM
 
     def __post_init__(self) -> None:
+        if self.learn_from not in POLICIES:
+            raise InputError(
+                f"learn from must be one of {', '.join(POLICIES)}, got {self.learn_from!r}"
+            )
         if self.iterations < 1:
             raise InputError(f"iterations must be at least 1, got {self.iterations}")
         if self.scatter < 0:
@@ -149,6 +168,7 @@ class MachinesConfig:
             "rate_Hz": self.rate_Hz,
             "duration_s": self.duration_s,
             "hit_time_s": self.hit_time_s,
+            "learn_from": {DEFAULT_METHOD: self.learn_from, "linear_c1_1": "latest"},
             "scatter_sigma": asdict(SCATTER) if self.scatter else None,
         }
 
@@ -254,14 +274,24 @@ def run_case(
     for method in METHODS:
         name, changes = _METHOD_CALLS[method]
         settings = config.settings.with_updates(method=name, **changes)
+        policy = config.learn_from if method == DEFAULT_METHOD else "latest"
         drive, record, figures = initial, first, first_figures
+        # The played history: what the policy picks the run to learn from in (eq. 35 e_max,
+        # as the GUI's history), and the run each drive was learnt from.
+        drives, records = [initial], [first]
+        maxima: list[float | None] = [first_figures["e_max_eq35_m_s"]]
+        parents: list[int | None] = [None]
         rows.append(_row(task, method, 0, figures, first_figures, None))
         if on_shot is not None:
             on_shot(method, 0, first)
         for k in range(1, config.iterations + 1):
             refusal = None
+            base = base_run_index(maxima, policy, parents)
+            scale = trust_scale(maxima, parents, base) if policy == "trust" else 1.0
             try:
-                result = iterate(name, task.model, drive, record, target, settings)
+                result = iterate(name, task.model, drives[base], records[base], target, settings)
+                limits = default_limits(task.model.machine.drive_full_scale)
+                result = shrink_result(result, drives[base], scale, limits)
                 if result.safety.ok:
                     drive = result.drive
                 else:
@@ -271,6 +301,10 @@ def run_case(
             # A refused drive is not played: the latest played drive is shot again.
             record = shot(drive, k)
             figures = measure(record, target)
+            drives.append(drive)
+            records.append(record)
+            maxima.append(figures["e_max_eq35_m_s"])
+            parents.append(base if refusal is None else parents[-1])
             rows.append(_row(task, method, k, figures, first_figures, refusal))
             if on_shot is not None:
                 on_shot(method, k, record)

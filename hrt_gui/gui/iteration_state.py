@@ -26,7 +26,7 @@ from hrt_gui.errors import InputError
 from hrt_gui.gui import backend
 from hrt_gui.gui.panels.iteration_method import c1_in_use
 from hrt_gui.learning.base_run import base_run_index, trust_scale
-from hrt_gui.learning.settings import IterationSettings
+from hrt_gui.learning.settings import DEFAULT_LEARN_FROM, IterationSettings
 
 if TYPE_CHECKING:
     from hrt_gui.gui.state import IterationRun
@@ -45,8 +45,8 @@ DEFAULTS: dict[str, Any] = {
     "p": _LEARNING.p,
     "window_before_s": _LEARNING.window_before_s,
     "window_after_s": _LEARNING.window_after_s,
-    # Learn from the latest run (the paper) or the best so far (hrt_gui.learning.base_run).
-    "learn_from": "latest",
+    # Which run to learn from (hrt_gui.learning.base_run); one default with the benchmark.
+    "learn_from": DEFAULT_LEARN_FROM,
 }
 
 

@@ -29,6 +29,11 @@ from hrt_gui.signals.metrics import DEFAULT_FORCE_THRESHOLD_N, loading_window
 #: chosen: the model-based update, which has the lowest worst-case e_max over the Table 1
 #: cases on the virtual machine (docs/beyond-the-paper.md); the paper's methods by name.
 DEFAULT_METHOD = "model-based"
+#: Which earlier run the default method learns from unless one is chosen
+#: (:data:`hrt_gui.learning.base_run.POLICIES`): the GUI's iteration panel and
+#: ``hrt bench machines`` both take it from here, so the bench measures what an operator
+#: gets (docs/beyond-the-paper.md §6).
+DEFAULT_LEARN_FROM = "latest"
 #: Method names accepted by :func:`hrt_gui.learning.methods.iterate` (the registry,
 #: :data:`hrt_gui.learning.methods.REGISTRY`, implements exactly these), the default first.
 METHOD_NAMES = (

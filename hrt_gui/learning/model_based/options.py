@@ -12,6 +12,8 @@ from typing import Any
 
 from hrt_gui.errors import InputError
 
+#: Where the forecast reads the last test's model error (:mod:`.error_index`).
+ERROR_INDEXES = ("time", "elongation", "impact")
 #: Forecast models of :class:`ModelBasedOptions`.
 PLANTS = ("auto", "linear", "nonlinear")
 
@@ -117,6 +119,14 @@ class ModelBasedOptions:
         specimen and one specimen at ± each spread are forecast.
     c1
         Load influence factor of eq. 19 for the forecast model; ``None``: the model's.
+    error_index
+        Where the forecast reads the last test's model error ``v_measured − V[Y(w_k)]``
+        (:mod:`.error_index`): ``"time"`` at the same instant, ``"elongation"`` inside the
+        test at the same specimen elongation (after the fracture at the same time since
+        it), ``"impact"`` held at the impact's value from the impact on.
+    error_test_scale
+        Factor on that model error between the forecast impact and fracture (1: all of
+        it; below 1 trusts the model more inside the test).
     """
 
     change_penalty: float = 1e-3
@@ -143,6 +153,8 @@ class ModelBasedOptions:
     robust_grip_m: float = 0.0
     robust_elongation: float = 0.0
     c1: float | None = None
+    error_index: str = "time"
+    error_test_scale: float = 1.0
 
     def __post_init__(self) -> None:
         for name, value in asdict(self).items():
@@ -153,6 +165,7 @@ class ModelBasedOptions:
                 "gauss_newton_steps",
                 "plant",
                 "stall_scaling",
+                "error_index",
             )
             if name in flags or name == "select_regularisation" or value is None:
                 continue
@@ -160,6 +173,8 @@ class ModelBasedOptions:
                 raise InputError(f"must be a finite number >= 0, got {value!r}", location=name)
         if self.q_cutoff_factor <= 0:
             raise InputError("must be positive", location="q_cutoff_factor")
+        if self.error_index not in ERROR_INDEXES:
+            raise InputError(f"must be one of {', '.join(ERROR_INDEXES)}", location="error_index")
         if self.plant not in PLANTS:
             raise InputError(f"must be one of {', '.join(PLANTS)}", location="plant")
         if int(self.gauss_newton_steps) < 1:

@@ -56,6 +56,11 @@ from hrt_gui.learning.alignment.events import SpecimenMap, specimen_map
 from hrt_gui.learning.model_based.adaptation import adapt_to_trial, load_regularisation
 from hrt_gui.learning.model_based.coupled_linear import CoupledModel
 from hrt_gui.learning.model_based.coupled_nonlinear import CoupledNonlinear
+from hrt_gui.learning.model_based.error_index import (
+    error_source_index,
+    force_span,
+    reindexed,
+)
 from hrt_gui.learning.model_based.full_grid import FullInputs
 from hrt_gui.learning.model_based.options import ModelBasedOptions
 from hrt_gui.learning.model_based.plant import CoupledPlant
@@ -70,6 +75,17 @@ from hrt_gui.signals.metrics import specimen_peak_force
 TAIL_SAMPLES_S = 0.005
 #: Drive perturbation for the finite-difference Jacobian, V.
 JACOBIAN_STEP_V = 1e-3
+
+
+def velocity_of_position(position_m: FloatArray, fs: float, cutoff_Hz: float) -> FloatArray:
+    """``V``: derivative + zero-phase filter of a position, as the measured velocity (Section 2).
+
+    Works on the last axis (rows of a matrix are separate signals).
+    """
+    derivative = np.gradient(position_m, 1.0 / fs, axis=-1)
+    sos = velocity_filter_sos(cutoff_Hz, fs)
+    padlen = odd_padlen(sos, derivative.shape[-1])
+    return signal.sosfiltfilt(sos, derivative, padlen=padlen, padtype="odd", axis=-1)
 
 
 @dataclass
@@ -115,6 +131,11 @@ class ForecastProblem:
     #: (:func:`~hrt_gui.learning.safety.projection.project_drive`); ``None`` for none. With it
     #: the limits are constraints of the update: every drive the solver judges is safe.
     project: Callable[[FloatArray], FloatArray] | None = None
+    #: Model error of the last test on the segment, ``v_measured − V[Y(w_k)]``, and its
+    #: ``(impact, fracture)`` samples, for an ``error_index`` other than ``"time"``
+    #: (:mod:`.error_index`); ``None`` keeps the error at the same instant.
+    model_error_m_s: FloatArray | None = None
+    last_span: tuple[int, int] | None = None
 
     def drive_for(self, p: FloatArray) -> FloatArray:
         """The drive of window parameters ``p`` (``Δw = T p``), projected if set."""
@@ -127,11 +148,7 @@ class ForecastProblem:
 
         Works on the last axis (rows of a matrix are separate signals).
         """
-        fs = self.sample_rate_Hz
-        derivative = np.gradient(delta_position_m, 1.0 / fs, axis=-1)
-        sos = velocity_filter_sos(self.velocity_cutoff_Hz, fs)
-        padlen = odd_padlen(sos, derivative.shape[-1])
-        return signal.sosfiltfilt(sos, derivative, padlen=padlen, padtype="odd", axis=-1)
+        return velocity_of_position(delta_position_m, self.sample_rate_Hz, self.velocity_cutoff_Hz)
 
     def forecast(self, drive_V: FloatArray, scenario: int = 0) -> Forecast:
         """Forecast of the next test under ``drive_V`` for one specimen scenario."""
@@ -140,6 +157,8 @@ class ForecastProblem:
         delta = position[seg] - self.reference_position_m[seg]
         velocity = np.asarray(self.inputs.aligned.velocity_m_s, dtype=np.float64).copy()
         velocity[seg] += self.velocity_change(delta)
+        if self.model_error_m_s is not None:
+            velocity[seg] += self._error_shift(position[seg], force[seg])
         t = self.inputs.aligned.time_s
         weights, impact, fracture = self._weights(force)
         return Forecast(
@@ -149,6 +168,30 @@ class ForecastProblem:
             weights=weights,
             impact_time_s=None if impact is None else float(t[impact]),
             break_time_s=None if fracture is None else float(t[fracture]),
+        )
+
+    def _error_shift(self, position_m: FloatArray, force_N: FloatArray) -> FloatArray:
+        """The model error read where it belongs minus the error at the same instant."""
+        assert self.model_error_m_s is not None
+        error = self.model_error_m_s
+        shift = reindexed(error, self._error_source(position_m, force_N)) - error
+        scale = self.options.error_test_scale
+        span = force_span(force_N, self.threshold_N)
+        if scale != 1.0 and span is not None:
+            inside = slice(span[0], span[1] + 1)
+            shift[inside] -= (1.0 - scale) * (error[inside] + shift[inside])
+        return shift
+
+    def _error_source(self, position_m: FloatArray, force_N: FloatArray) -> FloatArray:
+        """The last test's sample whose model error applies at each forecast sample."""
+        assert self.model_error_m_s is not None
+        return error_source_index(
+            self.options.error_index,
+            self.model_error_m_s.size,
+            self.last_span,
+            np.asarray(self.inputs.aligned.position_m, dtype=np.float64),
+            force_span(force_N, self.threshold_N),
+            self.y_base[: self.model_error_m_s.size] + position_m,
         )
 
     def _weights(self, force: FloatArray) -> tuple[FloatArray, int | None, int | None]:
@@ -344,6 +387,12 @@ def build_problem(
         nominal.with_specimen(specimen.scaled(f, g, e)) for f, g, e, _ in scenarios[1:]
     ]
     first_row = int(rows[0])
+    error_m_s = None
+    if options.error_index != "time" or options.error_test_scale != 1.0:
+        measured_m_s = np.asarray(aligned.velocity_m_s, dtype=np.float64)[segment]
+        error_m_s = measured_m_s - velocity_of_position(
+            reference[segment], 1.0 / dt, settings.velocity_filter_Hz
+        )
     problem = ForecastProblem(
         inputs=inputs,
         options=options,
@@ -360,6 +409,8 @@ def build_problem(
         velocity_cutoff_Hz=settings.velocity_filter_Hz,
         threshold_N=settings.force_threshold_N,
         calibration_slope=float(model.calibration.slope(drive_V[first_row])),
+        model_error_m_s=error_m_s,
+        last_span=force_span(measured_force[segment], settings.force_threshold_N),
         details={
             "load_regularisation": load_regularisation(model, measured_force, options),
             "omega1_rad_s": model.omega1,
