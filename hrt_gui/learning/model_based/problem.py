@@ -387,6 +387,7 @@ def build_problem(
         nominal.with_specimen(specimen.scaled(f, g, e)) for f, g, e, _ in scenarios[1:]
     ]
     first_row = int(rows[0])
+    last_span = force_span(measured_force[segment], settings.force_threshold_N)
     error_m_s = None
     if options.error_index != "time" or options.error_test_scale != 1.0:
         measured_m_s = np.asarray(aligned.velocity_m_s, dtype=np.float64)[segment]
@@ -410,7 +411,7 @@ def build_problem(
         threshold_N=settings.force_threshold_N,
         calibration_slope=float(model.calibration.slope(drive_V[first_row])),
         model_error_m_s=error_m_s,
-        last_span=force_span(measured_force[segment], settings.force_threshold_N),
+        last_span=last_span,
         details={
             "load_regularisation": load_regularisation(model, measured_force, options),
             "omega1_rad_s": model.omega1,
