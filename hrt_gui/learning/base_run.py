@@ -33,8 +33,13 @@ e_max from hit to break at iteration 3 in % of the initial run, mean / median / 
 over the 20 cases: model-based latest 37.2/22/101, best 38.6/23/101, trust 37.0/22/100;
 linear c₁ = 1 latest 38.9/20/119, best 40.9/26/118, trust 36.7/19/120. With "trust" no
 model-based run after the first shot was worse than the initial run (with "latest" and
-"best" one was: figure2 "90%-long", 101 %). The iteration panel learns with "trust"
-by default.
+"best" one was: figure2 "90%-long", 101 %). The iteration panel and
+``hrt bench machines`` share one default,
+:data:`hrt_gui.learning.settings.DEFAULT_LEARN_FROM` (``"latest"``): measured on the same
+development cases with the later model-based defaults (sensor-noise seed 0), mean /
+median / worst after iterations 1/2/3, "latest" 39.3/30.7/26.8, 26.7/21.1/19.2,
+104/77/76 %; "trust" 39.3/33.7/27.0, 26.7/21.1/16.8, 104/90/96 %; one of 60 shots after
+the first worse than the initial run with either.
 """
 
 from __future__ import annotations

@@ -123,10 +123,20 @@ class ModelBasedOptions:
         Where the forecast reads the last test's model error ``v_measured − V[Y(w_k)]``
         (:mod:`.error_index`): ``"time"`` at the same instant, ``"elongation"`` inside the
         test at the same specimen elongation (after the fracture at the same time since
-        it), ``"impact"`` held at the impact's value from the impact on.
+        it), ``"impact"`` held at the impact's value from the impact on. Default
+        ``"time"``: measured on the development machines (``hrt bench machines``, 20
+        cases, e_max hit → break in % of the initial run after iterations 1/2/3, mean /
+        median / worst), ``"elongation"`` makes the first forecast of the strong long
+        cases honest (table1 "90%-long" forecast 39 → 77 %, shot 88 → 75 %; heavy45
+        36 → 52 %, shot 104 → 82 %) but the set as a whole does not gain on both seeds:
+        seed 0 39.3/30.7/26.8 → 45.9/36.8/24.3, 26.7/21.1/19.2 → 35.7/28.8/17.6,
+        104/77/76 → 102/107/78; seed 1 43.6/38.8/29.7 → 33.5/28.8/28.0, 28.7/24.5/20.8 →
+        24.7/20.6/20.3, 100/100/100 → 83/83/83. ``"impact"`` (seed 0) 52.0/33.2/27.2,
+        34.3/24.7/24.1, 124/83/71.
     error_test_scale
         Factor on that model error between the forecast impact and fracture (1: all of
-        it; below 1 trusts the model more inside the test).
+        it; below 1 trusts the model more inside the test). Measured (seed 0, as above)
+        at 0.5: 44.0/32.7/26.9, 29.1/25.0/18.6, 102/98/95 — not kept.
     """
 
     change_penalty: float = 1e-3
