@@ -16,6 +16,10 @@ of the *measured* force. This method uses more of what the tool knows:
    model's position and ``V`` the same derivative + 500 Hz zero-phase Butterworth that
    turned the LVDT into the measured velocity (Section 2), so what the model gets wrong
    about the last test does not enter, only what it predicts about the change.
+   That error, ``v_measured − V[Y(w_k)]``, is read at the same instant by default;
+   ``error_index = "elongation"`` reads it inside the test at the same specimen
+   elongation (:mod:`.error_index`; measured there and in
+   :class:`~.options.ModelBasedOptions`, not the default).
 3. **A norm-optimal update** (Amann, Owens & Rogers 1996, "Iterative learning control
    for discrete-time systems with exponential rate of convergence") on the lifted
    system of the profiling window. With ``Δw = T p`` (``T`` the window's edge taper):
