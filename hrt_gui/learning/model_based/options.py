@@ -12,6 +12,8 @@ from typing import Any
 
 from hrt_gui.errors import InputError
 
+#: Where the forecast reads the last test's model error (:mod:`.error_index`).
+ERROR_INDEXES = ("time", "elongation", "impact")
 #: Forecast models of :class:`ModelBasedOptions`.
 PLANTS = ("auto", "linear", "nonlinear")
 
@@ -117,6 +119,24 @@ class ModelBasedOptions:
         specimen and one specimen at ± each spread are forecast.
     c1
         Load influence factor of eq. 19 for the forecast model; ``None``: the model's.
+    error_index
+        Where the forecast reads the last test's model error ``v_measured − V[Y(w_k)]``
+        (:mod:`.error_index`): ``"time"`` at the same instant, ``"elongation"`` inside the
+        test at the same specimen elongation (after the fracture at the same time since
+        it), ``"impact"`` held at the impact's value from the impact on. Default
+        ``"time"``: measured on the development machines (``hrt bench machines``, 20
+        cases, e_max hit → break in % of the initial run after iterations 1/2/3, mean /
+        median / worst), ``"elongation"`` makes the first forecast of the strong long
+        cases honest (table1 "90%-long" forecast 39 → 77 %, shot 88 → 75 %; heavy45
+        36 → 52 %, shot 104 → 82 %) but the set as a whole does not gain on both seeds:
+        seed 0 39.3/30.7/26.8 → 45.9/36.8/24.3, 26.7/21.1/19.2 → 35.7/28.8/17.6,
+        104/77/76 → 102/107/78; seed 1 43.6/38.8/29.7 → 33.5/28.8/28.0, 28.7/24.5/20.8 →
+        24.7/20.6/20.3, 100/100/100 → 83/83/83. ``"impact"`` (seed 0) 52.0/33.2/27.2,
+        34.3/24.7/24.1, 124/83/71.
+    error_test_scale
+        Factor on that model error between the forecast impact and fracture (1: all of
+        it; below 1 trusts the model more inside the test). Measured (seed 0, as above)
+        at 0.5: 44.0/32.7/26.9, 29.1/25.0/18.6, 102/98/95 — not kept.
     """
 
     change_penalty: float = 1e-3
@@ -143,6 +163,8 @@ class ModelBasedOptions:
     robust_grip_m: float = 0.0
     robust_elongation: float = 0.0
     c1: float | None = None
+    error_index: str = "time"
+    error_test_scale: float = 1.0
 
     def __post_init__(self) -> None:
         for name, value in asdict(self).items():
@@ -153,6 +175,7 @@ class ModelBasedOptions:
                 "gauss_newton_steps",
                 "plant",
                 "stall_scaling",
+                "error_index",
             )
             if name in flags or name == "select_regularisation" or value is None:
                 continue
@@ -160,6 +183,8 @@ class ModelBasedOptions:
                 raise InputError(f"must be a finite number >= 0, got {value!r}", location=name)
         if self.q_cutoff_factor <= 0:
             raise InputError("must be positive", location="q_cutoff_factor")
+        if self.error_index not in ERROR_INDEXES:
+            raise InputError(f"must be one of {', '.join(ERROR_INDEXES)}", location="error_index")
         if self.plant not in PLANTS:
             raise InputError(f"must be one of {', '.join(PLANTS)}", location="plant")
         if int(self.gauss_newton_steps) < 1:
