@@ -66,6 +66,7 @@ import functools
 import json
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -82,7 +83,12 @@ from hrt_gui.experiments.family_bench import (
     measure,
     run_case,
 )
-from hrt_gui.experiments.family_bounds import BOUNDS_FORMAT, FamilyBounds, load_bounds, row_goal
+from hrt_gui.experiments.family_bounds import (
+    BOUNDS_FORMAT_NOMINAL,
+    FamilyBounds,
+    load_bounds,
+    row_goal,
+)
 from hrt_gui.experiments.family_tables import NOMINAL_WORST_GOAL_PERCENT
 from hrt_gui.experiments.identified import family_identified_model
 from hrt_gui.io.atomic import atomic_write_text
@@ -111,6 +117,70 @@ def _model(machine: str, seed: int) -> PlantModel:
     return family_identified_model(machine, seed)
 
 
+@dataclass(frozen=True)
+class CaseSetup:
+    """One machine × case as the family bench's initial run sees it (module docstring).
+
+    ``initial`` is the constant drive, played on ``specimen`` with ``shot_seed`` (the
+    bench's iteration 0) to give ``initial_figures``; ``window`` and ``limits`` are the
+    profiling window and drive limits every shot is projected with (:meth:`safe`).
+    """
+
+    member: Any
+    case: Any
+    task: CaseTask
+    vm: Any
+    initial: DriveSignal
+    specimen: Any
+    shot_seed: int
+    initial_figures: dict[str, float]
+    window: tuple[float, float]
+    limits: Any
+
+    def safe(self, drive_V: np.ndarray) -> np.ndarray:
+        """``drive_V`` projected onto the safe set against the initial drive."""
+        initial = self.initial
+        return project_drive(drive_V, initial.drive_V, initial.time_s, self.window, self.limits)[0]
+
+
+def case_setup(machine: str, case_name: str, seed: int) -> CaseSetup:
+    """The family bench's initial run of ``machine`` × ``case_name`` (nominal specimen)."""
+    config = MachinesConfig(machines=(machine,), cases=(case_name,), jobs=1, seed=seed)
+    ((index, member),) = config.selected()
+    ((case_index, case),) = config.selected_cases(member)
+    model = _model(member.name, seed)
+    task = CaseTask(member.name, index, member.held_out, case, case_index, None, model, config)
+    vm = member.machine()
+    initial = constant_drive(model, case.velocity_m_s, config.duration_s, config.rate_Hz)
+    specimen = case.specimen(slack_for_hit_time(vm, initial, config.hit_time_s))
+    shot_seed = task.shot_seed(0)
+    first = specimen_test(vm, initial, specimen, seed=shot_seed)
+    window = profiling_window(first.time_s, first.force_N, IterationSettings(), first.source)
+    return CaseSetup(
+        member,
+        case,
+        task,
+        vm,
+        initial,
+        specimen,
+        shot_seed,
+        measure(first, case.velocity_m_s),
+        (float(window[0]), float(window[1])),
+        default_limits(model.machine.drive_full_scale),
+    )
+
+
+def start_candidates(setup: CaseSetup) -> dict[str, np.ndarray]:
+    """The constant drive and the drives both methods play in the nominal bench (iter. 1-3)."""
+    candidates = {"initial drive": setup.initial.drive_V}
+    played: list[tuple[str, int, np.ndarray]] = []
+    run_case(setup.task, lambda method, k, rec: played.append((method, k, rec.drive_V.copy())))
+    for method, k, drive_V in played:
+        if k >= 1:
+            candidates[f"{METHOD_LABELS[method]} iteration {k}"] = drive_V
+    return candidates
+
+
 def search_case(item: tuple[str, str, int, int, str]) -> dict[str, Any]:
     """Worker entry: the bound row of ``(machine, case, shot budget, seed, start)``.
 
@@ -119,20 +189,11 @@ def search_case(item: tuple[str, str, int, int, str]) -> dict[str, Any]:
     """
     machine, case_name, budget, seed, start_mode = item
     began, began_cpu = time.perf_counter(), time.process_time()
-    config = MachinesConfig(machines=(machine,), cases=(case_name,), jobs=1, seed=seed)
-    ((index, member),) = config.selected()
-    ((case_index, case),) = config.selected_cases(member)
-    model = _model(member.name, seed)
-    task = CaseTask(member.name, index, member.held_out, case, case_index, None, model, config)
-    vm = member.machine()
-    target = case.velocity_m_s
-    initial = constant_drive(model, target, config.duration_s, config.rate_Hz)
-    specimen = case.specimen(slack_for_hit_time(vm, initial, config.hit_time_s))
-    shot_seed = task.shot_seed(0)
-    first = specimen_test(vm, initial, specimen, seed=shot_seed)
-    initial_figures = measure(first, target)
-    window = profiling_window(first.time_s, first.force_N, IterationSettings(), first.source)
-    limits = default_limits(model.machine.drive_full_scale)
+    setup = case_setup(machine, case_name, seed)
+    member, case, task, vm = setup.member, setup.case, setup.task, setup.vm
+    index, case_index, target = task.machine_index, task.case_index, case.velocity_m_s
+    initial, specimen, shot_seed = setup.initial, setup.specimen, setup.shot_seed
+    initial_figures, window, limits = setup.initial_figures, setup.window, setup.limits
     time_s, initial_V = initial.time_s, initial.drive_V
     step_V = limits.max_slew_V_s * initial.dt_s * (1.0 - 1e-9)
     best: dict[str, Any] = {"e": np.inf, "drive": initial_V, "shot": 0}
@@ -141,8 +202,7 @@ def search_case(item: tuple[str, str, int, int, str]) -> dict[str, Any]:
     trace: dict[int, float] = {}
     shots = 0
 
-    def safe(drive_V: np.ndarray) -> np.ndarray:
-        return project_drive(drive_V, initial_V, time_s, window, limits)[0]
+    safe = setup.safe
 
     def shoot(drive_V: np.ndarray) -> Shot:
         nonlocal shots
@@ -177,15 +237,9 @@ def search_case(item: tuple[str, str, int, int, str]) -> dict[str, Any]:
     # The initial drive is the initial run itself (same drive, same seed): no shot needed.
     start_errors = {"initial drive": initial_figures["e_max_test_m_s"]}
     if start_mode == "best":
-        # Shot again with the others, so every start is judged the same way.
-        start_errors["initial drive"] = shoot(initial_V)[2]
-        played: list[tuple[str, int, np.ndarray]] = []
-        run_case(task, lambda method, k, rec: played.append((method, k, rec.drive_V.copy())))
-        for method, k, drive_V in played:
-            if k >= 1:
-                name = f"{METHOD_LABELS[method]} iteration {k}"
-                candidates[name] = drive_V
-                start_errors[name] = shoot(drive_V)[2]
+        candidates = start_candidates(setup)
+        # Every start shot here, the initial drive too, so all are judged the same way.
+        start_errors = {name: shoot(drive_V)[2] for name, drive_V in candidates.items()}
     start = min(start_errors, key=start_errors.__getitem__)
     direct_search(
         shoot,
@@ -271,7 +325,7 @@ def run_bounds(
 def bounds_json(rows: list[dict[str, Any]], command: str, budget: int) -> dict[str, Any]:
     """The bound file's content: format, command, date, budget and the rows."""
     return {
-        "format": BOUNDS_FORMAT,
+        "format": BOUNDS_FORMAT_NOMINAL,
         "metric": "e_max over the test (hit to break), % of the case's initial run",
         "command": command,
         "date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC"),
@@ -307,7 +361,7 @@ def best_of(first: FamilyBounds, second: FamilyBounds) -> dict[str, Any]:
         start["start_percent_of_initial_test"] = 100.0  # the initial run itself
         rows.append({**start, **winner, "searches": searches})
     return {
-        "format": BOUNDS_FORMAT,
+        "format": BOUNDS_FORMAT_NOMINAL,
         "metric": "e_max over the test (hit to break), % of the case's initial run",
         "command": f"{first.command} && {second.command}",
         "date": f"{first.date}; {second.date}",

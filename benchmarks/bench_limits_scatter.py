@@ -61,7 +61,9 @@ median of the full variation.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -174,18 +176,43 @@ class _Shooter:
         return np.asarray(rows), np.asarray(maxima)
 
 
-def _search(
-    shooter: _Shooter, basis: np.ndarray, budget: int
+def robust_search(
+    shooter: Any,
+    basis: np.ndarray,
+    budget: int,
+    start: DriveSignal | None = None,
+    safe: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> tuple[DriveSignal, np.ndarray, int]:
     """Reweighted Levenberg–Marquardt on the mean soft e_max (module docstring).
 
-    Returns the drive of the lowest mean e_max seen at an accepted point, those e_max
-    (fraction of the initial run, per training test), and the number of LM steps taken.
+    Parameters
+    ----------
+    shooter
+        Has ``tests`` (the training draws), a ``shots`` count and ``play(drive)`` giving
+        per test the residual rows ``√w (e/e0)^(P/2)`` and e_max / e0 (as :class:`_Shooter`).
+    basis
+        Correction shapes, one row per coefficient.
+    budget
+        Shots of the machine the search may spend.
+    start
+        Drive the correction is added to (default ``shooter.case.start_drive``).
+    safe
+        Maps a drive in V onto the drives that may be played (default: clip to ±10 V).
+
+    Returns
+    -------
+    tuple
+        The drive of the lowest mean e_max seen at an accepted point, those e_max
+        (fraction of the initial run, per training test), and the number of steps taken.
     """
-    start = shooter.case.start_drive
+    start = shooter.case.start_drive if start is None else start
 
     def drive_of(x: np.ndarray) -> DriveSignal:
-        drive_V = np.clip(start.drive_V + x @ basis, -DRIVE_LIMIT_V, DRIVE_LIMIT_V)
+        drive_V = start.drive_V + x @ basis
+        if safe is None:
+            drive_V = np.clip(drive_V, -DRIVE_LIMIT_V, DRIVE_LIMIT_V)
+        else:
+            drive_V = safe(drive_V)
         return DriveSignal(start.time_s, drive_V)
 
     def cost_of(rows: np.ndarray) -> float:
@@ -253,6 +280,10 @@ def _search(
         else:
             sigma *= 1.5**-0.25
     return drive_of(best_x), best_maxima, steps
+
+
+#: The Table 1 cases' name of the search (kept for importers).
+_search = robust_search
 
 
 def _training_seeds(case_index: int) -> list[int]:

@@ -9,10 +9,18 @@ command and date of the run. It is an *upper* bound on what the best drive reach
 better search could go lower, no learning method with a few shots lower than the truly
 best drive.
 
+``benchmarks/bench_family_scatter_limits.py`` adds to each row its *scatter-robust* bound
+(key :data:`SCATTER_BOUND_KEY`): the best fixed drive found on average over scattered
+specimens (the scatter of ``hrt bench machines --scatter``), judged on other draws: the
+median over those draws of e_max over the test in % of the nominal initial run, the worst
+draw, the draws, budget, command and date. A file of format :data:`BOUNDS_FORMAT` has it in
+every row; one of :data:`BOUNDS_FORMAT_NOMINAL` (the nominal search alone) may lack it.
+
 The goal rule (:func:`row_goal`): the physical limit stays in view. Where a row's bound is
-itself above two thirds of a goal, that row's goal becomes 1.5× its bound; other rows keep
-the goal. :func:`hrt_gui.experiments.family_tables.goals` judges the worst-case goals per
-row with it.
+itself above two thirds of a goal, that row's goal becomes 1.5× its bound (scatter goals:
+1.25× its scatter-robust bound, :data:`SCATTER_BOUND_GOAL_FACTOR`); other rows keep the
+goal. :func:`hrt_gui.experiments.family_tables.goals` judges the worst-case goals per row
+with it.
 """
 
 from __future__ import annotations
@@ -26,12 +34,28 @@ from typing import Any
 
 from hrt_gui.errors import InputError
 
-#: ``format`` of the bound file.
-BOUNDS_FORMAT = "hrt-family-bounds-1"
+#: ``format`` of a bound file with the scatter-robust bound in every row.
+BOUNDS_FORMAT = "hrt-family-bounds-2"
+#: ``format`` of a bound file of the nominal search alone (scatter bounds optional).
+BOUNDS_FORMAT_NOMINAL = "hrt-family-bounds-1"
+#: Row key of the scatter-robust bound.
+SCATTER_BOUND_KEY = "scatter_bound"
+#: Fields of every row's scatter-robust bound.
+SCATTER_FIELDS = (
+    "percent_of_initial_test",
+    "worst_draw_percent_of_initial_test",
+    "held_out_draws",
+    "training_draws",
+    "budget_shots",
+    "command",
+    "date",
+)
 #: A row's goal is adapted when its bound is above this share of the goal ...
 BOUND_SHARE_OF_GOAL = 2.0 / 3.0
-#: ... and then becomes this multiple of its bound.
+#: ... and then becomes this multiple of its bound ...
 BOUND_GOAL_FACTOR = 1.5
+#: ... or, for the scatter goals, this multiple of its scatter-robust bound.
+SCATTER_BOUND_GOAL_FACTOR = 1.25
 #: Fields every row of the bound file has.
 ROW_FIELDS = (
     "machine",
@@ -81,9 +105,18 @@ class FamilyBounds:
         r = self.row(machine, case)
         return None if r is None else float(r["bound_percent_of_initial_test"])
 
+    def scatter_percent(self, machine: str, case: str) -> float | None:
+        """Scatter-robust bound (median over held-out draws), % of the initial run, or None."""
+        r = self.row(machine, case)
+        if r is None or SCATTER_BOUND_KEY not in r:
+            return None
+        return float(r[SCATTER_BOUND_KEY]["percent_of_initial_test"])
 
-def row_goal(goal_percent: float, bound_percent: float | None) -> float:
-    """The goal of one row: 1.5× its bound where the bound exceeds two thirds of the goal.
+
+def row_goal(
+    goal_percent: float, bound_percent: float | None, factor: float = BOUND_GOAL_FACTOR
+) -> float:
+    """The goal of one row: ``factor``× its bound where the bound exceeds 2/3 of the goal.
 
     Parameters
     ----------
@@ -91,10 +124,23 @@ def row_goal(goal_percent: float, bound_percent: float | None) -> float:
         The goal for every row, % of the initial run.
     bound_percent
         The row's physical bound, same unit; ``None`` (no bound known) keeps the goal.
+    factor
+        1.5 (:data:`BOUND_GOAL_FACTOR`) for the nominal bound, 1.25
+        (:data:`SCATTER_BOUND_GOAL_FACTOR`) for the scatter-robust one.
     """
     if bound_percent is None or bound_percent <= BOUND_SHARE_OF_GOAL * goal_percent:
         return goal_percent
-    return BOUND_GOAL_FACTOR * bound_percent
+    return factor * bound_percent
+
+
+def _check_percent(value: Any, path: Path, where: str, what: str) -> None:
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | float)
+        or not math.isfinite(value)
+        or value < 0
+    ):
+        raise InputError(f"{what} is not a finite percentage: {value!r}", path, where)
 
 
 def load_bounds(path: str | Path | None = None) -> FamilyBounds:
@@ -114,8 +160,10 @@ def load_bounds(path: str | Path | None = None) -> FamilyBounds:
         data = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise InputError(f"cannot read the bound file: {exc}", path) from None
-    if not isinstance(data, dict) or data.get("format") != BOUNDS_FORMAT:
-        raise InputError(f"not a bound file (format is not {BOUNDS_FORMAT!r})", path)
+    formats = (BOUNDS_FORMAT, BOUNDS_FORMAT_NOMINAL)
+    if not isinstance(data, dict) or data.get("format") not in formats:
+        raise InputError(f"not a bound file (format is not one of {formats})", path)
+    scatter_required = data["format"] == BOUNDS_FORMAT
     rows = data.get("rows")
     if not isinstance(rows, list):
         raise InputError("no list of rows", path, "key 'rows'")
@@ -123,9 +171,18 @@ def load_bounds(path: str | Path | None = None) -> FamilyBounds:
         missing = [k for k in ROW_FIELDS if not isinstance(r, dict) or k not in r]
         if missing:
             raise InputError(f"missing field {missing[0]!r}", path, f"row {i}")
-        value = r["bound_percent_of_initial_test"]
-        if not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
-            raise InputError(f"bound is not a finite percentage: {value!r}", path, f"row {i}")
+        _check_percent(r["bound_percent_of_initial_test"], path, f"row {i}", "bound")
+        scatter = r.get(SCATTER_BOUND_KEY)
+        if scatter is None:
+            if scatter_required:
+                raise InputError(f"missing field {SCATTER_BOUND_KEY!r}", path, f"row {i}")
+            continue
+        where = f"row {i}, key {SCATTER_BOUND_KEY!r}"
+        missing = [k for k in SCATTER_FIELDS if not isinstance(scatter, dict) or k not in scatter]
+        if missing:
+            raise InputError(f"missing field {missing[0]!r}", path, where)
+        for key in ("percent_of_initial_test", "worst_draw_percent_of_initial_test"):
+            _check_percent(scatter[key], path, where, f"scatter bound {key!r}")
     return FamilyBounds(
         rows,
         str(data.get("command", "")),

@@ -16,7 +16,9 @@ on the headline metric, on the held-out machines as on the others, are reported 
 not; nothing here tunes anything. The nominal worst-case goals are judged per row against
 the physical bound of that machine × case (:mod:`.family_bounds`): where even the best
 drive a direct search found is above two thirds of the goal, the row's goal is 1.5× its
-bound, and the rows so adapted are printed with their bound.
+bound, and the rows so adapted are printed with their bound. The scatter goals are judged
+so against the scatter-robust bound (the best fixed drive on average over scattered
+specimens), with 1.25× that bound.
 """
 
 from __future__ import annotations
@@ -27,7 +29,13 @@ from collections.abc import Iterable
 from typing import Any
 
 from hrt_gui.experiments.family_bench import METHOD_LABELS, METHODS, MachinesResult
-from hrt_gui.experiments.family_bounds import FamilyBounds, load_bounds, row_goal
+from hrt_gui.experiments.family_bounds import (
+    BOUND_GOAL_FACTOR,
+    SCATTER_BOUND_GOAL_FACTOR,
+    FamilyBounds,
+    load_bounds,
+    row_goal,
+)
 from hrt_gui.learning.settings import DEFAULT_METHOD
 
 #: Goals of the default method, nominal: worst case over machines × cases after
@@ -131,15 +139,17 @@ def goals(
     The nominal worst-case goals are judged per row (machine × case) against the row's
     goal of :func:`~hrt_gui.experiments.family_bounds.row_goal`: a row whose physical bound
     (``bounds``, default the shipped :func:`~hrt_gui.experiments.family_bounds.load_bounds`)
-    is above two thirds of the goal gets 1.5× its bound. Such a goal also holds
-    ``margin`` (the largest row figure minus row goal; met when at most 0) and ``rows``
-    (per row: figure, goal, bound, adapted, met). ``measured`` and ``limit`` stay the
-    plain worst case and goal. The median and scatter goals are unchanged.
+    is above two thirds of the goal gets 1.5× its bound. The scatter goals (median over
+    draws of the worst case) are judged so with 1.25× the row's scatter-robust bound.
+    Such a goal also holds ``margin`` (nominal: the largest row figure minus row goal;
+    scatter: its median over draws; met when at most 0) and ``rows`` (per row: figure,
+    goal, bound, factor, adapted, met). ``measured`` and ``limit`` stay the plain figure
+    and goal. The median goals are unchanged.
     """
     table = table or summary(result)
     entry = table["methods"][DEFAULT_METHOD]
     scatter = result.config.scatter > 0
-    if bounds is None and not scatter:
+    if bounds is None:
         bounds = load_bounds()
     out = []
     groups = [g for g in ("development", "held_out") if entry[g]["shots"]]
@@ -161,34 +171,53 @@ def goals(
         for name, key, limits in checks:
             for k, (value, limit) in enumerate(zip(figures[key], limits, strict=False), 1):
                 goal = _goal(f"{name} after iteration {k}", group, k, value, limit)
-                if key == "worst_test" and bounds is not None:
+                if key in ("worst_test", "median_over_draws_of_worst_test") and bounds is not None:
                     held = group == "held_out"
                     rows = _select(result.rows, method=DEFAULT_METHOD, iteration=k, held_out=held)
-                    goal.update(_row_goals(rows, limit, bounds))
+                    goal.update(_row_goals(rows, limit, bounds, scatter))
                 out.append(goal)
         out.append(_goal("refused drives", group, None, figures["refused"], 0))
     return out
 
 
-def _row_goals(rows: list[dict[str, Any]], limit: float, bounds: FamilyBounds) -> dict[str, Any]:
-    """The worst-case goal judged per row against its bound-aware goal (see :func:`goals`)."""
+def _row_goals(
+    rows: list[dict[str, Any]], limit: float, bounds: FamilyBounds, scatter: bool = False
+) -> dict[str, Any]:
+    """A worst-case goal judged per row against its bound-aware goal (see :func:`goals`).
+
+    Nominal: each row's figure against 1.5× its bound where adapted; the margin is the
+    largest figure minus goal. Scatter: each machine × case against 1.25× its
+    scatter-robust bound; the margin is the median over draws of the largest figure minus
+    goal of the draw (so without adapted rows it is the plain figure minus the goal), and
+    each row shows the median over draws of its figure.
+    """
     judged = []
+    cells: dict[tuple[str, str], list[float]] = {}
     for r in rows:
-        bound = bounds.percent(r["machine"], r["case"])
-        goal = row_goal(limit, bound)
-        figure = r[METRICS["test"]]
+        cells.setdefault((r["machine"], r["case"]), []).append(r[METRICS["test"]])
+    factor = SCATTER_BOUND_GOAL_FACTOR if scatter else BOUND_GOAL_FACTOR
+    row_goals = {}
+    for (machine, case), figures in cells.items():
+        bound = bounds.scatter_percent(machine, case) if scatter else bounds.percent(machine, case)
+        goal = row_goals[machine, case] = row_goal(limit, bound, factor)
+        figure = _median(figures)
         judged.append(
             {
-                "machine": r["machine"],
-                "case": r["case"],
+                "machine": machine,
+                "case": case,
                 "figure": figure,
                 "goal": goal,
                 "bound": bound,
+                "factor": factor,
                 "adapted": goal != limit,
                 "met": bool(figure <= goal),
             }
         )
-    margin = max((j["figure"] - j["goal"] for j in judged), default=float("nan"))
+    by_draw: dict[Any, float] = {}
+    for r in rows:
+        excess = r[METRICS["test"]] - row_goals[r["machine"], r["case"]]
+        by_draw[r["draw"]] = max(by_draw.get(r["draw"], -math.inf), excess)
+    margin = _median(list(by_draw.values()))
     return {"margin": margin, "rows": judged, "met": bool(margin <= 0.0)}
 
 
@@ -300,11 +329,13 @@ def _row_goal_lines(goal: dict[str, Any]) -> list[str]:
     """One line per adapted row (with its bound), one listing the other rows that miss."""
     lines = []
     missed = []
+    bound_name = "scatter-robust bound" if "draws" in goal["goal"] else "bound"
     for j in goal.get("rows", ()):
         if j["adapted"]:
             lines.append(
-                f"  row {j['machine']} {j['case']}: {j['figure']:.0f} % (bound {j['bound']:.1f} %,"
-                f" goal 1.5x bound: at most {j['goal']:.0f} %): {'met' if j['met'] else 'NOT met'}"
+                f"  row {j['machine']} {j['case']}: {j['figure']:.0f} % ({bound_name}"
+                f" {j['bound']:.1f} %, goal {j.get('factor', 1.5):g}x bound: at most"
+                f" {j['goal']:.0f} %): {'met' if j['met'] else 'NOT met'}"
             )
         elif not j["met"]:
             missed.append(f"{j['machine']} {j['case']} {j['figure']:.0f} %")
