@@ -85,11 +85,13 @@ from hrt_gui.experiments.family_bench import (
 )
 from hrt_gui.experiments.family_bounds import (
     BOUNDS_FORMAT_NOMINAL,
+    SCATTER_BOUND_GOAL_FACTOR,
+    SCATTER_BOUND_KEY,
     FamilyBounds,
     load_bounds,
     row_goal,
 )
-from hrt_gui.experiments.family_tables import NOMINAL_WORST_GOAL_PERCENT
+from hrt_gui.experiments.family_tables import NOMINAL_WORST_GOAL_PERCENT, SCATTER_GOAL_PERCENT
 from hrt_gui.experiments.identified import family_identified_model
 from hrt_gui.io.atomic import atomic_write_text
 from hrt_gui.learning.paper.initial import constant_drive
@@ -391,9 +393,10 @@ def markdown_table(bounds: FamilyBounds) -> str:
     """The bound file as the table of docs/validation.md (which goals each row adapts)."""
     lines = [
         "| machine | case | initial e_max test, m/s | bound over the test, m/s (%) |"
-        " budget, shots | at half budget, % | start | eq. 35 of that drive, m/s (%) |"
-        " adapted worst-case goals |",
-        "|---|---|---|---|---|---|---|---|---|",
+        " at half budget, % | start of the winning search | eq. 35 of that drive, m/s (%) |"
+        " adapted worst-case goals | scatter-robust bound, % (worst draw) |"
+        " adapted scatter goals |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in bounds.rows:
         bound = r["bound_percent_of_initial_test"]
@@ -402,14 +405,25 @@ def markdown_table(bounds: FamilyBounds) -> str:
             for k, goal in enumerate(NOMINAL_WORST_GOAL_PERCENT, 1)
             if row_goal(goal, bound) != goal
         ]
+        scatter = r.get(SCATTER_BOUND_KEY)
+        robust, adapted_scatter = "—", []
+        if scatter is not None:
+            value = scatter["percent_of_initial_test"]
+            robust = f"{value:.1f} ({scatter['worst_draw_percent_of_initial_test']:.1f})"
+            adapted_scatter = [
+                f"it. {k} {goal:g} → {row_goal(goal, value, SCATTER_BOUND_GOAL_FACTOR):.0f} %"
+                for k, goal in enumerate(SCATTER_GOAL_PERCENT, 1)
+                if row_goal(goal, value, SCATTER_BOUND_GOAL_FACTOR) != goal
+            ]
         name = f"{r['machine']} (held out)" if r.get("held_out") else r["machine"]
         lines.append(
             f"| {name} | {r['case']} | {r['initial_e_max_test_m_s']:.2f} |"
             f" {r['bound_e_max_test_m_s']:.3f} ({bound:.1f}) |"
-            f" {r['budget_shots']} | {r['half_budget_percent_of_initial_test']:.1f} |"
+            f" {r['half_budget_percent_of_initial_test']:.1f} |"
             f" {r.get('start', 'initial drive')} |"
             f" {r['bound_e_max_eq35_m_s']:.2f} ({r['bound_percent_of_initial_eq35']:.0f}) |"
-            f" {', '.join(adapted) or 'none'} |"
+            f" {', '.join(adapted) or 'none'} | {robust} |"
+            f" {', '.join(adapted_scatter) or 'none'} |"
         )
     return "\n".join(lines)
 

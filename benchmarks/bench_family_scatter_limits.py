@@ -229,15 +229,17 @@ def run_scatter_bounds(
 
 
 def with_scatter_bounds(
-    content: dict[str, Any], rows: list[dict[str, Any]], command: str
+    content: dict[str, Any], rows: list[dict[str, Any]], command: str, date: str | None = None
 ) -> dict[str, Any]:
     """``content`` (a bound file's JSON) with each searched row's scatter bound added.
 
     Each row gets :data:`~hrt_gui.experiments.family_bounds.SCATTER_BOUND_KEY`: the
-    figures, draws, budget, command and date of its search; the file's format becomes
+    figures, draws, budget, ``command`` and ``date`` (default now) of its search; the
+    file's format becomes
     :data:`~hrt_gui.experiments.family_bounds.BOUNDS_FORMAT` once every row has one.
     """
-    date = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    if date is None:
+        date = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     fresh = {(r["machine"], r["case"]): r for r in rows}
     out_rows = []
     for r in content["rows"]:
