@@ -35,6 +35,8 @@ The figure is an **upper** bound on what the best fixed drive reaches under this
 a longer or better search could go lower. The goal rule built on it is
 :func:`hrt_gui.experiments.family_bounds.row_goal` with the scatter factor 1.25.
 
+``python -m benchmarks family_scatter`` lists the shipped file's scatter bounds (no search).
+
 Run (adds the ``scatter_bound`` key to every row of an existing bound file)::
 
     nice -n 5 python -m benchmarks.bench_family_scatter_limits --jobs 1 \\
@@ -57,6 +59,7 @@ import numpy as np
 from benchmarks.bench_family_limits import CaseSetup, case_setup, start_candidates
 from benchmarks.bench_limits import _spline_basis
 from benchmarks.bench_limits_scatter import POWER, robust_search
+from benchmarks.common import Result
 from hrt_gui.errors import HrtError, InputError, RecordContentError
 from hrt_gui.experiments.family_bench import SCATTER, CaseTask, MachinesConfig, _pool_map
 from hrt_gui.experiments.family_bounds import (
@@ -298,6 +301,29 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     return 0
+
+
+def bench_family_scatter_bounds() -> list[Result]:
+    """The shipped bound file's scatter-robust bounds (the search itself is :func:`main`)."""
+    results = []
+    for row in load_bounds().rows:
+        scatter = row.get(SCATTER_BOUND_KEY)
+        if scatter is None:
+            continue
+        results.append(
+            Result(
+                f"limits: family scatter bound, {row['machine']} {row['case']}",
+                scatter["percent_of_initial_test"],
+                "%",
+                note=f"median of {len(scatter['held_out_draws'])} held-out draws, worst"
+                f" {scatter['worst_draw_percent_of_initial_test']:.1f} %;"
+                f" {scatter['budget_shots']} search shots ({scatter['date']})",
+            )
+        )
+    return results
+
+
+BENCHMARKS = [bench_family_scatter_bounds]
 
 
 if __name__ == "__main__":

@@ -18,9 +18,9 @@ every row; one of :data:`BOUNDS_FORMAT_NOMINAL` (the nominal search alone) may l
 
 The goal rule (:func:`row_goal`): the physical limit stays in view. Where a row's bound is
 itself above two thirds of a goal, that row's goal becomes 1.5× its bound (scatter goals:
-1.25× its scatter-robust bound, :data:`SCATTER_BOUND_GOAL_FACTOR`); other rows keep the
-goal. :func:`hrt_gui.experiments.family_tables.goals` judges the worst-case goals per row
-with it.
+1.25× its scatter-robust bound, :data:`SCATTER_BOUND_GOAL_FACTOR`, but never below the
+goal); other rows keep the goal. :func:`hrt_gui.experiments.family_tables.goals` judges
+the worst-case goals per row with it.
 """
 
 from __future__ import annotations
@@ -127,10 +127,16 @@ def row_goal(
     factor
         1.5 (:data:`BOUND_GOAL_FACTOR`) for the nominal bound, 1.25
         (:data:`SCATTER_BOUND_GOAL_FACTOR`) for the scatter-robust one.
+
+    Notes
+    -----
+    A goal adapted to what the machine allows is never stricter than the goal itself:
+    with 1.25, a bound between 2/3 and 4/5 of the goal would give a lower goal
+    (1.25 × 2/3 = 5/6), so the row keeps the goal there. With 1.5 this never binds.
     """
     if bound_percent is None or bound_percent <= BOUND_SHARE_OF_GOAL * goal_percent:
         return goal_percent
-    return factor * bound_percent
+    return max(goal_percent, factor * bound_percent)
 
 
 def _check_percent(value: Any, path: Path, where: str, what: str) -> None:

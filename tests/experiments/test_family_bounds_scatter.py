@@ -95,6 +95,13 @@ def test_a_scatter_bound_limited_row_gets_one_and_a_quarter_times_its_bound() ->
     assert row_goal(40.0, 20.0, SCATTER_BOUND_GOAL_FACTOR) == 40.0
 
 
+def test_a_scatter_bound_just_above_two_thirds_of_the_goal_keeps_the_goal() -> None:
+    # 28 > 26.7 = 2/3 of 40, but 1.25 × 28 = 35 < 40: the goal is not made stricter.
+    assert row_goal(40.0, 28.0, SCATTER_BOUND_GOAL_FACTOR) == 40.0
+    assert row_goal(40.0, 32.0, SCATTER_BOUND_GOAL_FACTOR) == 40.0  # 4/5 of 40: 1.25× is 40
+    assert row_goal(40.0, 33.0, SCATTER_BOUND_GOAL_FACTOR) == pytest.approx(41.25)
+
+
 def test_the_scatter_goal_is_judged_per_row_against_the_scatter_bound() -> None:
     # c1 limited (scatter bound 36 %: goal 45 %), c2 free (goal 40 %). Per draw the largest
     # excess: draw 0 max(44-45, 30-40) = -1, draw 1 max(46-45, 20-40) = +1, draw 2
