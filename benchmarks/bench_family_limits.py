@@ -411,7 +411,7 @@ def markdown_table(bounds: FamilyBounds) -> str:
             value = scatter["percent_of_initial_test"]
             robust = f"{value:.1f} ({scatter['worst_draw_percent_of_initial_test']:.1f})"
             adapted_scatter = [
-                f"it. {k} {goal:g} → {row_goal(goal, value, SCATTER_BOUND_GOAL_FACTOR):.0f} %"
+                f"it. {k} {goal:g} → {row_goal(goal, value, SCATTER_BOUND_GOAL_FACTOR):.1f} %"
                 for k, goal in enumerate(SCATTER_GOAL_PERCENT, 1)
                 if row_goal(goal, value, SCATTER_BOUND_GOAL_FACTOR) != goal
             ]
