@@ -53,8 +53,8 @@ COLUMNS: tuple[tuple[str, str | None], ...] = (
     ("operator", "operator"),
     ("notes", "notes"),
     ("date (UTC)", None),
-    ("e_max eq. 35 (m/s)", None),
     ("e_max test (m/s)", None),
+    ("e_max eq. 35 (m/s)", None),
     ("check", None),
 )
 
@@ -161,8 +161,8 @@ class ShotLogView(QWidget):
             shot.operator,
             shot.notes,
             shot.date_utc,
-            _figure(run.e_max_m_s),
             _figure(run.e_max_to_fracture_m_s),
+            _figure(run.e_max_m_s),
             str((shot.check or {}).get("status", "")),
         ]
 
