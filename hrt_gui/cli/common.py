@@ -270,9 +270,7 @@ def import_options_from_args(args: argparse.Namespace) -> ImportOptions:
         "decimal": args.decimal,
         "skip_rows": args.skip_rows or 0,
         "units_row": args.units_row,
-        "columns": {k: _column_key(v) for k, v in args.map},
-        "units": dict(args.unit),
-        "flip": tuple(args.flip),
+        **_typed_mapping(args),
         "time_column": None if args.time_column is None else _column_key(args.time_column),
         "sample_rate_Hz": args.sample_rate,
     }
@@ -285,6 +283,15 @@ def import_options_from_args(args: argparse.Namespace) -> ImportOptions:
     if args.import_profile is None:
         return explicit
     return ProfileStore().get(args.import_profile).options.merged(explicit)
+
+
+def _typed_mapping(args: argparse.Namespace) -> dict[str, Any]:
+    """The channel mapping, unit overrides and sign flips typed as ``--map/--unit/--flip``."""
+    return {
+        "columns": {k: _column_key(v) for k, v in args.map},
+        "units": dict(args.unit),
+        "flip": tuple(args.flip),
+    }
 
 
 def read_record_arg(path: Path, args: argparse.Namespace) -> Record:
@@ -309,15 +316,10 @@ def _refuse_ignored_hdf5_options(path: Path, args: argparse.Namespace) -> None:
     from hrt_gui.io.channel_preview import HDF5_SUFFIXES, maps_record_channels
     from hrt_gui.io.csv_import import CsvImportOptions
 
-    typed = bool(getattr(args, "map", None) or getattr(args, "unit", None))
-    typed = typed or bool(getattr(args, "flip", None))
-    if not typed or path.suffix.lower() not in HDF5_SUFFIXES:
+    typed = _typed_mapping(args)
+    if not any(typed.values()) or path.suffix.lower() not in HDF5_SUFFIXES:
         return
-    explicit = CsvImportOptions(
-        columns={k: _column_key(v) for k, v in args.map},
-        units=dict(args.unit),
-        flip=tuple(args.flip),
-    )
+    explicit = CsvImportOptions(**typed)
     if not maps_record_channels(explicit):
         raise InputError(
             "--map/--unit/--flip apply to an HDF5 record only when --map names its own "

@@ -262,9 +262,7 @@ class IterationPlots(QWidget):
         done = [r for r in runs if r.record is not None and np.isfinite(r.e_max_m_s)]
         index = [r.index for r in done]
         self.e_max_curve.setData(index, [r.e_max_to_fracture_m_s for r in done])
-        self.e_mean_curve.setData(
-            index, [getattr(r, "e_mean_to_fracture_m_s", np.nan) for r in done]
-        )
+        self.e_mean_curve.setData(index, [r.e_mean_to_fracture_m_s for r in done])
         self.e_max_eq35_curve.setData(index, [r.e_max_m_s for r in done])
         show_counts(self.error_plot, [r.index for r in done])
         measured = [r for r in runs if r.record is not None]

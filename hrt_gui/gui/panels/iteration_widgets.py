@@ -20,7 +20,6 @@ edit back.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -468,7 +467,7 @@ class RunTable(QTableWidget):
             cells = [str(run.index), run.method]
             for value, ref in (
                 (run.e_max_to_fracture_m_s, base and base.e_max_to_fracture_m_s),
-                (getattr(run, "e_mean_to_fracture_m_s", math.nan), base and _mean(base)),
+                (run.e_mean_to_fracture_m_s, base and base.e_mean_to_fracture_m_s),
             ):
                 ok = np.isfinite(value)
                 cells.append(f"{value:.3f}" if ok else "—")
@@ -484,8 +483,3 @@ class RunTable(QTableWidget):
         width = self.horizontalHeader().length() + 2 * self.frameWidth()
         width += self.verticalScrollBar().sizeHint().width()
         self.setMinimumWidth(width)
-
-
-def _mean(run: IterationRun) -> float:
-    """e_mean over the test of ``run`` (NaN for a run stored without it)."""
-    return float(getattr(run, "e_mean_to_fracture_m_s", math.nan))
