@@ -50,6 +50,7 @@ from hrt_gui.errors import Cancelled, HrtError, InputError
 from hrt_gui.experiments.identified import family_identified_model
 from hrt_gui.learning.base_run import POLICIES, base_run_index, trust_scale
 from hrt_gui.learning.methods import iterate
+from hrt_gui.learning.model_based.agreement import ForecastOutcome, penalty_scale
 from hrt_gui.learning.paper.initial import constant_drive
 from hrt_gui.learning.settings import (
     DEFAULT_LEARN_FROM,
@@ -280,7 +281,11 @@ def run_case(
         # as the GUI's history), and the run each drive was learnt from.
         drives, records = [initial], [first]
         maxima: list[float | None] = [first_figures["e_max_eq35_m_s"]]
+        tests = [first_figures["e_max_test_m_s"]]
         parents: list[int | None] = [None]
+        # The forecasts' record, for the ratio test that sets λ_Q (agreement.py), as the
+        # iteration panel keeps it.
+        outcomes: list[ForecastOutcome] = []
         rows.append(_row(task, method, 0, figures, first_figures, None))
         if on_shot is not None:
             on_shot(method, 0, first)
@@ -288,12 +293,18 @@ def run_case(
             refusal = None
             base = base_run_index(maxima, policy, parents)
             scale = trust_scale(maxima, parents, base) if policy == "trust" else 1.0
+            forecast = math.nan
             try:
-                result = iterate(name, task.model, drives[base], records[base], target, settings)
+                step_settings = settings.with_updates(q_penalty_scale=penalty_scale(outcomes))
+                result = iterate(
+                    name, task.model, drives[base], records[base], target, step_settings
+                )
                 limits = default_limits(task.model.machine.drive_full_scale)
                 result = shrink_result(result, drives[base], scale, limits)
                 if result.safety.ok:
                     drive = result.drive
+                    if scale == 1.0:
+                        forecast = float(result.details.get("forecast_e_max_test_m_s", math.nan))
                 else:
                     refusal = "unsafe drive: " + "; ".join(result.safety.problems)
             except HrtError as exc:
@@ -301,9 +312,12 @@ def run_case(
             # A refused drive is not played: the latest played drive is shot again.
             record = shot(drive, k)
             figures = measure(record, target)
+            if refusal is None and math.isfinite(forecast):
+                outcomes.append(ForecastOutcome(tests[base], forecast, figures["e_max_test_m_s"]))
             drives.append(drive)
             records.append(record)
             maxima.append(figures["e_max_eq35_m_s"])
+            tests.append(figures["e_max_test_m_s"])
             parents.append(base if refusal is None else parents[-1])
             rows.append(_row(task, method, k, figures, first_figures, refusal))
             if on_shot is not None:

@@ -26,6 +26,7 @@ from hrt_gui.errors import InputError
 from hrt_gui.gui import backend
 from hrt_gui.gui.panels.iteration_method import c1_in_use
 from hrt_gui.learning.base_run import base_run_index, trust_scale
+from hrt_gui.learning.model_based.agreement import ForecastOutcome, penalty_scale
 from hrt_gui.learning.settings import DEFAULT_LEARN_FROM, IterationSettings
 
 if TYPE_CHECKING:
@@ -174,6 +175,32 @@ class IterationState:
         errors, parents = self._errors_and_parents()
         position = [r.index for r in self.runs].index(run.index)
         return trust_scale(errors, parents, position)
+
+    def q_penalty_scale(self) -> float:
+        """Factor on the model-based update's λ_Q from how the forecasts came true.
+
+        Every measured run whose drive carries the forecast it was computed with
+        (``forecast_e_max_test_m_s`` in its settings) and whose parent is measured
+        gives one outcome of :func:`hrt_gui.learning.model_based.agreement.penalty_scale`.
+        """
+        runs = self.runs
+        by_index = {r.index: r for r in runs}
+        outcomes = []
+        for run in runs:
+            forecast = run.settings.get("forecast_e_max_test_m_s")
+            parent = by_index.get(run.settings.get("learned_from"))  # type: ignore[arg-type]
+            if run.record is None or parent is None or parent.record is None:
+                continue
+            if not isinstance(forecast, int | float):
+                continue
+            outcomes.append(
+                ForecastOutcome(
+                    float(parent.e_max_to_fracture_m_s),
+                    float(forecast),
+                    float(run.e_max_to_fracture_m_s),
+                )
+            )
+        return penalty_scale(outcomes)
 
     def source_run(self, pending: IterationRun | None) -> IterationRun | None:
         """The run a pending drive was learnt from (else :meth:`base_run`)."""

@@ -116,6 +116,12 @@ class IterationSettings:
         record's drive channel with the drive.
     time_offset_s
         Record time minus drive time, s (used with ``align="time"``).
+    q_penalty_scale
+        Factor on the model-based update's robustness-filter penalty λ_Q
+        (:attr:`~hrt_gui.learning.model_based.options.ModelBasedOptions.q_penalty`). The
+        iteration panel and ``hrt bench machines`` set it from the history by the ratio
+        test of :mod:`hrt_gui.learning.model_based.agreement` (how well the forecasts of
+        earlier shots came true); 1 for an iteration from one record, as ``hrt iterate``.
     """
 
     method: str = DEFAULT_METHOD
@@ -133,6 +139,7 @@ class IterationSettings:
     calibrate_level: bool = True
     align: str = "time"
     time_offset_s: float = 0.0
+    q_penalty_scale: float = 1.0
 
     def __post_init__(self) -> None:
         if self.method not in METHOD_NAMES:
@@ -153,6 +160,7 @@ class IterationSettings:
             "smoothing_cutoff_Hz": self.smoothing_cutoff_Hz,
             "time_offset_s": self.time_offset_s,
             "gain": self.gain,
+            "q_penalty_scale": self.q_penalty_scale,
         }
         if self.c1 is not None:
             numbers["c1"] = self.c1
@@ -169,6 +177,10 @@ class IterationSettings:
         for name in ("velocity_cutoff_Hz", "smoothing_cutoff_Hz"):
             if numbers[name] <= 0:
                 raise InputError(f"must be positive, got {numbers[name]}", location=name)
+        if self.q_penalty_scale <= 0:
+            raise InputError(
+                f"must be positive, got {self.q_penalty_scale}", location="q_penalty_scale"
+            )
         if not 0.0 < self.gain <= 2.0:
             raise InputError(f"must lie in (0, 2], got {self.gain}", location="gain")
         if self.nonlinear_iterations < 0:

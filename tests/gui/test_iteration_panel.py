@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from hrt_gui.io.csv_records import read_drive_csv
+from hrt_gui.learning.model_based.agreement import ForecastOutcome, penalty_scale
 from hrt_gui.signals.metrics import velocity_errors
 
 TIMEOUT_MS = 90_000
@@ -156,7 +157,18 @@ def test_next_drive_learns_from_the_best_run_so_far(window, qtbot, tmp_path, dia
     outside = (pending.drive.time_s < result.window[0]) | (pending.drive.time_s > result.window[1])
     np.testing.assert_array_equal(pending.drive.drive_V[outside], run0.drive.drive_V[outside])
     # Learning again from run 0 with the same model gives run 1's drive again (the
-    # replay documented in hrt_gui.learning.base_run).
-    np.testing.assert_array_equal(pending.drive.drive_V, run1.drive.drive_V)
+    # replay documented in hrt_gui.learning.base_run), unless run 1's shot moved λ_Q: the
+    # ratio test of its forecast against its shot (learning.model_based.agreement).
+    outcome = ForecastOutcome(
+        run0.e_max_to_fracture_m_s,
+        run1.settings["forecast_e_max_test_m_s"],
+        run1.e_max_to_fracture_m_s,
+    )
+    assert pending.settings["q_penalty_scale"] == penalty_scale([outcome])
+    assert run1.settings["q_penalty_scale"] == 1.0
+    if pending.settings["q_penalty_scale"] == 1.0:
+        np.testing.assert_array_equal(pending.drive.drive_V, run1.drive.drive_V)
+    else:
+        assert not np.array_equal(pending.drive.drive_V, run1.drive.drive_V)
     # Export checks it against the drive it was learnt from.
     assert panel.export(tmp_path / "drive_2.csv") is not None

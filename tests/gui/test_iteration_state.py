@@ -162,3 +162,26 @@ def test_controller_refuses_a_window_without_loading():
     assert view.calls == [
         ("set_status", "the profiling window needs a run with loading (force > 1 kN)")
     ]
+
+
+def test_penalty_scale_follows_how_the_forecasts_came_true():
+    """Each measured model-based run with its forecast is one outcome of the ratio test."""
+
+    def run(index, test, parent=None, forecast=None):
+        settings = {} if parent is None else {"learned_from": parent}
+        if forecast is not None:
+            settings["forecast_e_max_test_m_s"] = forecast
+        r = _run(index, e_max=test, **settings)
+        r.e_max_to_fracture_m_s = test
+        return r
+
+    assert IterationState(FakeSession([run(0, 1.0)])).q_penalty_scale() == 1.0
+    # Promised 1.0 → 0.2, delivered 0.9: the model promised too much, λ_Q × 4.
+    poor = [run(0, 1.0), run(1, 0.9, parent=0, forecast=0.2)]
+    assert IterationState(FakeSession(poor)).q_penalty_scale() == 4.0
+    # Then promised 0.9 → 0.5 and delivered 0.45: back to 1.
+    good = [*poor, run(2, 0.45, parent=1, forecast=0.5)]
+    assert IterationState(FakeSession(good)).q_penalty_scale() == 1.0
+    # A pending drive (no record yet) and a drive without a forecast do not count.
+    pending = [*poor, run(2, None, parent=1, forecast=0.5), run(3, 0.1, parent=1)]
+    assert IterationState(FakeSession(pending)).q_penalty_scale() == 4.0

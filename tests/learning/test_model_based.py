@@ -260,3 +260,23 @@ def test_forecast_weights_the_samples_from_impact_to_fracture_by_test_weight(
     assert np.any(rest), "the run-up and the ringing are counted too"
     assert np.all(forecast.weights[rest] == 1.0)
     assert ModelBasedOptions().test_weight == 5.0
+
+
+def test_penalty_scale_of_the_settings_multiplies_lambda_q(model, first_run) -> None:
+    """The ratio test's factor reaches the update's λ_Q, and the forecast of the test."""
+    drive, record = first_run
+    plain = model_based_iteration(model, drive, record, TARGET, IterationSettings())
+    scaled = model_based_iteration(
+        model, drive, record, TARGET, IterationSettings(q_penalty_scale=16.0)
+    )
+    q = ModelBasedOptions().q_penalty
+    assert plain.details["options"]["q_penalty"] == pytest.approx(q)
+    assert scaled.details["options"]["q_penalty"] == pytest.approx(16.0 * q)
+    assert scaled.details["q_penalty_scale"] == 16.0
+    # A heavier penalty on the change above the filter changes the drive.
+    assert not np.allclose(plain.drive.drive_V, scaled.drive.drive_V)
+    # The test (hit → break) lies inside the samples eq. 35's forecast counts.
+    for result in (plain, scaled):
+        test = result.details["forecast_e_max_test_m_s"]
+        assert np.isfinite(test)
+        assert test <= result.details["forecast_e_max_m_s"] + 1e-12

@@ -334,6 +334,7 @@ class IterationController:
         c1 = self.state.c1_setting()
         full_scale = model.machine.drive_full_scale
         scale = self.state.base_trust_scale(run)
+        settings = settings.with_updates(q_penalty_scale=self.state.q_penalty_scale())
         drive = run.drive.__class__(
             run.drive.time_s, run.drive.drive_V, {**run.drive.metadata, "iteration": str(run.index)}
         )
@@ -377,7 +378,18 @@ class IterationController:
             reason = result.details.get("no_safe_drive", report.summary())
             self.view.show_error("No safe next drive", InputError(reason))
             return
-        index = self._add_drive(run, model, result, str(result.method), predicted, report, check)
+        # The forecast is kept with the drive: the ratio test of the next update reads it
+        # (agreement.py); a change shrunk by the trust policy no longer has one.
+        forecast = result.details.get("forecast_e_max_test_m_s")
+        extra: dict[str, Any] = {}
+        if "trust_scale" not in result.details and isinstance(forecast, float):
+            if np.isfinite(forecast):
+                extra["forecast_e_max_test_m_s"] = forecast
+        if "q_penalty_scale" in result.details:
+            extra["q_penalty_scale"] = float(result.details["q_penalty_scale"])
+        index = self._add_drive(
+            run, model, result, str(result.method), predicted, report, check, **extra
+        )
         self.view.set_status(
             f"drive {index} ({result.method}, learnt from run {run.index}) ready:"
             f" {report.summary()}"

@@ -11,6 +11,7 @@ It has the signature and result of :func:`hrt_gui.learning.paper.linear.linear_i
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -47,7 +48,8 @@ def model_based_iteration(
 
     Parameters are those of :func:`hrt_gui.learning.paper.linear.linear_iteration` (``settings``
     gives the window, taper, threshold, velocity filter and clock alignment; its
-    ``method`` and ``p`` are not used); ``options`` tunes the update. ``trial`` is the
+    ``method`` and ``p`` are not used; its ``q_penalty_scale`` multiplies the options'
+    λ_Q); ``options`` tunes the update. ``trial`` is the
     record already prepared on the whole grid (:func:`~.full_grid.prepare_full` with
     these options' event alignment), prepared here if None.
 
@@ -59,6 +61,11 @@ def model_based_iteration(
         options.
     """
     options = options or ModelBasedOptions()
+    if settings.q_penalty_scale != 1.0:
+        # The trust region's ratio test (agreement.py) sets how far the model is trusted.
+        options = dataclasses.replace(
+            options, q_penalty=options.q_penalty * settings.q_penalty_scale
+        )
     settings = settings.for_method("model-based")
     inputs = trial or prepare_full(
         model,
@@ -90,6 +97,7 @@ def model_based_iteration(
         "forecast_break_s": forecast.break_time_s,
         "c1": options.c1 if options.c1 is not None else model.c1_at(inputs.operating_velocity_m_s),
         "options": options.to_dict(),
+        "q_penalty_scale": settings.q_penalty_scale,
     }
     result = finish(drive, change, inputs, settings, METHOD_NAME, limits, clip, details)
     result.predicted_velocity = forecast.velocity_m_s

@@ -29,7 +29,10 @@ class ModelBasedOptions:
     effort_penalty
         λ_e: weight of the drive's distance from the steady drive before the window.
     q_penalty
-        λ_Q: weight of the change's content above the robustness filter.
+        λ_Q: weight of the change's content above the robustness filter. Multiplied by
+        ``IterationSettings.q_penalty_scale``, which the iteration panel and ``hrt bench
+        machines`` set from how earlier forecasts came true
+        (:mod:`hrt_gui.learning.model_based.agreement`).
     q_cutoff_factor
         κ: the robustness filter's cut-off is κ·ω₁ (identified valve eigenfrequency).
     outside_weight
@@ -57,7 +60,15 @@ class ModelBasedOptions:
         (1.9–2.7 ms on the virtual machine), and samples the forecast does not count are
         free for the optimiser — the next e_max then sits there (docs/beyond-the-paper.md).
     gauss_newton_steps
-        Number of Gauss–Newton steps (the Jacobian is recomputed for each).
+        Largest number of Gauss–Newton steps (the Jacobian is recomputed for each; the
+        solver stops earlier when a step lowers the objective by less than 2 %). With
+        6 the solver stopped at the cap in 90 %-load cases, short of the problem's
+        optimum. Measured on the development machines (``hrt bench machines`` cases,
+        nominal, e_max hit → break in % of the initial run after iterations 1/2/3,
+        mean / median / worst over the 20 cases), 6 → 10: sensor-noise seed 0
+        39.3/30.7/26.8 → 38.3/27.7/25.3, 26.7/21.1/19.2 → 26.7/21.0/17.3, 104/77/76 →
+        99/77/76; seed 1 43.6/38.8/29.7 → 43.5/36.9/29.2, 28.7/24.5/20.8 → 28.6/24.5/19.9,
+        100/100/100 unchanged. 3 steps: worst 99/136/139 and 100/132/100.
     stall_scaling
         Exponent ``m`` of the load-dependent regularisation: λ_c and λ_Q are multiplied by
         ``(F/(A(Ps − Pr)) / 0.5)^m`` (clipped to 0.05–10) with the measured peak force:
@@ -148,7 +159,7 @@ class ModelBasedOptions:
     test_weight: float = 5.0
     timing_margin_s: float = 2e-4
     post_break_min_s: float = 2.5e-3
-    gauss_newton_steps: int = 6
+    gauss_newton_steps: int = 10
     minimax: float = 0.0
     learning_gain: float = 1.0
     select_regularisation: bool = False

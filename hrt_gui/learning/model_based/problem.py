@@ -102,6 +102,8 @@ class Forecast:
     weights: FloatArray
     impact_time_s: float | None
     break_time_s: float | None
+    #: Samples of the forecast impact and fracture (the test, hit → break); None without.
+    test_span: tuple[int, int] | None = None
 
 
 @dataclass
@@ -172,6 +174,7 @@ class ForecastProblem:
             weights=weights,
             impact_time_s=None if impact is None else float(t[impact]),
             break_time_s=None if fracture is None else float(t[fracture]),
+            test_span=None if impact is None or fracture is None else (impact, fracture),
         )
 
     def _error_shift(self, position_m: FloatArray, force_N: FloatArray) -> FloatArray:
@@ -427,9 +430,24 @@ def build_problem(
 
 
 def forecast_metrics(forecast: Forecast, target: FloatArray) -> dict[str, float]:
-    """Forecast e_max/e_mean over the samples the forecast counts as test (eq. 35)."""
+    """Forecast e_max/e_mean over the samples the forecast counts as test (eq. 35), and
+    e_max over the forecast test itself, hit → break (``forecast_e_max_test_m_s``: the
+    headline metric of the next shot, as the forecast sees it)."""
+    nan = float("nan")
+    metrics = {
+        "forecast_e_max_m_s": nan,
+        "forecast_e_mean_m_s": nan,
+        "forecast_e_max_test_m_s": nan,
+    }
     mask = forecast.weights >= 1.0
-    if not np.any(mask):
-        return {"forecast_e_max_m_s": float("nan"), "forecast_e_mean_m_s": float("nan")}
-    err = np.abs(forecast.velocity_m_s[mask] - target[mask])
-    return {"forecast_e_max_m_s": float(err.max()), "forecast_e_mean_m_s": float(err.mean())}
+    if np.any(mask):
+        err = np.abs(forecast.velocity_m_s[mask] - target[mask])
+        metrics["forecast_e_max_m_s"] = float(err.max())
+        metrics["forecast_e_mean_m_s"] = float(err.mean())
+    if forecast.test_span is not None:
+        first, last = forecast.test_span
+        test = slice(first, last + 1)
+        metrics["forecast_e_max_test_m_s"] = float(
+            np.max(np.abs(forecast.velocity_m_s[test] - target[test]))
+        )
+    return metrics
