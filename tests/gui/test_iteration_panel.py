@@ -168,7 +168,10 @@ def test_next_drive_learns_from_the_best_run_so_far(window, qtbot, tmp_path, dia
     assert run1.settings["q_penalty_scale"] == 1.0
     if pending.settings["q_penalty_scale"] == 1.0:
         np.testing.assert_array_equal(pending.drive.drive_V, run1.drive.drive_V)
+        assert "λ_Q" not in panel.status.text()
     else:
         assert not np.array_equal(pending.drive.drive_V, run1.drive.drive_V)
+        # The status line says why the update differs.
+        assert f"λ_Q × {pending.settings['q_penalty_scale']:g}" in panel.status.text()
     # Export checks it against the drive it was learnt from.
     assert panel.export(tmp_path / "drive_2.csv") is not None

@@ -390,9 +390,15 @@ class IterationController:
         index = self._add_drive(
             run, model, result, str(result.method), predicted, report, check, **extra
         )
+        caution = ""
+        scale = extra.get("q_penalty_scale", 1.0)
+        if scale != 1.0:
+            # Say why the update is more (or less) cautious than the first one was.
+            how = "more cautious" if scale > 1.0 else "sharper"
+            caution = f"; {how} above the valve bandwidth (λ_Q × {scale:g}, earlier forecasts)"
         self.view.set_status(
             f"drive {index} ({result.method}, learnt from run {run.index}) ready:"
-            f" {report.summary()}"
+            f" {report.summary()}{caution}"
         )
         self.view.finished(result)
 
