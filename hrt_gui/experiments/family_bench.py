@@ -277,11 +277,10 @@ def run_case(
         settings = config.settings.with_updates(method=name, **changes)
         policy = config.learn_from if method == DEFAULT_METHOD else "latest"
         drive, record, figures = initial, first, first_figures
-        # The played history: what the policy picks the run to learn from in (eq. 35 e_max,
-        # as the GUI's history), and the run each drive was learnt from.
+        # The played history: what the policy picks the run to learn from in (e_max over
+        # the test, as the GUI's history), and the run each drive was learnt from.
         drives, records = [initial], [first]
-        maxima: list[float | None] = [first_figures["e_max_eq35_m_s"]]
-        tests = [first_figures["e_max_test_m_s"]]
+        tests: list[float | None] = [first_figures["e_max_test_m_s"]]
         parents: list[int | None] = [None]
         # The forecasts' record, for the ratio test that sets λ_Q (agreement.py), as the
         # iteration panel keeps it.
@@ -291,8 +290,8 @@ def run_case(
             on_shot(method, 0, first)
         for k in range(1, config.iterations + 1):
             refusal = None
-            base = base_run_index(maxima, policy, parents)
-            scale = trust_scale(maxima, parents, base) if policy == "trust" else 1.0
+            base = base_run_index(tests, policy, parents)
+            scale = trust_scale(tests, parents, base) if policy == "trust" else 1.0
             forecast = math.nan
             try:
                 step_settings = settings.with_updates(q_penalty_scale=penalty_scale(outcomes))
@@ -313,10 +312,10 @@ def run_case(
             record = shot(drive, k)
             figures = measure(record, target)
             if refusal is None and math.isfinite(forecast):
-                outcomes.append(ForecastOutcome(tests[base], forecast, figures["e_max_test_m_s"]))
+                before = float(tests[base])  # type: ignore[arg-type]
+                outcomes.append(ForecastOutcome(before, forecast, figures["e_max_test_m_s"]))
             drives.append(drive)
             records.append(record)
-            maxima.append(figures["e_max_eq35_m_s"])
             tests.append(figures["e_max_test_m_s"])
             parents.append(base if refusal is None else parents[-1])
             rows.append(_row(task, method, k, figures, first_figures, refusal))

@@ -51,6 +51,12 @@ DEFAULTS: dict[str, Any] = {
 }
 
 
+def _headline_e_max(run: IterationRun) -> float:
+    """e_max over the test (hit → break), else eq. 35 as written, m/s."""
+    test = float(run.e_max_to_fracture_m_s)
+    return test if np.isfinite(test) else float(run.e_max_m_s)
+
+
 class IterationSession(Protocol):
     """What :class:`IterationState` reads of the session (:class:`~hrt_gui.gui.state.Session`)."""
 
@@ -152,7 +158,9 @@ class IterationState:
 
     def _errors_and_parents(self) -> tuple[list[float | None], list[int | None]]:
         runs = self.runs
-        errors = [None if r.record is None else r.e_max_m_s for r in runs]
+        # "Worse" and "best" by the headline figure, the test from hit to break; eq. 35 as
+        # written only for a record whose break was not found.
+        errors = [None if r.record is None else _headline_e_max(r) for r in runs]
         parents = [r.settings.get("learned_from") for r in runs]
         # Runs are listed in index order; parents name runs by index.
         position = {r.index: k for k, r in enumerate(runs)}

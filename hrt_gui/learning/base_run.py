@@ -5,7 +5,8 @@ produced it. The paper iterates from the latest run (``"latest"``, the default).
 tests scatter (specimen strength and elongation, grip and start-position tolerance), a
 later run can be worse than an earlier one only because its specimen was different, and
 learning from it carries that specimen into the next drive. ``"best"`` learns from the
-measured run with the smallest e_max (eq. 35) so far instead.
+measured run with the smallest e_max so far instead (the iteration panel and ``hrt bench
+machines`` give the e_max over the test, hit → break, the headline figure).
 
 What ``"best"`` does in effect: the methods are deterministic, so learning again from
 the same run with the same model gives the same drive — after a shot that came out worse,
@@ -66,7 +67,7 @@ def base_run_index(
     Parameters
     ----------
     e_max_m_s
-        e_max (eq. 35, m/s) of each run in order, ``None`` (or NaN) for a run that has no
+        e_max (m/s) of each run in order, ``None`` (or NaN) for a run that has no
         record yet or no test in it.
     policy
         ``"best"``: the measured run with the smallest e_max (the latest of equal ones);

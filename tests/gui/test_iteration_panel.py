@@ -132,7 +132,7 @@ def test_next_drive_learns_from_the_best_run_so_far(window, qtbot, tmp_path, dia
     run0, run1 = window.session.iterations
     # A shot that came out worse than the first (as a scattered specimen can): the
     # panel's bookkeeping of run 1 says so.
-    run1.e_max_m_s = 2.0 * run0.e_max_m_s
+    run1.e_max_to_fracture_m_s = 2.0 * run0.e_max_to_fracture_m_s
     assert panel.state.base_run() is run1  # the default: the latest run, as in the paper
 
     panel.settings_box.base_combo.setCurrentText("best")

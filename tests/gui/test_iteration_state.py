@@ -185,3 +185,16 @@ def test_penalty_scale_follows_how_the_forecasts_came_true():
     # A pending drive (no record yet) and a drive without a forecast do not count.
     pending = [*poor, run(2, None, parent=1, forecast=0.5), run(3, 0.1, parent=1)]
     assert IterationState(FakeSession(pending)).q_penalty_scale() == 4.0
+
+
+def test_best_run_is_judged_over_the_test_not_by_eq35_as_written():
+    """The headline figure (hit → break) picks the best run; eq. 35 only without a break."""
+    run0, run1 = _run(0, e_max=2.0), _run(1, e_max=1.0, learned_from=0)
+    # By eq. 35 as written run 1 is better (its ringing after the break was shorter); over
+    # the test itself run 0 is.
+    run0.e_max_to_fracture_m_s, run1.e_max_to_fracture_m_s = 0.5, 0.8
+    state = IterationState(FakeSession([run0, run1], settings={"learn_from": "best"}))
+    assert state.base_run() is run0
+    # A record whose break was not found is judged by eq. 35 as written.
+    run0.e_max_to_fracture_m_s = np.nan
+    assert state.base_run() is run1
