@@ -141,7 +141,7 @@ class SettingsBox(QGroupBox):
         self.base_combo.addItems(BASE_POLICIES)
         self.base_combo.setToolTip(
             "latest: learn from the newest run (the paper's iteration);\n"
-            "best: learn from the measured run with the smallest e_max so far\n"
+            "best: learn from the measured run with the smallest e_max over the test so far\n"
             "(after a worse shot this replays the drive learnt from the best run);\n"
             "trust: learn from the best run, each worse shot learnt from it halving the\n"
             "next change (a smaller step instead of the same drive again)"
