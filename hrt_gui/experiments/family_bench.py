@@ -280,7 +280,7 @@ def run_case(
         # The played history: what the policy picks the run to learn from in (e_max over
         # the test, as the GUI's history), and the run each drive was learnt from.
         drives, records = [initial], [first]
-        tests: list[float | None] = [first_figures["e_max_test_m_s"]]
+        tests = [first_figures["e_max_test_m_s"]]
         parents: list[int | None] = [None]
         # The forecasts' record, for the ratio test that sets λ_Q (agreement.py), as the
         # iteration panel keeps it.
@@ -312,8 +312,7 @@ def run_case(
             record = shot(drive, k)
             figures = measure(record, target)
             if refusal is None and math.isfinite(forecast):
-                before = float(tests[base])  # type: ignore[arg-type]
-                outcomes.append(ForecastOutcome(before, forecast, figures["e_max_test_m_s"]))
+                outcomes.append(ForecastOutcome(tests[base], forecast, figures["e_max_test_m_s"]))
             drives.append(drive)
             records.append(record)
             tests.append(figures["e_max_test_m_s"])

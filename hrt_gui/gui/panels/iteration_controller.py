@@ -382,9 +382,12 @@ class IterationController:
         # (agreement.py); a change shrunk by the trust policy no longer has one.
         forecast = result.details.get("forecast_e_max_test_m_s")
         extra: dict[str, Any] = {}
-        if "trust_scale" not in result.details and isinstance(forecast, float):
-            if np.isfinite(forecast):
-                extra["forecast_e_max_test_m_s"] = forecast
+        if (
+            "trust_scale" not in result.details
+            and isinstance(forecast, float)
+            and np.isfinite(forecast)
+        ):
+            extra["forecast_e_max_test_m_s"] = forecast
         if "q_penalty_scale" in result.details:
             extra["q_penalty_scale"] = float(result.details["q_penalty_scale"])
         index = self._add_drive(
