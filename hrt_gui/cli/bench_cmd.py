@@ -197,6 +197,8 @@ def _run_beyond(args: argparse.Namespace) -> int:
     scenario = "with test-to-test variation" if args.variation else "nominal"
     print(f"Table 1 cases, model-based vs linear c1 = 1 ({scenario}; identified model)")
     print()
+    print(result.markdown("e_max_test"))
+    print()
     print(result.markdown("e_max"))
     print()
     print(result.markdown("e_mean"))

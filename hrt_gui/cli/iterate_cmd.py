@@ -287,8 +287,10 @@ def run(args: argparse.Namespace) -> int:
     print(f"wrote {args.output} ({written.n_samples} samples at {written.sample_rate_Hz:g} Hz)")
     print(f"method          {result.method} (requested {args.method})")
     print(f"window          {result.window[0] * 1e3:.3f} ms to {result.window[1] * 1e3:.3f} ms")
-    # The reported figure (eq. 35 at 500 Hz, as hrt metrics), whatever the method filters.
+    # The reported figures (over the test, and eq. 35 at 500 Hz, as hrt metrics), whatever
+    # the method filters.
     metric = metric_label(METRIC_VELOCITY_CUTOFF_HZ)
+    print(f"record e_max over the test (hit to break) {result.metrics['e_max_test_m_s']:.4f} m/s")
     print(f"record e_max {metric}  {result.metrics['e_max_m_s']:.4f} m/s")
     print(f"record e_mean {metric} {result.metrics['e_mean_m_s']:.4f} m/s")
     print(f"max change      {summary['max_change_V']:.4f} V")

@@ -13,13 +13,15 @@ For each of the four Table 1 cases the initial run uses the identified model's c
 drive (slack set once so the grips take the specimen at 42 ms on the nominal run); each
 method then iterates three times, each from the latest run (``model_based_base="best"``
 lets the model-based method learn from the best run so far, :mod:`hrt_gui.learning.base_run`).
-e_max/e_mean are eq. 35 on the record (force > 1 kN, velocity from the LVDT through the
-500 Hz zero-phase filter). Drives that fail the safety check are clipped (as ``--clip``)
-and counted.
+e_max/e_mean are eq. 35 as written on the record (force > 1 kN, velocity from the LVDT
+through the 500 Hz zero-phase filter), the metric of the paper's Table 1; ``e_max_test``
+beside them is e_max over the test itself, hit → break
+(:func:`~hrt_gui.signals.metrics.trial_errors`), the headline figure of the family
+benchmark. Drives that fail the safety check are clipped (as ``--clip``) and counted.
 
-Goals of the model-based method: nominal, worst case over the cases of e_max after
-iterations 1/2/3 at most 25/10/5 % of the initial run; with variation at most 15 % after
-three iterations.
+Goals of the model-based method (eq. 35): nominal, worst case over the cases of e_max
+after iterations 1/2/3 at most 25/10/5 % of the initial run; with variation at most 15 %
+after three iterations.
 """
 
 from __future__ import annotations
@@ -39,7 +41,7 @@ from hrt_gui.learning.settings import IterationSettings
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, Record
 from hrt_gui.signals.filters import record_velocity
-from hrt_gui.signals.metrics import velocity_errors
+from hrt_gui.signals.metrics import trial_errors
 from hrt_gui.tasks import CancelToken, ProgressCallback, check, report
 
 #: Method keys of the comparison.
@@ -86,17 +88,25 @@ class BeyondConfig:
 
 @dataclass
 class BeyondResult:
-    """``e_max[method][case]`` and ``e_mean[...]``: lists [initial, iteration 1, ...]."""
+    """``e_max[method][case]``, ``e_mean[...]`` (eq. 35) and ``e_max_test[...]`` (over the
+    test, hit → break): lists [initial, iteration 1, ...]."""
 
     config: BeyondConfig
     e_max: dict[str, list[list[float]]]
     e_mean: dict[str, list[list[float]]]
     clipped: dict[str, list[list[bool]]]
     model: PlantModel
+    e_max_test: dict[str, list[list[float]]] = field(default_factory=dict)
+
+    def _table(self, metric: str) -> dict[str, list[list[float]]]:
+        tables = {"e_max": self.e_max, "e_mean": self.e_mean, "e_max_test": self.e_max_test}
+        if metric not in tables:
+            raise ValueError(f"unknown metric {metric!r}")
+        return tables[metric]
 
     def percent(self, method: str, metric: str = "e_max") -> list[list[float]]:
         """Per case, each run in % of that case's initial run."""
-        table = self.e_max if metric == "e_max" else self.e_mean
+        table = self._table(metric)
         return [[100.0 * v / row[0] for v in row] for row in table[method]]
 
     def worst_percent(self, method: str, metric: str = "e_max") -> list[float]:
@@ -117,9 +127,12 @@ class BeyondResult:
 
     def markdown(self, metric: str = "e_max") -> str:
         """A markdown table: rows runs per method, columns the cases (m/s and %)."""
-        table = self.e_max if metric == "e_max" else self.e_mean
+        table = self._table(metric)
         cases = [f"{v:g} m/s, {f / 1e3:g} kN" for v, f in self.config.cases]
-        head = f"| {metric} ({'variation' if self.config.variation else 'nominal'}) | "
+        name = {"e_max": "e_max (eq. 35)", "e_mean": "e_mean (eq. 35)"}.get(
+            metric, "e_max over the test"
+        )
+        head = f"| {name} ({'variation' if self.config.variation else 'nominal'}) | "
         lines = [head + " | ".join(cases) + " | worst |", "|---" * (len(cases) + 2) + "|"]
         first = self.config.methods[0]
         initial = [row[0] for row in table[first]]
@@ -147,9 +160,13 @@ class BeyondResult:
                 m: {
                     "e_max": self.e_max[m],
                     "e_mean": self.e_mean[m],
+                    "e_max_test": self.e_max_test.get(m, []),
                     "e_max_percent": self.percent(m),
                     "e_mean_percent": self.percent(m, "e_mean"),
                     "worst_e_max_percent": self.worst_percent(m),
+                    "worst_e_max_test_percent": (
+                        self.worst_percent(m, "e_max_test") if self.e_max_test.get(m) else []
+                    ),
                     "clipped": self.clipped[m],
                 }
                 for m in self.config.methods
@@ -159,10 +176,11 @@ class BeyondResult:
         }
 
 
-def _errors(record: Record, target: float) -> tuple[float, float]:
+def _errors(record: Record, target: float) -> tuple[float, float, float]:
+    """e_max, e_mean (eq. 35 as written) and e_max over the test (hit → break), m/s."""
     velocity = record_velocity(record)
-    metrics = velocity_errors(record.time_s, velocity, target, record.force_N)
-    return metrics.e_max_m_s, metrics.e_mean_m_s
+    errors = trial_errors(record.time_s, velocity, target, record.force_N)
+    return errors.eq35.e_max_m_s, errors.eq35.e_mean_m_s, errors.hit_to_break.e_max_m_s
 
 
 def _next_drive(
@@ -203,6 +221,7 @@ def run_beyond(
     variation = variation_scenario() if config.variation else None
     e_max: dict[str, list[list[float]]] = {m: [] for m in config.methods}
     e_mean: dict[str, list[list[float]]] = {m: [] for m in config.methods}
+    e_max_test: dict[str, list[list[float]]] = {m: [] for m in config.methods}
     clipped: dict[str, list[list[bool]]] = {m: [] for m in config.methods}
     total = len(config.cases) * len(config.methods) * config.iterations
     done = 0
@@ -215,6 +234,7 @@ def run_beyond(
         for method in config.methods:
             drives, records = [initial], [first]
             maxima, means, clips = [first_errors[0]], [first_errors[1]], [False]
+            tests = [first_errors[2]]
             parents: list[int | None] = [None]
             policy = config.model_based_base if method == "model-based" else "latest"
             for k in range(1, config.iterations + 1):
@@ -230,13 +250,15 @@ def run_beyond(
                 errors = _errors(record, velocity)
                 maxima.append(errors[0])
                 means.append(errors[1])
+                tests.append(errors[2])
                 clips.append(was_clipped)
                 done += 1
                 report(progress, done / total, f"{method}, case {c + 1}, iteration {k}")
             e_max[method].append(maxima)
             e_mean[method].append(means)
+            e_max_test[method].append(tests)
             clipped[method].append(clips)
-    return BeyondResult(config, e_max, e_mean, clipped, model)
+    return BeyondResult(config, e_max, e_mean, clipped, model, e_max_test)
 
 
 def worst_case_summary(result: BeyondResult) -> str:
@@ -248,9 +270,14 @@ def worst_case_summary(result: BeyondResult) -> str:
             f"{name}: {value:.0f}% (goal <= {goal:.0f}%: {'met' if ok else 'NOT met'})"
             for name, value, goal, ok in result.goals(method)
         )
+        over_test = ""
+        if result.e_max_test.get(method):
+            test = result.worst_percent(method, "e_max_test")
+            over_test = "; over the test " + " / ".join(f"{w:.0f}%" for w in test[1:])
         lines.append(
-            f"{METHOD_LABELS.get(method, method)}: worst e_max "
+            f"{METHOD_LABELS.get(method, method)}: worst e_max (eq. 35) "
             + " / ".join(f"{w:.0f}%" for w in worst[1:])
+            + over_test
             + f" | {goals}"
         )
     return "\n".join(lines)

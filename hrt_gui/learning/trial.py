@@ -48,7 +48,7 @@ from hrt_gui.learning.settings import (
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, FloatArray, Record
 from hrt_gui.signals.fracture import FractureEvents, detect_fracture
-from hrt_gui.signals.metrics import velocity_errors
+from hrt_gui.signals.metrics import trial_errors
 
 #: The extents of the drive grid a trial can be prepared on (module docstring).
 EXTENTS = ("region", "full")
@@ -142,11 +142,17 @@ def error_metrics(
     settings: IterationSettings,
     source: str | None,
 ) -> dict[str, float]:
-    """Velocity errors of the test (:func:`~hrt_gui.signals.metrics.velocity_errors`), floats."""
-    metrics = velocity_errors(
+    """Velocity errors of the test, floats: eq. 35 as written (``e_max_m_s``,
+    ``e_mean_m_s``, ... of :func:`~hrt_gui.signals.metrics.velocity_errors`) and over the
+    test itself, hit → break (``e_max_test_m_s``, ``e_mean_test_m_s``, the headline;
+    :func:`~hrt_gui.signals.metrics.trial_errors`)."""
+    errors = trial_errors(
         time_s, velocity_m_s, target_m_s, force_N, settings.force_threshold_N, source
-    ).as_dict()
-    return {k: float(v) for k, v in metrics.items()}
+    )
+    metrics = {k: float(v) for k, v in errors.eq35.as_dict().items()}
+    metrics["e_max_test_m_s"] = float(errors.hit_to_break.e_max_m_s)
+    metrics["e_mean_test_m_s"] = float(errors.hit_to_break.e_mean_m_s)
+    return metrics
 
 
 def prepare_trial(

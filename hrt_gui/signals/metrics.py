@@ -30,9 +30,16 @@ def specimen_peak_force(force_N: FloatArray, sample_rate_Hz: float) -> float:
 
     The raw load-cell peak includes the ringing the impact excites (on the virtual
     machine 68 kN for a 50 kN specimen at 5 m/s), so the peak is taken of a running
-    median over :data:`SPECIMEN_FORCE_MEDIAN_S`.
+    median over :data:`SPECIMEN_FORCE_MEDIAN_S` of the force up to the fracture
+    (:func:`fracture_index`). Without the cut the median window reaches past the break
+    into the unloaded samples and a specimen whose force rises until it breaks reads low
+    (a brittle specimen with a 2.6 ms test at 10 kHz: 44 kN for 59 kN).
     """
-    return float(np.max(_without_ringing(force_N, sample_rate_Hz)))
+    force = np.asarray(force_N, dtype=np.float64)
+    if force.size == 0:
+        return float("nan")
+    loaded = force[: fracture_index(force, sample_rate_Hz) + 1]
+    return float(np.max(_without_ringing(loaded, sample_rate_Hz)))
 
 
 def _without_ringing(force_N: FloatArray, sample_rate_Hz: float) -> FloatArray:

@@ -5,11 +5,14 @@ long elongation), the first iteration from the initial constant drive, no scatte
 The initial run breaks 10–17 ms later than a run at the target would, so the model error
 read at the same instant lands on another part of the next test.
 
-Reference (the scratch loop of the bench with the identified model, sensor-noise seed 0,
-2026-12-17): read by time, the forecast e_max hit → break is 39 % of the initial run and
-the shot measures 88 % (49 points too optimistic); read by elongation, the forecast is 77 %
-and the shot 75 %. Asserted: by elongation the forecast is within 15 points of the shot;
-by time it is at least 30 points too optimistic (the diagnosis the option answers).
+Reference (this fixture with the identified model, sensor-noise seed 0, 2026-12-17, the
+default weights of ``ModelBasedOptions``: the test 25, the motion after the break 0.05):
+read by time, the forecast e_max hit → break (``forecast_e_max_test_m_s``) is 8 % of the
+initial run and the shot measures 61 % (53 points too optimistic); read by elongation,
+the forecast is 40 % and the shot 43 %. (With the weights before, 5 and 1: 39 % against
+88 %, and 77 % against 75 %.) Asserted: by elongation the forecast is within 15 points of
+the shot; by time it is at least 30 points too optimistic (the diagnosis the option
+answers).
 """
 
 from __future__ import annotations
@@ -49,7 +52,7 @@ def first_iteration() -> dict[str, tuple[float, float]]:
         assert result.safety.ok, result.safety.problems
         shot = specimen_test(vm, result.drive, specimen, seed=task.shot_seed(1))
         measured = 100 * measure(shot, target)["e_max_test_m_s"] / e0
-        out[mode] = (100 * result.details["forecast_e_max_m_s"] / e0, measured)
+        out[mode] = (100 * result.details["forecast_e_max_test_m_s"] / e0, measured)
     return out
 
 

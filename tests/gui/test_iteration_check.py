@@ -98,6 +98,10 @@ def test_convergence_plot_shows_the_models_curves_and_the_forecast(window, qtbot
     assert f"e_max (eq. 35) {check.forecast_e_max_m_s:.3f} m/s" in panel.safety_label.text()
     # The last run's e_max names its metric and filter: the reported 500 Hz figure.
     assert f"e_max (eq. 35, 500 Hz) {check.last_e_max_m_s:.3f} m/s" in panel.safety_label.text()
+    # ... beside the headline over the test, for the forecast and the last run.
+    over_test = "e_max over the test (hit to break)"
+    assert f"{over_test} {check.forecast_e_max_test_m_s:.3f} m/s" in panel.safety_label.text()
+    assert f"{over_test} {check.last_e_max_test_m_s:.3f} m/s" in panel.safety_label.text()
 
 
 def test_an_aggressive_setting_shows_the_warning(window, qtbot):

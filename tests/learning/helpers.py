@@ -19,7 +19,7 @@ from hrt_gui.model.parameters import load_reference_machine
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, Record
 from hrt_gui.signals.filters import record_velocity
-from hrt_gui.signals.metrics import velocity_errors
+from hrt_gui.signals.metrics import trial_errors, velocity_errors
 
 
 def make_model(c1: float = 0.5) -> PlantModel:
@@ -43,6 +43,13 @@ def e_max(target_m_s: float, record: Record) -> float:
     """Largest velocity error (m/s) of a record against a constant target, in its test."""
     velocity = record_velocity(record)
     return velocity_errors(record.time_s, velocity, target_m_s, record.force_N).e_max_m_s
+
+
+def e_max_test(target_m_s: float, record: Record) -> float:
+    """Largest velocity error (m/s) over the test itself, hit → break (the headline)."""
+    velocity = record_velocity(record)
+    errors = trial_errors(record.time_s, velocity, target_m_s, record.force_N)
+    return errors.hit_to_break.e_max_m_s
 
 
 def rig_record(

@@ -83,7 +83,13 @@ def test_check_before_shot_forecasts_and_stays_quiet_for_a_sound_drive(model, fi
     result = model_based_iteration(model, drive, record, TARGET, IterationSettings())
     check = check_before_shot(model, drive, record, result.drive, TARGET)
     assert check.forecast_e_max_m_s == pytest.approx(result.details["forecast_e_max_m_s"])
-    assert check.forecast_e_max_m_s < check.last_e_max_m_s
+    # (Its eq. 35 figure may be above the last run's: the update weighs the motion after
+    # the break little, ModelBasedOptions.post_break_weight.) The warning about a worse
+    # forecast judges the headline, over the test (hit → break).
+    forecast_test = result.details["forecast_e_max_test_m_s"]
+    assert check.forecast_e_max_test_m_s == pytest.approx(forecast_test)
+    assert check.forecast_e_max_test_m_s < check.last_e_max_test_m_s
+    assert not any("larger than the last" in w for w in check.warnings), check.warnings
     assert not any("diverge" in w or "saturates" in w for w in check.warnings), check.warnings
     lines = check.summary_lines()
     assert any("forecast next run" in line for line in lines)
@@ -110,6 +116,25 @@ def test_check_before_shot_warns_about_untrusted_frequencies_and_saturation(
         model, drive, record, DriveSignal(t, full, dict(drive.metadata)), TARGET
     ).warnings
     assert any("saturates" in w for w in warnings), warnings
+
+
+def test_check_before_shot_warns_when_the_forecast_test_is_worse_than_the_last(
+    model, first_run
+) -> None:
+    """A drive lowered by 15 % inside the window slows the piston through the test: the
+    forecast over the test (hit → break) is then worse than the last run's, and the
+    warning names that figure."""
+    drive, record = first_run
+    t = drive.time_s
+    result = model_based_iteration(model, drive, record, TARGET, IterationSettings())
+    window = (t >= result.window[0]) & (t <= result.window[1])
+    slower = drive.drive_V * np.where(window, 1.0 - 0.15 * np.hanning(window.size), 1.0)
+    check = check_before_shot(
+        model, drive, record, DriveSignal(t, slower, dict(drive.metadata)), TARGET
+    )
+    assert check.forecast_e_max_test_m_s > check.last_e_max_test_m_s
+    worse = [w for w in check.warnings if "larger than the last" in w]
+    assert len(worse) == 1 and "over the test" in worse[0], check.warnings
 
 
 def _closed_form_plant(model, f, ts, velocity, force_N=0.0, c1=None, **overrides):

@@ -17,7 +17,7 @@ from hrt_gui.learning.model_based.options import ModelBasedOptions
 from hrt_gui.learning.model_based.problem import build_problem
 from hrt_gui.learning.safety.checks import window_mask
 from hrt_gui.model.linear_plant import simulate_linear
-from tests.learning.helpers import e_max, rig_record
+from tests.learning.helpers import e_max_test, rig_record
 
 TARGET = 3.0
 RATE = 10_000.0
@@ -123,10 +123,14 @@ def specimen_map_stub():
 
 
 def test_jacobian_predicts_the_forecast_change(model, first_run) -> None:
+    """The Jacobian is that of the coupled model; with the model error read by time it is
+    the forecast's. (Read by elongation, the default, the error's own shift with the
+    forecast position is left out of it: measured worse with it, docs/beyond-the-paper.md.)"""
     drive, record = first_run
     settings = IterationSettings()
     inputs = prepare_full(model, drive, record, TARGET, settings)
-    problem = build_problem(model, drive, inputs, settings, ModelBasedOptions(plant="linear"))
+    options = ModelBasedOptions(plant="linear", error_index="time")
+    problem = build_problem(model, drive, inputs, settings, options)
     rng = np.random.default_rng(1)
     p = np.zeros(problem.rows.size)
     delta = 1e-3 * rng.standard_normal(p.size)
@@ -155,14 +159,15 @@ def test_one_iteration_removes_most_of_the_error_and_the_drive_is_safe(
     assert np.array_equal(result.drive.drive_V[outside], drive.drive_V[outside])
     assert result.predicted_velocity is not None
     assert np.all(np.isfinite(result.predicted_velocity))
-    before = e_max(TARGET, record)
-    after = e_max(TARGET, rig_record(result.drive, model, rate_Hz=RATE, pretrigger_s=0.0))
+    before = e_max_test(TARGET, record)
+    after = e_max_test(TARGET, rig_record(result.drive, model, rate_Hz=RATE, pretrigger_s=0.0))
     # The rig has the model's structure (with c1 = 0.7 and an elastic-brittle specimen),
-    # so one Newton-type step must take out most of the error; the forecast must be of
-    # the size of what the rig then does (it is typically optimistic, see the docs).
+    # so one Newton-type step must take out most of the error over the test (hit →
+    # break, the headline); the forecast's figure over its own test must be of the size
+    # of what the rig then does (it is typically optimistic, see the docs).
     assert before > 0.3
     assert after < 0.35 * before, (before, after)
-    forecast = result.details["forecast_e_max_m_s"]
+    forecast = result.details["forecast_e_max_test_m_s"]
     assert 0.3 * after < forecast < 1.5 * after, (forecast, after)
 
 
@@ -185,7 +190,8 @@ def identified():
 
 
 def test_on_the_virtual_machine_one_iteration_more_than_halves_e_max(identified) -> None:
-    """5 m/s, 50 kN Table 1 case: the paper's best first iteration reaches 35.5 %."""
+    """5 m/s, 50 kN Table 1 case, over the test (hit → break): the paper's best first
+    iteration reaches 35.5 % (Table 1, eq. 35)."""
     from hrt_gui.machine import VirtualMachine
     from hrt_gui.machine.procedures import slack_for_hit_time, specimen_test, table1_specimen
 
@@ -196,7 +202,8 @@ def test_on_the_virtual_machine_one_iteration_more_than_halves_e_max(identified)
     result = model_based_iteration(identified, drive, record, 5.0, IterationSettings())
     assert result.safety.ok, result.safety.summary()
     after = specimen_test(vm, result.drive, specimen, seed=12)
-    assert e_max(5.0, after) < 0.5 * e_max(5.0, record), (e_max(5.0, record), e_max(5.0, after))
+    before_m_s, after_m_s = e_max_test(5.0, record), e_max_test(5.0, after)
+    assert after_m_s < 0.5 * before_m_s, (before_m_s, after_m_s)
 
 
 def test_robust_selection_keeps_the_candidate_with_the_best_worst_case(model, first_run) -> None:
@@ -231,35 +238,72 @@ def test_forecast_counts_at_least_post_break_min_after_the_fracture(
     problem.specimen = replace(problem.specimen, post_break_s=rang_s)
     forecast = problem.forecast(problem.drive_V)
     t = inputs.aligned.time_s
-    counted = t[forecast.weights >= 1.0]
+    assert forecast.counted is not None
+    counted = t[forecast.counted]
     assert forecast.break_time_s is not None
     expected = forecast.break_time_s + max(rang_s, floor_s) + options.timing_margin_s
     assert counted.max() < t[problem.rows].max(), "the window must not cut the region"
     assert counted.max() == pytest.approx(expected, abs=1.5 / RATE)
 
 
-@pytest.mark.parametrize("test_weight", [1.0, 5.0])
-def test_forecast_weights_the_samples_from_impact_to_fracture_by_test_weight(
-    model, first_run, test_weight
+@pytest.mark.parametrize(
+    ("test_weight", "post_break_weight"), [(1.0, 1.0), (5.0, 1.0), (25.0, 0.05)]
+)
+def test_forecast_weights_the_test_the_run_up_and_the_ringing_after_the_break(
+    model, first_run, test_weight, post_break_weight
 ) -> None:
-    """Reference: the definition of ``test_weight`` (the headline e_max's samples, hit to
-    break, weigh ``test_weight``; the rest of the counted region 1)."""
+    """Reference: the definitions of ``test_weight`` and ``post_break_weight`` (the
+    headline e_max's samples, hit to break, weigh ``test_weight``; the run-up before the
+    impact 1; the rest of what eq. 35 counts, after the break, ``post_break_weight``)."""
     drive, record = first_run
     settings = IterationSettings()
-    options = ModelBasedOptions(plant="linear", test_weight=test_weight)
+    options = ModelBasedOptions(
+        plant="linear", test_weight=test_weight, post_break_weight=post_break_weight
+    )
     inputs = prepare_full(model, drive, record, TARGET, settings)
     problem = build_problem(model, drive, inputs, settings, options)
     forecast = problem.forecast(problem.drive_V)
     t = inputs.aligned.time_s
     assert forecast.impact_time_s is not None and forecast.break_time_s is not None
+    assert forecast.counted is not None
     test = (t >= forecast.impact_time_s) & (t <= forecast.break_time_s)
-    counted = forecast.weights >= 1.0
     assert np.count_nonzero(test) > 5
     assert np.all(forecast.weights[test] == test_weight)
-    rest = counted & ~test
-    assert np.any(rest), "the run-up and the ringing are counted too"
-    assert np.all(forecast.weights[rest] == 1.0)
-    assert ModelBasedOptions().test_weight == 5.0
+    before = forecast.counted & (t < forecast.impact_time_s)
+    after = forecast.counted & (t > forecast.break_time_s)
+    assert np.any(before) and np.any(after), "the run-up and the ringing are counted too"
+    assert np.all(forecast.weights[before] == 1.0)
+    assert np.all(forecast.weights[after] == post_break_weight)
+    assert np.array_equal(forecast.counted, forecast.counted & (forecast.weights > 0))
+
+
+def test_default_weights_favour_the_test_over_the_motion_after_the_break() -> None:
+    """The defaults measured in ``ModelBasedOptions`` (docs/beyond-the-paper.md)."""
+    options = ModelBasedOptions()
+    assert options.test_weight == 25.0
+    assert options.post_break_weight == 0.05
+    assert options.post_break_weight <= options.outside_weight
+
+
+def test_forecast_eq35_figure_counts_the_ringing_whatever_its_weight(model, first_run) -> None:
+    """``forecast_e_max_m_s`` is eq. 35 as written on the forecast: the samples after the
+    break count in it although they weigh ``post_break_weight`` < 1 in the update."""
+    from hrt_gui.learning.model_based.problem import forecast_metrics
+
+    drive, record = first_run
+    settings = IterationSettings()
+    inputs = prepare_full(model, drive, record, TARGET, settings)
+    options = ModelBasedOptions(plant="linear", post_break_weight=0.05)
+    problem = build_problem(model, drive, inputs, settings, options)
+    forecast = problem.forecast(problem.drive_V)
+    assert forecast.counted is not None and forecast.test_span is not None
+    light = forecast.counted & (forecast.weights < 1.0)
+    assert np.any(light), "the ringing after the break weighs less than 1"
+    error = np.abs(forecast.velocity_m_s - inputs.target_m_s)
+    figures = forecast_metrics(forecast, inputs.target_m_s)
+    assert figures["forecast_e_max_m_s"] == pytest.approx(float(error[forecast.counted].max()))
+    first, last = forecast.test_span
+    assert figures["forecast_e_max_test_m_s"] == pytest.approx(float(error[first : last + 1].max()))
 
 
 def test_penalty_scale_of_the_settings_multiplies_lambda_q(model, first_run) -> None:

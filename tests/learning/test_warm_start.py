@@ -10,7 +10,7 @@ from hrt_gui.learning import IterationSettings, constant_drive
 from hrt_gui.learning.model_based.iteration import model_based_iteration
 from hrt_gui.learning.model_based.warm_start import reference_force, warm_start
 from hrt_gui.learning.safety.checks import window_mask
-from tests.learning.helpers import e_max, rig_record
+from tests.learning.helpers import e_max_test, rig_record
 
 TARGET = 3.0
 RATE = 10_000.0
@@ -43,9 +43,10 @@ def test_warm_start_beats_the_constant_drive_for_a_stronger_specimen(
     assert result.details["force_ratio"] == pytest.approx(75e3 / reference_force(record))
     outside = ~window_mask(drive.time_s, result.window)
     assert np.array_equal(result.drive.drive_V[outside], drive.drive_V[outside])
-    cold = e_max(TARGET, _run(initial, model, 75e3))
-    warm = e_max(TARGET, _run(result.drive, model, 75e3))
-    reused = e_max(TARGET, _run(drive, model, 75e3))
+    # Judged over the test itself (hit → break), the figure the update minimises.
+    cold = e_max_test(TARGET, _run(initial, model, 75e3))
+    warm = e_max_test(TARGET, _run(result.drive, model, 75e3))
+    reused = e_max_test(TARGET, _run(drive, model, 75e3))
     assert warm < 0.5 * cold, (warm, cold)
     if mode == "model":
         # Scaling by the expected force must do better than replaying the old drive.
@@ -80,3 +81,25 @@ def test_reference_force_ignores_the_impact_ringing() -> None:
     record = Record(t, np.zeros_like(t), np.zeros_like(t), force)
     assert force.max() > 70e3
     assert reference_force(record) == pytest.approx(50e3, rel=0.03)
+
+
+@pytest.mark.parametrize("rate_Hz", [10_000.0, 50_000.0])
+def test_reference_force_of_a_specimen_loaded_until_it_breaks(rate_Hz) -> None:
+    # Closed form: the force rises linearly to 60 kN in 2.6 ms and the specimen breaks
+    # (a brittle specimen); the load cell then rings about zero at 3 kHz. The strength is
+    # the force at the break: the ringing median must not reach past the break into the
+    # unloaded samples (it read 44 kN at 10 kHz before it stopped at the fracture).
+    from hrt_gui.record import Record
+
+    t = np.arange(round(0.07 * rate_Hz)) / rate_Hz
+    hit, test_s = 0.040, 2.6e-3
+    ramp = (t >= hit) & (t <= hit + test_s)
+    force = np.where(ramp, 60e3 * (t - hit) / test_s, 0.0)
+    after = t > hit + test_s
+    force[after] = (
+        30e3
+        * np.exp(-(t[after] - hit - test_s) / 6e-4)
+        * np.sin(2 * np.pi * 3000 * (t[after] - hit - test_s))
+    )
+    record = Record(t, np.zeros_like(t), np.zeros_like(t), force)
+    assert reference_force(record) == pytest.approx(60e3, rel=0.03)

@@ -185,6 +185,10 @@ class ShotCheck:
         Forecast errors of the next test (eq. 35 on the forecast test samples) and the
         measured e_max of the last one: eq. 35 on the 500 Hz velocity, the figure
         ``hrt metrics`` and the iteration table report, whatever filter the update uses.
+    forecast_e_max_test_m_s, last_e_max_test_m_s
+        The same over the test itself, hit → break (the headline figure): the forecast's
+        own test and the last record's (:func:`~hrt_gui.signals.metrics.trial_errors`).
+        The warning about a worse forecast compares these.
     warnings
         One sentence per problem found; empty when the shot looks sound.
     """
@@ -200,6 +204,8 @@ class ShotCheck:
     forecast_e_max_m_s: float
     forecast_e_mean_m_s: float
     last_e_max_m_s: float
+    forecast_e_max_test_m_s: float = math.nan
+    last_e_max_test_m_s: float = math.nan
     warnings: list[str] = field(default_factory=list)
     details: dict[str, Any] = field(default_factory=dict)
 
@@ -217,10 +223,12 @@ class ShotCheck:
             f" {100 * self.energy_above_trust:.1f} %, above {VALVE_OCTAVE:g} x the valve"
             " bandwidth:"
             f" {100 * self.energy_above_valve:.1f} %",
-            f"forecast next run (model): e_max (eq. 35)"
+            f"forecast next run (model): e_max over the test (hit to break)"
+            f" {self.forecast_e_max_test_m_s:.3f} m/s; e_max (eq. 35)"
             f" {self.forecast_e_max_m_s:.3f} m/s, e_mean {self.forecast_e_mean_m_s:.3f} m/s",
-            f"last run: e_max {metric_label(METRIC_VELOCITY_CUTOFF_HZ)}"
-            f" {self.last_e_max_m_s:.3f} m/s (the figure hrt metrics reports)",
+            f"last run: e_max over the test (hit to break) {self.last_e_max_test_m_s:.3f} m/s;"
+            f" e_max {metric_label(METRIC_VELOCITY_CUTOFF_HZ)}"
+            f" {self.last_e_max_m_s:.3f} m/s (the figures hrt metrics reports)",
         ]
         lines += [f"WARNING: {w}" for w in self.warnings]
         return lines
@@ -239,6 +247,8 @@ class ShotCheck:
             "forecast_e_mean_m_s": self.forecast_e_mean_m_s,
             "last_e_max_m_s": self.last_e_max_m_s,
             "last_e_max_metric": f"e_max {metric_label(METRIC_VELOCITY_CUTOFF_HZ)}",
+            "forecast_e_max_test_m_s": self.forecast_e_max_test_m_s,
+            "last_e_max_test_m_s": self.last_e_max_test_m_s,
             "warnings": list(self.warnings),
         }
 
@@ -405,10 +415,12 @@ def check_before_shot(
                 f" the valve limited to about {rate:.0f} /s"
             )
     last = float(inputs.metrics["e_max_m_s"])
-    if math.isfinite(metrics["forecast_e_max_m_s"]) and metrics["forecast_e_max_m_s"] > last:
+    last_test = float(inputs.metrics.get("e_max_test_m_s", math.nan))
+    forecast_test = metrics["forecast_e_max_test_m_s"]
+    if math.isfinite(forecast_test) and math.isfinite(last_test) and forecast_test > last_test:
         warnings.append(
-            f"the forecast e_max ({metrics['forecast_e_max_m_s']:.3f} m/s) is larger than the"
-            f" last run's ({last:.3f} m/s, e_max {metric_label(METRIC_VELOCITY_CUTOFF_HZ)})"
+            f"the forecast e_max over the test ({forecast_test:.3f} m/s) is larger than the"
+            f" last run's ({last_test:.3f} m/s, hit to break)"
         )
     return ShotCheck(
         frequencies_Hz=f,
@@ -422,6 +434,8 @@ def check_before_shot(
         forecast_e_max_m_s=metrics["forecast_e_max_m_s"],
         forecast_e_mean_m_s=metrics["forecast_e_mean_m_s"],
         last_e_max_m_s=last,
+        forecast_e_max_test_m_s=forecast_test,
+        last_e_max_test_m_s=last_test,
         warnings=warnings,
         details={
             "forecast_impact_s": forecast.impact_time_s,

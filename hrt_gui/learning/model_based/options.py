@@ -42,8 +42,9 @@ class ModelBasedOptions:
         hit at the target velocity, not just loaded at it.
     test_weight
         Weight of the samples between the forecast impact and fracture (the samples of
-        the headline e_max, hit → break) relative to the rest of the full-weight region
-        (run-up before the impact, ringing after the fracture). With equal weights a
+        the headline e_max, hit → break) relative to the run-up just before the impact
+        (weight 1). 25 since ``post_break_weight`` (below, where it is measured); before
+        it 5, measured as follows. With equal weights a
         short test (1 ms: ten samples) is a few per cent of the objective and the least
         squares trade its error for the run-up's; the headline metric is the largest
         error over those few samples. Measured on the development machines (table1,
@@ -52,6 +53,28 @@ class ModelBasedOptions:
         mean 44.9/37.8/31.9 → 43.0/30.5/26.7, median 31.4/27.0/22.8 → 27.5/21.1/17.7,
         worst 103/100/98 → 104/77/76 (weight 1 → 5; 3 gave median 36/25/20 and worst
         100/99/99, 8 gave 32/24/21 and 100/76/77, 20 gave 31/23/18 and 100/94/106).
+    post_break_weight
+        Weight of the samples after the forecast fracture that eq. 35 as written counts
+        (the load cell's ringing, the piston's surge once the specimen lets go). The
+        headline e_max is over the test itself (hit → break); with weight 1 the least
+        squares spent the drive's change on a surge it cannot hold back and traded the
+        test's error for it. With the weight and ``test_weight`` together, measured on the
+        development machines (table1, figure2, compact25, heavy45, longhose; 4 cases each,
+        no scatter; identified models; e_max hit → break in % of the initial run after
+        iterations 1/2/3, mean / median / worst over the 20 cases; scratch loop of ``hrt
+        bench machines``' cases with the ratio test of the forecasts): ``test_weight`` 5
+        and ``post_break_weight`` 1 (before) sensor-noise seed 0 38.3/28.0/23.7,
+        26.7/19.4/19.5, 99/77/75, seed 1 43.5/31.1/24.4, 28.6/24.3/18.4, 100/101/100;
+        5 and 0.05: seed 0 32.9/24.3/20.9, 26.8/20.4/16.3, 99/99/99, seed 1
+        32.7/24.5/21.9, 26.8/21.4/18.6, 100/101/101; 25 and 0.05 (kept): seed 0
+        33.1/19.0/19.1, 22.9/15.6/14.2, 99/73/73, seed 1 33.0/20.0/17.1, 21.6/15.5/13.9,
+        100/85/64; 12 and 0.05: seed 0 32.2/21.0/19.1, 23.2/15.5/16.2, 99/99/81, seed 1
+        33.0/19.9/19.2, 25.9/16.2/15.1, 100/97/97; 50 and 0.05: seed 0 33.7/21.0/20.9,
+        21.6/14.1/12.9, 99/99/100, seed 1 33.5/20.7/22.5, 22.0/14.6/15.0, 100/101/101.
+        Also measured with ``test_weight`` 25: weight 0.01 seed 0
+        33.3/18.8/20.3, 21.9/14.6/14.2, 99/61/96, seed 1 32.8/20.5/20.3, 22.2/16.2/15.2,
+        100/101/101; 0.15 seed 0 32.9/21.7/22.0, 22.5/16.6/16.1, 99/99/92, seed 1
+        33.5/19.4/19.6, 21.7/14.0/15.9, 100/83/68.
     timing_margin_s
         The full-weight region is widened by this on both sides (impact timing scatter).
     post_break_min_s
@@ -135,15 +158,28 @@ class ModelBasedOptions:
         (:mod:`.error_index`): ``"time"`` at the same instant, ``"elongation"`` inside the
         test at the same specimen elongation (after the fracture at the same time since
         it), ``"impact"`` held at the impact's value from the impact on. Default
-        ``"time"``: measured on the development machines (``hrt bench machines``, 20
-        cases, e_max hit → break in % of the initial run after iterations 1/2/3, mean /
-        median / worst), ``"elongation"`` makes the first forecast of the strong long
-        cases honest (table1 "90%-long" forecast 39 → 77 %, shot 88 → 75 %; heavy45
-        36 → 52 %, shot 104 → 82 %) but the set as a whole does not gain on both seeds:
-        seed 0 39.3/30.7/26.8 → 45.9/36.8/24.3, 26.7/21.1/19.2 → 35.7/28.8/17.6,
-        104/77/76 → 102/107/78; seed 1 43.6/38.8/29.7 → 33.5/28.8/28.0, 28.7/24.5/20.8 →
-        24.7/20.6/20.3, 100/100/100 → 83/83/83. ``"impact"`` (seed 0) 52.0/33.2/27.2,
-        34.3/24.7/24.1, 124/83/71.
+        ``"elongation"`` since the weights of ``test_weight`` and ``post_break_weight``:
+        measured on the development machines (scratch loop of ``hrt bench machines``' 20
+        cases with the ratio test of the forecasts, e_max hit → break in % of the
+        initial run after iterations 1/2/3, mean / median / worst), ``"time"`` →
+        ``"elongation"`` seed 0 32.3/20.9/20.4 → 27.7/20.5/18.7, 22.9/15.6/14.5 →
+        23.2/16.0/12.6, 99/73/73 → 74/74/74; seed 1 32.3/22.8/19.1 → 27.9/19.6/17.1,
+        21.6/15.5/14.5 → 25.1/14.7/13.6, 100/85/64 → 70/66/66. With scatter (five
+        draws, seed 0) the median over the draws of the worst case 100/95/98 →
+        96/91/84 %, shots after the first worse than the initial run 4 → 2 of 200. The
+        near-stall long tests gain most (table1 "90%-long" 61/24/22 → 43/17/13 %,
+        heavy45 60/21/14 → 21/24/9 %, compact25 47/29/49 → 24/15/12 %); some short ones
+        lose (figure2 "90%-short" 13/15/15 → 30/23/40 %). Elongation only on long
+        near-stall tests (above half the stall force and 3 ms) gave 28.1/20.9/19.2,
+        22.1/15.7/12.6, 74/74/74 and 27.0/20.4/17.3, 21.1/14.9/13.7, 70/66/66: no clear
+        gain for a rule with two more thresholds. Before those weights (test 5, after the
+        break 1) ``"time"`` was the default: there ``"elongation"`` made the first
+        forecast of the strong long cases honest (table1 "90%-long" forecast 39 → 77 %,
+        shot 88 → 75 %; heavy45 36 → 52 %, shot 104 → 82 %) but the set as a whole did
+        not gain on both seeds: seed 0 39.3/30.7/26.8 → 45.9/36.8/24.3, 26.7/21.1/19.2 →
+        35.7/28.8/17.6, 104/77/76 → 102/107/78; seed 1 43.6/38.8/29.7 → 33.5/28.8/28.0,
+        28.7/24.5/20.8 → 24.7/20.6/20.3, 100/100/100 → 83/83/83. ``"impact"`` (seed 0)
+        52.0/33.2/27.2, 34.3/24.7/24.1, 124/83/71.
     error_test_scale
         Factor on that model error between the forecast impact and fracture (1: all of
         it; below 1 trusts the model more inside the test). Measured (seed 0, as above)
@@ -156,7 +192,8 @@ class ModelBasedOptions:
     q_cutoff_factor: float = 2.0
     outside_weight: float = 0.05
     before_weight: float = 1.0
-    test_weight: float = 5.0
+    test_weight: float = 25.0
+    post_break_weight: float = 0.05
     timing_margin_s: float = 2e-4
     post_break_min_s: float = 2.5e-3
     gauss_newton_steps: int = 10
@@ -174,7 +211,7 @@ class ModelBasedOptions:
     robust_grip_m: float = 0.0
     robust_elongation: float = 0.0
     c1: float | None = None
-    error_index: str = "time"
+    error_index: str = "elongation"
     error_test_scale: float = 1.0
 
     def __post_init__(self) -> None:

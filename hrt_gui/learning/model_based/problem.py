@@ -16,20 +16,20 @@ of the *measured* force. This method uses more of what the tool knows:
    model's position and ``V`` the same derivative + 500 Hz zero-phase Butterworth that
    turned the LVDT into the measured velocity (Section 2), so what the model gets wrong
    about the last test does not enter, only what it predicts about the change.
-   That error, ``v_measured − V[Y(w_k)]``, is read at the same instant by default;
-   ``error_index = "elongation"`` reads it inside the test at the same specimen
-   elongation (:mod:`.error_index`; measured there and in
-   :class:`~.options.ModelBasedOptions`, not the default).
+   That error, ``v_measured − V[Y(w_k)]``, is read inside the test at the same specimen
+   elongation by default (``error_index = "elongation"``, :mod:`.error_index`): a drive
+   that moves the fracture takes the last test's error along with it; ``"time"`` reads
+   it at the same instant (measured in :class:`~.options.ModelBasedOptions`).
 3. **A norm-optimal update** (Amann, Owens & Rogers 1996, "Iterative learning control
    for discrete-time systems with exponential rate of convergence") on the lifted
    system of the profiling window. With ``Δw = T p`` (``T`` the window's edge taper):
 
    ``min_p  Σ q_i (r_i − v̂_i(p))² / Σq + g²/n (λ_c‖Tp‖² + λ_Q‖(I − Q)Tp‖² + λ_e‖w_k + Tp − w_0‖²)``
 
-   ``q_i`` is 1 where the forecast says the force will exceed the threshold (the samples
-   that count in eq. 35, widened by a timing margin), ``test_weight`` between the forecast
-   impact and fracture (the samples of the headline e_max, hit → break) and small
-   elsewhere in the window;
+   ``q_i`` is ``test_weight`` between the forecast impact and fracture (the samples of
+   the headline e_max, hit → break), 1 on the run-up before the impact, ``post_break_weight``
+   on the ringing after the fracture that eq. 35 as written also counts (the forecast's
+   counted region, widened by a timing margin) and small elsewhere in the window;
    ``λ_c`` penalises the change from the last drive (noise robustness), ``λ_e`` the
    effort (drive away from the steady drive ``w_0``), and ``λ_Q`` the part of the change
    above the robustness filter ``Q``: a zero-phase Butterworth at ``κ·ω₁`` (the identified
@@ -104,6 +104,9 @@ class Forecast:
     break_time_s: float | None
     #: Samples of the forecast impact and fracture (the test, hit → break); None without.
     test_span: tuple[int, int] | None = None
+    #: Samples eq. 35 as written counts in the forecast (force above the threshold, the
+    #: ringing after the fracture and a timing margin included); None: ``weights >= 1``.
+    counted: FloatArray | None = None
 
 
 @dataclass
@@ -166,7 +169,7 @@ class ForecastProblem:
         if self.model_error_m_s is not None:
             velocity[seg] += self._error_shift(position[seg], force[seg])
         t = self.inputs.aligned.time_s
-        weights, impact, fracture = self._weights(force)
+        weights, impact, fracture, counted = self._weights(force)
         return Forecast(
             velocity_m_s=velocity,
             position_m=self.y_base + position,
@@ -175,6 +178,7 @@ class ForecastProblem:
             impact_time_s=None if impact is None else float(t[impact]),
             break_time_s=None if fracture is None else float(t[fracture]),
             test_span=None if impact is None or fracture is None else (impact, fracture),
+            counted=counted,
         )
 
     def _error_shift(self, position_m: FloatArray, force_N: FloatArray) -> FloatArray:
@@ -201,15 +205,22 @@ class ForecastProblem:
             self.y_base[: self.model_error_m_s.size] + position_m,
         )
 
-    def _weights(self, force: FloatArray) -> tuple[FloatArray, int | None, int | None]:
-        """Weights per sample: 1 where the forecast test is (``test_weight`` from its impact
-        to its fracture), ``outside_weight`` elsewhere."""
+    def _weights(self, force: FloatArray) -> tuple[FloatArray, int | None, int | None, FloatArray]:
+        """Weights per sample, the forecast impact and fracture, and the counted samples.
+
+        ``test_weight`` from the impact to the fracture, 1 on the rest of the counted
+        region before the impact (with ``before_weight`` on the run-up in the window),
+        ``post_break_weight`` on the counted region after the fracture and
+        ``outside_weight`` elsewhere in the window. The counted region (what eq. 35 as
+        written counts) is returned as a boolean mask.
+        """
         n = force.size
         weights = np.zeros(n)
         weights[self.rows] = self.options.outside_weight
+        counted = np.zeros(n, dtype=bool)
         above = np.flatnonzero(force > self.threshold_N)
         if above.size == 0:
-            return weights, None, None
+            return weights, None, None, counted
         fs = self.sample_rate_Hz
         first, fracture = int(above[0]), int(above[-1])
         post = max(self.specimen.post_break_s, self.options.post_break_min_s)
@@ -218,13 +229,16 @@ class ForecastProblem:
         lo, hi = max(0, first - margin), min(n, last + margin + 1)
         before = self.rows[self.rows < lo]
         weights[before] = self.options.before_weight
-        full = np.zeros(n, dtype=bool)
-        full[lo:hi] = True
-        full &= weights > 0
-        weights[full] = 1.0
+        counted[lo:hi] = True
+        counted &= weights > 0
+        weights[counted] = 1.0
         if self.options.test_weight != 1.0:
             weights[first : fracture + 1] *= self.options.test_weight
-        return weights, first, fracture
+        if self.options.post_break_weight != 1.0:
+            after = counted.copy()
+            after[: fracture + 1] = False
+            weights[after] = self.options.post_break_weight
+        return weights, first, fracture, counted
 
     def cost(
         self, p: FloatArray, row_weights: list[FloatArray] | None = None
@@ -439,7 +453,7 @@ def forecast_metrics(forecast: Forecast, target: FloatArray) -> dict[str, float]
         "forecast_e_mean_m_s": nan,
         "forecast_e_max_test_m_s": nan,
     }
-    mask = forecast.weights >= 1.0
+    mask = forecast.weights >= 1.0 if forecast.counted is None else forecast.counted
     if np.any(mask):
         err = np.abs(forecast.velocity_m_s[mask] - target[mask])
         metrics["forecast_e_max_m_s"] = float(err.max())
