@@ -4,10 +4,11 @@ Two scenarios (:mod:`hrt_gui.experiments.beyond`): nominal (the paper's Section 
 conditions) and with test-to-test variation (±5 % specimen strength, ±1 ms run-up jitter,
 the virtual machine's grip and start tolerances). The model is identified from the
 virtual machine's simulated identification records, never its truth. Each scenario
-prints the e_max and e_mean tables (markdown) and returns the worst case over the four
-cases after each iteration, in % of the initial run, for both methods; the baseline of
-each figure is linear c₁ = 1 measured in the same run. Goals: nominal ≤ 25 /
-10 / 5 % after iterations 1 / 2 / 3; with variation ≤ 15 % after three. A third
+prints the tables of e_max over the test (hit → break), e_max and e_mean (eq. 35 as
+written), and returns the worst case over the four cases after each iteration, in % of
+the initial run, by both metrics; the baseline of each figure is linear c₁ = 1 measured
+in the same run. Goals (on eq. 35 as written): nominal ≤ 25 / 10 / 5 % after iterations
+1 / 2 / 3; with variation ≤ 15 % after three. A third
 benchmark repeats the variation scenario over several draws of the scatter (one draw per
 shot makes a single run noisy) and reports the median worst case.
 """
@@ -35,13 +36,25 @@ def _model():
 
 def _scenario(variation: bool) -> list[Result]:
     result = run_beyond(BeyondConfig(variation=variation), model=_model())
+    print(result.markdown("e_max_test"))
     print(result.markdown("e_max"))
     print(result.markdown("e_mean"))
     print(worst_case_summary(result))
     name = "variation" if variation else "nominal"
     ours = result.worst_percent("model-based")
     base = result.worst_percent("linear_c1_1")
-    out = []
+    ours_test = result.worst_percent("model-based", "e_max_test")
+    base_test = result.worst_percent("linear_c1_1", "e_max_test")
+    out = [
+        Result(
+            name=f"table1 {name}: worst e_max over the test after iteration {k}, model-based",
+            value=ours_test[k],
+            unit="%",
+            baseline_name="linear c1=1",
+            baseline_value=base_test[k],
+        )
+        for k in range(1, len(ours_test))
+    ]
     for k in range(1, len(ours)):
         if variation:
             goal = VARIATION_GOAL_PERCENT if k == 3 else None
@@ -49,7 +62,7 @@ def _scenario(variation: bool) -> list[Result]:
             goal = NOMINAL_GOAL_PERCENT[k - 1] if k <= 3 else None
         out.append(
             Result(
-                name=f"table1 {name}: worst e_max after iteration {k}, model-based",
+                name=f"table1 {name}: worst e_max (eq. 35) after iteration {k}, model-based",
                 value=ours[k],
                 unit="%",
                 baseline_name="linear c1=1",
@@ -81,18 +94,33 @@ def bench_table1_variation_seeds() -> list[Result]:
     import numpy as np
 
     worst = {m: [] for m in ("model-based", "linear_c1_1")}
+    worst_test = {m: [] for m in worst}
     for seed in VARIATION_SEEDS:
         # Same identified model; only the scatter draws (and sensor noise) change.
         result = run_beyond(BeyondConfig(variation=True, seed=seed), model=_model())
         for method in worst:
             worst[method].append(result.worst_percent(method))
+            worst_test[method].append(result.worst_percent(method, "e_max_test"))
     ours, base = np.array(worst["model-based"]), np.array(worst["linear_c1_1"])
-    out = []
+    ours_t, base_t = np.array(worst_test["model-based"]), np.array(worst_test["linear_c1_1"])
+    draws = len(VARIATION_SEEDS)
+    out = [
+        Result(
+            name=f"table1 variation, {draws} draws: median worst e_max over the test, it. {k}",
+            value=float(np.median(ours_t[:, k])),
+            unit="%",
+            baseline_name="linear c1=1 (median)",
+            baseline_value=float(np.median(base_t[:, k])),
+            note=f"model-based per draw: {', '.join(f'{v:.0f}' for v in ours_t[:, k])} %;"
+            f" linear c1=1: {', '.join(f'{v:.0f}' for v in base_t[:, k])} %",
+        )
+        for k in range(1, ours_t.shape[1])
+    ]
     for k in range(1, ours.shape[1]):
         goal = VARIATION_GOAL_PERCENT if k == 3 else None
         out.append(
             Result(
-                name=f"table1 variation, {len(VARIATION_SEEDS)} draws: median worst e_max, it. {k}",
+                name=f"table1 variation, {draws} draws: median worst e_max (eq. 35), it. {k}",
                 value=float(np.median(ours[:, k])),
                 unit="%",
                 baseline_name="linear c1=1 (median)",
