@@ -34,6 +34,19 @@ def _model():
     return _MODEL[0]
 
 
+#: The metrics each benchmark reports, headline first; the goals are on eq. 35 as written.
+METRICS = (("e_max_test", "e_max over the test"), ("e_max", "e_max (eq. 35)"))
+
+
+def _goal(variation: bool, k: int, metric: str) -> float | None:
+    """The model-based method's goal after iteration ``k`` (eq. 35 only), or None."""
+    if metric != "e_max":
+        return None
+    if variation:
+        return VARIATION_GOAL_PERCENT if k == 3 else None
+    return NOMINAL_GOAL_PERCENT[k - 1] if k <= 3 else None
+
+
 def _scenario(variation: bool) -> list[Result]:
     result = run_beyond(BeyondConfig(variation=variation), model=_model())
     print(result.markdown("e_max_test"))
@@ -41,36 +54,23 @@ def _scenario(variation: bool) -> list[Result]:
     print(result.markdown("e_mean"))
     print(worst_case_summary(result))
     name = "variation" if variation else "nominal"
-    ours = result.worst_percent("model-based")
-    base = result.worst_percent("linear_c1_1")
-    ours_test = result.worst_percent("model-based", "e_max_test")
-    base_test = result.worst_percent("linear_c1_1", "e_max_test")
-    out = [
-        Result(
-            name=f"table1 {name}: worst e_max over the test after iteration {k}, model-based",
-            value=ours_test[k],
-            unit="%",
-            baseline_name="linear c1=1",
-            baseline_value=base_test[k],
-        )
-        for k in range(1, len(ours_test))
-    ]
-    for k in range(1, len(ours)):
-        if variation:
-            goal = VARIATION_GOAL_PERCENT if k == 3 else None
-        else:
-            goal = NOMINAL_GOAL_PERCENT[k - 1] if k <= 3 else None
-        out.append(
-            Result(
-                name=f"table1 {name}: worst e_max (eq. 35) after iteration {k}, model-based",
-                value=ours[k],
-                unit="%",
-                baseline_name="linear c1=1",
-                baseline_value=base[k],
-                goal=None if goal is None else f"<= {goal:g} %",
-                met=None if goal is None else ours[k] <= goal,
+    out = []
+    for metric, label in METRICS:
+        ours = result.worst_percent("model-based", metric)
+        base = result.worst_percent("linear_c1_1", metric)
+        for k in range(1, len(ours)):
+            goal = _goal(variation, k, metric)
+            out.append(
+                Result(
+                    name=f"table1 {name}: worst {label} after iteration {k}, model-based",
+                    value=ours[k],
+                    unit="%",
+                    baseline_name="linear c1=1",
+                    baseline_value=base[k],
+                    goal=None if goal is None else f"<= {goal:g} %",
+                    met=None if goal is None else ours[k] <= goal,
+                )
             )
-        )
     return out
 
 
@@ -93,44 +93,33 @@ def bench_table1_variation_seeds() -> list[Result]:
     """The variation scenario over several draws of the scatter: one draw is noisy."""
     import numpy as np
 
-    worst = {m: [] for m in ("model-based", "linear_c1_1")}
-    worst_test = {m: [] for m in worst}
+    methods = ("model-based", "linear_c1_1")
+    worst = {(metric, m): [] for metric, _ in METRICS for m in methods}
     for seed in VARIATION_SEEDS:
         # Same identified model; only the scatter draws (and sensor noise) change.
         result = run_beyond(BeyondConfig(variation=True, seed=seed), model=_model())
-        for method in worst:
-            worst[method].append(result.worst_percent(method))
-            worst_test[method].append(result.worst_percent(method, "e_max_test"))
-    ours, base = np.array(worst["model-based"]), np.array(worst["linear_c1_1"])
-    ours_t, base_t = np.array(worst_test["model-based"]), np.array(worst_test["linear_c1_1"])
+        for metric, method in worst:
+            worst[metric, method].append(result.worst_percent(method, metric))
     draws = len(VARIATION_SEEDS)
-    out = [
-        Result(
-            name=f"table1 variation, {draws} draws: median worst e_max over the test, it. {k}",
-            value=float(np.median(ours_t[:, k])),
-            unit="%",
-            baseline_name="linear c1=1 (median)",
-            baseline_value=float(np.median(base_t[:, k])),
-            note=f"model-based per draw: {', '.join(f'{v:.0f}' for v in ours_t[:, k])} %;"
-            f" linear c1=1: {', '.join(f'{v:.0f}' for v in base_t[:, k])} %",
-        )
-        for k in range(1, ours_t.shape[1])
-    ]
-    for k in range(1, ours.shape[1]):
-        goal = VARIATION_GOAL_PERCENT if k == 3 else None
-        out.append(
-            Result(
-                name=f"table1 variation, {draws} draws: median worst e_max (eq. 35), it. {k}",
-                value=float(np.median(ours[:, k])),
-                unit="%",
-                baseline_name="linear c1=1 (median)",
-                baseline_value=float(np.median(base[:, k])),
-                goal=None if goal is None else f"<= {goal:g} %",
-                met=None if goal is None else bool(np.median(ours[:, k]) <= goal),
-                note=f"model-based per draw: {', '.join(f'{v:.0f}' for v in ours[:, k])} %;"
-                f" linear c1=1: {', '.join(f'{v:.0f}' for v in base[:, k])} %",
+    out = []
+    for metric, label in METRICS:
+        ours, base = (np.array(worst[metric, m]) for m in methods)
+        for k in range(1, ours.shape[1]):
+            goal = _goal(True, k, metric)
+            median = float(np.median(ours[:, k]))
+            out.append(
+                Result(
+                    name=f"table1 variation, {draws} draws: median worst {label}, it. {k}",
+                    value=median,
+                    unit="%",
+                    baseline_name="linear c1=1 (median)",
+                    baseline_value=float(np.median(base[:, k])),
+                    goal=None if goal is None else f"<= {goal:g} %",
+                    met=None if goal is None else bool(median <= goal),
+                    note=f"model-based per draw: {', '.join(f'{v:.0f}' for v in ours[:, k])} %;"
+                    f" linear c1=1: {', '.join(f'{v:.0f}' for v in base[:, k])} %",
+                )
             )
-        )
     return out
 
 

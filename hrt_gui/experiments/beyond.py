@@ -94,9 +94,9 @@ class BeyondResult:
     config: BeyondConfig
     e_max: dict[str, list[list[float]]]
     e_mean: dict[str, list[list[float]]]
+    e_max_test: dict[str, list[list[float]]]
     clipped: dict[str, list[list[bool]]]
     model: PlantModel
-    e_max_test: dict[str, list[list[float]]] = field(default_factory=dict)
 
     def _table(self, metric: str) -> dict[str, list[list[float]]]:
         tables = {"e_max": self.e_max, "e_mean": self.e_mean, "e_max_test": self.e_max_test}
@@ -160,13 +160,11 @@ class BeyondResult:
                 m: {
                     "e_max": self.e_max[m],
                     "e_mean": self.e_mean[m],
-                    "e_max_test": self.e_max_test.get(m, []),
+                    "e_max_test": self.e_max_test[m],
                     "e_max_percent": self.percent(m),
                     "e_mean_percent": self.percent(m, "e_mean"),
                     "worst_e_max_percent": self.worst_percent(m),
-                    "worst_e_max_test_percent": (
-                        self.worst_percent(m, "e_max_test") if self.e_max_test.get(m) else []
-                    ),
+                    "worst_e_max_test_percent": self.worst_percent(m, "e_max_test"),
                     "clipped": self.clipped[m],
                 }
                 for m in self.config.methods
@@ -258,7 +256,7 @@ def run_beyond(
             e_mean[method].append(means)
             e_max_test[method].append(tests)
             clipped[method].append(clips)
-    return BeyondResult(config, e_max, e_mean, clipped, model, e_max_test)
+    return BeyondResult(config, e_max, e_mean, e_max_test, clipped, model)
 
 
 def worst_case_summary(result: BeyondResult) -> str:
@@ -270,14 +268,12 @@ def worst_case_summary(result: BeyondResult) -> str:
             f"{name}: {value:.0f}% (goal <= {goal:.0f}%: {'met' if ok else 'NOT met'})"
             for name, value, goal, ok in result.goals(method)
         )
-        over_test = ""
-        if result.e_max_test.get(method):
-            test = result.worst_percent(method, "e_max_test")
-            over_test = "; over the test " + " / ".join(f"{w:.0f}%" for w in test[1:])
+        test = result.worst_percent(method, "e_max_test")
         lines.append(
             f"{METHOD_LABELS.get(method, method)}: worst e_max (eq. 35) "
             + " / ".join(f"{w:.0f}%" for w in worst[1:])
-            + over_test
+            + "; over the test "
+            + " / ".join(f"{w:.0f}%" for w in test[1:])
             + f" | {goals}"
         )
     return "\n".join(lines)

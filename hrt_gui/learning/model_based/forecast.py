@@ -204,8 +204,8 @@ class ShotCheck:
     forecast_e_max_m_s: float
     forecast_e_mean_m_s: float
     last_e_max_m_s: float
-    forecast_e_max_test_m_s: float = math.nan
-    last_e_max_test_m_s: float = math.nan
+    forecast_e_max_test_m_s: float
+    last_e_max_test_m_s: float
     warnings: list[str] = field(default_factory=list)
     details: dict[str, Any] = field(default_factory=dict)
 
@@ -415,9 +415,9 @@ def check_before_shot(
                 f" the valve limited to about {rate:.0f} /s"
             )
     last = float(inputs.metrics["e_max_m_s"])
-    last_test = float(inputs.metrics.get("e_max_test_m_s", math.nan))
+    last_test = float(inputs.metrics["e_max_test_m_s"])
     forecast_test = metrics["forecast_e_max_test_m_s"]
-    if math.isfinite(forecast_test) and math.isfinite(last_test) and forecast_test > last_test:
+    if math.isfinite(forecast_test) and forecast_test > last_test:
         warnings.append(
             f"the forecast e_max over the test ({forecast_test:.3f} m/s) is larger than the"
             f" last run's ({last_test:.3f} m/s, hit to break)"
