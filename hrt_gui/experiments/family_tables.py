@@ -109,6 +109,13 @@ def summary(result: MachinesResult) -> dict[str, Any]:
             figures["refused"] = sum(r["refused"] for r in later)
             figures["shots"] = len(later)
             figures["worse_than_initial"] = sum(r["percent_of_initial_test"] > 100.0 for r in later)
+            # The scatter goal exempts the first shot: it is the model's alone, before any
+            # record of this machine under a specimen has been learnt from.
+            after_first = [r for r in later if r["iteration"] >= 2]
+            figures["shots_after_first"] = len(after_first)
+            figures["worse_than_initial_after_first"] = sum(
+                r["percent_of_initial_test"] > 100.0 for r in after_first
+            )
             entry[group] = figures
         out["methods"][method] = entry
     out["goals"] = goals(result, out)
@@ -176,6 +183,16 @@ def goals(
                     rows = _select(result.rows, method=DEFAULT_METHOD, iteration=k, held_out=held)
                     goal.update(_row_goals(rows, limit, bounds, scatter))
                 out.append(goal)
+        if scatter:
+            out.append(
+                _goal(
+                    "shots after the first worse than the initial run",
+                    group,
+                    None,
+                    figures["worse_than_initial_after_first"],
+                    0,
+                )
+            )
         out.append(_goal("refused drives", group, None, figures["refused"], 0))
     return out
 
@@ -298,6 +315,8 @@ def summary_lines(result: MachinesResult) -> str:
                     f" {_cells(f['median_over_draws_of_worst_test'])} %, eq. 35"
                     f" {_cells(f['median_over_draws_of_worst_eq35'])} %;"
                     f" shots worse than the initial run {f['worse_than_initial']} of {f['shots']}"
+                    f" ({f['worse_than_initial_after_first']} of {f['shots_after_first']}"
+                    " after the first)"
                 )
             else:
                 body = (

@@ -25,7 +25,13 @@ from hrt_gui.experiments.family_bench import (
     run_case,
     run_machines,
 )
-from hrt_gui.experiments.family_tables import goals, result_json, summary, text_tables
+from hrt_gui.experiments.family_tables import (
+    goals,
+    result_json,
+    summary,
+    summary_lines,
+    text_tables,
+)
 from hrt_gui.machine import family
 from hrt_gui.signals.filters import velocity_from_position
 from hrt_gui.signals.metrics import trial_errors
@@ -223,3 +229,29 @@ def test_bad_arguments_exit_2_with_one_line(argv, needle, capsys) -> None:
     assert code == 2
     err = capsys.readouterr().err
     assert needle in err and "Traceback" not in err
+
+
+def test_scatter_goal_counts_worse_shots_after_the_first_only() -> None:
+    """A first shot worse than the initial run is allowed; a later one misses the goal."""
+    method = METHODS[0]
+
+    def draw_rows(draw: int, percents: list[float]) -> list[dict]:
+        return [
+            {**_row("a", False, "c1", m, k, pct), "draw": draw}
+            for m in METHODS
+            for k, pct in enumerate([100.0, *percents])
+        ]
+
+    config = MachinesConfig(iterations=2, scatter=2)
+    first_only = MachinesResult(config, draw_rows(0, [130.0, 20.0]) + draw_rows(1, [20, 10]), {})
+    later = MachinesResult(config, draw_rows(0, [30.0, 101.0]) + draw_rows(1, [20, 10]), {})
+    name = "shots after the first worse than the initial run"
+    for result, worse, met in ((first_only, 0, True), (later, 1, False)):
+        figures = summary(result)["methods"][method]["development"]
+        assert figures["worse_than_initial_after_first"] == worse
+        assert figures["shots_after_first"] == 2
+        goal = {g["goal"]: g for g in goals(result) if g["group"] == "development"}[name]
+        assert (goal["measured"], goal["met"]) == (worse, met)
+    assert f"goal (development) {name}: 1 (at most 0): NOT met" in summary_lines(later)
+    nominal = MachinesResult(MachinesConfig(iterations=2), draw_rows(0, [30.0, 101.0]), {})
+    assert name not in {g["goal"] for g in goals(nominal)}
