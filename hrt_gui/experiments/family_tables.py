@@ -109,8 +109,8 @@ def summary(result: MachinesResult) -> dict[str, Any]:
             figures["refused"] = sum(r["refused"] for r in later)
             figures["shots"] = len(later)
             figures["worse_than_initial"] = sum(r["percent_of_initial_test"] > 100.0 for r in later)
-            # The scatter goal exempts the first shot: it is the model's alone, before any
-            # record of this machine under a specimen has been learnt from.
+            # The scatter goal exempts iteration 1: its drive rests on the model and one run;
+            # from the second on, a worse shot has a better earlier run to fall back on.
             after_first = [r for r in later if r["iteration"] >= 2]
             figures["shots_after_first"] = len(after_first)
             figures["worse_than_initial_after_first"] = sum(
