@@ -324,3 +324,24 @@ def test_penalty_scale_of_the_settings_multiplies_lambda_q(model, first_run) -> 
         test = result.details["forecast_e_max_test_m_s"]
         assert np.isfinite(test)
         assert test <= result.details["forecast_e_max_m_s"] + 1e-12
+
+
+def test_the_test_weighs_when_the_rest_of_the_window_weighs_nothing(model, first_run) -> None:
+    """``outside_weight = 0`` and ``before_weight = 0`` leave the test (and the rest of
+    what eq. 35 counts) weighted as defined; the objective stays a number."""
+    drive, record = first_run
+    settings = IterationSettings()
+    inputs = prepare_full(model, drive, record, TARGET, settings)
+    default = build_problem(model, drive, inputs, settings, ModelBasedOptions(plant="linear"))
+    options = ModelBasedOptions(plant="linear", outside_weight=0.0, before_weight=0.0)
+    problem = build_problem(model, drive, inputs, settings, options)
+    forecast = problem.forecast(problem.drive_V)
+    reference = default.forecast(default.drive_V)
+    assert forecast.counted is not None and np.any(forecast.counted)
+    assert np.array_equal(forecast.counted, reference.counted)
+    first, last = forecast.test_span
+    assert np.all(forecast.weights[first : last + 1] == options.test_weight)
+    outside = ~forecast.counted
+    assert np.all(forecast.weights[outside] == 0.0)
+    cost, _ = problem.cost(np.zeros(problem.rows.size))
+    assert np.isfinite(cost) and cost > 0

@@ -230,7 +230,11 @@ class ForecastProblem:
         before = self.rows[self.rows < lo]
         weights[before] = self.options.before_weight
         counted[lo:hi] = True
-        counted &= weights > 0
+        # Only the window's samples count; not "weights > 0", which would empty the test
+        # when the rest of the window weighs nothing (outside_weight = 0).
+        in_window = np.zeros(n, dtype=bool)
+        in_window[self.rows] = True
+        counted &= in_window
         weights[counted] = 1.0
         if self.options.test_weight != 1.0:
             weights[first : fracture + 1] *= self.options.test_weight
