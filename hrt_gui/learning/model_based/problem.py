@@ -102,11 +102,11 @@ class Forecast:
     weights: FloatArray
     impact_time_s: float | None
     break_time_s: float | None
+    #: Boolean mask of the samples eq. 35 as written counts in the forecast (force above
+    #: the threshold, the ringing after the fracture and a timing margin included).
+    counted: np.ndarray
     #: Samples of the forecast impact and fracture (the test, hit → break); None without.
     test_span: tuple[int, int] | None = None
-    #: Samples eq. 35 as written counts in the forecast (force above the threshold, the
-    #: ringing after the fracture and a timing margin included); None: ``weights >= 1``.
-    counted: FloatArray | None = None
 
 
 @dataclass
@@ -205,7 +205,7 @@ class ForecastProblem:
             self.y_base[: self.model_error_m_s.size] + position_m,
         )
 
-    def _weights(self, force: FloatArray) -> tuple[FloatArray, int | None, int | None, FloatArray]:
+    def _weights(self, force: FloatArray) -> tuple[FloatArray, int | None, int | None, np.ndarray]:
         """Weights per sample, the forecast impact and fracture, and the counted samples.
 
         ``test_weight`` from the impact to the fracture, 1 on the rest of the counted
@@ -236,12 +236,10 @@ class ForecastProblem:
         in_window[self.rows] = True
         counted &= in_window
         weights[counted] = 1.0
-        if self.options.test_weight != 1.0:
-            weights[first : fracture + 1] *= self.options.test_weight
-        if self.options.post_break_weight != 1.0:
-            after = counted.copy()
-            after[: fracture + 1] = False
-            weights[after] = self.options.post_break_weight
+        weights[first : fracture + 1] *= self.options.test_weight
+        after = counted.copy()
+        after[: fracture + 1] = False
+        weights[after] = self.options.post_break_weight
         return weights, first, fracture, counted
 
     def cost(
@@ -457,7 +455,7 @@ def forecast_metrics(forecast: Forecast, target: FloatArray) -> dict[str, float]
         "forecast_e_mean_m_s": nan,
         "forecast_e_max_test_m_s": nan,
     }
-    mask = forecast.weights >= 1.0 if forecast.counted is None else forecast.counted
+    mask = forecast.counted
     if np.any(mask):
         err = np.abs(forecast.velocity_m_s[mask] - target[mask])
         metrics["forecast_e_max_m_s"] = float(err.max())
