@@ -140,7 +140,9 @@ def test_an_aggressive_setting_shows_the_warning(window, qtbot):
     )
 
 
-def test_check_of_an_unchanged_drive_passes_and_goes_stale_after_a_model_edit(window, qtbot):
+def test_check_of_an_unchanged_drive_says_it_repeats_the_test_and_goes_stale_after_a_model_edit(
+    window, qtbot
+):
     panel = _first_run(window, qtbot)
     run0 = window.session.iterations[0]
     same = DriveSignal(run0.drive.time_s.copy(), run0.drive.drive_V.copy(), {})
@@ -150,14 +152,17 @@ def test_check_of_an_unchanged_drive_passes_and_goes_stale_after_a_model_edit(wi
     assert panel.runner.busy
     qtbot.waitUntil(lambda: panel.plots.check_banner.state != "empty", timeout=TIMEOUT_MS)
     qtbot.waitUntil(lambda: _idle(panel), timeout=TIMEOUT_MS)
-    # Independent: nothing changes, so nothing lies in an untrusted band, nothing saturates.
+    # Independent: nothing changes, so nothing lies in an untrusted band, nothing saturates;
+    # the one warning is that the shot would only repeat the last test.
     target = panel.state.values()["target_velocity_m_s"]
     check = check_before_shot(
         window.session.model, run0.drive, run0.record, same, target, _settings(panel)
     )
-    assert check.energy_above_trust == 0.0 and check.ok, check.warnings
+    assert check.energy_above_trust == 0.0, check.warnings
+    assert len(check.warnings) == 1 and "repeats the last test" in check.warnings[0]
     banner = panel.plots.check_banner
-    assert banner.state == "ok" and BANNER_STYLES["ok"][0] in banner.styleSheet()
+    assert banner.state == "warning" and BANNER_STYLES["warning"][0] in banner.styleSheet()
+    assert "repeats the last test" in banner.text_label.text()
     assert not banner.stale
     assert panel.state.pending().settings["check_before_shot"] == check.summary_lines()
 

@@ -137,6 +137,19 @@ def test_check_before_shot_warns_when_the_forecast_test_is_worse_than_the_last(
     assert len(worse) == 1 and "over the test" in worse[0], check.warnings
 
 
+def test_check_before_shot_says_when_the_next_drive_is_the_last_one(model, first_run) -> None:
+    """When the update finds no better drive it returns the last one; playing it only
+    repeats the last test, and the check says so. A changed drive does not get the note."""
+    drive, record = first_run
+    same = check_before_shot(model, drive, record, drive, TARGET)
+    unchanged = [w for w in same.warnings if "equals the last one" in w]
+    assert len(unchanged) == 1, same.warnings
+    result = model_based_iteration(model, drive, record, TARGET, IterationSettings())
+    assert np.max(np.abs(result.correction)) > 0.01
+    changed = check_before_shot(model, drive, record, result.drive, TARGET)
+    assert not any("equals the last one" in w for w in changed.warnings), changed.warnings
+
+
 def _closed_form_plant(model, f, ts, velocity, force_N=0.0, c1=None, **overrides):
     """The hand-written D(z)·V(z)·slope·r·A(z) of eq. 22–25 with the fast-path coefficients."""
     values = {**model.parameters(), **overrides}

@@ -66,6 +66,9 @@ VALVE_OCTAVE = 2.0
 FULL_SCALE_WARNING = 0.95
 #: Warn when c₁F/(A(Ps − Pr)) exceeds this (r of eq. 18 near zero: the actuator stalls).
 STALL_WARNING = 0.9
+#: A next drive within this fraction of full scale of the last one (about a 16-bit DAC's
+#: step) is the last drive again.
+UNCHANGED_DRIVE_FRACTION = 1e-5
 
 
 def plant_response(
@@ -377,10 +380,22 @@ def check_before_shot(
         p=settings.p,
     )
     change = new - problem.drive_V
+    unchanged = float(np.max(np.abs(change))) <= UNCHANGED_DRIVE_FRACTION * float(
+        model.machine.drive_full_scale
+    )
     valve_hz = model.omega1 / (2.0 * math.pi)
     above_trust = _energy_above(change, 1.0 / dt, trusted)
     above_valve = _energy_above(change, 1.0 / dt, VALVE_OCTAVE * valve_hz)
     warnings = []
+    if unchanged:
+        # The model-based update returns the last drive when none of its steps lowers the
+        # forecast objective (the solver's line search): a shot would only repeat the
+        # last test, which the operator should decide knowingly.
+        warnings.append(
+            "the next drive equals the last one, so this shot repeats the last test (from"
+            " an update: it found no change its forecast rates better; learn from another"
+            " run or change the method's settings)"
+        )
     if above_trust > UNTRUSTED_ENERGY_WARNING:
         warnings.append(
             f"{100 * above_trust:.0f} % of the drive change lies above {trusted:.0f} Hz, where"
