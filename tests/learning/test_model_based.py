@@ -167,8 +167,20 @@ def test_one_iteration_removes_most_of_the_error_and_the_drive_is_safe(
     # of what the rig then does (it is typically optimistic, see the docs).
     assert before > 0.3
     assert after < 0.35 * before, (before, after)
-    forecast = result.details["forecast_e_max_test_m_s"]
-    assert 0.3 * after < forecast < 1.5 * after, (forecast, after)
+    # The forecast of the step the model rates best (without the longer first step,
+    # whose forecast is the model's opinion of a deliberately longer step).
+    plain = model_based_iteration(
+        model,
+        drive,
+        record,
+        TARGET,
+        settings,
+        options=ModelBasedOptions(plant=plant, first_step_gain=1.0),
+    )
+    plain_after = e_max_test(TARGET, rig_record(plain.drive, model, rate_Hz=RATE, pretrigger_s=0.0))
+    assert plain_after < 0.35 * before, (before, plain_after)
+    forecast = plain.details["forecast_e_max_test_m_s"]
+    assert 0.3 * plain_after < forecast < 1.5 * plain_after, (forecast, plain_after)
 
 
 def test_options_are_validated() -> None:
@@ -345,3 +357,32 @@ def test_the_test_weighs_when_the_rest_of_the_window_weighs_nothing(model, first
     assert np.all(forecast.weights[outside] == 0.0)
     cost, _ = problem.cost(np.zeros(problem.rows.size))
     assert np.isfinite(cost) and cost > 0
+
+
+def test_the_first_step_from_a_constant_drive_is_lengthened_at_light_load(model, first_run) -> None:
+    """``first_step_gain`` scales the solver's change learnt from a drive constant over the
+    window, when the specimen's peak force is at most ``nonlinear_load_ratio`` of the
+    stall force; a shaped drive, or a heavier load, gets the plain ``learning_gain``."""
+    drive, record = first_run
+    settings = IterationSettings()
+    plain = model_based_iteration(
+        model, drive, record, TARGET, settings, options=ModelBasedOptions(first_step_gain=1.0)
+    )
+    first = model_based_iteration(model, drive, record, TARGET, settings)
+    assert first.details["load_ratio"] <= ModelBasedOptions().nonlinear_load_ratio
+    assert first.details["step_gain"] == pytest.approx(ModelBasedOptions().first_step_gain)
+    assert plain.details["step_gain"] == 1.0
+    assert not plain.safety.projected and not first.safety.projected
+    moved = np.abs(plain.correction) > 1e-6
+    assert moved.sum() > 10
+    ratio = first.correction[moved] / plain.correction[moved]
+    assert np.allclose(ratio, ModelBasedOptions().first_step_gain, rtol=1e-9)
+    # Learnt from the shaped drive of that step: the plain gain.
+    second_record = rig_record(first.drive, model, rate_Hz=RATE, pretrigger_s=0.0)
+    second = model_based_iteration(model, first.drive, second_record, TARGET, settings)
+    assert second.details["step_gain"] == 1.0
+    # A load above the threshold: the plain gain, even from the constant drive.
+    heavy = model_based_iteration(
+        model, drive, record, TARGET, settings, options=ModelBasedOptions(nonlinear_load_ratio=0.0)
+    )
+    assert heavy.details["step_gain"] == 1.0

@@ -14,7 +14,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from hrt_gui.learning.model_based.options import ModelBasedOptions
-from hrt_gui.learning.model_based.solver import solve_update
+from hrt_gui.learning.model_based.solver import GN_TOLERANCE, solve_update
 
 TARGET = np.ones(3)
 JACOBIAN = np.diag([1.0, 1.0, 0.0])  # the third sample cannot be moved
@@ -80,3 +80,54 @@ def test_a_step_the_objective_accepts_does_not_use_the_held_weights() -> None:
     p, info = solve_update(SmoothWeights())
     assert info["first_step_held_weights"] is False
     assert np.allclose(p[:2], 1.0, atol=1e-3)
+
+
+class _Forecast:
+    def __init__(self, velocity_m_s: np.ndarray) -> None:
+        self.velocity_m_s = velocity_m_s
+
+
+class _KinkedProblem:
+    """One window sample whose forecast follows the drive with slope 1 up to ``knee`` and
+    with slope ``1/flat`` beyond it: the first linearisation sees only the steep part."""
+
+    emphasis = None
+
+    def __init__(self, knee: float, flat: float, target: float = 1.0) -> None:
+        self.knee, self.flat, self.target = knee, flat, target
+        self.rows = np.arange(1)
+        self.scenario_weights = [1.0]
+        self.options = SimpleNamespace(gauss_newton_steps=10, minimax=0.0)
+        self.inputs = SimpleNamespace(target_m_s=np.full(1, target))
+
+    def _velocity(self, p: np.ndarray) -> np.ndarray:
+        p = np.atleast_1d(p)
+        return np.where(p < self.knee, p, self.knee + (p - self.knee) / self.flat)
+
+    def cost(self, p, fixed=None):
+        v = self._velocity(p)
+        return float(np.sum((self.target - v) ** 2)), [_Forecast(v)]
+
+    def row_weights(self, forecast):
+        return np.ones(1)
+
+    def jacobian(self, p, scenario):
+        slope = 1.0 if np.atleast_1d(p)[0] < self.knee else 1.0 / self.flat
+        return np.array([[slope]])
+
+    def _penalty_matrix(self):
+        return np.zeros((1, 1)), np.zeros(1)
+
+
+def test_a_small_first_step_does_not_end_the_solve() -> None:
+    """The first Gauss–Newton step lowers the objective by only ~1.2 % (less than the
+    tolerance); the next Jacobian, taken where it landed, reaches the target. Closed
+    form: the second step is (1 − v₁)·flat, so the solve ends at the target."""
+    problem = _KinkedProblem(knee=0.005, flat=1000.0)
+    start, _ = problem.cost(np.zeros(1))
+    after_first, _ = problem.cost(np.ones(1))  # the full first step δ = 1
+    assert after_first > (1.0 - GN_TOLERANCE) * start  # a "small" first step
+    p, info = solve_update(problem)
+    assert info["gauss_newton_steps_taken"] >= 2
+    assert info["objective_end"] < 1e-6 * info["objective_start"]
+    assert abs(problem._velocity(p)[0] - 1.0) < 1e-3

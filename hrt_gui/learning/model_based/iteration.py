@@ -18,7 +18,11 @@ import numpy as np
 
 from hrt_gui.learning.model_based.full_grid import finish, prepare_full
 from hrt_gui.learning.model_based.options import ModelBasedOptions
-from hrt_gui.learning.model_based.problem import build_problem, forecast_metrics
+from hrt_gui.learning.model_based.problem import (
+    ForecastProblem,
+    build_problem,
+    forecast_metrics,
+)
 from hrt_gui.learning.model_based.robust import select_update
 from hrt_gui.learning.model_based.solver import solve_update
 from hrt_gui.learning.paper.linear import drive_projection
@@ -29,6 +33,21 @@ from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, FloatArray, Record
 
 METHOD_NAME = "model-based"
+
+
+def step_gain(problem: ForecastProblem, options: ModelBasedOptions) -> float:
+    """The learning gain applied to the solver's change (``first_step_gain`` on a first step).
+
+    A first step is one from a drive that is constant over the profiling window; it gets
+    ``first_step_gain`` when the last test's peak force is at most ``nonlinear_load_ratio``
+    of the stall force (see :class:`~.options.ModelBasedOptions`).
+    """
+    gain = options.learning_gain
+    window_drive = problem.drive_V[problem.rows]
+    first = window_drive.size > 0 and float(np.ptp(window_drive)) == 0.0
+    if first and problem.details.get("load_ratio", np.inf) <= options.nonlinear_load_ratio:
+        gain *= options.first_step_gain
+    return gain
 
 
 def model_based_iteration(
@@ -84,8 +103,9 @@ def model_based_iteration(
     else:
         p, info = solve_update(problem)
     forecast = info.pop("forecast")
-    if options.learning_gain != 1.0:
-        p = options.learning_gain * p
+    gain = step_gain(problem, options)
+    if gain != 1.0:
+        p = gain * p
         forecast = problem.forecast(problem.drive_for(p))
     change = np.zeros(problem.drive_V.size)
     change[problem.rows] = p
@@ -97,6 +117,7 @@ def model_based_iteration(
         "forecast_break_s": forecast.break_time_s,
         "c1": options.c1 if options.c1 is not None else model.c1_at(inputs.operating_velocity_m_s),
         "options": options.to_dict(),
+        "step_gain": gain,
         "q_penalty_scale": settings.q_penalty_scale,
     }
     result = finish(drive, change, inputs, settings, METHOD_NAME, limits, clip, details)

@@ -106,6 +106,32 @@ class ModelBasedOptions:
         Below 1 when tests scatter: a full step learns the last specimen's scatter as
         if it would repeat (stochastic ILC, e.g. Saab 2001, "A discrete-time stochastic
         learning control algorithm", IEEE TAC 46(6)).
+    first_step_gain
+        Learning gain of the first update from a drive that is constant over the profiling
+        window (the initial run's), when the measured peak force is at most
+        ``nonlinear_load_ratio`` of the stall force; multiplies ``learning_gain``. The
+        first step, the largest, falls short: the plant's velocity change under it is
+        smaller than the identified model's (the measured change regressed on the
+        model's over the development machines' 20 cases: median slope 0.90; 0.90–1.07 on
+        the 45 % cases, where the regularisation shortens the step as well;
+        docs/beyond-the-paper.md §6, "A longer first step"). Measured (development
+        machines, nominal, e_max hit → break in % of the initial run after iterations
+        1/2/3, mean / median / worst over the 20 cases, the bench's own loop with the
+        identified models of seed 0), 1 → 1.1: shot seed 0 27.7/20.5/18.7 →
+        25.1/20.2/18.0, 23.2/16.0/12.6 → 21.1/14.7/12.1, 74/74/74 unchanged; seed 1
+        27.9/19.6/17.1 → 24.7/18.9/16.8, 25.1/14.7/13.6 → 20.0/13.3/13.3, 70/66/66
+        unchanged. With scatter (five draws; median over the draws of the worst case,
+        median over all shots, shots after the first worse than the initial run):
+        seed 0 96/91/84 → 96/91/84 %, 34.1/24.7/22.5 → 29.9/23.1/22.6 %, 2 → 2 of 200;
+        seed 1 112/69/91 → 112/73/91 %, 32.2/22.1/19.0 → 27.6/22.2/19.3 %, 4 → 4 of 200.
+        On every case (also above half the stall force) the first step is shorter still
+        and the gain gains more nominally (seed 0 23.9/19.3/16.9, 19.1/14.3/12.2,
+        72/71/66; seed 1 23.2/19.1/16.3, 18.1/14.3/12.0, 67/66/65), but with scatter the
+        near-stall "90%-long" cases break down more often (seed 1 median of the worst
+        104/194/98 %, 6 of 200 worse; seed 0 3 of 200). A gain on every step:
+        1.15 gave 23.6/22.9/18.9, 20.1/18.3/12.9, 71/71/71 (seed 0), worse after the
+        first; 1.05 and 1.2 on the first step 25.3/19.2/17.3, 19.8/13.9/12.5, 73/71/71 and
+        24.1/21.2/17.4, 20.1/14.7/13.4, 70/70/67 (seed 0, every case).
     minimax
         Exponent of the Lawson-type reweighting towards the largest forecast errors
         (0: plain least squares).
@@ -199,6 +225,7 @@ class ModelBasedOptions:
     gauss_newton_steps: int = 10
     minimax: float = 0.0
     learning_gain: float = 1.0
+    first_step_gain: float = 1.1
     select_regularisation: bool = False
     stall_scaling: float = 0.0
     event_alignment: bool = True

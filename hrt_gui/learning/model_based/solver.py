@@ -15,6 +15,18 @@ run: longhose "45%-long" 100/18/18 → 26/21/21 (the first shot no longer wasted
 20 cases mean 43.0/30.5/26.7 → 39.3/30.7/26.8, median 27.5/21.1/17.7 → 26.7/21.1/19.2,
 worst 104/77/76 unchanged; with the shots' sensor-noise seed 1 instead of 0, mean
 43.6/39.3/30.2 → 43.6/38.8/29.7, median and worst unchanged.
+
+The stopping tolerance (a step lowering the objective by less than 2 %) judges the steps
+after the first. The first step is often accepted short or with the weights held; before,
+it ended the solve. With the models of ``hrt bench machines --seed 1``, figure2
+"45%-long" took one step of 0.6 % and its first shot read 102–103 % of the initial run;
+now the first update reads 22 %. Over the 20 development cases (the bench's cases with
+the identified models of seed 0, after the longer first step of
+:class:`~hrt_gui.learning.model_based.options.ModelBasedOptions`), mean / median / worst
+after iterations 1/2/3: shot seed 0 25.1/20.2/18.0, 21.1/14.7/12.1, 74/74/74 →
+25.1/19.6/17.9, 21.1/14.0/12.1, 74/74/74; seed 1 24.7/18.9/16.8, 20.0/13.3/13.3, 70/66/66
+→ 24.7/18.9/16.5, 20.0/13.3/13.3, 70/66/66. With the first two steps exempt:
+25.1/19.5/18.2, 21.1/14.0/12.5 (seed 0).
 """
 
 from __future__ import annotations
@@ -26,7 +38,8 @@ import numpy as np
 from hrt_gui.learning.model_based.problem import ForecastProblem
 from hrt_gui.record import FloatArray
 
-#: Gauss–Newton stops when a step lowers the objective by less than this fraction.
+#: Gauss–Newton stops when a step after the first lowers the objective by less than this
+#: fraction.
 GN_TOLERANCE = 0.02
 
 
@@ -91,7 +104,11 @@ def solve_update(problem: ForecastProblem) -> tuple[FloatArray, dict[str, Any]]:
                     break
             if accepted:
                 break
-        if not accepted or trial_cost > (1.0 - GN_TOLERANCE) * previous_cost:
+        # The tolerance judges the steps after the first: the first is often accepted
+        # only short or with the weights held, and the next Jacobian, taken where it
+        # landed, may still go far.
+        small = trial_cost > (1.0 - GN_TOLERANCE) * previous_cost
+        if not accepted or (small and steps_taken > 1):
             break
     nominal = forecasts[0]
     info = {
