@@ -128,10 +128,10 @@ class ModelBasedOptions:
         and the gain gains more nominally (seed 0 23.9/19.3/16.9, 19.1/14.3/12.2,
         72/71/66; seed 1 23.2/19.1/16.3, 18.1/14.3/12.0, 67/66/65), but with scatter the
         near-stall "90%-long" cases break down more often (seed 1 median of the worst
-        104/194/98 %, 6 of 200 worse; seed 0 3 of 200). A gain on every step:
-        1.15 gave 23.6/22.9/18.9, 20.1/18.3/12.9, 71/71/71 (seed 0), worse after the
-        first; 1.05 and 1.2 on the first step 25.3/19.2/17.3, 19.8/13.9/12.5, 73/71/71 and
-        24.1/21.2/17.4, 20.1/14.7/13.4, 70/70/67 (seed 0, every case).
+        104/194/98 %, 6 of 200 worse; seed 0 3 of 200). A gain of 1.15 on every step
+        gave 23.6/22.9/18.9, 20.1/18.3/12.9, 71/71/71 (seed 0): worse after the first.
+        On the first step of every case, 1.05 gave 25.3/19.2/17.3, 19.8/13.9/12.5,
+        73/71/71 and 1.2 gave 24.1/21.2/17.4, 20.1/14.7/13.4, 70/70/67 (seed 0).
     minimax
         Exponent of the Lawson-type reweighting towards the largest forecast errors
         (0: plain least squares).
