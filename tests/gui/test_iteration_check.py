@@ -17,6 +17,7 @@ from hrt_gui.gui.commands import set_model_parameter
 from hrt_gui.gui.panels.iteration_check import BANNER_STYLES
 from hrt_gui.gui.state import IterationRun
 from hrt_gui.learning.model_based.forecast import check_before_shot, convergence_curves
+from hrt_gui.learning.model_based.options import ModelBasedOptions
 from hrt_gui.record import DriveSignal
 
 TIMEOUT_MS = 90_000
@@ -62,8 +63,12 @@ def test_convergence_plot_shows_the_models_curves_and_the_forecast(window, qtbot
     target = panel.state.values()["target_velocity_m_s"]
     rate = panel.state.values()["rate_Hz"]
 
-    # Independent: the convergence curves straight from the core for the demo model.
-    f, nominal, worst, trusted = convergence_curves(model, 1.0 / rate, target)
+    # Independent: the convergence curves straight from the core for the demo model. The
+    # drive is learnt from the constant initial drive at light load: its step is
+    # lengthened by the first-step gain, and so is the update's L.
+    f, nominal, worst, trusted = convergence_curves(
+        model, 1.0 / rate, target, gain=ModelBasedOptions().first_step_gain
+    )
     plot = panel.plots.convergence
     np.testing.assert_allclose(plot.nominal_curve.xData, f, rtol=1e-12)
     np.testing.assert_allclose(plot.nominal_curve.yData, nominal, rtol=1e-9, atol=1e-12)

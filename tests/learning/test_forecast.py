@@ -150,6 +150,21 @@ def test_check_before_shot_says_when_the_next_drive_is_the_last_one(model, first
     assert not any("equals the last one" in w for w in changed.warnings), changed.warnings
 
 
+def test_check_before_shot_draws_the_first_steps_lengthened_update(model, first_run) -> None:
+    """The first update from the constant drive is applied ``first_step_gain`` times; the
+    check's ``|1 − L·G|`` is that of the lengthened update, ``gain · L``."""
+    drive, record = first_run
+    result = model_based_iteration(model, drive, record, TARGET, IterationSettings())
+    gain = result.details["step_gain"]
+    assert gain == pytest.approx(ModelBasedOptions().first_step_gain) and gain != 1.0
+    check = check_before_shot(model, drive, record, result.drive, TARGET)
+    operating = result.details["operating_velocity_m_s"]
+    _, lengthened, _, _ = convergence_curves(model, TS, operating, gain=gain)
+    _, plain, _, _ = convergence_curves(model, TS, operating)
+    np.testing.assert_allclose(check.convergence, lengthened, rtol=1e-12)
+    assert np.max(np.abs(check.convergence - plain)) > 1e-3
+
+
 def _closed_form_plant(model, f, ts, velocity, force_N=0.0, c1=None, **overrides):
     """The hand-written D(z)·V(z)·slope·r·A(z) of eq. 22–25 with the fast-path coefficients."""
     values = {**model.parameters(), **overrides}

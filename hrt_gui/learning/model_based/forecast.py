@@ -15,8 +15,9 @@ Before a specimen is spent on a new drive, the identified model answers two ques
    frequency response: for the paper's linear method (Figure 4) the inverse model
    ``z^{T_d}·V⁻¹·(1/(slope·r))·A⁻¹`` times the low-pass of eq. 28; for the model-based
    method the frequency-domain image of its norm-optimal update,
-   ``conj(G)/(|G|² + λ_c + λ_Q|1 − Q|²)``. Because the true plant is not the model,
-   ``|1 − L·G_p|`` is also evaluated for plants ``G_p`` at the corners of the identified
+   ``conj(G)/(|G|² + λ_c + λ_Q|1 − Q|²)`` times the step's learning gain. Because the true
+   plant is not the model, ``|1 − L·G_p|`` is also evaluated for plants ``G_p`` at the
+   corners of the identified
    parameters' uncertainty (three standard deviations from the identification fits, at
    least :data:`UNCERTAINTY_FLOOR`); the update is *trusted* up to the first frequency
    where the worst of them reaches 1.
@@ -43,7 +44,7 @@ import numpy as np
 from hrt_gui.learning.drive_record_check import ensure_drive_record
 from hrt_gui.learning.model_based.full_grid import prepare_full
 from hrt_gui.learning.model_based.options import ModelBasedOptions
-from hrt_gui.learning.model_based.problem import build_problem, forecast_metrics
+from hrt_gui.learning.model_based.problem import build_problem, forecast_metrics, step_gain
 from hrt_gui.learning.settings import METRIC_VELOCITY_CUTOFF_HZ, IterationSettings
 from hrt_gui.learning.trial import Trial
 from hrt_gui.model.frequency import drive_to_velocity_response_Hz
@@ -267,8 +268,13 @@ def convergence_curves(
     p: float = 0.7,
     force_N: float = 0.0,
     n_frequencies: int = 400,
+    gain: float = 1.0,
 ) -> tuple[FloatArray, FloatArray, FloatArray, float]:
-    """``(f, |1 − L·G|, worst |1 − L·G_p|, trusted-up-to frequency)`` for an update."""
+    """``(f, |1 − L·G|, worst |1 − L·G_p|, trusted-up-to frequency)`` for an update.
+
+    ``gain`` multiplies the model-based update's ``L`` (the learning gain of its step,
+    :func:`~hrt_gui.learning.model_based.problem.step_gain`).
+    """
     nyquist = 0.5 / sample_time_s
     f = np.linspace(nyquist / n_frequencies, nyquist * (1 - 1e-6), n_frequencies)
     if method == "linear":
@@ -276,7 +282,7 @@ def convergence_curves(
             model, f, sample_time_s, operating_velocity_m_s, force_N, c1, p
         )
     else:
-        update = model_based_update_response(
+        update = gain * model_based_update_response(
             model, f, sample_time_s, operating_velocity_m_s, options, force_N
         )
     c1_g = c1 if method == "linear" else (options or ModelBasedOptions()).c1
@@ -378,6 +384,7 @@ def check_before_shot(
         options=options,
         c1=settings.c1 if method == "linear" else None,
         p=settings.p,
+        gain=step_gain(problem, options) if method == "model-based" else 1.0,
     )
     change = new - problem.drive_V
     unchanged = float(np.max(np.abs(change))) <= UNCHANGED_DRIVE_FRACTION * float(

@@ -18,11 +18,7 @@ import numpy as np
 
 from hrt_gui.learning.model_based.full_grid import finish, prepare_full
 from hrt_gui.learning.model_based.options import ModelBasedOptions
-from hrt_gui.learning.model_based.problem import (
-    ForecastProblem,
-    build_problem,
-    forecast_metrics,
-)
+from hrt_gui.learning.model_based.problem import build_problem, forecast_metrics, step_gain
 from hrt_gui.learning.model_based.robust import select_update
 from hrt_gui.learning.model_based.solver import solve_update
 from hrt_gui.learning.paper.linear import drive_projection
@@ -33,21 +29,6 @@ from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, FloatArray, Record
 
 METHOD_NAME = "model-based"
-
-
-def step_gain(problem: ForecastProblem, options: ModelBasedOptions) -> float:
-    """The learning gain applied to the solver's change (``first_step_gain`` on a first step).
-
-    A first step is one from a drive that is constant over the profiling window; it gets
-    ``first_step_gain`` when the last test's peak force is at most ``nonlinear_load_ratio``
-    of the stall force (see :class:`~.options.ModelBasedOptions`).
-    """
-    gain = options.learning_gain
-    window_drive = problem.drive_V[problem.rows]
-    first = window_drive.size > 0 and float(np.ptp(window_drive)) == 0.0
-    if first and problem.details.get("load_ratio", np.inf) <= options.nonlinear_load_ratio:
-        gain *= options.first_step_gain
-    return gain
 
 
 def model_based_iteration(

@@ -445,6 +445,21 @@ def build_problem(
     return problem
 
 
+def step_gain(problem: ForecastProblem, options: ModelBasedOptions) -> float:
+    """The learning gain applied to the solver's change (``first_step_gain`` on a first step).
+
+    A first step is one from a drive that is constant over the profiling window; it gets
+    ``first_step_gain`` when the last test's peak force is at most ``nonlinear_load_ratio``
+    of the stall force (see :class:`~.options.ModelBasedOptions`).
+    """
+    gain = options.learning_gain
+    window_drive = problem.drive_V[problem.rows]
+    first = window_drive.size > 0 and float(np.ptp(window_drive)) == 0.0
+    if first and problem.details.get("load_ratio", np.inf) <= options.nonlinear_load_ratio:
+        gain *= options.first_step_gain
+    return gain
+
+
 def forecast_metrics(forecast: Forecast, target: FloatArray) -> dict[str, float]:
     """Forecast e_max/e_mean over the samples the forecast counts as test (eq. 35), and
     e_max over the forecast test itself, hit → break (``forecast_e_max_test_m_s``: the
