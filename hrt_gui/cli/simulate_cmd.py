@@ -276,9 +276,14 @@ def run_specimen(args: argparse.Namespace) -> int:
                 args.drive,
             )
         length = drive.time_s[-1] - drive.time_s[0]
-        if args.duration is not None and abs(length - args.duration) > 0.5 / rate:
+        # `hrt drive constant --duration D` writes round(D * rate) samples, which span
+        # D - 1/rate from the first to the last: both readings of D name this drive.
+        if args.duration is not None and not (
+            length - 0.5 / rate <= args.duration <= length + 1.5 / rate
+        ):
             raise InputError(
-                f"drive lasts {length:.6g} s, but --duration asks for {args.duration:g} s",
+                f"drive lasts {length:.6g} s ({drive.n_samples} samples at {rate:g} Hz),"
+                f" but --duration asks for {args.duration:g} s",
                 args.drive,
             )
         vm.check_drive(drive)

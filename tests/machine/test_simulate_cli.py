@@ -41,6 +41,17 @@ def test_specimen_with_drive_and_parameters(tmp_path: Path) -> None:
     assert "6 mm" in record.metadata["specimen"]
 
 
+def test_specimen_takes_the_duration_the_drive_was_written_with(tmp_path: Path) -> None:
+    """``hrt drive constant --duration 0.09`` writes 900 samples (0 to 0.0899 s); the same
+    ``--duration`` names that drive when it is played."""
+    drive_path = tmp_path / "drive.csv"
+    drive_path.write_text(drive_to_csv_text(DriveSignal.uniform(np.full(900, 1.0), 10_000.0)))
+    args = ["simulate", "specimen", "--velocity", "2.5", "--breaking-force", "50e3"]
+    out = tmp_path / "r.csv"
+    assert main([*args, "--drive", str(drive_path), "--duration", "0.09", "-o", str(out)]) == 0
+    assert out.exists()
+
+
 @pytest.mark.parametrize(
     ("drive_values", "rate", "extra", "message"),
     [
