@@ -67,7 +67,7 @@ VALVE_OCTAVE = 2.0
 FULL_SCALE_WARNING = 0.95
 #: Warn when c₁F/(A(Ps − Pr)) exceeds this (r of eq. 18 near zero: the actuator stalls).
 STALL_WARNING = 0.9
-#: A next drive within this fraction of full scale of the last one (about a 16-bit DAC's
+#: A next drive within this fraction of full scale of the last one (a third of a 16-bit DAC's
 #: step) is the last drive again.
 UNCHANGED_DRIVE_FRACTION = 1e-5
 
