@@ -256,10 +256,7 @@ class ShotCheckBanner(Banner):
             return
         if self.state == "warning":
             count = f"{len(warnings)} warning" + ("s" if len(warnings) != 1 else "")
-            head = (
-                f"<b>Check before the shot: {count}</b> — the next drive relies on what"
-                " the model cannot be trusted for, or the model expects trouble"
-            )
+            head = f"<b>Check before the shot: {count}</b> — read before playing this drive"
         elif self.state == "ok":
             head = "<b>Check before the shot passed</b>: no warning"
         else:
