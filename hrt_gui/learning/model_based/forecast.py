@@ -11,16 +11,14 @@ Before a specimen is spent on a new drive, the identified model answers two ques
    :func:`hrt_gui.model.lti.drive_to_velocity_tf` evaluated on the unit circle with numpy
    (:func:`hrt_gui.model.frequency.drive_to_velocity_response_Hz`, equal to python-control's
    response; :func:`hrt_gui.model.lti.convergence_factor` is ``|1 − L·G|``). ``L`` is the
-   update's own
-   frequency response: for the paper's linear method (Figure 4) the inverse model
-   ``z^{T_d}·V⁻¹·(1/(slope·r))·A⁻¹`` times the low-pass of eq. 28; for the model-based
-   method the frequency-domain image of its norm-optimal update,
-   ``conj(G)/(|G|² + λ_c + λ_Q|1 − Q|²)`` times the step's learning gain. Because the true
-   plant is not the model, ``|1 − L·G_p|`` is also evaluated for plants ``G_p`` at the
-   corners of the identified
-   parameters' uncertainty (three standard deviations from the identification fits, at
-   least :data:`UNCERTAINTY_FLOOR`); the update is *trusted* up to the first frequency
-   where the worst of them reaches 1.
+   update's own frequency response: for the paper's linear method (Figure 4) the inverse
+   model ``z^{T_d}·V⁻¹·(1/(slope·r))·A⁻¹`` times the low-pass of eq. 28; for the
+   model-based method the frequency-domain image of its norm-optimal update,
+   ``conj(G)/(|G|² + λ_c + λ_Q|1 − Q|²)``, times the step's learning gain. Because the
+   true plant is not the model, ``|1 − L·G_p|`` is also evaluated for plants ``G_p`` at
+   the corners of the identified parameters' uncertainty (three standard deviations from
+   the identification fits, at least :data:`UNCERTAINTY_FLOOR`); the update is *trusted*
+   up to the first frequency where the worst of them reaches 1.
 2. **What will the next test do?** The model-corrected forecast of the model-based method
    (:class:`hrt_gui.learning.model_based.problem.ForecastProblem`): the last record plus the
    coupled model's change under the new drive, with the specimen force following the
