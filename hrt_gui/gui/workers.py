@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import itertools
 import logging
+import threading
 from collections.abc import Callable
 from typing import Any
 
@@ -40,11 +41,44 @@ class _Relay(QObject):
     cancelled = Signal(int)
 
 
+class _Running:
+    """How many of one runner's jobs have not returned, counted in the pool threads.
+
+    :meth:`TaskRunner.wait` blocks the GUI thread, so it cannot count on the relay's
+    queued signals; the jobs report their end here directly.
+    """
+
+    def __init__(self) -> None:
+        self._count = 0
+        self._changed = threading.Condition()
+
+    def begin(self) -> None:
+        with self._changed:
+            self._count += 1
+
+    def end(self) -> None:
+        with self._changed:
+            self._count -= 1
+            self._changed.notify_all()
+
+    def wait_idle(self, timeout_s: float) -> bool:
+        with self._changed:
+            return self._changed.wait_for(lambda: self._count == 0, timeout_s)
+
+
 class _Job(QRunnable):
-    def __init__(self, task_id: int, fn: TaskFunction, token: CancelToken, relay: _Relay) -> None:
+    def __init__(
+        self,
+        task_id: int,
+        fn: TaskFunction,
+        token: CancelToken,
+        relay: _Relay,
+        running: _Running,
+    ) -> None:
         super().__init__()
         self.setAutoDelete(True)
         self._id, self._fn, self._token, self._relay = task_id, fn, token, relay
+        self._running = running
 
     def run(self) -> None:  # runs in a pool thread
         def progress(fraction: float, message: str = "") -> None:
@@ -62,6 +96,8 @@ class _Job(QRunnable):
                 self._relay.cancelled.emit(self._id)
             else:
                 self._relay.finished.emit(self._id, result)
+        finally:
+            self._running.end()
 
 
 class _Call(QRunnable):
@@ -133,6 +169,7 @@ class TaskRunner(QObject):
         self._token: CancelToken | None = None
         self._callbacks: dict[int, tuple[Callable[[Any], None] | None, Any]] = {}
         self._pending = 0
+        self._running = _Running()
         self.description = ""
 
     @property
@@ -166,7 +203,8 @@ class TaskRunner(QObject):
         self.description = description
         self.started.emit(description)
         self.busy_changed.emit(True)
-        self._pool.start(_Job(task_id, fn, token, self._relay))
+        self._running.begin()
+        self._pool.start(_Job(task_id, fn, token, self._relay, self._running))
         return task_id
 
     def cancel(self) -> None:
@@ -180,8 +218,15 @@ class TaskRunner(QObject):
         self._token = None
 
     def wait(self, msecs: int = 30000) -> bool:
-        """Block until every task of the pool finished (tests and shutdown)."""
-        return self._pool.waitForDone(msecs)
+        """Block until this runner's tasks (current and superseded) have returned.
+
+        Other work in the same pool (another panel's task, a warm-up started with
+        :func:`start_once`) is not waited for: closing the window waits for the project
+        being saved, not for a warm-up that only makes a first plot faster. Their results
+        reach the runner's signals once the GUI thread processes events again. Returns
+        whether they returned within ``msecs``.
+        """
+        return self._running.wait_idle(msecs / 1000.0)
 
     # -- relay slots (GUI thread) ------------------------------------------------------
     def _settle(self, task_id: int) -> tuple[bool, Callable[[Any], None] | None, Any]:

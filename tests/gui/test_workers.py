@@ -105,3 +105,36 @@ def test_progress_reaches_the_bar(qtbot, fraction, expected):
     assert bar.bar.value() == expected
     with qtbot.waitSignal(runner.finished, timeout=10000):
         gate.set()
+
+
+def test_wait_is_for_the_runners_own_tasks_not_the_rest_of_the_pool(qtbot):
+    # Closing the window waits for the project runner; a warm-up in the same pool
+    # (start_once) must not hold the window open.
+    from PySide6.QtCore import QThreadPool
+
+    from hrt_gui.gui.workers import start_once
+
+    foreign_gate, own_gate = threading.Event(), threading.Event()
+    foreign_started = threading.Event()
+
+    def foreign():
+        foreign_started.set()
+        foreign_gate.wait(30)
+
+    runner = TaskRunner()
+    try:
+        assert start_once("test: a long warm-up in the shared pool", foreign)
+        assert foreign_started.wait(10)
+        assert runner.wait(10000), "an idle runner waited for another job of the pool"
+
+        runner.start(lambda p, c: own_gate.wait(30), "own")
+        assert not runner.wait(50), "the runner's own running task was not waited for"
+        runner.start(lambda p, c: "second", "second")  # supersedes the first
+        own_gate.set()
+        assert runner.wait(10000)
+        assert runner.wait(0)
+    finally:
+        foreign_gate.set()
+        own_gate.set()
+        QThreadPool.globalInstance().waitForDone(10000)
+    qtbot.waitUntil(lambda: runner.pending == 0, timeout=10000)
