@@ -266,11 +266,15 @@ def test_forecast_weights_the_test_the_run_up_and_the_ringing_after_the_break(
 ) -> None:
     """Reference: the definitions of ``test_weight`` and ``post_break_weight`` (the
     headline e_max's samples, hit to break, weigh ``test_weight``; the run-up before the
-    impact 1; the rest of what eq. 35 counts, after the break, ``post_break_weight``)."""
+    impact 1; the rest of what eq. 35 counts, after the break, ``post_break_weight``),
+    without the short test's raised weight (``short_test_s = 0``)."""
     drive, record = first_run
     settings = IterationSettings()
     options = ModelBasedOptions(
-        plant="linear", test_weight=test_weight, post_break_weight=post_break_weight
+        plant="linear",
+        test_weight=test_weight,
+        post_break_weight=post_break_weight,
+        short_test_s=0.0,
     )
     inputs = prepare_full(model, drive, record, TARGET, settings)
     problem = build_problem(model, drive, inputs, settings, options)
@@ -289,11 +293,56 @@ def test_forecast_weights_the_test_the_run_up_and_the_ringing_after_the_break(
     assert np.array_equal(forecast.counted, forecast.counted & (forecast.weights > 0))
 
 
+def test_a_short_test_at_light_load_weighs_more_in_proportion_to_its_shortness(
+    model, first_run
+) -> None:
+    """Reference: the definition of ``short_test_s`` (the test's samples, and the counted
+    samples after its break with them, weigh ``short_test_s`` over the test's duration
+    times more, between 1 and ``SHORT_TEST_BOOST_MAX``, when the last test's peak is at
+    most ``short_test_load_ratio`` of the stall force)."""
+    from hrt_gui.learning.model_based.options import SHORT_TEST_BOOST_MAX
+
+    drive, record = first_run
+    settings = IterationSettings()
+    inputs = prepare_full(model, drive, record, TARGET, settings)
+    t = inputs.aligned.time_s
+
+    def weights(**changes):
+        options = ModelBasedOptions(plant="linear", **changes)
+        problem = build_problem(model, drive, inputs, settings, options)
+        forecast = problem.forecast(problem.drive_V)
+        first, last = forecast.test_span
+        after = forecast.counted & (t > t[last])
+        assert np.any(after)
+        return problem, forecast.weights[first : last + 1], forecast.weights[after]
+
+    problem, test, after = weights(short_test_s=0.0)
+    duration_s = test.size / problem.sample_rate_Hz
+    load = problem.details["load_ratio"]
+    assert 0.0 < load < 1.0
+    assert np.all(test == 25.0) and np.all(after == 0.05)
+    light = load + 0.01
+    _, test, after = weights(short_test_s=2.0 * duration_s, short_test_load_ratio=light)
+    assert np.allclose(test, 2.0 * 25.0) and np.allclose(after, 2.0 * 0.05)
+    _, test, after = weights(short_test_s=0.5 * duration_s, short_test_load_ratio=light)
+    assert np.all(test == 25.0), "a test longer than short_test_s keeps test_weight"
+    assert np.all(after == 0.05)
+    _, test, after = weights(short_test_s=100.0 * duration_s, short_test_load_ratio=1.0)
+    assert np.allclose(test, SHORT_TEST_BOOST_MAX * 25.0)
+    assert np.allclose(after, SHORT_TEST_BOOST_MAX * 0.05)
+    heavy = load - 0.01
+    _, test, after = weights(short_test_s=2.0 * duration_s, short_test_load_ratio=heavy)
+    assert np.all(test == 25.0), "above short_test_load_ratio the weight stays"
+    assert np.all(after == 0.05)
+
+
 def test_default_weights_favour_the_test_over_the_motion_after_the_break() -> None:
     """The defaults measured in ``ModelBasedOptions`` (docs/beyond-the-paper.md)."""
     options = ModelBasedOptions()
     assert options.test_weight == 25.0
     assert options.post_break_weight == 0.05
+    assert options.short_test_s == pytest.approx(8e-3)
+    assert options.short_test_load_ratio == pytest.approx(0.6)
     assert options.post_break_weight <= options.outside_weight
 
 
@@ -345,7 +394,9 @@ def test_the_test_weighs_when_the_rest_of_the_window_weighs_nothing(model, first
     settings = IterationSettings()
     inputs = prepare_full(model, drive, record, TARGET, settings)
     default = build_problem(model, drive, inputs, settings, ModelBasedOptions(plant="linear"))
-    options = ModelBasedOptions(plant="linear", outside_weight=0.0, before_weight=0.0)
+    options = ModelBasedOptions(
+        plant="linear", outside_weight=0.0, before_weight=0.0, short_test_s=0.0
+    )
     problem = build_problem(model, drive, inputs, settings, options)
     forecast = problem.forecast(problem.drive_V)
     reference = default.forecast(default.drive_V)

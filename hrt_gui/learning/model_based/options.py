@@ -16,6 +16,9 @@ from hrt_gui.errors import InputError
 ERROR_INDEXES = ("time", "elongation", "impact")
 #: Forecast models of :class:`ModelBasedOptions`.
 PLANTS = ("auto", "linear", "nonlinear")
+#: Largest factor ``short_test_s`` raises a short test's weight by: a forecast test of a
+#: sample or two (a grazing impact) must not outweigh the rest of the window.
+SHORT_TEST_BOOST_MAX = 10.0
 
 
 @dataclass(frozen=True)
@@ -75,6 +78,45 @@ class ModelBasedOptions:
         33.3/18.8/20.3, 21.9/14.6/14.2, 99/61/96, seed 1 32.8/20.5/20.3, 22.2/16.2/15.2,
         100/101/101; 0.15 seed 0 32.9/21.7/22.0, 22.5/16.6/16.1, 99/99/92, seed 1
         33.5/19.4/19.6, 21.7/14.0/15.9, 100/83/68.
+    short_test_s
+        A forecast test (impact → fracture) shorter than this has its samples' weight
+        raised by ``short_test_s`` over its duration (at most :data:`SHORT_TEST_BOOST_MAX`
+        times), and the samples after its fracture with it, when the last test's peak
+        force is at most ``short_test_load_ratio`` of the stall force. A short test
+        (0.6–1 ms: six to ten samples at 10 kHz) is a small part of the objective even at
+        ``test_weight``, and the run-up's hundred samples win the trade; the headline
+        e_max is the largest error over those few samples. Measured on the development
+        machines (the bench's own loop over the 20 cases, the identified models of
+        ``--seed 0`` unless said; e_max hit → break in % of the initial run after
+        iterations 1/2/3, mean / median / worst; post-break overshoot median, m/s),
+        0 → 8 ms: shot seed 0 25.1/19.6/17.9 → 24.7/18.7/17.7, 21.1/14.0/12.1 →
+        21.1/13.4/10.0, 74/74/74 unchanged, overshoot 1.94/2.12/2.12 → 1.89/2.20/2.08;
+        shot seed 1 24.7/18.9/16.8 → 23.3/17.8/15.6, 20.0/13.3/13.3 → 18.3/13.0/9.5,
+        70/66/66 unchanged. Raising the test's weight alone gained more over the test
+        (seed 0 24.5/17.6/16.3, 21.1/12.0/10.5; seed 1 23.3/16.9/14.9, 18.0/12.7/8.7) but
+        spent it on the surge after the break, which hits the bump stops: overshoot median
+        2.21/2.16/2.30 m/s, on longhose "45%-short" 1.52 → 2.40 m/s at iteration 3, and
+        eq. 35 as written of the development machines' worst case 148/135/150 →
+        204/212/192 %. Boosting the test alone, with scatter (five draws, median over the
+        draws of the worst case, median over all shots, shots after the first worse than
+        the initial run): seed 0 96/91/84 → 96/91/84 %, 29.3/23.1/22.6 → 30.9/22.5/22.9 %,
+        2 → 2 of 200; seed 1 112/73/83 → 112/69/83 %, 26.8/22.2/19.3 → 27.7/21.2/19.2 %,
+        3 → 3 of 200. Lengths (test alone, seed 0): 4 ms 24.8/19.3/17.2, 21.1/13.8/10.9;
+        12 ms 24.4/17.5/16.4, 21.1/12.0/10.6; 16 ms with the boost up to 20 times
+        24.7/17.2/16.9, 21.1/12.0/8.9. 0 turns it off.
+    short_test_load_ratio
+        Above this share of the stall force ``A(Ps − Pr)`` (the last test's measured peak,
+        as ``nonlinear_load_ratio``) a short test keeps ``test_weight``. Near stall the
+        forecast of a short test is least reliable, and the raised weight spends the
+        change on what it gets wrong: on every case (test alone), shot seed 0 gave
+        26.0/18.3/16.7, 17.7/12.4/10.5, 71/78/69 (compact25 "90%-short" 46/41/25 →
+        70/78/49 %; with the boost up to 20 times its forecasts promised 11/5/2 % and
+        the shots read 82/94/57 %). The measured peak of the 45 % cases reads 0.29–0.52
+        of the stall force (a short test may break before the force settles; the 90 %
+        cases 0.51–1.16), so at 0.5 (``nonlinear_load_ratio``) some of them keep the
+        plain weight (test alone): 24.8/18.4/16.3, 21.1/12.8/10.5 (seed 0),
+        23.8/18.3/15.5, 19.3/13.0/11.0 (shot seed 1), 27.4/19.6/16.2, 19.7/13.2/10.7
+        (models and shots of seed 1, against 26.8/18.7/15.4, 17.2/12.6/9.3 at 0.6).
     timing_margin_s
         The full-weight region is widened by this on both sides (impact timing scatter).
     post_break_min_s
@@ -220,6 +262,8 @@ class ModelBasedOptions:
     before_weight: float = 1.0
     test_weight: float = 25.0
     post_break_weight: float = 0.05
+    short_test_s: float = 8e-3
+    short_test_load_ratio: float = 0.6
     timing_margin_s: float = 2e-4
     post_break_min_s: float = 2.5e-3
     gauss_newton_steps: int = 10

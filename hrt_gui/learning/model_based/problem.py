@@ -27,7 +27,8 @@ of the *measured* force. This method uses more of what the tool knows:
    ``min_p  Σ q_i (r_i − v̂_i(p))² / Σq + g²/n (λ_c‖Tp‖² + λ_Q‖(I − Q)Tp‖² + λ_e‖w_k + Tp − w_0‖²)``
 
    ``q_i`` is ``test_weight`` between the forecast impact and fracture (the samples of
-   the headline e_max, hit → break), 1 on the run-up before the impact, ``post_break_weight``
+   the headline e_max, hit → break; more for a short test at light load,
+   ``short_test_s``), 1 on the run-up before the impact, ``post_break_weight``
    on the ringing after the fracture that eq. 35 as written also counts (the forecast's
    counted region, widened by a timing margin) and small elsewhere in the window;
    ``λ_c`` penalises the change from the last drive (noise robustness), ``λ_e`` the
@@ -66,7 +67,7 @@ from hrt_gui.learning.model_based.error_index import (
     reindexed,
 )
 from hrt_gui.learning.model_based.full_grid import FullInputs
-from hrt_gui.learning.model_based.options import ModelBasedOptions
+from hrt_gui.learning.model_based.options import SHORT_TEST_BOOST_MAX, ModelBasedOptions
 from hrt_gui.learning.model_based.plant import CoupledPlant
 from hrt_gui.learning.settings import IterationSettings, edge_taper
 from hrt_gui.model.plant_model import PlantModel
@@ -212,7 +213,9 @@ class ForecastProblem:
         region before the impact (with ``before_weight`` on the run-up in the window),
         ``post_break_weight`` on the counted region after the fracture and
         ``outside_weight`` elsewhere in the window. The counted region (what eq. 35 as
-        written counts) is returned as a boolean mask.
+        written counts) is returned as a boolean mask. For a short test at light load the
+        test's and the post-break samples' weights are raised together
+        (:meth:`_short_test_boost`).
         """
         n = force.size
         weights = np.zeros(n)
@@ -236,11 +239,22 @@ class ForecastProblem:
         in_window[self.rows] = True
         counted &= in_window
         weights[counted] = 1.0
-        weights[first : fracture + 1] *= self.options.test_weight
+        # A short test's samples weigh more against the run-up, and so does what follows
+        # its break: the balance of the two stays that of test_weight : post_break_weight.
+        boost = self._short_test_boost(fracture - first + 1)
+        weights[first : fracture + 1] *= self.options.test_weight * boost
         after = counted.copy()
         after[: fracture + 1] = False
-        weights[after] = self.options.post_break_weight
+        weights[after] = self.options.post_break_weight * boost
         return weights, first, fracture, counted
+
+    def _short_test_boost(self, n_test: int) -> float:
+        """Factor on the weights of a forecast test of ``n_test`` samples (``short_test_s``)."""
+        o = self.options
+        if o.short_test_s <= 0 or self.details.get("load_ratio", np.inf) > o.short_test_load_ratio:
+            return 1.0
+        ratio = o.short_test_s * self.sample_rate_Hz / max(n_test, 1)
+        return min(SHORT_TEST_BOOST_MAX, max(1.0, ratio))
 
     def cost(
         self, p: FloatArray, row_weights: list[FloatArray] | None = None
