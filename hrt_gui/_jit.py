@@ -31,6 +31,13 @@ that calls another compiles as before: numba types a :class:`LazyKernel` as its
 dispatcher. On first use the defining module's name is rebound to numba's dispatcher, so
 tools that look for numba dispatchers in modules (``packaging/build_aot.py``) find every
 kernel that has run.
+
+numba checks a cached kernel against its own source file only. A kernel that calls a
+kernel of another file (the coupled plants of ``learning/model_based`` share
+``coupled_linear.specimen_force``) keeps the old callee compiled in until its own file
+changes. After editing a kernel that others call, delete the ``*.nbi`` / ``*.nbc`` files
+in the ``__pycache__`` folders (or point ``NUMBA_CACHE_DIR`` to an empty folder). pip
+writes every file of an installation with a new time stamp, so an upgrade is not affected.
 """
 
 from __future__ import annotations
