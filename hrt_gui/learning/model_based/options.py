@@ -97,11 +97,12 @@ class ModelBasedOptions:
         spent it on the surge after the break, which hits the bump stops: overshoot median
         2.21/2.16/2.30 m/s, on longhose "45%-short" 1.52 → 2.40 m/s at iteration 3, and
         eq. 35 as written of the development machines' worst case 148/135/150 →
-        204/212/192 %. Boosting the test alone, with scatter (five draws, median over the
-        draws of the worst case, median over all shots, shots after the first worse than
-        the initial run): seed 0 96/91/84 → 96/91/84 %, 29.3/23.1/22.6 → 30.9/22.5/22.9 %,
-        2 → 2 of 200; seed 1 112/73/83 → 112/69/83 %, 26.8/22.2/19.3 → 27.7/21.2/19.2 %,
-        3 → 3 of 200. Lengths (test alone, seed 0): 4 ms 24.8/19.3/17.2, 21.1/13.8/10.9;
+        204/212/192 %. With scatter (``hrt bench machines --scatter 5``, development
+        machines; median over the draws of the worst case, median over all shots, shots
+        after the first worse than the initial run) the kept change is neutral: seed 0
+        96/91/84 % unchanged, 29.3/23.1/22.6 → 29.9/24.2/23.0 %, 2 → 2 of 200; seed 1
+        100/77/81 % unchanged, 28.3/23.4/21.5 → 27.0/21.8/21.9 %, 2 → 2 of 200. Lengths
+        (test alone, seed 0): 4 ms 24.8/19.3/17.2, 21.1/13.8/10.9;
         12 ms 24.4/17.5/16.4, 21.1/12.0/10.6; 16 ms with the boost up to 20 times
         24.7/17.2/16.9, 21.1/12.0/8.9. 0 turns it off.
     short_test_load_ratio
