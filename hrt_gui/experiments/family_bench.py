@@ -61,9 +61,11 @@ from hrt_gui.learning.settings import (
 from hrt_gui.learning.trust import shrink_result
 from hrt_gui.machine import family
 from hrt_gui.machine.procedures import slack_for_hit_time, specimen_test
+from hrt_gui.machine.specimens import ElasticPlasticSpecimen
 from hrt_gui.machine.variation import Variation
+from hrt_gui.machine.virtual_machine import VirtualMachine
 from hrt_gui.model.plant_model import PlantModel
-from hrt_gui.record import Record
+from hrt_gui.record import DriveSignal, Record
 from hrt_gui.signals.filters import record_velocity
 from hrt_gui.signals.metrics import trial_errors
 from hrt_gui.tasks import CancelToken, ProgressCallback, check, report
@@ -241,8 +243,39 @@ def measure(record: Record, target_m_s: float) -> dict[str, float]:
     }
 
 
+@dataclass(frozen=True)
+class CaseRig:
+    """What plays a case's shots: the machine, the initial drive, the specimen, the scatter."""
+
+    vm: VirtualMachine
+    initial_drive: DriveSignal
+    specimen: ElasticPlasticSpecimen
+    variation: Variation | None
+
+    def shot(self, task: CaseTask, drive: DriveSignal, iteration: int) -> Record:
+        """The record of ``drive`` played as the case's shot ``iteration`` (its noise seed)."""
+        return specimen_test(
+            self.vm,
+            drive,
+            self.specimen,
+            seed=task.shot_seed(iteration),
+            variation=self.variation,
+        )
+
+
+def case_rig(task: CaseTask) -> CaseRig:
+    """The rig of one case: the identified model's constant drive, grips set to the hit time."""
+    config = task.config
+    vm = family.member(task.machine).machine()
+    initial = constant_drive(task.model, task.case.velocity_m_s, config.duration_s, config.rate_Hz)
+    specimen = task.case.specimen(slack_for_hit_time(vm, initial, config.hit_time_s))
+    return CaseRig(vm, initial, specimen, SCATTER if task.draw is not None else None)
+
+
 def run_case(
-    task: CaseTask, on_shot: Callable[[str, int, Record], None] | None = None
+    task: CaseTask,
+    on_shot: Callable[[str, int, Record], None] | None = None,
+    on_drive: Callable[[str, int, DriveSignal], None] | None = None,
 ) -> list[dict[str, Any]]:
     """The rows of one case: the initial run, then each method's iterations.
 
@@ -256,18 +289,17 @@ def run_case(
     on_shot
         Called in this process with ``(method, iteration, record)`` of every row (the
         initial run once per method), to look at the records themselves.
+    on_drive
+        Called likewise with ``(method, iteration, drive)``: the drive each row's shot
+        played (a refused drive's row played the last one again).
     """
     config = task.config
-    vm = family.member(task.machine).machine()
     target = task.case.velocity_m_s
-    initial = constant_drive(task.model, target, config.duration_s, config.rate_Hz)
-    specimen = task.case.specimen(slack_for_hit_time(vm, initial, config.hit_time_s))
-    variation = SCATTER if task.draw is not None else None
+    rig = case_rig(task)
+    initial = rig.initial_drive
 
     def shot(drive: Any, iteration: int) -> Record:
-        return specimen_test(
-            vm, drive, specimen, seed=task.shot_seed(iteration), variation=variation
-        )
+        return rig.shot(task, drive, iteration)
 
     first = shot(initial, 0)
     first_figures = measure(first, target)
@@ -288,6 +320,8 @@ def run_case(
         rows.append(_row(task, method, 0, figures, first_figures, None))
         if on_shot is not None:
             on_shot(method, 0, first)
+        if on_drive is not None:
+            on_drive(method, 0, initial)
         for k in range(1, config.iterations + 1):
             refusal = None
             base = base_run_index(tests, policy, parents)
@@ -320,6 +354,8 @@ def run_case(
             rows.append(_row(task, method, k, figures, first_figures, refusal))
             if on_shot is not None:
                 on_shot(method, k, record)
+            if on_drive is not None:
+                on_drive(method, k, drive)
     return rows
 
 

@@ -22,6 +22,7 @@ from hrt_gui.experiments.family_bench import (
     CaseTask,
     MachinesConfig,
     MachinesResult,
+    case_rig,
     run_case,
     run_machines,
 )
@@ -105,10 +106,22 @@ def test_figures_equal_trial_errors_of_the_records(pooled: MachinesResult) -> No
     task = CaseTask(
         name, index, True, case, case_index, None, pooled.identified[name], pooled.config
     )
-    records = {}
-    rows = run_case(task, on_shot=lambda method, k, record: records.update({(method, k): record}))
+    records, drives = {}, {}
+    rows = run_case(
+        task,
+        on_shot=lambda method, k, record: records.update({(method, k): record}),
+        on_drive=lambda method, k, drive: drives.update({(method, k): drive}),
+    )
     # In this process with the same seeds, the same rows as in the worker pool.
     assert rows == [r for r in pooled.rows if r["machine"] == name]
+    # The drives handed out are the ones played: the case's rig replays each to its record.
+    rig = case_rig(task)
+    assert set(drives) == set(records)
+    for (method, k), drive in drives.items():
+        replay = rig.shot(task, drive, k)
+        np.testing.assert_array_equal(replay.position_m, records[(method, k)].position_m)
+    assert np.array_equal(drives[(METHODS[0], 0)].drive_V, rig.initial_drive.drive_V)
+    assert not np.array_equal(drives[(METHODS[0], 1)].drive_V, rig.initial_drive.drive_V)
     for row in rows:
         record = records[(row["method"], row["iteration"])]
         velocity = velocity_from_position(record.position_m, record.sample_rate_Hz, 500.0)
