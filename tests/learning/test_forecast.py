@@ -91,6 +91,10 @@ def test_check_before_shot_forecasts_and_stays_quiet_for_a_sound_drive(model, fi
     assert check.forecast_e_max_test_m_s < check.last_e_max_test_m_s
     assert not any("larger than the last" in w for w in check.warnings), check.warnings
     assert not any("diverge" in w or "saturates" in w for w in check.warnings), check.warnings
+    # The forecast of the last drive is the last test: no warning that it is not.
+    replay = check.details["replay_forecast_e_max_test_m_s"]
+    assert abs(replay - check.last_e_max_test_m_s) < 0.1 * check.last_e_max_test_m_s
+    assert not any("does not reproduce" in w for w in check.warnings), check.warnings
     lines = check.summary_lines()
     assert any("forecast next run" in line for line in lines)
     assert check.to_dict()["trusted_up_to_Hz"] == check.trusted_up_to_Hz
@@ -200,3 +204,38 @@ def test_convergence_curves_through_python_control_equal_the_closed_form(
     np.testing.assert_allclose(worst, expected_worst, rtol=1e-9, atol=1e-12)
     bad = np.flatnonzero(expected_worst >= 1.0)
     assert trusted == (f[bad[0]] if bad.size else 0.5 / TS)
+
+
+def test_check_before_shot_says_when_the_model_does_not_reproduce_the_last_test() -> None:
+    """Near stall the forecast of an unchanged drive can miss the test it learns from
+    (figure2 "90%-long" of ``hrt bench machines``, its second update: the forecast of the
+    last drive reads over twice the measured e_max over the test). The check says so and
+    names both figures; its forecast of the next shot is then not to be relied on."""
+    from hrt_gui.experiments.family_bench import CaseTask, MachinesConfig, run_case
+    from hrt_gui.experiments.identified import family_identified_model
+    from hrt_gui.learning.model_based.forecast import REPLAY_MISMATCH_WARNING
+    from hrt_gui.machine import family
+
+    name = "figure2"
+    member = family.member(name)
+    index = [m.name for m in family.members()].index(name)
+    case_index, case = next((i, c) for i, c in enumerate(member.cases) if c.name == "90%-long")
+    config = MachinesConfig(machines=(name,), iterations=2, jobs=1)
+    model = family_identified_model(name, 0)
+    task = CaseTask(name, index, False, case, case_index, None, model, config)
+    records, drives = {}, {}
+    run_case(
+        task,
+        on_shot=lambda m, k, r: records.update({(m, k): r}),
+        on_drive=lambda m, k, d: drives.update({(m, k): d}),
+    )
+    key = ("model-based", 1)
+    check = check_before_shot(
+        model, drives[key], records[key], drives[("model-based", 2)], case.velocity_m_s
+    )
+    replay = check.details["replay_forecast_e_max_test_m_s"]
+    last = check.last_e_max_test_m_s
+    assert abs(replay - last) > REPLAY_MISMATCH_WARNING * last
+    warning = [w for w in check.warnings if "does not reproduce the last test" in w]
+    assert len(warning) == 1, check.warnings
+    assert f"{replay:.3f} m/s" in warning[0] and f"{last:.3f} m/s" in warning[0]

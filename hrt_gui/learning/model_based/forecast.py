@@ -26,8 +26,10 @@ Before a specimen is spent on a new drive, the identified model answers two ques
 
 :func:`check_before_shot` warns when the next drive's change relies on frequencies the
 model cannot be trusted for (beyond the trusted frequency, or beyond the identified valve
-bandwidth ω₁), or when it saturates (drive near full scale, force near stall, spool rate
-beyond what the last test showed the valve can do).
+bandwidth ω₁), when it saturates (drive near full scale, force near stall, spool rate
+beyond what the last test showed the valve can do), when the forecast is worse than the
+last test or the drive is the last one, and when the forecast of the last drive does not
+reproduce the last test.
 """
 
 from __future__ import annotations
@@ -68,6 +70,14 @@ STALL_WARNING = 0.9
 #: A next drive within this fraction of full scale of the last one (a third of a 16-bit DAC's
 #: step) is the last drive again.
 UNCHANGED_DRIVE_FRACTION = 1e-5
+#: Warn when the forecast of the last drive itself misses the last test's e_max over the
+#: test by more than this share of it: the model does not reproduce the test it learns
+#: from. Measured on the family bench's cases (the eight machines, 3 iterations, nominal,
+#: seed 0): the forecast of the unchanged drive reads within −20 … +16 % of the measured
+#: e_max in 93 of 96 updates; beyond a third only figure2 "90%-long" (+141 %, +318 %: the
+#: near-stall elongation index) and table1 "45%-long" iteration 3 (−47 %: the forecast
+#: promised 7 %, the shot read 17 %).
+REPLAY_MISMATCH_WARNING = 1.0 / 3.0
 
 
 def plant_response(
@@ -437,6 +447,20 @@ def check_before_shot(
     last = float(inputs.metrics["e_max_m_s"])
     last_test = float(inputs.metrics["e_max_test_m_s"])
     forecast_test = metrics["forecast_e_max_test_m_s"]
+    replay_test = math.nan
+    if specimen_scale == 1.0:
+        # The forecast of the last drive should be the last test: what it gets wrong
+        # there, it gets wrong about the next drive too.
+        replay = forecast if unchanged else problem.forecast(problem.drive_V)
+        replay_test = forecast_metrics(replay, inputs.target_m_s)["forecast_e_max_test_m_s"]
+        if math.isfinite(replay_test) and abs(replay_test - last_test) > (
+            REPLAY_MISMATCH_WARNING * last_test
+        ):
+            warnings.append(
+                "the model does not reproduce the last test: for the last drive it forecasts"
+                f" e_max over the test {replay_test:.3f} m/s against {last_test:.3f} m/s"
+                " measured, so its forecast of this shot is not reliable either"
+            )
     if math.isfinite(forecast_test) and forecast_test > last_test:
         warnings.append(
             f"the forecast e_max over the test ({forecast_test:.3f} m/s) is larger than the"
@@ -467,5 +491,6 @@ def check_before_shot(
             "operating_velocity_m_s": op,
             "sample_time_s": dt,
             "specimen_scale": float(specimen_scale),
+            "replay_forecast_e_max_test_m_s": replay_test,
         },
     )
