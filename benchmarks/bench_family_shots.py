@@ -111,7 +111,7 @@ def run(machines: tuple[str, ...], seed: int, replays: int) -> list[dict[str, ob
             rig = case_rig(task)
             last = max(drives)
             replayed = [
-                shot_place(rig.shot(task, drives[last], REPLAY_SEED + j), target).e_max_m_s
+                shot_place(rig.shot(drives[last], REPLAY_SEED + j), target).e_max_m_s
                 for j in range(replays)
             ]
             rows.append(

@@ -245,21 +245,22 @@ def measure(record: Record, target_m_s: float) -> dict[str, float]:
 
 @dataclass(frozen=True)
 class CaseRig:
-    """What plays a case's shots: the machine, the initial drive, the specimen, the scatter."""
+    """What plays a case's shots: the case, the machine, the initial drive, the specimen."""
 
+    task: CaseTask
     vm: VirtualMachine
     initial_drive: DriveSignal
     specimen: ElasticPlasticSpecimen
-    variation: Variation | None
 
-    def shot(self, task: CaseTask, drive: DriveSignal, iteration: int) -> Record:
-        """The record of ``drive`` played as the case's shot ``iteration`` (its noise seed)."""
+    def shot(self, drive: DriveSignal, iteration: int) -> Record:
+        """The record of ``drive`` played as the case's shot ``iteration`` (its noise seed;
+        a new specimen every shot when the case is a scatter draw)."""
         return specimen_test(
             self.vm,
             drive,
             self.specimen,
-            seed=task.shot_seed(iteration),
-            variation=self.variation,
+            seed=self.task.shot_seed(iteration),
+            variation=SCATTER if self.task.draw is not None else None,
         )
 
 
@@ -269,7 +270,7 @@ def case_rig(task: CaseTask) -> CaseRig:
     vm = family.member(task.machine).machine()
     initial = constant_drive(task.model, task.case.velocity_m_s, config.duration_s, config.rate_Hz)
     specimen = task.case.specimen(slack_for_hit_time(vm, initial, config.hit_time_s))
-    return CaseRig(vm, initial, specimen, SCATTER if task.draw is not None else None)
+    return CaseRig(task, vm, initial, specimen)
 
 
 def run_case(
@@ -297,10 +298,7 @@ def run_case(
     target = task.case.velocity_m_s
     rig = case_rig(task)
     initial = rig.initial_drive
-
-    def shot(drive: Any, iteration: int) -> Record:
-        return rig.shot(task, drive, iteration)
-
+    shot = rig.shot
     first = shot(initial, 0)
     first_figures = measure(first, target)
     rows = []

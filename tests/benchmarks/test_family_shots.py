@@ -47,7 +47,7 @@ def test_the_place_is_that_of_trial_errors() -> None:
         "compact25", index, False, case, 1, None, family_identified_model("compact25"), config
     )
     rig = case_rig(task)
-    record = rig.shot(task, rig.initial_drive, 0)
+    record = rig.shot(rig.initial_drive, 0)
     place = shot_place(record, case.velocity_m_s)
     velocity = record_velocity(record)
     errors = trial_errors(record.time_s, velocity, case.velocity_m_s, record.force_N)

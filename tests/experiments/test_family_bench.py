@@ -118,7 +118,7 @@ def test_figures_equal_trial_errors_of_the_records(pooled: MachinesResult) -> No
     rig = case_rig(task)
     assert set(drives) == set(records)
     for (method, k), drive in drives.items():
-        replay = rig.shot(task, drive, k)
+        replay = rig.shot(drive, k)
         np.testing.assert_array_equal(replay.position_m, records[(method, k)].position_m)
     assert np.array_equal(drives[(METHODS[0], 0)].drive_V, rig.initial_drive.drive_V)
     assert not np.array_equal(drives[(METHODS[0], 1)].drive_V, rig.initial_drive.drive_V)
