@@ -14,7 +14,13 @@ from types import SimpleNamespace
 import numpy as np
 
 from hrt_gui.learning.model_based.options import ModelBasedOptions
-from hrt_gui.learning.model_based.solver import GN_TOLERANCE, solve_update
+from hrt_gui.learning.model_based.problem import REPLAY_MISMATCH
+from hrt_gui.learning.model_based.solver import (
+    GN_TOLERANCE,
+    STALL_MINIMAX_GAIN,
+    emphasis_on_test,
+    solve_update,
+)
 
 TARGET = np.ones(3)
 JACOBIAN = np.diag([1.0, 1.0, 0.0])  # the third sample cannot be moved
@@ -131,3 +137,88 @@ def test_a_small_first_step_does_not_end_the_solve() -> None:
     assert info["gauss_newton_steps_taken"] >= 2
     assert info["objective_end"] < 1e-6 * info["objective_start"]
     assert abs(problem._velocity(p)[0] - 1.0) < 1e-3
+
+
+@dataclass
+class StalledLeastSquares:
+    """Three window samples that all follow the mean of the three parameters: a run-up
+    sample with target −2 and a test of two samples (1, 2) with targets 0 and 2. The
+    least squares sit at the drive as it is (the mean error is zero), while the test's
+    largest error (2 m/s on sample 2) could be lowered at the run-up's expense."""
+
+    measured_e_max_test_m_s: float = 2.0
+    options: ModelBasedOptions = field(default_factory=ModelBasedOptions)
+    rows: np.ndarray = field(default_factory=lambda: np.arange(3))
+    scenario_weights: list[float] = field(default_factory=lambda: [1.0])
+    emphasis: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        self.inputs = SimpleNamespace(
+            target_m_s=np.array([-2.0, 0.0, 2.0]),
+            metrics={"e_max_test_m_s": self.measured_e_max_test_m_s},
+        )
+
+    def forecast(self, p: np.ndarray) -> SimpleNamespace:
+        return SimpleNamespace(
+            velocity_m_s=np.full(3, float(np.mean(p))),
+            weights=np.ones(3),
+            test_span=(1, 2),
+            counted=np.ones(3, dtype=bool),
+        )
+
+    def row_weights(self, forecast: SimpleNamespace) -> np.ndarray:
+        q = forecast.weights.copy()
+        return q if self.emphasis is None else q * self.emphasis
+
+    def cost(self, p: np.ndarray, row_weights: list[np.ndarray] | None = None):
+        fc = self.forecast(p)
+        q = self.row_weights(fc) if row_weights is None else row_weights[0]
+        e = self.inputs.target_m_s - fc.velocity_m_s
+        return float(q @ (e * e) / q.sum()), [fc]
+
+    def _penalty_matrix(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.zeros((3, 3)), np.zeros(3)
+
+    def jacobian(self, p: np.ndarray, scenario: int) -> np.ndarray:
+        return np.ones((3, 3)) / 3.0
+
+
+def test_a_stalled_update_is_solved_again_towards_the_tests_largest_error() -> None:
+    """The plain Gauss–Newton step is zero (closed form: the mean error is zero); the
+    re-solve with the test's samples emphasised lowers the forecast e_max over the test
+    by more than ``STALL_MINIMAX_GAIN`` and is taken."""
+    problem = StalledLeastSquares()
+    p, info = solve_update(problem)
+    assert info["stall_minimax"].startswith("used")
+    velocity = problem.forecast(p).velocity_m_s
+    e_max_test = float(np.max(np.abs(problem.inputs.target_m_s[1:] - velocity[1:])))
+    assert e_max_test < (1.0 - STALL_MINIMAX_GAIN) * 2.0
+    assert np.mean(p) > 0.0  # towards the test sample with the largest error
+    assert info["objective_end"] > info["objective_start"]  # the mean trades for the max
+    assert problem.emphasis is None
+
+
+def test_a_stalled_update_is_left_alone_when_the_model_does_not_reproduce_the_last_test() -> None:
+    """The forecast of the last drive reads 2 m/s over the test, the measured test 1 m/s
+    (off by more than ``REPLAY_MISMATCH``): the model's view of the test is not trusted,
+    and the update stays the last drive (which the check before the shot says)."""
+    problem = StalledLeastSquares(measured_e_max_test_m_s=1.0)
+    assert abs(2.0 - 1.0) > REPLAY_MISMATCH * 1.0
+    p, info = solve_update(problem)
+    assert info["stall_minimax"].startswith("not tried")
+    assert not np.any(p)
+
+
+def test_a_stalled_update_is_left_alone_with_stall_minimax_off() -> None:
+    p, info = solve_update(StalledLeastSquares(options=ModelBasedOptions(stall_minimax=0.0)))
+    assert info["gauss_newton_steps_taken"] == 0 and "stall_minimax" not in info
+    assert not np.any(p)
+
+
+def test_theemphasis_on_test_is_the_lawson_weight_on_the_test_and_one_elsewhere() -> None:
+    """Closed form: ``(0.25 + |e_i| / max_test |e|)^k`` on the forecast test's samples."""
+    problem = StalledLeastSquares()
+    forecast = problem.forecast(np.full(3, 0.5))  # errors −2.5, −0.5, 1.5
+    emphasis = emphasis_on_test(problem, forecast, 2.0)
+    expected = [1.0, (0.25 + 0.5 / 1.5) ** 2, (0.25 + 1.0) ** 2]
+    np.testing.assert_allclose(emphasis, expected, rtol=1e-12)

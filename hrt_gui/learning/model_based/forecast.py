@@ -44,7 +44,12 @@ import numpy as np
 from hrt_gui.learning.drive_record_check import ensure_drive_record
 from hrt_gui.learning.model_based.full_grid import prepare_full
 from hrt_gui.learning.model_based.options import ModelBasedOptions
-from hrt_gui.learning.model_based.problem import build_problem, forecast_metrics, step_gain
+from hrt_gui.learning.model_based.problem import (
+    REPLAY_MISMATCH,
+    build_problem,
+    forecast_metrics,
+    step_gain,
+)
 from hrt_gui.learning.settings import METRIC_VELOCITY_CUTOFF_HZ, IterationSettings
 from hrt_gui.learning.trial import Trial
 from hrt_gui.model.frequency import drive_to_velocity_response_Hz
@@ -72,12 +77,8 @@ STALL_WARNING = 0.9
 UNCHANGED_DRIVE_FRACTION = 1e-5
 #: Warn when the forecast of the last drive itself misses the last test's e_max over the
 #: test by more than this share of it: the model does not reproduce the test it learns
-#: from. Measured on the family bench's cases (the eight machines, 3 iterations, nominal,
-#: seed 0): the forecast of the unchanged drive reads within −20 … +16 % of the measured
-#: e_max in 93 of 96 updates; beyond a third only figure2 "90%-long" (+141 %, +318 %: the
-#: near-stall elongation index) and table1 "45%-long" iteration 3 (−47 %: the forecast
-#: promised 7 %, the shot read 17 %).
-REPLAY_MISMATCH_WARNING = 1.0 / 3.0
+#: from (:data:`~hrt_gui.learning.model_based.problem.REPLAY_MISMATCH`, measured there).
+REPLAY_MISMATCH_WARNING = REPLAY_MISMATCH
 
 
 def plant_response(

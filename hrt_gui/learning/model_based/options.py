@@ -253,6 +253,23 @@ class ModelBasedOptions:
         Factor on that model error between the forecast impact and fracture (1: all of
         it; below 1 trusts the model more inside the test). Measured (seed 0, as above)
         at 0.5: 44.0/32.7/26.9, 29.1/25.0/18.6, 102/98/95 — not kept.
+    stall_minimax
+        Exponent of the Lawson-type emphasis on the forecast test's samples with which an
+        update whose least squares take no step is solved again
+        (:func:`~hrt_gui.learning.model_based.solver.solve_update`; 0: off, the last drive
+        is replayed). The re-solve is taken when it forecasts e_max over the test at least
+        ``STALL_MINIMAX_GAIN`` (10 %) lower, and tried only when the model reproduces the
+        last test (``REPLAY_MISMATCH``). Measured on the development machines (20 cases,
+        mean / median / worst after iterations 1/2/3, the identified models of seed 0):
+        shot seed 0 24.7/18.7/17.7, 21.1/13.4/10.0, 74/74/74 → 24.7/18.7/17.3,
+        21.1/13.4/9.9, 74/74/74 (table1 "45%-short" 9.7 → 1.7 % after iteration 3); shot
+        seed 1 23.3/17.8/15.6, 18.3/13.0/9.5, 70/66/66 → 23.3/17.8/14.9, 18.3/13.0/9.5,
+        70/66/66 (longhose "90%-short" 26 → 12 %). Exponent 1: 17.5 and 16.2 after
+        iteration 3; 3: 17.4 and 15.0; 4: 17.7 and 14.9. Without the check that the
+        model reproduces the last test, figure2 "90%-long" went 74 → 79 % after
+        iteration 3 (seed 0). Tried after every update, not only a stalled one, and
+        taken on the same 10 % gain: 17.2 and 15.2 after iteration 3, the median of seed
+        1 after iteration 3 9.5 → 11.0 % — not kept.
     """
 
     change_penalty: float = 1e-3
@@ -285,6 +302,7 @@ class ModelBasedOptions:
     c1: float | None = None
     error_index: str = "elongation"
     error_test_scale: float = 1.0
+    stall_minimax: float = 2.0
 
     def __post_init__(self) -> None:
         for name, value in asdict(self).items():

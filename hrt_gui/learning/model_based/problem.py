@@ -80,6 +80,15 @@ from hrt_gui.signals.metrics import specimen_peak_force
 TAIL_SAMPLES_S = 0.005
 #: Drive perturbation for the finite-difference Jacobian, V.
 JACOBIAN_STEP_V = 1e-3
+#: The model reproduces the last test when its forecast of the last drive reads e_max over
+#: the test within this share of the measured one. Measured on the family bench's cases
+#: (the eight machines, 3 iterations, nominal, seed 0): within −20 … +16 % in 93 of 96
+#: updates; beyond a third only figure2 "90%-long" (+141 %, +318 %: the near-stall
+#: elongation index) and table1 "45%-long" iteration 3 (−47 %: the forecast promised 7 %,
+#: the shot read 17 %). The check before the shot warns beyond it
+#: (:func:`~hrt_gui.learning.model_based.forecast.check_before_shot`) and the solver's
+#: emphasised re-solve is not tried (:func:`~hrt_gui.learning.model_based.solver.solve_update`).
+REPLAY_MISMATCH = 1.0 / 3.0
 
 
 def velocity_of_position(position_m: FloatArray, fs: float, cutoff_Hz: float) -> FloatArray:

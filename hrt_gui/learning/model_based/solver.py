@@ -27,32 +27,114 @@ after iterations 1/2/3: shot seed 0 25.1/20.2/18.0, 21.1/14.7/12.1, 74/74/74 →
 25.1/19.6/17.9, 21.1/14.0/12.1, 74/74/74; seed 1 24.7/18.9/16.8, 20.0/13.3/13.3, 70/66/66
 → 24.7/18.9/16.5, 20.0/13.3/13.3, 70/66/66. With the first two steps exempt:
 25.1/19.5/18.2, 21.1/14.0/12.5 (seed 0).
+
+When neither line search lowers the objective, the least squares sit at the last drive:
+the shot would repeat the last test. Their optimum is not the headline's: the objective
+is a weighted mean over the window, e_max over the test a maximum over a few samples
+(6–10 for a short test). The update is then solved once more with the test's samples
+weighted towards their largest forecast error (Lawson's iteration, renewed at every step;
+``stall_minimax`` of :class:`~hrt_gui.learning.model_based.options.ModelBasedOptions`),
+and taken when its forecast e_max over the test is ``STALL_MINIMAX_GAIN`` lower than the
+last drive's. It is not tried when the model does not reproduce the last test
+(``REPLAY_MISMATCH``): its forecast of the test is then no guide. In the family bench
+(8 machines × 4 cases × 3 iterations, seeds 0 and 1) the least squares took no step in
+a few updates each; the measured effect is in the option's docstring.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 
-from hrt_gui.learning.model_based.problem import ForecastProblem
+from hrt_gui.learning.model_based.problem import (
+    REPLAY_MISMATCH,
+    Forecast,
+    ForecastProblem,
+    forecast_metrics,
+)
 from hrt_gui.record import FloatArray
 
 #: Gauss–Newton stops when a step after the first lowers the objective by less than this
 #: fraction.
 GN_TOLERANCE = 0.02
+#: The update solved with the test's largest errors emphasised (``stall_minimax``) is taken
+#: when its forecast e_max over the test is lower than the last drive's by this fraction.
+STALL_MINIMAX_GAIN = 0.1
 
 
 def solve_update(problem: ForecastProblem) -> tuple[FloatArray, dict[str, Any]]:
     """Gauss–Newton with backtracking on the objective of the module docstring.
+
+    When not one step lowers the least-squares objective, the update would replay the
+    last drive; it is then solved once more with the test's samples weighted towards
+    their largest forecast error (``stall_minimax``, see the module docstring).
 
     Returns
     -------
     (p, info)
         Window parameters (the change before the edge taper) and diagnostics.
     """
+    p, info = _gauss_newton(problem)
+    if info["gauss_newton_steps_taken"] > 0 or problem.options.stall_minimax <= 0:
+        return p, info
+    exponent = problem.options.stall_minimax
+    target = problem.inputs.target_m_s
+    replay = forecast_metrics(info["forecast"], target)["forecast_e_max_test_m_s"]
+    measured = float(problem.inputs.metrics["e_max_test_m_s"])
+    info["stall_minimax"] = "not tried: the model does not reproduce the last test"
+    if not math.isfinite(replay) or abs(replay - measured) > REPLAY_MISMATCH * measured:
+        return p, info
+    p_test, info_test = _gauss_newton(problem, test_emphasis=exponent)
+    problem.emphasis = None
+    _, forecasts = problem.cost(p_test)
+    forecast = forecasts[0]
+    improved = forecast_metrics(forecast, target)["forecast_e_max_test_m_s"]
+    if not improved < (1.0 - STALL_MINIMAX_GAIN) * replay:
+        info["stall_minimax"] = (
+            f"no gain: forecast e_max over the test {improved:.4g} m/s against {replay:.4g} m/s"
+        )
+        return p, info
+    info_test.update(
+        forecast=forecast,
+        objective_start=info["objective_start"],
+        objective_end=problem.cost(p_test)[0],
+        stall_minimax=(
+            f"used: forecast e_max over the test {improved:.4g} m/s against {replay:.4g} m/s"
+        ),
+    )
+    return p_test, info_test
+
+
+def emphasis_on_test(problem: ForecastProblem, forecast: Forecast, exponent: float) -> FloatArray:
+    """Lawson-type emphasis on the forecast test's samples, 1 on the rest of the window."""
+    rows = problem.rows
+    emphasis = np.ones(rows.size)
+    if forecast.test_span is None:
+        return emphasis
+    first, last = forecast.test_span
+    inside = (rows >= first) & (rows <= last)
+    err = np.abs(problem.inputs.target_m_s[rows] - forecast.velocity_m_s[rows])[inside]
+    top = float(err.max()) if err.size else 0.0
+    if top > 0:
+        emphasis[inside] = (0.25 + err / top) ** exponent
+    return emphasis
+
+
+def _gauss_newton(
+    problem: ForecastProblem, test_emphasis: float | None = None
+) -> tuple[FloatArray, dict[str, Any]]:
+    """The Gauss–Newton iteration from the last drive (``p = 0``).
+
+    ``test_emphasis``: the exponent of :func:`emphasis_on_test`, renewed at every step from
+    the forecast there; ``None`` for the plain least squares (or ``options.minimax``).
+    """
     n = problem.rows.size
     p = np.zeros(n)
+    problem.emphasis = None
+    if test_emphasis is not None:
+        problem.emphasis = emphasis_on_test(problem, problem.cost(p)[1][0], test_emphasis)
     cost, forecasts = problem.cost(p)
     start_cost = cost
     matrix, vector = problem._penalty_matrix()
@@ -69,6 +151,9 @@ def solve_update(problem: ForecastProblem) -> tuple[FloatArray, dict[str, Any]]:
             top = float(err.max()) if err.size else 0.0
             if top > 0:
                 problem.emphasis = (0.25 + err / top) ** problem.options.minimax
+            cost, forecasts = problem.cost(p)
+        elif test_emphasis is not None and steps_taken > 0:
+            problem.emphasis = emphasis_on_test(problem, forecasts[0], test_emphasis)
             cost, forecasts = problem.cost(p)
         normal = matrix.copy()
         rhs = -(matrix @ p + vector)
