@@ -317,7 +317,18 @@ def parse_rpc3(data: bytes, source: str | Path | None = None) -> Rpc3File:
             scale = _float(header, f"SCALE.CHAN_{number}", src)
             if scale == 0:
                 raise InputError("scale is zero", src, f"keyword SCALE.CHAN_{number}")
-            values = by_channel[number - 1].astype(np.float64) * scale
+            # A finite scale can still overflow a raw count (5.99e304 × 1000): say which
+            # keyword, rather than hand on infinities.
+            with np.errstate(over="ignore", invalid="ignore"):
+                values = by_channel[number - 1].astype(np.float64) * scale
+            bad = ~np.isfinite(values)
+            if np.any(bad):
+                raise InputError(
+                    f"scale {scale:g} makes a value overflow to {values[bad][0]:g}",
+                    src,
+                    f"keyword SCALE.CHAN_{number} (channel {number},"
+                    f" sample {int(np.flatnonzero(bad)[0])})",
+                )
         else:
             # Float data are engineering values; SCALE is informative only (as read by
             # MTS tools and rpc3-file).

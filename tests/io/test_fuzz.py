@@ -74,6 +74,9 @@ _HEADER = build_header(
 )
 _RPC_INT = rpc3_bytes(_HEADER, [np.linspace(-3, 3, 700), np.linspace(0, 1000, 700)])
 _RPC_FLOAT = rpc3_bytes({**_HEADER, "DATA_TYPE": "FLOATING_POINT"}, [np.linspace(-3, 3, 300)] * 2)
+#: The base files by name: a failing example then prints a name, not 45 kB of bytes (whose
+#: repr hypothesis refuses with a warning that hides the failure).
+_RPC_BASES = {"int": _RPC_INT, "float": _RPC_FLOAT}
 _KEYS = ["FORMAT", "NUM_HEADER_BLOCKS", "NUM_PARAMS", "CHANNELS", "DELTA_T", "PTS_PER_FRAME",
          "PTS_PER_GROUP", "FRAMES", "SAMPLES", "DATA_TYPE", "SCALE.CHAN_1", "SCALE.CHAN_2",
          "FILE_TYPE", "TIME_TYPE", "DESC.CHAN_1"]  # fmt: skip
@@ -92,7 +95,7 @@ def _set_record(data: bytes, key: str, key_text: bytes | None, value: bytes) -> 
 
 @FUZZ
 @given(
-    base=st.sampled_from([_RPC_INT, _RPC_FLOAT]),
+    base=st.sampled_from(sorted(_RPC_BASES)),
     key=st.sampled_from(_KEYS),
     value=hostile_text,
     rename=st.booleans(),
@@ -100,7 +103,10 @@ def _set_record(data: bytes, key: str, key_text: bytes | None, value: bytes) -> 
 )
 def test_rpc3_hostile_header_values(base, key, value, rename, cut) -> None:
     data = _set_record(
-        base, key, b"X" + key.encode() if rename else None, value.encode("utf-8", "replace")
+        _RPC_BASES[base],
+        key,
+        b"X" + key.encode() if rename else None,
+        value.encode("utf-8", "replace"),
     )
     if cut < len(data) and cut % 3 == 0:
         data = data[:cut]
@@ -115,12 +121,12 @@ def _check_rpc(data: bytes) -> None:
 
 @FUZZ
 @given(
-    base=st.sampled_from([_RPC_INT, _RPC_FLOAT]),
+    base=st.sampled_from(sorted(_RPC_BASES)),
     edits=st.lists(st.tuples(st.integers(0, 8000), st.binary(min_size=1, max_size=8)), max_size=6),
     cut=st.one_of(st.none(), st.integers(0, 8000)),
 )
 def test_rpc3_byte_mutations_and_truncation(base, edits, cut) -> None:
-    data = bytearray(base)
+    data = bytearray(_RPC_BASES[base])
     for offset, chunk in edits:
         if offset < len(data):
             data[offset : offset + len(chunk)] = chunk

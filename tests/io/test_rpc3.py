@@ -126,6 +126,18 @@ def test_short_last_group_and_padded_header() -> None:
     assert short.n_samples == 1500
 
 
+def test_a_scale_that_overflows_the_counts_is_refused_naming_its_keyword() -> None:
+    """Found by the header fuzz test (a SCALE of 6e304). Closed form: the counts of ±3 V at
+    0.01 V per count reach 300, and 300 × 1e306 is beyond float64's 1.8e308."""
+    header = build_header(1, 1e-3, descriptors=["a"], units=["V"], scales=[0.01])
+    data = set_value(rpc3_bytes(header, [np.linspace(-3, 3, 100)]), "SCALE.CHAN_1", "1e306")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no overflow warning on the way to the message
+        with pytest.raises(InputError, match=r"scale 1e\+306 makes a value overflow") as info:
+            parse_rpc3(bytes(data), "huge.rsp")
+    assert "SCALE.CHAN_1" in str(info.value) and "huge.rsp" in str(info.value)
+
+
 def test_declared_size_beyond_file_is_refused_before_allocation() -> None:
     header = build_header(1, 1e-3, descriptors=["a"], units=["V"], scales=[0.01])
     data = set_value(rpc3_bytes(header, [np.zeros(100)]), "FRAMES", "1000000000000")
