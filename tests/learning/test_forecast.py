@@ -95,6 +95,7 @@ def test_check_before_shot_forecasts_and_stays_quiet_for_a_sound_drive(model, fi
     replay = check.details["replay_forecast_e_max_test_m_s"]
     assert abs(replay - check.last_e_max_test_m_s) < 0.1 * check.last_e_max_test_m_s
     assert not any("does not reproduce" in w for w in check.warnings), check.warnings
+    assert check.details["error_index_fallback"] is None
     lines = check.summary_lines()
     assert any("forecast next run" in line for line in lines)
     assert check.to_dict()["trusted_up_to_Hz"] == check.trusted_up_to_Hz
@@ -206,11 +207,13 @@ def test_convergence_curves_through_python_control_equal_the_closed_form(
     assert trusted == (f[bad[0]] if bad.size else 0.5 / TS)
 
 
-def test_check_before_shot_says_when_the_model_does_not_reproduce_the_last_test() -> None:
-    """Near stall the forecast of an unchanged drive can miss the test it learns from
-    (figure2 "90%-long" of ``hrt bench machines``, its second update: the forecast of the
-    last drive reads over twice the measured e_max over the test). The check says so and
-    names both figures; its forecast of the next shot is then not to be relied on."""
+def test_where_the_model_does_not_reproduce_the_last_test_the_error_is_read_by_time() -> None:
+    """Near stall the forecast of an unchanged drive, its model error read by elongation,
+    can miss the test it learns from (figure2 "90%-long" of ``hrt bench machines``, its
+    second update: it reads over twice the measured e_max over the test). The update then
+    reads the error at the same instant, where the forecast of the last drive is the last
+    test (closed form: ``v̂(w_k) = v_measured``; here within 1 %), and the check says
+    so, naming both figures."""
     from hrt_gui.experiments.family_bench import CaseTask, MachinesConfig, run_case
     from hrt_gui.experiments.identified import family_identified_model
     from hrt_gui.learning.model_based.forecast import REPLAY_MISMATCH_WARNING
@@ -233,9 +236,13 @@ def test_check_before_shot_says_when_the_model_does_not_reproduce_the_last_test(
     check = check_before_shot(
         model, drives[key], records[key], drives[("model-based", 2)], case.velocity_m_s
     )
-    replay = check.details["replay_forecast_e_max_test_m_s"]
     last = check.last_e_max_test_m_s
-    assert abs(replay - last) > REPLAY_MISMATCH_WARNING * last
+    fallback = check.details["error_index_fallback"]
+    by_elongation = fallback["replay_forecast_e_max_test_m_s"]
+    assert fallback["error_index"] == "elongation"
+    assert abs(by_elongation - last) > REPLAY_MISMATCH_WARNING * last
+    assert abs(check.details["replay_forecast_e_max_test_m_s"] - last) <= 0.01 * last
     warning = [w for w in check.warnings if "does not reproduce the last test" in w]
     assert len(warning) == 1, check.warnings
-    assert f"{replay:.3f} m/s" in warning[0] and f"{last:.3f} m/s" in warning[0]
+    assert f"{by_elongation:.3f} m/s" in warning[0] and f"{last:.3f} m/s" in warning[0]
+    assert "reads the model error at the same instant" in warning[0]

@@ -454,7 +454,16 @@ def check_before_shot(
         # there, it gets wrong about the next drive too.
         replay = forecast if unchanged else problem.forecast(problem.drive_V)
         replay_test = forecast_metrics(replay, inputs.target_m_s)["forecast_e_max_test_m_s"]
-        if math.isfinite(replay_test) and abs(replay_test - last_test) > (
+        fallback = problem.details.get("error_index_fallback")
+        if fallback is not None:
+            warnings.append(
+                f"the model does not reproduce the last test with its error read by"
+                f" {fallback['error_index']}: for the last drive it forecasts e_max over the"
+                f" test {fallback['replay_forecast_e_max_test_m_s']:.3f} m/s against"
+                f" {last_test:.3f} m/s measured, so this update reads the model error at the"
+                " same instant; its forecast of this shot is less reliable"
+            )
+        elif math.isfinite(replay_test) and abs(replay_test - last_test) > (
             REPLAY_MISMATCH_WARNING * last_test
         ):
             warnings.append(
@@ -493,5 +502,6 @@ def check_before_shot(
             "sample_time_s": dt,
             "specimen_scale": float(specimen_scale),
             "replay_forecast_e_max_test_m_s": replay_test,
+            "error_index_fallback": problem.details.get("error_index_fallback"),
         },
     )

@@ -52,7 +52,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -465,7 +465,36 @@ def build_problem(
             **adaptation,
         },
     )
+    if options.error_index != "time" and specimen_scale == 1.0:
+        _read_error_by_time_unless_reproduced(problem)
     return problem
+
+
+def _read_error_by_time_unless_reproduced(problem: ForecastProblem) -> None:
+    """Read the model error at the same instant when the index chosen loses the last test.
+
+    Read by time, the forecast of the last drive is the last test itself
+    (``v̂(w_k) = v_measured``). Read by elongation, a model that does not reproduce the
+    last test's positions moves its error elsewhere, and near stall (a piston that
+    repeats positions) that forecast can miss the test by several times
+    (``REPLAY_MISMATCH``). Then the update learns from a forecast that is not the test
+    it learns from, so this update reads the error by time; ``details`` says so.
+    """
+    replay = forecast_metrics(problem.forecast(problem.drive_V), problem.inputs.target_m_s)
+    replay_m_s = replay["forecast_e_max_test_m_s"]
+    measured_m_s = float(problem.inputs.metrics["e_max_test_m_s"])
+    if not math.isfinite(replay_m_s) or abs(replay_m_s - measured_m_s) <= (
+        REPLAY_MISMATCH * measured_m_s
+    ):
+        return
+    problem.details["error_index_fallback"] = {
+        "error_index": problem.options.error_index,
+        "replay_forecast_e_max_test_m_s": replay_m_s,
+        "last_e_max_test_m_s": measured_m_s,
+    }
+    problem.options = replace(problem.options, error_index="time")
+    if problem.options.error_test_scale == 1.0:
+        problem.model_error_m_s = None
 
 
 def step_gain(problem: ForecastProblem, options: ModelBasedOptions) -> float:
