@@ -294,6 +294,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"record e_max {metric}  {result.metrics['e_max_m_s']:.4f} m/s")
     print(f"record e_mean {metric} {result.metrics['e_mean_m_s']:.4f} m/s")
     print(f"max change      {summary['max_change_V']:.4f} V")
+    if result.details.get("stall_note"):
+        # Otherwise the operator sees a drive from an update that found nothing to change.
+        print(f"update          {result.details['stall_note']}")
     print(f"record offset   {result.details['time_offset_s'] * 1e3:.4f} ms")
     print(f"safety          {report.summary()}")
     print(f"drive/record    {_pair_summary(pair)}")

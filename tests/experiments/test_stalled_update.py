@@ -8,9 +8,10 @@ Reference (this case, sensor-noise seed 0, 2026-12-17): e_max hit → break afte
 iterations 1/2/3 is 13.8 / 9.7 / 9.7 % of the initial run with ``stall_minimax = 0``:
 the third update finds no step that lowers its least-squares objective and replays the
 second drive (the same shot again). With the re-solve towards the test's largest error
-(the default, :func:`hrt_gui.learning.model_based.solver.solve_update`) the third shot
-reads 1.7 %. Asserted: without it the third shot repeats the second (within 0.5 points);
-with it the third shot is at most half the second.
+(the default, :func:`hrt_gui.learning.model_based.solver.solve_update`; its break split
+between samples, since the test is short) the third shot reads 5.4 % (1.7 % without the
+split). Asserted: without it the third shot repeats the second (within 0.5 points);
+with it the third shot is at most two thirds of the second.
 """
 
 from __future__ import annotations
@@ -45,6 +46,44 @@ def test_without_the_re_solve_the_third_update_replays_the_second_drive(monkeypa
     assert abs(figures[2] - figures[1]) <= 0.5, figures
 
 
-def test_the_re_solve_towards_the_largest_error_halves_the_third_shot(monkeypatch) -> None:
+def test_the_re_solve_towards_the_largest_error_lowers_the_third_shot(monkeypatch) -> None:
     figures = _figures(monkeypatch, None)
-    assert figures[2] <= 0.5 * figures[1], figures
+    assert figures[2] <= 2.0 / 3.0 * figures[1], figures
+
+
+def test_hrt_iterate_says_that_the_stalled_update_was_solved_again(tmp_path, capsys) -> None:
+    """The third update of the same case through ``hrt iterate`` (its default settings),
+    from the files an operator would have: the model, the second drive and its record."""
+    from hrt_gui.cli import main
+    from hrt_gui.experiments.family_bench import CaseTask, run_case
+    from hrt_gui.experiments.identified import family_identified_model
+    from hrt_gui.io.csv_records import drive_to_csv_text
+    from hrt_gui.io.model_file import write_model
+    from hrt_gui.io.records import write_record
+    from hrt_gui.machine import family
+
+    config = MachinesConfig(machines=("table1",), iterations=2, jobs=1)
+    index = [m.name for m in family.members()].index("table1")
+    case_index, case = next(
+        (i, c) for i, c in enumerate(family.member("table1").cases) if c.name == "45%-short"
+    )
+    model = family_identified_model("table1", config.seed)
+    records, drives = {}, {}
+    run_case(
+        CaseTask("table1", index, False, case, case_index, None, model, config),
+        on_shot=lambda m, k, r: records.update({(m, k): r}),
+        on_drive=lambda m, k, d: drives.update({(m, k): d}),
+    )
+    key = (DEFAULT_METHOD, 2)
+    write_model(tmp_path / "model.json", model)
+    write_record(tmp_path / "record.csv", records[key])
+    (tmp_path / "drive.csv").write_text(drive_to_csv_text(drives[key]))
+    argv = [
+        "iterate", "--model", str(tmp_path / "model.json"), "--drive", str(tmp_path / "drive.csv"),
+        "--record", str(tmp_path / "record.csv"), "--velocity", str(case.velocity_m_s),
+        "-o", str(tmp_path / "next.csv"),
+    ]  # fmt: skip
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    line = next(x for x in out.splitlines() if x.startswith("update "))
+    assert "the least squares took no step; solved again towards the test's largest" in line

@@ -151,6 +151,9 @@ class StalledLeastSquares:
     rows: np.ndarray = field(default_factory=lambda: np.arange(3))
     scenario_weights: list[float] = field(default_factory=lambda: [1.0])
     emphasis: np.ndarray | None = None
+    #: One sample per second: the two-sample test is no short test (``short_test_s``).
+    sample_rate_Hz: float = 1.0
+    coupled: list[None] = field(default_factory=lambda: [None])
 
     def __post_init__(self) -> None:
         self.inputs = SimpleNamespace(
@@ -189,7 +192,8 @@ def test_a_stalled_update_is_solved_again_towards_the_tests_largest_error() -> N
     by more than ``STALL_MINIMAX_GAIN`` and is taken."""
     problem = StalledLeastSquares()
     p, info = solve_update(problem)
-    assert info["stall_minimax"].startswith("used")
+    assert info["stall_minimax"] == "used"
+    assert "solved again towards the test's largest error" in info["stall_note"]
     velocity = problem.forecast(p).velocity_m_s
     e_max_test = float(np.max(np.abs(problem.inputs.target_m_s[1:] - velocity[1:])))
     assert e_max_test < (1.0 - STALL_MINIMAX_GAIN) * 2.0
@@ -205,7 +209,8 @@ def test_a_stalled_update_is_left_alone_when_the_model_does_not_reproduce_the_la
     problem = StalledLeastSquares(measured_e_max_test_m_s=1.0)
     assert abs(2.0 - 1.0) > REPLAY_MISMATCH * 1.0
     p, info = solve_update(problem)
-    assert info["stall_minimax"].startswith("not tried")
+    assert info["stall_minimax"] == "not tried"
+    assert "does not reproduce the last test" in info["stall_note"]
     assert not np.any(p)
 
 

@@ -137,7 +137,10 @@ class SpecimenMap:
     grip position. When the piston moves back, the force unloads elastically with the
     initial stiffness. ``post_break_s`` is how long the load cell kept ringing above the
     threshold after the fracture in the measured test; a forecast of the next test counts
-    that long after its own fracture as test time (eq. 35).
+    that long after its own fracture as test time (eq. 35). ``break_split`` 1 lets the
+    sample at which a forecast passes the break position carry the load for the part of
+    its step before it (:func:`~hrt_gui.learning.model_based.coupled_linear.specimen_force`);
+    0, the default, drops it at that sample.
     """
 
     position_m: FloatArray
@@ -147,6 +150,7 @@ class SpecimenMap:
     unload_stiffness_N_m: float
     post_break_s: float
     threshold_N: float
+    break_split: float = 0.0
 
     def scaled(
         self, factor: float, grip_offset_m: float = 0.0, elongation_factor: float = 1.0
@@ -170,6 +174,7 @@ class SpecimenMap:
             unload_stiffness_N_m=self.unload_stiffness_N_m * factor / stretch,
             post_break_s=self.post_break_s,
             threshold_N=self.threshold_N,
+            break_split=self.break_split,
         )
 
     def force(self, position_m: FloatArray) -> FloatArray:

@@ -44,6 +44,7 @@ COEFFICIENT_NAMES = (
     "unload_stiffness_N_m",
     "spool_rate_V_s",
     "area_pressure_N",
+    "break_split",
 )
 _C = {name: index for index, name in enumerate(COEFFICIENT_NAMES)}
 
@@ -95,15 +96,27 @@ def specimen_force(
     k_unload: float,
     map_y: FloatArray,
     map_f: FloatArray,
+    split: float,
 ) -> tuple[float, float, float]:
     """Specimen force at position ``yp`` from the map; returns ``(force, y_max, broken)``.
 
     Loading follows the map at the largest position reached (``y_max``), unloading the
     unload stiffness below it; at ``y_break`` the specimen breaks for good. Shared by the
     linear and the nonlinear coupled plants.
+
+    ``split`` (0 or 1, :attr:`~hrt_gui.learning.alignment.events.SpecimenMap.break_split`):
+    with 1 the sample at which the position passes ``y_break`` still carries the break
+    load for the share of its step before the break, θ = (y_break − y_prev)/(yp − y_prev),
+    so the forecast is continuous in the drive where the break moves by a sample; with 0
+    the load drops at that sample.
     """
-    if broken > 0.5 or yp >= y_break:
+    if broken > 0.5:
         return 0.0, y_max, 1.0
+    if yp >= y_break:
+        f = 0.0
+        if split > 0.0 and yp > y_max and y_max < y_break and math.isfinite(y_max):
+            f = split * (y_break - y_max) / (yp - y_max) * _map_force(y_break, map_y, map_f)
+        return f, y_max, 1.0
     if yp > y_max:
         y_max = yp
     f = _map_force(y_max, map_y, map_f) - k_unload * (y_max - yp)
@@ -170,6 +183,7 @@ def simulate_coupled(
     y_break = coefficients[4]
     k_unload = coefficients[5]
     max_step = coefficients[6] * ts
+    split = coefficients[8]
     x1, x2, u1, u2, y, f_prev, y_max, broken = (
         state0[0],
         state0[1],
@@ -194,7 +208,7 @@ def simulate_coupled(
         # -- specimen force at the forecast position (displacement indexed)
         if use_map:
             f, y_max, broken = specimen_force(
-                y_base[i] + y, y_max, broken, y_break, k_unload, map_y, map_f
+                y_base[i] + y, y_max, broken, y_break, k_unload, map_y, map_f, split
             )
         else:
             f = prescribed[i]
@@ -261,6 +275,7 @@ class CoupledModel:
             "unload_stiffness_N_m": specimen.unload_stiffness_N_m,
             "spool_rate_V_s": np.inf,
             "area_pressure_N": machine.area * machine.pressure_drop,
+            "break_split": specimen.break_split,
         }
         coefficients = np.array([values[name] for name in COEFFICIENT_NAMES])
         return cls(
@@ -301,6 +316,7 @@ class CoupledModel:
         coefficients = self.coefficients.copy()
         coefficients[_C["break_position_m"]] = specimen.break_position_m
         coefficients[_C["unload_stiffness_N_m"]] = specimen.unload_stiffness_N_m
+        coefficients[_C["break_split"]] = specimen.break_split
         return replace(
             self,
             coefficients=coefficients,

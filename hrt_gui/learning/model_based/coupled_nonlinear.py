@@ -139,6 +139,7 @@ def simulate_nonlinear_coupled(
     map_f: FloatArray,
     y_break: float,
     k_unload: float,
+    break_split: float,
     prescribed: FloatArray,
     use_map: bool,
     position_out: FloatArray,
@@ -167,7 +168,7 @@ def simulate_nonlinear_coupled(
         y_rel = s[2] - y0
         if use_map:
             f, y_max, broken = specimen_force(
-                y_base[i] + y_rel, y_max, broken, y_break, k_unload, map_y, map_f
+                y_base[i] + y_rel, y_max, broken, y_break, k_unload, map_y, map_f, break_split
             )
         else:
             f = prescribed[i]
@@ -201,6 +202,7 @@ class CoupledNonlinear:
     map_f: FloatArray
     break_position_m: float
     unload_stiffness_N_m: float
+    break_split: float = 0.0
 
     @classmethod
     def build(
@@ -252,6 +254,7 @@ class CoupledNonlinear:
             map_f=np.ascontiguousarray(specimen.force_N, dtype=np.float64),
             break_position_m=specimen.break_position_m,
             unload_stiffness_N_m=specimen.unload_stiffness_N_m,
+            break_split=specimen.break_split,
         )
 
     @property
@@ -294,6 +297,7 @@ class CoupledNonlinear:
             map_f=np.ascontiguousarray(specimen.force_N, dtype=np.float64),
             break_position_m=specimen.break_position_m,
             unload_stiffness_N_m=specimen.unload_stiffness_N_m,
+            break_split=specimen.break_split,
         )
 
     def initial_state(self) -> FloatArray:
@@ -333,6 +337,7 @@ class CoupledNonlinear:
             self.map_f,
             self.break_position_m,
             self.unload_stiffness_N_m,
+            self.break_split,
             prescribed,
             use_map,
             position,

@@ -269,7 +269,9 @@ class ModelBasedOptions:
         model reproduces the last test, figure2 "90%-long" went 74 → 79 % after
         iteration 3 (seed 0). Tried after every update, not only a stalled one, and
         taken on the same 10 % gain: 17.2 and 15.2 after iteration 3, the median of seed
-        1 after iteration 3 9.5 → 11.0 % — not kept.
+        1 after iteration 3 9.5 → 11.0 % — not kept. For a forecast test shorter than
+        ``short_test_s`` the re-solve splits the break between samples (figures in
+        docs/beyond-the-paper.md §6, "A stalled short test").
     """
 
     change_penalty: float = 1e-3

@@ -36,7 +36,10 @@ weighted towards their largest forecast error (Lawson's iteration, renewed at ev
 ``stall_minimax`` of :class:`~hrt_gui.learning.model_based.options.ModelBasedOptions`),
 and taken when its forecast e_max over the test is ``STALL_MINIMAX_GAIN`` lower than the
 last drive's. It is not tried when the model does not reproduce the last test
-(``REPLAY_MISMATCH``): its forecast of the test is then no guide. In the family bench
+(``REPLAY_MISMATCH``): its forecast of the test is then no guide. For a short test
+(``short_test_s``) the re-solve's forecast splits the break between samples
+(:attr:`~hrt_gui.learning.alignment.events.SpecimenMap.break_split`): there the break
+moves by a sample at the first trial step, and the forecast jumps. In the family bench
 (8 machines × 4 cases × 3 iterations, seeds 0 and 1) the least squares took no step in
 a few updates each; the measured effect is in the option's docstring.
 """
@@ -44,6 +47,7 @@ a few updates each; the measured effect is in the option's docstring.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -83,25 +87,51 @@ def solve_update(problem: ForecastProblem) -> tuple[FloatArray, dict[str, Any]]:
     target = problem.inputs.target_m_s
     replay = forecast_metrics(info["forecast"], target)["forecast_e_max_test_m_s"]
     measured = float(problem.inputs.metrics["e_max_test_m_s"])
-    info["stall_minimax"] = "not tried: the model does not reproduce the last test"
+    info["stall_minimax"] = "not tried"
+    info["stall_note"] = (
+        "the least squares took no step; not solved again towards the test's largest"
+        " error, since the model does not reproduce the last test"
+    )
     if not math.isfinite(replay) or abs(replay - measured) > REPLAY_MISMATCH * measured:
         return p, info
-    p_test, info_test = _gauss_newton(problem, test_emphasis=exponent)
-    problem.emphasis = None
-    _, forecasts = problem.cost(p_test)
+    plants = problem.coupled
+    span = info["forecast"].test_span
+    short = span is not None and span[1] - span[0] + 1 < (
+        problem.options.short_test_s * problem.sample_rate_Hz
+    )
+    if short and len(plants) == 1:
+        # A short test's break moves by whole samples and the forecast jumps with it: no
+        # step survives the line search. With the break split between samples the
+        # forecast is continuous (measured to break the first steps of long tests, so
+        # only here; not with the specimen scenarios of the robust update).
+        split = replace(problem.specimen, break_split=1.0)
+        problem.coupled = [plant.with_specimen(split) for plant in plants]
+    try:
+        p_test, info_test = _gauss_newton(problem, test_emphasis=exponent)
+        problem.emphasis = None
+        _, forecasts = problem.cost(p_test)
+    finally:
+        problem.coupled = plants
+        problem.emphasis = None
     forecast = forecasts[0]
     improved = forecast_metrics(forecast, target)["forecast_e_max_test_m_s"]
     if not improved < (1.0 - STALL_MINIMAX_GAIN) * replay:
-        info["stall_minimax"] = (
-            f"no gain: forecast e_max over the test {improved:.4g} m/s against {replay:.4g} m/s"
+        info["stall_minimax"] = "no gain"
+        info["stall_note"] = (
+            "the least squares took no step, and solved again towards the test's largest"
+            f" error it forecasts e_max over the test {improved:.4g} m/s against"
+            f" {replay:.4g} m/s for the last drive: the drive is the last one"
         )
         return p, info
     info_test.update(
         forecast=forecast,
         objective_start=info["objective_start"],
         objective_end=problem.cost(p_test)[0],
-        stall_minimax=(
-            f"used: forecast e_max over the test {improved:.4g} m/s against {replay:.4g} m/s"
+        stall_minimax="used",
+        stall_note=(
+            "the least squares took no step; solved again towards the test's largest error,"
+            f" it forecasts e_max over the test {improved:.4g} m/s against {replay:.4g} m/s"
+            " for the last drive"
         ),
     )
     return p_test, info_test
