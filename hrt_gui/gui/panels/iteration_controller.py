@@ -401,7 +401,7 @@ class IterationController:
             caution = f"; {how} above the valve bandwidth (λ_Q × {scale:g}, earlier forecasts)"
         self.view.set_status(
             f"drive {index} ({result.method}, learnt from run {run.index}) ready:"
-            f" {report.summary()}{caution}"
+            f" {report.summary()}{caution}{stall_note(result.details)}"
         )
         self.view.finished(result)
 
@@ -651,3 +651,13 @@ def check_summary(check: Any) -> str:
     if check.ok:
         return f"no warning (converges up to {check.trusted_up_to_Hz:.0f} Hz)"
     return f"{len(check.warnings)} warning(s): {check.warnings[0]}"
+
+
+def stall_note(details: dict[str, Any]) -> str:
+    """What the status line adds when the update's least squares took no step."""
+    state = details.get("stall_minimax")
+    if state == "used":
+        return "; no step of the least squares, solved again towards the test's largest error"
+    if state in ("no gain", "not tried"):
+        return "; no change found: the drive repeats the last one"
+    return ""
