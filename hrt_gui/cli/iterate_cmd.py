@@ -337,6 +337,7 @@ def _shot_check(
         method=result.method,
         target_time_s=target_time,
         trial=result.trial,
+        break_split=bool(result.details.get("break_split", False)),
     )
 
 

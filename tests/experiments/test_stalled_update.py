@@ -87,3 +87,8 @@ def test_hrt_iterate_says_that_the_stalled_update_was_solved_again(tmp_path, cap
     out = capsys.readouterr().out
     line = next(x for x in out.splitlines() if x.startswith("update "))
     assert "the least squares took no step; solved again towards the test's largest" in line
+    # The check before the shot forecasts the drive as the update did (the break split
+    # between samples): the same figure.
+    forecast = float(line.split("forecasts e_max over the test ")[1].split(" m/s")[0])
+    expected = f"forecast next run (model): e_max over the test (hit to break) {forecast:.3f} m/s"
+    assert expected in out

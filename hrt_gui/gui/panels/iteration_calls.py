@@ -50,6 +50,7 @@ def shot_check(
     *,
     specimen_scale: float = 1.0,
     trial: Any = None,
+    break_split: bool = False,
 ) -> ShotCheck | None:
     """The check before the shot for ``next_drive`` (runs in the panel's worker).
 
@@ -67,6 +68,9 @@ def shot_check(
     trial
         The trial the next drive was computed from (``result.trial``), so the check does
         not prepare the record again.
+    break_split
+        The update forecast the drive with the break split between samples
+        (``result.details["break_split"]``); the check does too.
     """
     from hrt_gui.learning.methods import CHECKED_METHODS
     from hrt_gui.learning.model_based.forecast import check_before_shot
@@ -84,6 +88,7 @@ def shot_check(
         method=method,
         specimen_scale=specimen_scale,
         trial=trial,
+        break_split=break_split,
     )
 
 

@@ -363,6 +363,7 @@ class IterationController:
                 settings,
                 str(result.method),
                 trial=result.trial,
+                break_split=bool(result.details.get("break_split", False)),
             )
             return result, predicted, report, check
 

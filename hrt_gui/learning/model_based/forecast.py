@@ -35,7 +35,7 @@ reproduce the last test.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from itertools import product
 from typing import Any
 
@@ -328,6 +328,7 @@ def check_before_shot(
     target_time_s: FloatArray | None = None,
     specimen_scale: float = 1.0,
     trial: Trial | None = None,
+    break_split: bool = False,
 ) -> ShotCheck:
     """Check the next drive against the model before it is played (module docstring).
 
@@ -349,6 +350,10 @@ def check_before_shot(
         settings and the options' event alignment; the model-based iteration's
         ``result.trial``); prepared here if None or prepared around the test only
         (the paper's methods), since the forecast runs the model from rest.
+    break_split
+        Forecast with the specimen's break split between samples, as the update did for
+        this drive (``result.details["break_split"]``: a stalled short test solved again,
+        :func:`~hrt_gui.learning.model_based.solver.solve_update`).
 
     Raises
     ------
@@ -376,6 +381,9 @@ def check_before_shot(
     problem = build_problem(
         model, previous_drive, inputs, settings, options, specimen_scale=specimen_scale
     )
+    if break_split:
+        split = replace(problem.specimen, break_split=1.0)
+        problem.coupled = [plant.with_specimen(split) for plant in problem.coupled]
     new = np.asarray(next_drive.drive_V, dtype=np.float64)
     forecast = problem.forecast(new)
     metrics = forecast_metrics(forecast, inputs.target_m_s)

@@ -99,7 +99,8 @@ def solve_update(problem: ForecastProblem) -> tuple[FloatArray, dict[str, Any]]:
     short = span is not None and span[1] - span[0] + 1 < (
         problem.options.short_test_s * problem.sample_rate_Hz
     )
-    if short and len(plants) == 1:
+    split_used = short and len(plants) == 1
+    if split_used:
         # A short test's break moves by whole samples and the forecast jumps with it: no
         # step survives the line search. With the break split between samples the
         # forecast is continuous (measured to break the first steps of long tests, so
@@ -128,6 +129,7 @@ def solve_update(problem: ForecastProblem) -> tuple[FloatArray, dict[str, Any]]:
         objective_start=info["objective_start"],
         objective_end=problem.cost(p_test)[0],
         stall_minimax="used",
+        break_split=split_used,
         stall_note=(
             "the least squares took no step; solved again towards the test's largest error,"
             f" it forecasts e_max over the test {improved:.4g} m/s against {replay:.4g} m/s"
