@@ -48,6 +48,7 @@ from hrt_gui.learning.model_based.problem import (
     REPLAY_MISMATCH,
     build_problem,
     forecast_metrics,
+    replay_mismatch,
     step_gain,
 )
 from hrt_gui.learning.settings import METRIC_VELOCITY_CUTOFF_HZ, IterationSettings
@@ -461,7 +462,7 @@ def check_before_shot(
         # The forecast of the last drive should be the last test: what it gets wrong
         # there, it gets wrong about the next drive too.
         replay = forecast if unchanged else problem.forecast(problem.drive_V)
-        replay_test = forecast_metrics(replay, inputs.target_m_s)["forecast_e_max_test_m_s"]
+        replay_test, _, mismatch = replay_mismatch(problem, replay)
         fallback = problem.details.get("error_index_fallback")
         if fallback is not None:
             warnings.append(
@@ -471,9 +472,7 @@ def check_before_shot(
                 f" {last_test:.3f} m/s measured, so this update reads the model error at the"
                 " same instant; its forecast of this shot is less reliable"
             )
-        elif math.isfinite(replay_test) and abs(replay_test - last_test) > (
-            REPLAY_MISMATCH_WARNING * last_test
-        ):
+        elif mismatch:
             warnings.append(
                 "the model does not reproduce the last test: for the last drive it forecasts"
                 f" e_max over the test {replay_test:.3f} m/s against {last_test:.3f} m/s"

@@ -470,6 +470,21 @@ def build_problem(
     return problem
 
 
+def replay_mismatch(problem: ForecastProblem, replay: Forecast) -> tuple[float, float, bool]:
+    """Whether the forecast of the last drive (``replay``) misses the last test.
+
+    Returns ``(forecast, measured, mismatch)``: e_max over the test (m/s) of the forecast
+    and of the last test, and whether a finite forecast is off by more than
+    ``REPLAY_MISMATCH`` of the measured figure.
+    """
+    replay_m_s = forecast_metrics(replay, problem.inputs.target_m_s)["forecast_e_max_test_m_s"]
+    measured_m_s = float(problem.inputs.metrics["e_max_test_m_s"])
+    mismatch = math.isfinite(replay_m_s) and abs(replay_m_s - measured_m_s) > (
+        REPLAY_MISMATCH * measured_m_s
+    )
+    return replay_m_s, measured_m_s, mismatch
+
+
 def _read_error_by_time_unless_reproduced(problem: ForecastProblem) -> None:
     """Read the model error at the same instant when the index chosen loses the last test.
 
@@ -480,12 +495,8 @@ def _read_error_by_time_unless_reproduced(problem: ForecastProblem) -> None:
     (``REPLAY_MISMATCH``). Then the update learns from a forecast that is not the test
     it learns from, so this update reads the error by time; ``details`` says so.
     """
-    replay = forecast_metrics(problem.forecast(problem.drive_V), problem.inputs.target_m_s)
-    replay_m_s = replay["forecast_e_max_test_m_s"]
-    measured_m_s = float(problem.inputs.metrics["e_max_test_m_s"])
-    if not math.isfinite(replay_m_s) or abs(replay_m_s - measured_m_s) <= (
-        REPLAY_MISMATCH * measured_m_s
-    ):
+    replay_m_s, measured_m_s, mismatch = replay_mismatch(problem, problem.forecast(problem.drive_V))
+    if not mismatch:
         return
     problem.details["error_index_fallback"] = {
         "error_index": problem.options.error_index,

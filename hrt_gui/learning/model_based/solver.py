@@ -53,10 +53,10 @@ from typing import Any
 import numpy as np
 
 from hrt_gui.learning.model_based.problem import (
-    REPLAY_MISMATCH,
     Forecast,
     ForecastProblem,
     forecast_metrics,
+    replay_mismatch,
 )
 from hrt_gui.record import FloatArray
 
@@ -85,14 +85,13 @@ def solve_update(problem: ForecastProblem) -> tuple[FloatArray, dict[str, Any]]:
         return p, info
     exponent = problem.options.stall_minimax
     target = problem.inputs.target_m_s
-    replay = forecast_metrics(info["forecast"], target)["forecast_e_max_test_m_s"]
-    measured = float(problem.inputs.metrics["e_max_test_m_s"])
+    replay, _, mismatch = replay_mismatch(problem, info["forecast"])
     info["stall_minimax"] = "not tried"
     info["stall_note"] = (
         "the least squares took no step; not solved again towards the test's largest"
         " error, since the model does not reproduce the last test"
     )
-    if not math.isfinite(replay) or abs(replay - measured) > REPLAY_MISMATCH * measured:
+    if not math.isfinite(replay) or mismatch:
         return p, info
     plants = problem.coupled
     span = info["forecast"].test_span
