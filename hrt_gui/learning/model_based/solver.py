@@ -65,6 +65,7 @@ from hrt_gui.record import FloatArray
 GN_TOLERANCE = 0.02
 #: The update solved with the test's largest errors emphasised (``stall_minimax``) is taken
 #: when its forecast e_max over the test is lower than the last drive's by this fraction.
+#: 0.03 and 0.2 gave the same figures on the development machines (shot seeds 0 and 1).
 STALL_MINIMAX_GAIN = 0.1
 
 
