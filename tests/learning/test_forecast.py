@@ -216,7 +216,7 @@ def test_where_the_model_does_not_reproduce_the_last_test_the_error_is_read_by_t
     so, naming both figures."""
     from hrt_gui.experiments.family_bench import CaseTask, MachinesConfig, run_case
     from hrt_gui.experiments.identified import family_identified_model
-    from hrt_gui.learning.model_based.forecast import REPLAY_MISMATCH_WARNING
+    from hrt_gui.learning.model_based.problem import REPLAY_MISMATCH
     from hrt_gui.machine import family
 
     name = "figure2"
@@ -240,7 +240,7 @@ def test_where_the_model_does_not_reproduce_the_last_test_the_error_is_read_by_t
     fallback = check.details["error_index_fallback"]
     by_elongation = fallback["replay_forecast_e_max_test_m_s"]
     assert fallback["error_index"] == "elongation"
-    assert abs(by_elongation - last) > REPLAY_MISMATCH_WARNING * last
+    assert abs(by_elongation - last) > REPLAY_MISMATCH * last
     assert abs(check.details["replay_forecast_e_max_test_m_s"] - last) <= 0.01 * last
     warning = [w for w in check.warnings if "does not reproduce the last test" in w]
     assert len(warning) == 1, check.warnings

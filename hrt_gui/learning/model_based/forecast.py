@@ -45,7 +45,6 @@ from hrt_gui.learning.drive_record_check import ensure_drive_record
 from hrt_gui.learning.model_based.full_grid import prepare_full
 from hrt_gui.learning.model_based.options import ModelBasedOptions
 from hrt_gui.learning.model_based.problem import (
-    REPLAY_MISMATCH,
     build_problem,
     forecast_metrics,
     replay_mismatch,
@@ -76,10 +75,6 @@ STALL_WARNING = 0.9
 #: A next drive within this fraction of full scale of the last one (a third of a 16-bit DAC's
 #: step) is the last drive again.
 UNCHANGED_DRIVE_FRACTION = 1e-5
-#: Warn when the forecast of the last drive itself misses the last test's e_max over the
-#: test by more than this share of it: the model does not reproduce the test it learns
-#: from (:data:`~hrt_gui.learning.model_based.problem.REPLAY_MISMATCH`, measured there).
-REPLAY_MISMATCH_WARNING = REPLAY_MISMATCH
 
 
 def plant_response(

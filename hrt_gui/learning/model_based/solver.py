@@ -87,12 +87,12 @@ def solve_update(problem: ForecastProblem) -> tuple[FloatArray, dict[str, Any]]:
     exponent = problem.options.stall_minimax
     target = problem.inputs.target_m_s
     replay, _, mismatch = replay_mismatch(problem, info["forecast"])
-    info["stall_minimax"] = "not tried"
-    info["stall_note"] = (
-        "the least squares took no step; not solved again towards the test's largest"
-        " error, since the model does not reproduce the last test"
-    )
     if not math.isfinite(replay) or mismatch:
+        info["stall_minimax"] = "not tried"
+        info["stall_note"] = (
+            "the least squares took no step; not solved again towards the test's largest"
+            " error, since the model does not reproduce the last test"
+        )
         return p, info
     plants = problem.coupled
     span = info["forecast"].test_span
@@ -109,12 +109,10 @@ def solve_update(problem: ForecastProblem) -> tuple[FloatArray, dict[str, Any]]:
         problem.coupled = [plant.with_specimen(split) for plant in plants]
     try:
         p_test, info_test = _gauss_newton(problem, test_emphasis=exponent)
-        problem.emphasis = None
-        _, forecasts = problem.cost(p_test)
     finally:
         problem.coupled = plants
         problem.emphasis = None
-    forecast = forecasts[0]
+    forecast = info_test["forecast"]  # at p_test, by the plants the re-solve used
     improved = forecast_metrics(forecast, target)["forecast_e_max_test_m_s"]
     if not improved < (1.0 - STALL_MINIMAX_GAIN) * replay:
         info["stall_minimax"] = "no gain"
