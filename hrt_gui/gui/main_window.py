@@ -23,6 +23,7 @@ from PySide6.QtWidgets import (
     QMainWindow,
     QMessageBox,
     QScrollArea,
+    QStyle,
     QTabWidget,
     QWidget,
 )
@@ -104,6 +105,13 @@ class MainWindow(QMainWindow):
         scroll = QScrollArea()
         scroll.setWidgetResizable(True)
         scroll.setWidget(self.parameters_panel)
+        # The dock may be narrowed (or restored narrow) no further than its values stay
+        # readable: below the panel's own minimum the fields were cut at the dock's edge.
+        scroll_bar = scroll.style().pixelMetric(QStyle.PixelMetric.PM_ScrollBarExtent)
+        scroll.setMinimumWidth(
+            self.parameters_panel.minimumSizeHint().width() + scroll_bar + 2 * scroll.frameWidth()
+        )
+        scroll.setHorizontalScrollBarPolicy(Qt.ScrollBarPolicy.ScrollBarAlwaysOff)
         self.parameters_dock = QDockWidget("1 Parameters", self)
         self.parameters_dock.setObjectName("ParametersDock")
         self.parameters_dock.setWidget(scroll)

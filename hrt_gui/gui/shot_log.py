@@ -4,8 +4,10 @@ A table lists the runs of the session (:class:`hrt_gui.io.runs.IterationRun`): r
 method, specimen ID, material, nominal strength, operator, date (UTC), both error
 figures (eq. 35 as written and over the test from hit to break) and the drive-record
 check. Selecting any runs overlays their drives and measured velocities in the two plots
-beside it, one colour per run. The operator fields are edited in the table; each edit
-is an undoable command (:func:`hrt_gui.gui.commands.set_shot_field`).
+beside it, one colour per run; with none selected the plots show the newest run that has
+a record, so that the previews are never blank while the log has a shot. The operator
+fields are edited in the table; each edit is an undoable command
+(:func:`hrt_gui.gui.commands.set_shot_field`).
 
 "Watch folder" polls a controller's export folder with a QTimer: each new complete
 record goes through :func:`hrt_gui.learning.intake.take_record` (checked against the
@@ -126,6 +128,14 @@ class ShotLogView(QWidget):
         buttons.addWidget(export)
         buttons.addWidget(self.status, 1)
 
+        self.preview_note = QLabel("")
+        self.preview_note.setObjectName("ShotLogPreviewNote")
+        right = QWidget()
+        right_layout = QVBoxLayout(right)
+        right_layout.setContentsMargins(0, 0, 0, 0)
+        right_layout.addWidget(self.preview_note)
+        right_layout.addWidget(self.graphics, 1)
+
         left = QWidget()
         left_layout = QVBoxLayout(left)
         left_layout.setContentsMargins(0, 0, 0, 0)
@@ -133,7 +143,7 @@ class ShotLogView(QWidget):
         left_layout.addLayout(buttons)
         splitter = QSplitter(Qt.Orientation.Horizontal)
         splitter.addWidget(left)
-        splitter.addWidget(self.graphics)
+        splitter.addWidget(right)
         splitter.setSizes([600, 800])
         layout = QVBoxLayout(self)
         layout.setContentsMargins(2, 2, 2, 2)
@@ -227,7 +237,15 @@ class ShotLogView(QWidget):
             curves.clear()
         from hrt_gui.gui.backend import measured_velocity
 
-        for number, row in enumerate(self.selected_runs()):
+        rows = self.selected_runs()
+        note = ""
+        if not rows:
+            rows = self._newest_recorded_run()
+            if rows:
+                run = self.session.iterations[rows[0]]
+                note = f"run {run.index} (newest with a record); select runs to compare"
+        self.preview_note.setText(note)
+        for number, row in enumerate(rows):
             run = self.session.iterations[row]
             pen = pg.mkPen(RUN_COLOURS[number % len(RUN_COLOURS)], width=1.5)
             # Data first, then into the plot: an empty item has no bounds to auto-range on.
@@ -241,6 +259,11 @@ class ShotLogView(QWidget):
                 set_curve(curve, run.record.time_s, velocity, follow_view=False)
                 self.velocity_plot.addItem(curve)
                 self.velocity_curves[run.index] = curve
+
+    def _newest_recorded_run(self) -> list[int]:
+        runs = self.session.iterations
+        recorded = [row for row, run in enumerate(runs) if run.record is not None]
+        return recorded[-1:]
 
     # -- watch folder and export -------------------------------------------------------
     def _watch_toggled(self, on: bool) -> None:

@@ -184,3 +184,18 @@ def test_file_export_report_writes_the_shot_log_fields(
     action.trigger()
     html = target.read_text(encoding="utf-8")
     assert "M. Weber" in html and '<td class="text">B</td>' in html
+
+
+def test_with_no_run_selected_the_previews_show_the_newest_recorded_run(
+    window, machine_shots
+) -> None:
+    runs = _runs(machine_shots)
+    _load(window, runs)
+    view = window.shot_log
+    view.select_runs([])
+    # Run 2 has no record yet: the newest run with one is run 1 (the 5 m/s shot).
+    assert set(view.drive_curves) == {1} and set(view.velocity_curves) == {1}
+    np.testing.assert_array_equal(view.drive_curves[1].full_data[1], runs[1].drive.drive_V)
+    assert "run 1" in view.preview_note.text() and "select" in view.preview_note.text()
+    view.select_runs([0])
+    assert set(view.velocity_curves) == {0} and view.preview_note.text() == ""

@@ -249,3 +249,21 @@ def test_c1_force_plot_shares_the_velocity_plots_legend(window):
     assert set(names) <= shown
     assert [curve.name() for curve in panel.force_curves] == names
     assert not panel.force_plot.legend.items and not panel.force_plot.legend.isVisible()
+
+
+def test_the_parameter_dock_narrowed_to_its_least_keeps_every_value_in_view(window) -> None:
+    at_size(window, SMALL)
+    window.show()
+    from PySide6.QtCore import Qt
+
+    window.resizeDocks([window.parameters_dock], [60], Qt.Orientation.Horizontal)
+    for _ in range(5):
+        QApplication.processEvents()
+    panel = window.parameters_panel
+    viewport = panel.parentWidget()
+    assert viewport.width() >= panel.minimumSizeHint().width()
+    panel.uncertainty_labels["zeta21"].setText("± 0.0203 s/m")
+    for key, label in panel.uncertainty_labels.items():
+        right = label.mapTo(viewport, label.rect().topRight()).x()
+        assert right <= viewport.width(), key
+        assert label.width() >= label.fontMetrics().horizontalAdvance(label.text()), key

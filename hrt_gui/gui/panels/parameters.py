@@ -70,6 +70,8 @@ class ParametersPanel(Panel):
             self.spins[key] = spin
             unc = QLabel("")
             unc.setToolTip("one-sigma uncertainty of the last fit of this parameter")
+            # Room for the widest figure it shows, so that a narrow dock cuts no value.
+            unc.setMinimumWidth(unc.fontMetrics().horizontalAdvance("± 0.0000 s/m"))
             self.uncertainty_labels[key] = unc
             row = QHBoxLayout()
             row.addWidget(spin, 1)
