@@ -51,6 +51,7 @@ from hrt_gui.experiments.identified import family_identified_model
 from hrt_gui.learning.base_run import POLICIES, base_run_index, trust_scale
 from hrt_gui.learning.methods import iterate
 from hrt_gui.learning.model_based.agreement import ForecastOutcome, penalty_scale
+from hrt_gui.learning.model_based.plant_choice import plant_after_shot
 from hrt_gui.learning.paper.initial import constant_drive
 from hrt_gui.learning.settings import (
     DEFAULT_LEARN_FROM,
@@ -315,6 +316,8 @@ def run_case(
         # The forecasts' record, for the ratio test that sets λ_Q (agreement.py), as the
         # iteration panel keeps it.
         outcomes: list[ForecastOutcome] = []
+        # The forecast plant of the series' updates (plant_choice.py), as the panel keeps it.
+        plant = "auto"
         rows.append(_row(task, method, 0, figures, first_figures, None))
         if on_shot is not None:
             on_shot(method, 0, first)
@@ -326,7 +329,9 @@ def run_case(
             scale = trust_scale(tests, parents, base) if policy == "trust" else 1.0
             forecast = math.nan
             try:
-                step_settings = settings.with_updates(q_penalty_scale=penalty_scale(outcomes))
+                step_settings = settings.with_updates(
+                    q_penalty_scale=penalty_scale(outcomes), forecast_plant=plant
+                )
                 result = iterate(
                     name, task.model, drives[base], records[base], target, step_settings
                 )
@@ -345,6 +350,17 @@ def run_case(
             figures = measure(record, target)
             if refusal is None and math.isfinite(forecast):
                 outcomes.append(ForecastOutcome(tests[base], forecast, figures["e_max_test_m_s"]))
+                if method == DEFAULT_METHOD and plant == "auto":
+                    plant = _plant_after_shot(
+                        task.model,
+                        drives[base],
+                        records[base],
+                        drive,
+                        record,
+                        forecast,
+                        target,
+                        step_settings,
+                    )
             drives.append(drive)
             records.append(record)
             tests.append(figures["e_max_test_m_s"])
@@ -355,6 +371,14 @@ def run_case(
             if on_drive is not None:
                 on_drive(method, k, drive)
     return rows
+
+
+def _plant_after_shot(*args: Any) -> str:
+    """:func:`plant_after_shot`'s plant; "auto" where a record cannot answer (advisory)."""
+    try:
+        return plant_after_shot(*args)[0]
+    except HrtError:
+        return "auto"
 
 
 def _row(

@@ -210,6 +210,31 @@ class IterationState:
             )
         return penalty_scale(outcomes)
 
+    def forecast_plant(self) -> str:
+        """The forecast plant the series has fixed ("linear"), else "auto".
+
+        A drive computed after a shot showed the linear plant the better forecaster
+        carries ``forecast_plant`` in its settings
+        (:mod:`hrt_gui.learning.model_based.plant_choice`); the choice holds for the
+        series' later updates.
+        """
+        fixed = {r.settings.get("forecast_plant") for r in self.runs}
+        return "linear" if "linear" in fixed else "auto"
+
+    def forecast_pair(self, run: IterationRun) -> tuple[IterationRun, float] | None:
+        """``run``'s parent and the forecast made for ``run``'s drive, if both are known.
+
+        What :func:`~hrt_gui.learning.model_based.plant_choice.plant_after_shot` needs
+        to ask how well each plant foresaw ``run``.
+        """
+        forecast = run.settings.get("forecast_e_max_test_m_s")
+        parent = {r.index: r for r in self.runs}.get(run.settings.get("learned_from"))  # type: ignore[arg-type]
+        if run.record is None or parent is None or parent.record is None:
+            return None
+        if not isinstance(forecast, int | float):
+            return None
+        return parent, float(forecast)
+
     def source_run(self, pending: IterationRun | None) -> IterationRun | None:
         """The run a pending drive was learnt from (else :meth:`base_run`)."""
         parent = None if pending is None else pending.settings.get("learned_from")

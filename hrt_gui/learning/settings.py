@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from hrt_gui.errors import InputError
+from hrt_gui.learning.model_based.options import PLANTS
 from hrt_gui.learning.safety.checks import DriveLimits, SafetyReport, window_mask
 from hrt_gui.record import DriveSignal, FloatArray
 from hrt_gui.signals.metrics import DEFAULT_FORCE_THRESHOLD_N, loading_window
@@ -43,7 +44,6 @@ METHOD_NAMES = (
     "nonlinear-velocity",
     "nonlinear-then-linear",
 )
-
 #: Default slew limit as full scales per second: one full scale in 0.1 ms (100 kV/s on a
 #: 10 V valve, half the ±full-scale range per sample at 10 kHz). It refuses drives that
 #: jump like noise or a wrong file; the corrections of the methods stay below it (their
@@ -122,6 +122,12 @@ class IterationSettings:
         iteration panel and ``hrt bench machines`` set it from the history by the ratio
         test of :mod:`hrt_gui.learning.model_based.agreement` (how well the forecasts of
         earlier shots came true); 1 for an iteration from one record, as ``hrt iterate``.
+    forecast_plant
+        The plant the model-based update forecasts with where its options leave it to
+        ``"auto"``: ``"auto"``, ``"linear"`` or ``"nonlinear"``. The iteration panel and
+        ``hrt bench machines`` set ``"linear"`` for the rest of a series once a shot showed
+        that plant the better forecaster (:mod:`hrt_gui.learning.model_based.plant_choice`);
+        ``"auto"`` for an iteration from one record, as ``hrt iterate``.
     """
 
     method: str = DEFAULT_METHOD
@@ -140,6 +146,7 @@ class IterationSettings:
     align: str = "time"
     time_offset_s: float = 0.0
     q_penalty_scale: float = 1.0
+    forecast_plant: str = "auto"
 
     def __post_init__(self) -> None:
         if self.method not in METHOD_NAMES:
@@ -149,6 +156,11 @@ class IterationSettings:
             )
         if self.align not in ("time", "drive"):
             raise InputError(f"align must be 'time' or 'drive', got {self.align!r}")
+        if self.forecast_plant not in PLANTS:
+            raise InputError(
+                f"must be one of {', '.join(PLANTS)}, got {self.forecast_plant!r}",
+                location="forecast_plant",
+            )
         numbers = {
             "window_before_s": self.window_before_s,
             "window_after_s": self.window_after_s,

@@ -175,3 +175,42 @@ def test_next_drive_learns_from_the_best_run_so_far(window, qtbot, tmp_path, dia
         assert f"λ_Q × {pending.settings['q_penalty_scale']:g}" in panel.status.text()
     # Export checks it against the drive it was learnt from.
     assert panel.export(tmp_path / "drive_2.csv") is not None
+
+
+def test_a_shot_the_linear_plant_foresaw_better_fixes_the_forecast_plant(
+    window, qtbot, monkeypatch
+):
+    """The panel asks plant_choice about the run it learns from (with that run's parent
+    and forecast), forecasts with the plant it answers, and keeps it for the series."""
+    from hrt_gui.learning.model_based import plant_choice
+
+    panel = window.panels["iteration"]
+    window.tabs.setCurrentWidget(panel)
+    panel.make_initial_drive()
+    with qtbot.waitSignal(panel.fit_finished, timeout=TIMEOUT_MS):
+        panel.run_on_virtual_machine()
+    with qtbot.waitSignal(panel.fit_finished, timeout=TIMEOUT_MS):
+        panel.fit()
+    with qtbot.waitSignal(panel.fit_finished, timeout=TIMEOUT_MS):
+        panel.run_on_virtual_machine()
+    run0, run1 = window.session.iterations
+    asked = []
+
+    def linear_foresaw_better(model, parent_drive, parent_record, drive, record, forecast, *rest):
+        asked.append((parent_record, record, forecast))
+        return "linear", None
+
+    monkeypatch.setattr(plant_choice, "plant_after_shot", linear_foresaw_better)
+    with qtbot.waitSignal(panel.fit_finished, timeout=TIMEOUT_MS) as blocker:
+        panel.fit()
+    assert asked == [(run0.record, run1.record, run1.settings["forecast_e_max_test_m_s"])]
+    assert blocker.args[0].details["forecast_plant"] == "linear"
+    assert blocker.args[0].details["plant"] == "linear"
+    assert panel.state.pending().settings["forecast_plant"] == "linear"
+    assert "forecast with the linear plant" in panel.status.text()
+    # The series keeps it: the next update does not ask again.
+    with qtbot.waitSignal(panel.fit_finished, timeout=TIMEOUT_MS):
+        panel.run_on_virtual_machine()
+    with qtbot.waitSignal(panel.fit_finished, timeout=TIMEOUT_MS) as blocker:
+        panel.fit()
+    assert len(asked) == 1 and blocker.args[0].details["forecast_plant"] == "linear"

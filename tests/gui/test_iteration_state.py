@@ -198,3 +198,23 @@ def test_best_run_is_judged_over_the_test_not_by_eq35_as_written():
     # A record whose break was not found is judged by eq. 35 as written.
     run0.e_max_to_fracture_m_s = np.nan
     assert state.base_run() is run1
+
+
+def test_the_forecast_plant_holds_once_a_shot_chose_it_and_the_pair_needs_both_records():
+    """The series keeps a plant a drive was computed with; the rule asks about a shot
+    only when its drive's parent is measured and its forecast is known."""
+    runs = [
+        _run(0, 1.0),
+        _run(1, 0.8, learned_from=0, forecast_e_max_test_m_s=0.2),
+        _run(2, None, learned_from=1, forecast_e_max_test_m_s=0.3),
+        _run(3, 0.5, learned_from=1),
+    ]
+    state = IterationState(FakeSession(runs))
+    assert state.forecast_plant() == "auto"
+    parent, forecast = state.forecast_pair(runs[1])
+    assert parent is runs[0] and forecast == 0.2
+    assert state.forecast_pair(runs[0]) is None  # no parent
+    assert state.forecast_pair(runs[2]) is None  # not measured yet
+    assert state.forecast_pair(runs[3]) is None  # no forecast kept with its drive
+    runs.append(_run(4, 0.3, learned_from=3, forecast_plant="linear"))
+    assert IterationState(FakeSession(runs)).forecast_plant() == "linear"

@@ -35,7 +35,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from hrt_gui.errors import InputError
+from hrt_gui.errors import HrtError, InputError
 from hrt_gui.gui import backend
 from hrt_gui.gui.commands import set_setting
 from hrt_gui.gui.iteration_state import SETTINGS_KEY, IterationState
@@ -334,15 +334,40 @@ class IterationController:
         c1 = self.state.c1_setting()
         full_scale = model.machine.drive_full_scale
         scale = self.state.base_trust_scale(run)
-        settings = settings.with_updates(q_penalty_scale=self.state.q_penalty_scale())
+        settings = settings.with_updates(
+            q_penalty_scale=self.state.q_penalty_scale(),
+            forecast_plant=self.state.forecast_plant(),
+        )
+        pair = self.state.forecast_pair(run) if method == "model-based" else None
         drive = run.drive.__class__(
             run.drive.time_s, run.drive.drive_V, {**run.drive.metadata, "iteration": str(run.index)}
         )
 
         def work(progress, cancel):
+            from hrt_gui.learning.model_based.plant_choice import plant_after_shot
+
+            step_settings = settings
+            if pair is not None and settings.forecast_plant == "auto":
+                progress(0.05, "which plant foresaw the last shot")
+                parent, forecast = pair
+                try:
+                    plant, _ = plant_after_shot(
+                        model,
+                        parent.drive,
+                        parent.record,
+                        drive,
+                        run.record,
+                        forecast,
+                        target,
+                        settings,
+                    )
+                except HrtError:  # advisory: a record that cannot answer leaves it to the load
+                    plant = "auto"
+                step_settings = settings.with_updates(forecast_plant=plant)
+                cancel.check()
             progress(0.1, f"{method} iteration")
             result = backend.iterate(
-                method, model, drive, run.record, target, settings, trust_scale=scale
+                method, model, drive, run.record, target, step_settings, trust_scale=scale
             )
             cancel.check()
             progress(0.8, "predicting the next run")
@@ -391,6 +416,9 @@ class IterationController:
             extra["forecast_e_max_test_m_s"] = forecast
         if "q_penalty_scale" in result.details:
             extra["q_penalty_scale"] = float(result.details["q_penalty_scale"])
+        plant = result.details.get("forecast_plant", "auto")
+        if plant != "auto":
+            extra["forecast_plant"] = plant
         index = self._add_drive(
             run, model, result, str(result.method), predicted, report, check, **extra
         )
@@ -400,6 +428,8 @@ class IterationController:
             # Say why the update is more (or less) cautious than the first one was.
             how = "more cautious" if scale > 1.0 else "sharper"
             caution = f"; {how} above the valve bandwidth (λ_Q × {scale:g}, earlier forecasts)"
+        if plant != "auto":
+            caution += f"; forecast with the {plant} plant (it foresaw an earlier shot better)"
         self.view.set_status(
             f"drive {index} ({result.method}, learnt from run {run.index}) ready:"
             f" {report.summary()}{caution}{stall_note(result.details)}"

@@ -9,6 +9,8 @@
 * :mod:`.solver`: Gauss–Newton on that objective.
 * :mod:`.robust`: the regularisation chosen by its worst forecast over plausible plants.
 * :mod:`.iteration`: one model-based iteration end to end.
+* :mod:`.agreement`, :mod:`.plant_choice`: what a series of shots says about the model
+  (λ_Q from the ratio test; the forecast plant from which one foresaw a shot).
 * :mod:`.forecast`: the check before the shot (``|1 − L·G|``, forecast, warnings).
 * :mod:`.warm_start`: the first drive for a new specimen from a converged test.
 """

@@ -66,6 +66,9 @@ def model_based_iteration(
         options = dataclasses.replace(
             options, q_penalty=options.q_penalty * settings.q_penalty_scale
         )
+    if settings.forecast_plant != "auto" and options.plant == "auto":
+        # The series found this plant the better forecaster (plant_choice.py).
+        options = dataclasses.replace(options, plant=settings.forecast_plant)
     settings = settings.for_method("model-based")
     inputs = trial or prepare_full(
         model,
@@ -100,6 +103,7 @@ def model_based_iteration(
         "options": options.to_dict(),
         "step_gain": gain,
         "q_penalty_scale": settings.q_penalty_scale,
+        "forecast_plant": settings.forecast_plant,
     }
     result = finish(drive, change, inputs, settings, METHOD_NAME, limits, clip, details)
     result.predicted_velocity = forecast.velocity_m_s
