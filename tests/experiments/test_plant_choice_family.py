@@ -23,9 +23,9 @@ import math
 import pytest
 
 from hrt_gui.experiments import family_bench
-from hrt_gui.experiments.family_bench import MachinesConfig, rows_where, run_machines
 from hrt_gui.learning.model_based import plant_choice
 from hrt_gui.learning.settings import DEFAULT_METHOD
+from tests.experiments.helpers import default_method_figures
 
 
 def _run(monkeypatch, machine, case, seed=0, *, choose=True):
@@ -41,14 +41,7 @@ def _run(monkeypatch, machine, case, seed=0, *, choose=True):
         return out
 
     monkeypatch.setattr(family_bench, "plant_after_shot", recorded)
-    config = MachinesConfig(machines=(machine,), cases=(case,), iterations=3, jobs=1, seed=seed)
-    rows = run_machines(config).rows
-    figures = []
-    for k in (1, 2, 3):
-        (row,) = rows_where(rows, method=DEFAULT_METHOD, iteration=k)
-        assert row["refused"] is False, row["refusal"]
-        figures.append(row["percent_of_initial_test"])
-    return figures, asked
+    return default_method_figures(machine, case, seed), asked
 
 
 def test_near_stall_a_shot_the_linear_plant_foresaw_better_switches_the_plant(

@@ -19,10 +19,11 @@ from __future__ import annotations
 import pytest
 
 from hrt_gui.experiments import family_bench
-from hrt_gui.experiments.family_bench import MachinesConfig, rows_where, run_machines
+from hrt_gui.experiments.family_bench import MachinesConfig
 from hrt_gui.learning import methods
 from hrt_gui.learning.model_based.options import ModelBasedOptions
 from hrt_gui.learning.settings import DEFAULT_METHOD
+from tests.experiments.helpers import default_method_figures
 
 
 def _figures(monkeypatch: pytest.MonkeyPatch, options: ModelBasedOptions | None) -> list[float]:
@@ -31,14 +32,7 @@ def _figures(monkeypatch: pytest.MonkeyPatch, options: ModelBasedOptions | None)
         default = methods.REGISTRY[DEFAULT_METHOD]
         method = methods.ModelBasedMethod(default.name, default.description, options=options)
         monkeypatch.setitem(methods.REGISTRY, DEFAULT_METHOD, method)
-    config = MachinesConfig(machines=("table1",), cases=("45%-short",), iterations=3, jobs=1)
-    rows = run_machines(config).rows
-    figures = []
-    for k in (1, 2, 3):
-        (row,) = rows_where(rows, method=DEFAULT_METHOD, iteration=k)
-        assert row["refused"] is False, row["refusal"]
-        figures.append(row["percent_of_initial_test"])
-    return figures
+    return default_method_figures("table1", "45%-short")
 
 
 def test_without_the_re_solve_the_third_update_replays_the_second_drive(monkeypatch) -> None:

@@ -118,10 +118,10 @@ def test_a_new_history_needs_confirmation(window, dialogs):
     assert len(window.session.iterations) == 1
 
 
-def test_next_drive_learns_from_the_best_run_so_far(window, qtbot, tmp_path, dialogs):
+def _two_shots(window, qtbot):
+    """The iteration panel after the initial run and one model-based shot."""
     panel = window.panels["iteration"]
     window.tabs.setCurrentWidget(panel)
-    assert panel.state.values()["learn_from"] == "latest"
     panel.make_initial_drive()
     with qtbot.waitSignal(panel.fit_finished, timeout=TIMEOUT_MS):
         panel.run_on_virtual_machine()
@@ -129,7 +129,12 @@ def test_next_drive_learns_from_the_best_run_so_far(window, qtbot, tmp_path, dia
         panel.fit()
     with qtbot.waitSignal(panel.fit_finished, timeout=TIMEOUT_MS):
         panel.run_on_virtual_machine()
-    run0, run1 = window.session.iterations
+    return panel, *window.session.iterations
+
+
+def test_next_drive_learns_from_the_best_run_so_far(window, qtbot, tmp_path, dialogs):
+    panel, run0, run1 = _two_shots(window, qtbot)
+    assert panel.state.values()["learn_from"] == "latest"
     # A shot that came out worse than the first (as a scattered specimen can): the
     # panel's bookkeeping of run 1 says so.
     run1.e_max_to_fracture_m_s = 2.0 * run0.e_max_to_fracture_m_s
@@ -184,16 +189,7 @@ def test_a_shot_the_linear_plant_foresaw_better_fixes_the_forecast_plant(
     and forecast), forecasts with the plant it answers, and keeps it for the series."""
     from hrt_gui.learning.model_based import plant_choice
 
-    panel = window.panels["iteration"]
-    window.tabs.setCurrentWidget(panel)
-    panel.make_initial_drive()
-    with qtbot.waitSignal(panel.fit_finished, timeout=TIMEOUT_MS):
-        panel.run_on_virtual_machine()
-    with qtbot.waitSignal(panel.fit_finished, timeout=TIMEOUT_MS):
-        panel.fit()
-    with qtbot.waitSignal(panel.fit_finished, timeout=TIMEOUT_MS):
-        panel.run_on_virtual_machine()
-    run0, run1 = window.session.iterations
+    panel, run0, run1 = _two_shots(window, qtbot)
     asked = []
 
     def linear_foresaw_better(model, parent_drive, parent_record, drive, record, forecast, *rest):
