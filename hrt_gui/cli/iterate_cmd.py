@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -129,7 +130,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--history",
         type=Path,
         metavar="DIR",
-        help="iteration history folder: store the drive, its record and the new drive",
+        help="iteration history folder: store the drive, its record and the new drive;"
+        " the model-based update then learns from the series (earlier forecasts, plant)",
     )
     parser.add_argument("--json", action="store_true", help="print a JSON summary")
     parser.add_argument("-o", "--output", type=Path, required=True, help="drive D_k+1 to write")
@@ -203,8 +205,14 @@ def run(args: argparse.Namespace) -> int:
     check_target_in_table(model, target, "--profile" if args.profile else "--velocity")
     _check_output(args.output, args.force)
     history = parent = None
+    series_note = ""
     if args.history is not None:
         history, parent = _open_history(args.history, limits, drive)
+        if args.method == "model-based":
+            from hrt_gui.learning.series import series_settings
+
+            series = series_settings(history, parent, model, drive, record, target, settings)
+            settings, series_note = series.settings, series.summary()
     result = iterate(
         args.method,
         model,
@@ -279,6 +287,8 @@ def run(args: argparse.Namespace) -> int:
         "drive_record_check": pair.to_dict(),
         **{k: v for k, v in result.details.items() if isinstance(v, int | float | str)},
     }
+    if series_note:
+        summary["series"] = series_note
     if shot_check is not None:
         summary["check_before_shot"] = shot_check.to_dict()
     if args.json:
@@ -294,6 +304,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"record e_max {metric}  {result.metrics['e_max_m_s']:.4f} m/s")
     print(f"record e_mean {metric} {result.metrics['e_mean_m_s']:.4f} m/s")
     print(f"max change      {summary['max_change_V']:.4f} V")
+    if series_note:
+        print(f"series          {series_note}")
     if result.details.get("stall_note"):
         # Otherwise the operator sees a drive from an update that found nothing to change.
         print(f"update          {result.details['stall_note']}")
@@ -400,6 +412,7 @@ def _store(
     if parent is None:
         parent = history.add_drive(drive, note=f"imported from {drive.source}")[0].index
     history.attach_record(parent, record, result.metrics)
+    forecast = result.details.get("forecast_e_max_test_m_s")
     entry, report = history.add_drive(
         result.drive,
         parent=parent,
@@ -407,5 +420,9 @@ def _store(
         window=result.window,
         method=result.method,
         clip=clip,
+        # The series' ratio test and forecast plant read it (learning/series.py).
+        forecast_e_max_test_m_s=(
+            float(forecast) if isinstance(forecast, float) and math.isfinite(forecast) else None
+        ),
     )
     return history.drive(entry.index), report

@@ -84,6 +84,10 @@ class IterationEntry:
         Method name, creation time (ISO 8601, UTC) and a free note.
     shot
         The shot log of the specimen tested with the drive (empty until known).
+    forecast_e_max_test_m_s
+        e_max over the test the model-based update forecast for this drive, m/s (None for
+        other drives): the series' ratio test and forecast plant read it
+        (:mod:`hrt_gui.learning.series`).
     """
 
     index: int
@@ -97,6 +101,7 @@ class IterationEntry:
     created_utc: str = ""
     note: str = ""
     shot: ShotLog = field(default_factory=ShotLog)
+    forecast_e_max_test_m_s: float | None = None
     folder: Path | None = field(default=None, compare=False, repr=False)
 
     @property
@@ -127,6 +132,7 @@ class IterationEntry:
             "created_utc": self.created_utc,
             "note": self.note,
             "shot": self.shot.to_dict(),
+            "forecast_e_max_test_m_s": self.forecast_e_max_test_m_s,
         }
 
     @classmethod
@@ -134,6 +140,7 @@ class IterationEntry:
         """Inverse of :meth:`to_dict` (``folder``: where its files are)."""
         settings = data.get("settings")
         window = data.get("window")
+        forecast = data.get("forecast_e_max_test_m_s")
         return cls(
             index=int(data["index"]),
             parent=None if data.get("parent") is None else int(data["parent"]),
@@ -146,6 +153,7 @@ class IterationEntry:
             created_utc=str(data.get("created_utc", "")),
             note=str(data.get("note", "")),
             shot=ShotLog.from_dict(data.get("shot"), folder, "shot"),
+            forecast_e_max_test_m_s=(None if forecast is None else float(forecast)),
             folder=folder,
         )
 
@@ -309,8 +317,10 @@ class IterationHistory:
         method: str | None = None,
         note: str = "",
         clip: bool = False,
+        forecast_e_max_test_m_s: float | None = None,
     ) -> tuple[IterationEntry, SafetyReport]:
-        """Add a drive after checking it against its parent.
+        """Add a drive after checking it against its parent (``forecast_e_max_test_m_s``:
+        the model-based update's forecast for it, kept for the series).
 
         Raises
         ------
@@ -333,6 +343,7 @@ class IterationHistory:
             method=method or ("initial" if settings is None else settings.method),
             created_utc=datetime.now(UTC).isoformat(timespec="seconds"),
             note=note,
+            forecast_e_max_test_m_s=forecast_e_max_test_m_s,
             folder=self.folder,
         )
         self.entries.append(entry)
@@ -500,6 +511,10 @@ def validate_index(data: Any, path: str | Path | None = None) -> list[dict[str, 
             if key in item and not isinstance(item[key], str):
                 raise InputError("must be text", path, f"{where}.{key}")
         ShotLog.from_dict(item.get("shot"), path, f"{where}.shot")
+        forecast = item.get("forecast_e_max_test_m_s")
+        if forecast is not None:
+            low, high, unit = QUANTITY_RANGES["velocity"]
+            check_number(forecast, 0.0, high, unit, path, f"{where}.forecast_e_max_test_m_s")
     return items
 
 

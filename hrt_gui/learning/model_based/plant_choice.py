@@ -16,8 +16,9 @@ played (:func:`foresight`). Where the linear plant's forecast is the closer one 
 the shot's test, both on the drive's clock), the later updates of that series use the
 linear plant (:func:`plant_after_shot`); the iteration panel and ``hrt bench machines``
 keep the choice with the series, like the ratio test of
-:mod:`~hrt_gui.learning.model_based.agreement`. ``hrt iterate`` learns from one record
-and keeps ``"auto"``.
+:mod:`~hrt_gui.learning.model_based.agreement`; so does ``hrt iterate --history``
+(:mod:`hrt_gui.learning.series`). Without a history it learns from one record and keeps
+``"auto"``.
 
 Both conditions are needed (docs/beyond-the-paper.md §6, development machines only): the
 miss alone also switched figure2 "90%-long" (0.92 of the stall force), whose nonlinear
