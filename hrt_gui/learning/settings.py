@@ -121,8 +121,8 @@ class IterationSettings:
         (:attr:`~hrt_gui.learning.model_based.options.ModelBasedOptions.q_penalty`). The
         iteration panel and ``hrt bench machines`` set it from the history by the ratio
         test of :mod:`hrt_gui.learning.model_based.agreement` (how well the forecasts of
-        earlier shots came true), and so does ``hrt iterate --history`` (:mod:`hrt_gui.learning.series`);
-        1 for an iteration from one record.
+        earlier shots came true), and so does ``hrt iterate --history``
+        (:mod:`hrt_gui.learning.series`); 1 for an iteration from one record.
     forecast_plant
         The plant the model-based update forecasts with where its options leave it to
         ``"auto"``: ``"auto"``, ``"linear"`` or ``"nonlinear"``. The iteration panel and

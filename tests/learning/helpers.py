@@ -21,6 +21,9 @@ from hrt_gui.record import DriveSignal, Record
 from hrt_gui.signals.filters import record_velocity
 from hrt_gui.signals.metrics import trial_errors, velocity_errors
 
+#: Target velocity of the ``constant_drive_shot`` fixture (conftest.py), m/s.
+SHOT_VELOCITY_M_S = 5.0
+
 
 def make_model(c1: float = 0.5) -> PlantModel:
     """A plausible identified model of the reference machine (values of its datasheet)."""

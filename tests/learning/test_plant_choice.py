@@ -15,18 +15,14 @@ from hrt_gui.errors import InputError
 from hrt_gui.learning.model_based import plant_choice
 from hrt_gui.learning.model_based.plant_choice import Foresight, plant_after_shot
 from hrt_gui.learning.settings import IterationSettings
-from hrt_gui.machine import procedures
-from hrt_gui.machine.virtual_machine import VirtualMachine
+from tests.learning.helpers import SHOT_VELOCITY_M_S
 
-VELOCITY_M_S = 5.0
+VELOCITY_M_S = SHOT_VELOCITY_M_S
 
 
 @pytest.fixture(scope="module")
-def shot():
-    """The virtual machine's constant-drive test at 5 m/s with a 50 kN specimen."""
-    vm = VirtualMachine.default()
-    drive = vm.constant_drive(VELOCITY_M_S, procedures.DEFAULT_SPECIMEN_DURATION_S, 10_000.0)
-    return drive, procedures.initial_specimen_test(vm, VELOCITY_M_S, 50e3)
+def shot(constant_drive_shot):
+    return constant_drive_shot
 
 
 def _measured_e_max(record) -> float:

@@ -14,17 +14,14 @@ from hrt_gui.learning.history import IterationHistory
 from hrt_gui.learning.model_based.agreement import ForecastOutcome, penalty_scale
 from hrt_gui.learning.series import TEST_METRIC, series_settings
 from hrt_gui.learning.settings import IterationSettings
-from hrt_gui.machine import procedures
-from hrt_gui.machine.virtual_machine import VirtualMachine
+from tests.learning.helpers import SHOT_VELOCITY_M_S
 
-VELOCITY_M_S = 5.0
+VELOCITY_M_S = SHOT_VELOCITY_M_S
 
 
 @pytest.fixture(scope="module")
-def shot():
-    vm = VirtualMachine.default()
-    drive = vm.constant_drive(VELOCITY_M_S, procedures.DEFAULT_SPECIMEN_DURATION_S, 10_000.0)
-    return drive, procedures.initial_specimen_test(vm, VELOCITY_M_S, 50e3)
+def shot(constant_drive_shot):
+    return constant_drive_shot
 
 
 def _history(tmp_path, shot, *, forecast, plant="auto"):
