@@ -23,12 +23,10 @@ import numpy as np
 from hrt_gui.errors import HrtError
 from hrt_gui.learning.history import IterationEntry, IterationHistory
 from hrt_gui.learning.model_based.agreement import ForecastOutcome, penalty_scale
-from hrt_gui.learning.model_based.plant_choice import plant_after_shot
+from hrt_gui.learning.model_based.plant_choice import plant_after_shot, record_e_max_test
 from hrt_gui.learning.settings import IterationSettings
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, FloatArray, Record
-from hrt_gui.signals.filters import record_velocity
-from hrt_gui.signals.metrics import trial_errors
 
 #: The metric key of a stored record's e_max over the test (hit → break).
 TEST_METRIC = "e_max_test_m_s"
@@ -98,7 +96,7 @@ def series_settings(
     if played is None or np.ndim(target_velocity_m_s) != 0:
         return SeriesSettings(settings, (), None)
     lineage = [history.entry(i) for i in history.lineage(played)]
-    measured_now = _e_max_test(record, target_velocity_m_s, settings)
+    measured_now = record_e_max_test(record, target_velocity_m_s, settings.force_threshold_N)
     outcomes = []
     for position, entry in enumerate(lineage[1:], start=1):
         parent = lineage[position - 1]
@@ -143,17 +141,3 @@ def _outcome(
     if not all(math.isfinite(v) for v in (before, forecast, measured)):
         return None
     return ForecastOutcome(float(before), float(forecast), float(measured))
-
-
-def _e_max_test(
-    record: Record, target_velocity_m_s: FloatArray | float, settings: IterationSettings
-) -> float:
-    velocity = np.asarray(record_velocity(record), dtype=np.float64)
-    return trial_errors(
-        record.time_s,
-        velocity,
-        target_velocity_m_s,
-        record.force_N,
-        settings.force_threshold_N,
-        source=record.source,
-    ).hit_to_break.e_max_m_s

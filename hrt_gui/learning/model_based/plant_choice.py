@@ -149,14 +149,7 @@ def plant_after_shot(
     """
     if not math.isfinite(forecast_e_max_test_m_s) or forecast_e_max_test_m_s <= 0.0:
         return "auto", None
-    measured = trial_errors(
-        record.time_s,
-        np.asarray(record_velocity(record), dtype=np.float64),
-        target_velocity_m_s,
-        record.force_N,
-        settings.force_threshold_N,
-        source=record.source,
-    ).hit_to_break.e_max_m_s
+    measured = record_e_max_test(record, target_velocity_m_s, settings.force_threshold_N)
     if not measured > MISS_RATIO * forecast_e_max_test_m_s:
         return "auto", None
     seen = foresight(
@@ -170,3 +163,17 @@ def plant_after_shot(
         options,
     )
     return ("linear" if seen.closer == "linear" else "auto"), seen
+
+
+def record_e_max_test(
+    record: Record, target_velocity_m_s: FloatArray | float, threshold_N: float
+) -> float:
+    """e_max over a record's test (hit → break), m/s: the headline figure of a shot."""
+    return trial_errors(
+        record.time_s,
+        np.asarray(record_velocity(record), dtype=np.float64),
+        target_velocity_m_s,
+        record.force_N,
+        threshold_N,
+        source=record.source,
+    ).hit_to_break.e_max_m_s
