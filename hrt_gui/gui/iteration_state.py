@@ -210,16 +210,24 @@ class IterationState:
             )
         return penalty_scale(outcomes)
 
-    def forecast_plant(self) -> str:
-        """The forecast plant the series has fixed ("linear"), else "auto".
+    def forecast_plant(self, run: IterationRun) -> str:
+        """The forecast plant ``run``'s lineage has fixed ("linear"), else "auto".
 
         A drive computed after a shot showed the linear plant the better forecaster
         carries ``forecast_plant`` in its settings
         (:mod:`hrt_gui.learning.model_based.plant_choice`); the choice holds for the
-        series' later updates.
+        drives learnt from it, as ``hrt iterate --history`` reads it
+        (:mod:`hrt_gui.learning.series`).
         """
-        fixed = {r.settings.get("forecast_plant") for r in self.runs}
-        return "linear" if "linear" in fixed else "auto"
+        by_index = {r.index: r for r in self.runs}
+        seen: set[int] = set()
+        current: IterationRun | None = run
+        while current is not None and current.index not in seen:
+            if current.settings.get("forecast_plant") == "linear":
+                return "linear"
+            seen.add(current.index)
+            current = by_index.get(current.settings.get("learned_from"))  # type: ignore[arg-type]
+        return "auto"
 
     def forecast_pair(self, run: IterationRun) -> tuple[IterationRun, float] | None:
         """``run``'s parent and the forecast made for ``run``'s drive, if both are known.

@@ -201,7 +201,7 @@ def test_best_run_is_judged_over_the_test_not_by_eq35_as_written():
 
 
 def test_the_forecast_plant_holds_once_a_shot_chose_it_and_the_pair_needs_both_records():
-    """The series keeps a plant a drive was computed with; the rule asks about a shot
+    """The lineage keeps a plant a drive was computed with; the rule asks about a shot
     only when its drive's parent is measured and its forecast is known."""
     runs = [
         _run(0, 1.0),
@@ -210,11 +210,15 @@ def test_the_forecast_plant_holds_once_a_shot_chose_it_and_the_pair_needs_both_r
         _run(3, 0.5, learned_from=1),
     ]
     state = IterationState(FakeSession(runs))
-    assert state.forecast_plant() == "auto"
+    assert state.forecast_plant(runs[3]) == "auto"
     parent, forecast = state.forecast_pair(runs[1])
     assert parent is runs[0] and forecast == 0.2
     assert state.forecast_pair(runs[0]) is None  # no parent
     assert state.forecast_pair(runs[2]) is None  # not measured yet
     assert state.forecast_pair(runs[3]) is None  # no forecast kept with its drive
     runs.append(_run(4, 0.3, learned_from=3, forecast_plant="linear"))
-    assert IterationState(FakeSession(runs)).forecast_plant() == "linear"
+    runs.append(_run(5, 0.2, learned_from=4))
+    state = IterationState(FakeSession(runs))
+    # Held along the lineage (5 ← 4 ← 3 ← 1 ← 0), not on a branch that never had it.
+    assert state.forecast_plant(runs[5]) == "linear"
+    assert state.forecast_plant(runs[3]) == "auto" and state.forecast_plant(runs[1]) == "auto"

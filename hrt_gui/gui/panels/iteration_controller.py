@@ -331,7 +331,7 @@ class IterationController(WarmStartActions):
         scale = self.state.base_trust_scale(run)
         settings = settings.with_updates(
             q_penalty_scale=self.state.q_penalty_scale(),
-            forecast_plant=self.state.forecast_plant(),
+            forecast_plant=self.state.forecast_plant(run),
         )
         pair = self.state.forecast_pair(run) if method == "model-based" else None
         drive = run.drive.__class__(
