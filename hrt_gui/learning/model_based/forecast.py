@@ -41,6 +41,7 @@ from typing import Any
 
 import numpy as np
 
+from hrt_gui.errors import HrtError
 from hrt_gui.learning.drive_record_check import ensure_drive_record
 from hrt_gui.learning.model_based.full_grid import prepare_full
 from hrt_gui.learning.model_based.options import ModelBasedOptions
@@ -55,7 +56,7 @@ from hrt_gui.learning.trial import Trial
 from hrt_gui.model.frequency import drive_to_velocity_response_Hz
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, FloatArray, Record
-from hrt_gui.signals.metrics import metric_label
+from hrt_gui.signals.metrics import POST_BREAK_WINDOW_S, metric_label, trial_errors
 
 #: Smallest relative uncertainty assumed per parameter (fits understate model-structure error).
 UNCERTAINTY_FLOOR = {"omega1": 0.1, "zeta1": 0.2, "omega2": 0.1, "zeta20": 0.3, "zeta21": 0.3}
@@ -75,6 +76,13 @@ STALL_WARNING = 0.9
 #: A next drive within this fraction of full scale of the last one (a third of a 16-bit DAC's
 #: step) is the last drive again.
 UNCHANGED_DRIVE_FRACTION = 1e-5
+#: Warn when the forecast post-break overshoot exceeds the last run's by this much, m/s:
+#: the released piston surges into the bump stops. On the development machines the
+#: forecast overshoot follows the measured one (correlation 0.78 over the nominal
+#: updates; docs/beyond-the-paper.md §3); with scatter this warning fired on 23 of 300
+#: updates, about 15 of them followed by a rise of more than 2 m/s (compact25 "90%-long":
+#: 0.9 m/s before, 8.8 forecast, 10.25 measured).
+OVERSHOOT_WARNING_M_S = 2.0
 
 
 def plant_response(
@@ -198,6 +206,12 @@ class ShotCheck:
         The same over the test itself, hit → break (the headline figure): the forecast's
         own test and the last record's (:func:`~hrt_gui.signals.metrics.trial_errors`).
         The warning about a worse forecast compares these.
+    forecast_overshoot_m_s, last_overshoot_m_s
+        Post-break overshoot (peak velocity within
+        :data:`~hrt_gui.signals.metrics.POST_BREAK_WINDOW_S` after the break, minus the
+        target there) of the forecast and of the last record on the drive's grid, m/s;
+        NaN without a break. A forecast :data:`OVERSHOOT_WARNING_M_S` above the last run's
+        is warned about.
     warnings
         One sentence per problem found; empty when the shot looks sound.
     """
@@ -217,6 +231,8 @@ class ShotCheck:
     last_e_max_test_m_s: float
     warnings: list[str] = field(default_factory=list)
     details: dict[str, Any] = field(default_factory=dict)
+    forecast_overshoot_m_s: float = math.nan
+    last_overshoot_m_s: float = math.nan
 
     @property
     def ok(self) -> bool:
@@ -239,6 +255,17 @@ class ShotCheck:
             f" e_max {metric_label(METRIC_VELOCITY_CUTOFF_HZ)}"
             f" {self.last_e_max_m_s:.3f} m/s (the figures hrt metrics reports)",
         ]
+        if math.isfinite(self.forecast_overshoot_m_s):
+            last = (
+                f"{self.last_overshoot_m_s:.2f} m/s"
+                if math.isfinite(self.last_overshoot_m_s)
+                else "no break"
+            )
+            lines.append(
+                f"post-break overshoot (peak within {1e3 * POST_BREAK_WINDOW_S:.0f} ms after"
+                f" the break, minus target): forecast {self.forecast_overshoot_m_s:.2f} m/s,"
+                f" last run {last}"
+            )
         lines += [f"WARNING: {w}" for w in self.warnings]
         return lines
 
@@ -258,6 +285,8 @@ class ShotCheck:
             "last_e_max_metric": f"e_max {metric_label(METRIC_VELOCITY_CUTOFF_HZ)}",
             "forecast_e_max_test_m_s": self.forecast_e_max_test_m_s,
             "last_e_max_test_m_s": self.last_e_max_test_m_s,
+            "forecast_overshoot_m_s": _json_number(self.forecast_overshoot_m_s),
+            "last_overshoot_m_s": _json_number(self.last_overshoot_m_s),
             "warnings": list(self.warnings),
         }
 
@@ -478,6 +507,19 @@ def check_before_shot(
             f"the forecast e_max over the test ({forecast_test:.3f} m/s) is larger than the"
             f" last run's ({last_test:.3f} m/s, hit to break)"
         )
+    forecast_overshoot = _overshoot(
+        inputs.aligned.time_s, forecast.velocity_m_s, inputs.target_m_s, forecast.break_time_s
+    )
+    last_overshoot = _last_overshoot(inputs, settings.force_threshold_N)
+    last_known = math.isfinite(last_overshoot)
+    if forecast_overshoot > (last_overshoot if last_known else 0.0) + OVERSHOOT_WARNING_M_S:
+        last_text = (
+            f"last run: {last_overshoot:.1f} m/s" if last_known else "the last run did not break"
+        )
+        warnings.append(
+            f"the forecast has the piston surge {forecast_overshoot:.1f} m/s above the target"
+            f" after the break ({last_text}): check the travel to the bump stops"
+        )
     return ShotCheck(
         frequencies_Hz=f,
         convergence=nominal,
@@ -493,6 +535,8 @@ def check_before_shot(
         forecast_e_max_test_m_s=forecast_test,
         last_e_max_test_m_s=last_test,
         warnings=warnings,
+        forecast_overshoot_m_s=forecast_overshoot,
+        last_overshoot_m_s=last_overshoot,
         details={
             "forecast_impact_s": forecast.impact_time_s,
             "forecast_break_s": forecast.break_time_s,
@@ -507,3 +551,35 @@ def check_before_shot(
             "error_index_fallback": problem.details.get("error_index_fallback"),
         },
     )
+
+
+def _overshoot(
+    time_s: FloatArray, velocity_m_s: FloatArray, target_m_s: FloatArray, break_s: float | None
+) -> float:
+    """Peak velocity within the post-break window minus the target there, m/s (NaN: none)."""
+    if break_s is None:
+        return math.nan
+    after = (time_s > break_s) & (time_s <= break_s + POST_BREAK_WINDOW_S)
+    if not np.any(after):
+        return math.nan
+    i = np.flatnonzero(after)[int(np.argmax(velocity_m_s[after]))]
+    return float(velocity_m_s[i] - np.broadcast_to(target_m_s, velocity_m_s.shape)[i])
+
+
+def _last_overshoot(inputs: Trial, threshold_N: float) -> float:
+    """The last record's post-break overshoot on the drive's grid (as the forecast's)."""
+    aligned = inputs.aligned
+    covered = np.asarray(aligned.covered, dtype=bool)
+    force = np.where(covered, aligned.force_N, 0.0)
+    try:
+        return float(
+            trial_errors(
+                aligned.time_s, aligned.velocity_m_s, inputs.target_m_s, force, threshold_N
+            ).post_break_overshoot_m_s
+        )
+    except HrtError:  # no test in the covered samples: nothing to compare
+        return math.nan
+
+
+def _json_number(value: float) -> float | None:
+    return value if math.isfinite(value) else None
