@@ -276,17 +276,35 @@ def trial_errors(
         # Hit and break within one sample interval: the sample nearest the test.
         mask = np.zeros(time_s.size, dtype=bool)
         mask[min(events.hit_index + 1, time_s.size - 1)] = True
-    overshoot = math.nan
-    if events.broke:
-        after = (time_s > events.break_s) & (time_s <= events.break_s + POST_BREAK_WINDOW_S)
-        if np.any(after):
-            i = np.flatnonzero(after)[int(np.argmax(velocity[after]))]
-            overshoot = float(velocity[i] - target[i])
+    overshoot = post_break_overshoot(
+        time_s, velocity, target, events.break_s if events.broke else None
+    )
     return TrialErrors(
         eq35=eq35,
         hit_to_break=_errors_over(time_s, velocity, target, mask),
         post_break_overshoot_m_s=overshoot,
         fracture=events,
+    )
+
+
+def post_break_overshoot(
+    time_s: FloatArray,
+    velocity_m_s: FloatArray,
+    target_m_s: FloatArray | float,
+    break_s: float | None,
+) -> float:
+    """Peak velocity within :data:`POST_BREAK_WINDOW_S` after ``break_s`` minus the target
+    there, m/s; NaN without a break or a sample after it."""
+    if break_s is None:
+        return math.nan
+    time_s = np.asarray(time_s, dtype=np.float64)
+    velocity = np.asarray(velocity_m_s, dtype=np.float64)
+    after = (time_s > break_s) & (time_s <= break_s + POST_BREAK_WINDOW_S)
+    if not np.any(after):
+        return math.nan
+    i = np.flatnonzero(after)[int(np.argmax(velocity[after]))]
+    return float(
+        velocity[i] - np.broadcast_to(np.asarray(target_m_s, dtype=np.float64), velocity.shape)[i]
     )
 
 

@@ -14,11 +14,10 @@ import math
 import numpy as np
 import pytest
 
-from hrt_gui.learning.model_based import forecast as forecast_module
 from hrt_gui.learning.model_based.forecast import OVERSHOOT_WARNING_M_S, check_before_shot
 from hrt_gui.record import DriveSignal
 from hrt_gui.signals.filters import record_velocity
-from hrt_gui.signals.metrics import trial_errors
+from hrt_gui.signals.metrics import post_break_overshoot, trial_errors
 from tests.learning.helpers import SHOT_VELOCITY_M_S
 
 
@@ -62,5 +61,5 @@ def test_the_overshoot_is_the_peak_after_the_break_minus_the_target() -> None:
     velocity[120] = 9.0  # 2 ms after a break at 10 ms
     velocity[90] = 20.0  # before the break: not counted
     target = np.full(200, 5.0)
-    assert forecast_module._overshoot(time_s, velocity, target, 0.010) == pytest.approx(4.0)
-    assert math.isnan(forecast_module._overshoot(time_s, velocity, target, None))
+    assert post_break_overshoot(time_s, velocity, target, 0.010) == pytest.approx(4.0)
+    assert math.isnan(post_break_overshoot(time_s, velocity, target, None))

@@ -56,7 +56,12 @@ from hrt_gui.learning.trial import Trial
 from hrt_gui.model.frequency import drive_to_velocity_response_Hz
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, FloatArray, Record
-from hrt_gui.signals.metrics import POST_BREAK_WINDOW_S, metric_label, trial_errors
+from hrt_gui.signals.metrics import (
+    POST_BREAK_WINDOW_S,
+    metric_label,
+    post_break_overshoot,
+    trial_errors,
+)
 
 #: Smallest relative uncertainty assumed per parameter (fits understate model-structure error).
 UNCERTAINTY_FLOOR = {"omega1": 0.1, "zeta1": 0.2, "omega2": 0.1, "zeta20": 0.3, "zeta21": 0.3}
@@ -507,7 +512,7 @@ def check_before_shot(
             f"the forecast e_max over the test ({forecast_test:.3f} m/s) is larger than the"
             f" last run's ({last_test:.3f} m/s, hit to break)"
         )
-    forecast_overshoot = _overshoot(
+    forecast_overshoot = post_break_overshoot(
         inputs.aligned.time_s, forecast.velocity_m_s, inputs.target_m_s, forecast.break_time_s
     )
     last_overshoot = _last_overshoot(inputs, settings.force_threshold_N)
@@ -551,19 +556,6 @@ def check_before_shot(
             "error_index_fallback": problem.details.get("error_index_fallback"),
         },
     )
-
-
-def _overshoot(
-    time_s: FloatArray, velocity_m_s: FloatArray, target_m_s: FloatArray, break_s: float | None
-) -> float:
-    """Peak velocity within the post-break window minus the target there, m/s (NaN: none)."""
-    if break_s is None:
-        return math.nan
-    after = (time_s > break_s) & (time_s <= break_s + POST_BREAK_WINDOW_S)
-    if not np.any(after):
-        return math.nan
-    i = np.flatnonzero(after)[int(np.argmax(velocity_m_s[after]))]
-    return float(velocity_m_s[i] - np.broadcast_to(target_m_s, velocity_m_s.shape)[i])
 
 
 def _last_overshoot(inputs: Trial, threshold_N: float) -> float:
