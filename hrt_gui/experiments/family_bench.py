@@ -351,7 +351,7 @@ def run_case(
             if refusal is None and math.isfinite(forecast):
                 outcomes.append(ForecastOutcome(tests[base], forecast, figures["e_max_test_m_s"]))
                 if method == DEFAULT_METHOD and plant == "auto":
-                    plant = _plant_after_shot(
+                    plant, _ = plant_after_shot(
                         task.model,
                         drives[base],
                         records[base],
@@ -371,14 +371,6 @@ def run_case(
             if on_drive is not None:
                 on_drive(method, k, drive)
     return rows
-
-
-def _plant_after_shot(*args: Any) -> str:
-    """:func:`plant_after_shot`'s plant; "auto" where a record cannot answer (advisory)."""
-    try:
-        return plant_after_shot(*args)[0]
-    except HrtError:
-        return "auto"
 
 
 def _row(

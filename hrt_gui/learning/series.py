@@ -20,7 +20,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hrt_gui.errors import HrtError
 from hrt_gui.learning.history import IterationEntry, IterationHistory
 from hrt_gui.learning.model_based.agreement import ForecastOutcome, penalty_scale
 from hrt_gui.learning.model_based.plant_choice import plant_after_shot, record_e_max_test
@@ -113,19 +112,16 @@ def series_settings(
         before = lineage[-2]
         before_record = before.record
         if before_record is not None:
-            try:
-                plant, _ = plant_after_shot(
-                    model,
-                    before.drive,
-                    before_record,
-                    drive,
-                    record,
-                    lineage[-1].forecast_e_max_test_m_s,
-                    target_velocity_m_s,
-                    settings,
-                )
-            except HrtError:  # advisory: a record that cannot answer leaves it to the load
-                plant = "auto"
+            plant, _ = plant_after_shot(
+                model,
+                before.drive,
+                before_record,
+                drive,
+                record,
+                lineage[-1].forecast_e_max_test_m_s,
+                target_velocity_m_s,
+                settings,
+            )
             source = played if plant != "auto" else None
     updated = settings.with_updates(q_penalty_scale=penalty_scale(outcomes), forecast_plant=plant)
     return SeriesSettings(updated, tuple(outcomes), source)

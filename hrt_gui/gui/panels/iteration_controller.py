@@ -35,7 +35,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from hrt_gui.errors import HrtError, InputError
+from hrt_gui.errors import InputError
 from hrt_gui.gui import backend
 from hrt_gui.gui.commands import set_setting
 from hrt_gui.gui.iteration_state import SETTINGS_KEY, IterationState
@@ -345,19 +345,16 @@ class IterationController(WarmStartActions):
             if pair is not None and settings.forecast_plant == "auto":
                 progress(0.05, "which plant foresaw the last shot")
                 parent, forecast = pair
-                try:
-                    plant, _ = plant_after_shot(
-                        model,
-                        parent.drive,
-                        parent.record,
-                        drive,
-                        run.record,
-                        forecast,
-                        target,
-                        settings,
-                    )
-                except HrtError:  # advisory: a record that cannot answer leaves it to the load
-                    plant = "auto"
+                plant, _ = plant_after_shot(
+                    model,
+                    parent.drive,
+                    parent.record,
+                    drive,
+                    run.record,
+                    forecast,
+                    target,
+                    settings,
+                )
                 step_settings = settings.with_updates(forecast_plant=plant)
                 cancel.check()
             progress(0.1, f"{method} iteration")

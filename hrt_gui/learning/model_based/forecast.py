@@ -41,7 +41,6 @@ from typing import Any
 
 import numpy as np
 
-from hrt_gui.errors import HrtError
 from hrt_gui.learning.drive_record_check import ensure_drive_record
 from hrt_gui.learning.model_based.full_grid import prepare_full
 from hrt_gui.learning.model_based.options import ModelBasedOptions
@@ -60,7 +59,6 @@ from hrt_gui.signals.metrics import (
     POST_BREAK_WINDOW_S,
     metric_label,
     post_break_overshoot,
-    trial_errors,
 )
 
 #: Smallest relative uncertainty assumed per parameter (fits understate model-structure error).
@@ -515,7 +513,7 @@ def check_before_shot(
     forecast_overshoot = post_break_overshoot(
         inputs.aligned.time_s, forecast.velocity_m_s, inputs.target_m_s, forecast.break_time_s
     )
-    last_overshoot = _last_overshoot(inputs, settings.force_threshold_N)
+    last_overshoot = _last_overshoot(inputs)
     last_known = math.isfinite(last_overshoot)
     if forecast_overshoot > (last_overshoot if last_known else 0.0) + OVERSHOOT_WARNING_M_S:
         last_text = (
@@ -558,19 +556,15 @@ def check_before_shot(
     )
 
 
-def _last_overshoot(inputs: Trial, threshold_N: float) -> float:
+def _last_overshoot(inputs: Trial) -> float:
     """The last record's post-break overshoot on the drive's grid (as the forecast's)."""
-    aligned = inputs.aligned
-    covered = np.asarray(aligned.covered, dtype=bool)
-    force = np.where(covered, aligned.force_N, 0.0)
-    try:
-        return float(
-            trial_errors(
-                aligned.time_s, aligned.velocity_m_s, inputs.target_m_s, force, threshold_N
-            ).post_break_overshoot_m_s
-        )
-    except HrtError:  # no test in the covered samples: nothing to compare
-        return math.nan
+    fracture = inputs.fracture
+    return post_break_overshoot(
+        inputs.aligned.time_s,
+        inputs.aligned.velocity_m_s,
+        inputs.target_m_s,
+        fracture.break_s if fracture.broke else None,
+    )
 
 
 def _json_number(value: float) -> float | None:

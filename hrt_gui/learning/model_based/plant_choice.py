@@ -34,6 +34,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from hrt_gui.errors import HrtError
 from hrt_gui.learning.model_based.full_grid import prepare_full
 from hrt_gui.learning.model_based.options import ModelBasedOptions
 from hrt_gui.learning.model_based.problem import build_problem
@@ -96,15 +97,8 @@ def foresight(
     shot = prepare_full(
         model, drive, record, target_velocity_m_s, settings, event_alignment=options.event_alignment
     )
-    aligned = shot.aligned
-    covered = np.asarray(aligned.covered, dtype=bool)
-    force = np.where(covered, aligned.force_N, 0.0)
-    velocity = np.asarray(aligned.velocity_m_s, dtype=np.float64)
-    events = trial_errors(
-        aligned.time_s, velocity, shot.target_m_s, force, settings.force_threshold_N
-    ).fracture
-    end = events.break_s if events.broke else float(aligned.time_s[-1])
-    test = covered & (aligned.time_s >= events.hit_s) & (aligned.time_s <= end)
+    velocity = np.asarray(shot.aligned.velocity_m_s, dtype=np.float64)
+    test = np.asarray(shot.aligned.covered, dtype=bool) & shot.test_mask
     new = np.asarray(drive.drive_V, dtype=np.float64)
     rms = {}
     for plant in ("linear", "nonlinear"):
@@ -144,24 +138,28 @@ def plant_after_shot(
     -------
     plant, foresight
         "linear" when the shot missed its forecast by more than :data:`MISS_RATIO` and
-        the linear plant foresaw it better (module docstring), else "auto"; the
+        the linear plant foresaw it better (module docstring), else "auto" (also when
+        a record cannot answer: the choice is advisory and never stops an update); the
         :class:`Foresight` when the shot missed (None otherwise).
     """
     if not math.isfinite(forecast_e_max_test_m_s) or forecast_e_max_test_m_s <= 0.0:
         return "auto", None
-    measured = record_e_max_test(record, target_velocity_m_s, settings.force_threshold_N)
-    if not measured > MISS_RATIO * forecast_e_max_test_m_s:
+    try:
+        measured = record_e_max_test(record, target_velocity_m_s, settings.force_threshold_N)
+        if not measured > MISS_RATIO * forecast_e_max_test_m_s:
+            return "auto", None
+        seen = foresight(
+            model,
+            learnt_from_drive,
+            learnt_from_record,
+            drive,
+            record,
+            target_velocity_m_s,
+            settings,
+            options,
+        )
+    except HrtError:  # advisory: records that cannot answer leave the plant to the load
         return "auto", None
-    seen = foresight(
-        model,
-        learnt_from_drive,
-        learnt_from_record,
-        drive,
-        record,
-        target_velocity_m_s,
-        settings,
-        options,
-    )
     return ("linear" if seen.closer == "linear" else "auto"), seen
 
 
