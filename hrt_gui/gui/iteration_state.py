@@ -25,6 +25,7 @@ import numpy as np
 from hrt_gui.errors import InputError
 from hrt_gui.gui import backend
 from hrt_gui.gui.panels.iteration_method import c1_in_use
+from hrt_gui.io.runs import FORECAST_SETTING
 from hrt_gui.learning.base_run import base_run_index, trust_scale
 from hrt_gui.learning.model_based.agreement import ForecastOutcome, penalty_scale
 from hrt_gui.learning.settings import DEFAULT_LEARN_FROM, IterationSettings
@@ -195,7 +196,7 @@ class IterationState:
         by_index = {r.index: r for r in runs}
         outcomes = []
         for run in runs:
-            forecast = run.settings.get("forecast_e_max_test_m_s")
+            forecast = run.settings.get(FORECAST_SETTING)
             parent = by_index.get(run.settings.get("learned_from"))  # type: ignore[arg-type]
             if run.record is None or parent is None or parent.record is None:
                 continue
@@ -235,7 +236,7 @@ class IterationState:
         What :func:`~hrt_gui.learning.model_based.plant_choice.plant_after_shot` needs
         to ask how well each plant foresaw ``run``.
         """
-        forecast = run.settings.get("forecast_e_max_test_m_s")
+        forecast = run.settings.get(FORECAST_SETTING)
         parent = {r.index: r for r in self.runs}.get(run.settings.get("learned_from"))  # type: ignore[arg-type]
         if run.record is None or parent is None or parent.record is None:
             return None

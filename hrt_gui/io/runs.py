@@ -35,6 +35,9 @@ from hrt_gui.record import DriveSignal, Record
 
 #: Error figures of a run kept as attributes (NaN when unknown); see the module docstring.
 METRIC_FIELDS = ("e_max_m_s", "e_mean_m_s", "e_max_to_fracture_m_s", "e_mean_to_fracture_m_s")
+#: Key of a run's settings holding the model-based forecast e_max over the test (m/s) of
+#: its drive: the series' ratio test and forecast plant read it.
+FORECAST_SETTING = "forecast_e_max_test_m_s"
 
 #: Longest text an operator field may hold (a note is a paragraph, not a file).
 MAX_TEXT = 4000

@@ -45,7 +45,7 @@ from typing import Any
 from hrt_gui.errors import InputError
 from hrt_gui.io.atomic import atomic_write_bytes, atomic_write_text
 from hrt_gui.io.csv_records import read_drive_csv, read_record_csv, write_record_csv
-from hrt_gui.io.runs import IterationRun, ShotLog
+from hrt_gui.io.runs import FORECAST_SETTING, IterationRun, ShotLog
 from hrt_gui.learning.safety.checks import DriveLimits, SafetyReport
 from hrt_gui.learning.safety.gate import write_checked_drive
 from hrt_gui.learning.settings import IterationResult, IterationSettings, default_limits
@@ -159,11 +159,15 @@ class IterationEntry:
 
     def to_run(self) -> IterationRun:
         """This entry as a run, its drive and record read from the folder."""
+        settings = {} if self.settings is None else self.settings.to_dict()
+        if self.forecast_e_max_test_m_s is not None:
+            # Where the iteration panel keeps a run's forecast (its series' ratio test).
+            settings[FORECAST_SETTING] = self.forecast_e_max_test_m_s
         return IterationRun(
             self.index,
             self.drive,
             self.record,
-            settings={} if self.settings is None else self.settings.to_dict(),
+            settings=settings,
             metrics=dict(self.metrics),
             method=self.method,
             parent=self.parent,
@@ -327,6 +331,9 @@ class IterationHistory:
         UnsafeDriveError
             If the drive fails the safety check (nothing is stored).
         """
+        if forecast_e_max_test_m_s is not None:
+            _, high, unit = QUANTITY_RANGES["velocity"]
+            check_number(forecast_e_max_test_m_s, 0.0, high, unit, None, "forecast_e_max_test_m_s")
         previous = None if parent is None else self.drive(parent)
         index = len(self.entries)
         name = f"drive_{index:03d}.csv"
@@ -416,6 +423,7 @@ class IterationHistory:
                 method=run.method,
                 note=run.note,
                 clip=clip,
+                forecast_e_max_test_m_s=_run_forecast(run),
             )
             if run.created_utc:
                 entry.created_utc = run.created_utc
@@ -522,3 +530,13 @@ def _plain_file_name(name: str) -> bool:
     # Entries name files inside the folder; a path could make the history read or
     # overwrite a file anywhere.
     return bool(name) and len(name) <= 255 and Path(name).name == name and name not in (".", "..")
+
+
+def _run_forecast(run: IterationRun) -> float | None:
+    """The forecast e_max over the test a run's settings carry (m/s), if a valid one."""
+    value = run.settings.get(FORECAST_SETTING)
+    high = QUANTITY_RANGES["velocity"][1]
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return None
+    # A forecast the index could not read back is not stored (the drive still is).
+    return float(value) if 0.0 <= value <= high else None

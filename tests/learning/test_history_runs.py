@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
 
 from hrt_gui.errors import InputError
-from hrt_gui.io.runs import IterationRun, ShotLog
+from hrt_gui.io.runs import FORECAST_SETTING, IterationRun, ShotLog
 from hrt_gui.learning import IterationSettings, constant_drive, iterate
 from hrt_gui.learning.history import INDEX_FILE, IterationHistory
 from hrt_gui.learning.settings import default_limits
@@ -95,3 +96,37 @@ def test_bad_shot_log_in_history_names_the_entry(tmp_path) -> None:
     with pytest.raises(InputError) as info:
         IterationHistory(tmp_path / "h")
     assert info.value.location == "entries[0].shot.nominal_strength_N"
+
+
+def test_a_runs_forecast_round_trips_through_the_history_folder(tmp_path) -> None:
+    """The panel keeps a drive's forecast in its run's settings; the history keeps it too."""
+    runs = _two_runs()
+    runs[1].settings[FORECAST_SETTING] = 0.125
+    history = IterationHistory(tmp_path / "h", default_limits(10.0))
+    for run in runs:
+        history.add_run(run)
+    reopened = IterationHistory(tmp_path / "h")
+    assert reopened[1].forecast_e_max_test_m_s == 0.125
+    assert reopened[0].forecast_e_max_test_m_s is None
+    back = reopened.runs()
+    assert back[1].settings[FORECAST_SETTING] == 0.125
+    assert FORECAST_SETTING not in back[0].settings
+
+
+@pytest.mark.parametrize("forecast", [-1.0, math.nan, "fast", True])
+def test_a_forecast_the_index_could_not_read_back_is_not_stored(tmp_path, forecast) -> None:
+    runs = _two_runs()
+    runs[1].settings[FORECAST_SETTING] = forecast
+    history = IterationHistory(tmp_path / "h", default_limits(10.0))
+    for run in runs:
+        history.add_run(run)
+    assert IterationHistory(tmp_path / "h")[1].forecast_e_max_test_m_s is None
+
+
+def test_add_drive_refuses_a_forecast_by_name(tmp_path) -> None:
+    runs = _two_runs()
+    history = IterationHistory(tmp_path / "h", default_limits(10.0))
+    with pytest.raises(InputError) as info:
+        history.add_drive(runs[0].drive, forecast_e_max_test_m_s=-0.5)
+    assert info.value.location == "forecast_e_max_test_m_s"
+    assert len(history.entries) == 0

@@ -42,6 +42,7 @@ from hrt_gui.gui.iteration_state import SETTINGS_KEY, IterationState
 from hrt_gui.gui.panels.iteration_calls import check_method, pair_check, shot_check
 from hrt_gui.gui.panels.iteration_warm_control import WarmStartActions
 from hrt_gui.gui.state import IterationRun
+from hrt_gui.io.runs import FORECAST_SETTING
 from hrt_gui.learning.settings import METRIC_VELOCITY_CUTOFF_HZ
 from hrt_gui.signals.metrics import metric_label
 from hrt_gui.tasks import CancelToken, ProgressCallback
@@ -405,7 +406,7 @@ class IterationController(WarmStartActions):
             and isinstance(forecast, float)
             and np.isfinite(forecast)
         ):
-            extra["forecast_e_max_test_m_s"] = forecast
+            extra[FORECAST_SETTING] = forecast
         if "q_penalty_scale" in result.details:
             extra["q_penalty_scale"] = float(result.details["q_penalty_scale"])
         plant = result.details.get("forecast_plant", "auto")
