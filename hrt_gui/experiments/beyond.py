@@ -11,13 +11,18 @@ machine's simulated identification records (never its truth):
 
 For each of the four Table 1 cases the initial run uses the identified model's constant
 drive (slack set once so the grips take the specimen at 42 ms on the nominal run); each
-method then iterates three times, each from the latest run (``model_based_base="best"``
-lets the model-based method learn from the best run so far, :mod:`hrt_gui.learning.base_run`).
+method then iterates three times as the product's series does
+(:func:`hrt_gui.experiments.series_run.learn_series`): the model-based method from the run
+the product's default policy picks (:data:`~hrt_gui.learning.settings.DEFAULT_LEARN_FROM`,
+``model_based_base``), with the ratio test and the forecast plant of its series; linear
+c₁ = 1 from its latest run, as in the paper.
 e_max/e_mean are eq. 35 as written on the record (force > 1 kN, velocity from the LVDT
 through the 500 Hz zero-phase filter), the metric of the paper's Table 1; ``e_max_test``
 beside them is e_max over the test itself, hit → break
 (:func:`~hrt_gui.signals.metrics.trial_errors`), the headline figure of the family
-benchmark. Drives that fail the safety check are clipped (as ``--clip``) and counted.
+benchmark. Every method keeps the drive limits inside its update, so nothing is clipped: a
+drive the safety gate refuses is not played (the latest played one is shot again) and
+is counted.
 
 Goals of the model-based method (eq. 35): nominal, worst case over the cases of e_max
 after iterations 1/2/3 at most 25/10/5 % of the initial run; with variation at most 15 %
@@ -27,22 +32,20 @@ after three iterations.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any
 
 import numpy as np
 
 from hrt_gui.experiments.identified import identified_model
-from hrt_gui.learning.base_run import base_run_index
-from hrt_gui.learning.model_based.iteration import model_based_iteration
-from hrt_gui.learning.model_based.options import ModelBasedOptions
+from hrt_gui.experiments.series_run import TEST_KEY, learn_series
 from hrt_gui.learning.paper.initial import constant_drive
-from hrt_gui.learning.paper.linear import linear_iteration
-from hrt_gui.learning.settings import IterationSettings
+from hrt_gui.learning.settings import DEFAULT_LEARN_FROM, IterationSettings
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, Record
 from hrt_gui.signals.filters import record_velocity
 from hrt_gui.signals.metrics import trial_errors
-from hrt_gui.tasks import CancelToken, ProgressCallback, check, report
+from hrt_gui.tasks import CancelToken, ProgressCallback, report
 
 #: Method keys of the comparison.
 METHODS = ("model-based", "linear_c1_1")
@@ -80,10 +83,9 @@ class BeyondConfig:
     duration_s: float = 0.075
     hit_time_s: float = 0.042
     settings: IterationSettings = field(default_factory=IterationSettings)
-    options: ModelBasedOptions = field(default_factory=ModelBasedOptions)
     #: Which run the model-based method learns from (:mod:`hrt_gui.learning.base_run`);
     #: linear c₁ = 1 always learns from the latest run, as in the paper.
-    model_based_base: str = "latest"
+    model_based_base: str = DEFAULT_LEARN_FROM
 
 
 @dataclass
@@ -95,7 +97,7 @@ class BeyondResult:
     e_max: dict[str, list[list[float]]]
     e_mean: dict[str, list[list[float]]]
     e_max_test: dict[str, list[list[float]]]
-    clipped: dict[str, list[list[bool]]]
+    refused: dict[str, list[list[bool]]]
     model: PlantModel
 
     def _table(self, metric: str) -> dict[str, list[list[float]]]:
@@ -143,7 +145,7 @@ class BeyondResult:
             for k in range(1, self.config.iterations + 1):
                 cells = [
                     f"{table[method][c][k]:.3f} ({pct[c][k]:.0f}%)"
-                    + ("*" if self.clipped[method][c][k] else "")
+                    + (" (refused)" if self.refused[method][c][k] else "")
                     for c in range(len(cases))
                 ]
                 worst = max(pct[c][k] for c in range(len(cases)))
@@ -165,7 +167,7 @@ class BeyondResult:
                     "e_mean_percent": self.percent(m, "e_mean"),
                     "worst_e_max_percent": self.worst_percent(m),
                     "worst_e_max_test_percent": self.worst_percent(m, "e_max_test"),
-                    "clipped": self.clipped[m],
+                    "refused": self.refused[m],
                 }
                 for m in self.config.methods
             },
@@ -174,32 +176,31 @@ class BeyondResult:
         }
 
 
-def _errors(record: Record, target: float) -> tuple[float, float, float]:
+def _figures(record: Record, target: float) -> dict[str, float]:
     """e_max, e_mean (eq. 35 as written) and e_max over the test (hit → break), m/s."""
     velocity = record_velocity(record)
     errors = trial_errors(record.time_s, velocity, target, record.force_N)
-    return errors.eq35.e_max_m_s, errors.eq35.e_mean_m_s, errors.hit_to_break.e_max_m_s
+    return {
+        "e_max_m_s": errors.eq35.e_max_m_s,
+        "e_mean_m_s": errors.eq35.e_mean_m_s,
+        TEST_KEY: errors.hit_to_break.e_max_m_s,
+    }
 
 
-def _next_drive(
-    method: str,
-    model: PlantModel,
-    drive: DriveSignal,
-    record: Record,
-    target: float,
-    config: BeyondConfig,
-) -> tuple[DriveSignal, bool]:
-    if method == "model-based":
-        result = model_based_iteration(
-            model, drive, record, target, config.settings, clip=True, options=config.options
-        )
-    elif method == "linear_c1_1":
-        settings = config.settings.with_updates(method="linear", c1=1.0)
-        result = linear_iteration(model, drive, record, target, settings, clip=True)
-    else:
-        raise ValueError(f"unknown method {method!r}")
-    result.safety.raise_if_unsafe(record.source)
-    return result.drive, bool(result.safety.clipped)
+def _shot(
+    vm: Any, specimen: Any, base_seed: int, variation: Any, drive: DriveSignal, k: int
+) -> Record:
+    """Shot ``k`` of a case: its own sensor-noise seed (and scatter draw)."""
+    from hrt_gui.machine.procedures import specimen_test
+
+    return specimen_test(vm, drive, specimen, seed=base_seed + k, variation=variation)
+
+
+#: Registry method and settings changes of each method key.
+_METHOD_CALLS: dict[str, tuple[str, dict[str, Any]]] = {
+    "model-based": ("model-based", {}),
+    "linear_c1_1": ("linear", {"c1": 1.0}),
+}
 
 
 def run_beyond(
@@ -211,52 +212,64 @@ def run_beyond(
 ) -> BeyondResult:
     """Run one scenario for every method and case (module docstring)."""
     from hrt_gui.machine import VirtualMachine
-    from hrt_gui.machine.procedures import slack_for_hit_time, specimen_test, table1_specimen
+    from hrt_gui.machine.procedures import slack_for_hit_time, table1_specimen
 
     config = config or BeyondConfig()
+    for method in config.methods:
+        if method not in _METHOD_CALLS:
+            raise ValueError(f"unknown method {method!r}")
     model = model or identified_model(config.seed)
     vm = VirtualMachine.default()
     variation = variation_scenario() if config.variation else None
-    e_max: dict[str, list[list[float]]] = {m: [] for m in config.methods}
-    e_mean: dict[str, list[list[float]]] = {m: [] for m in config.methods}
-    e_max_test: dict[str, list[list[float]]] = {m: [] for m in config.methods}
-    clipped: dict[str, list[list[bool]]] = {m: [] for m in config.methods}
+    tables: dict[str, dict[str, list[list[float]]]] = {
+        key: {m: [] for m in config.methods} for key in ("e_max_m_s", "e_mean_m_s", TEST_KEY)
+    }
+    refused: dict[str, list[list[bool]]] = {m: [] for m in config.methods}
     total = len(config.cases) * len(config.methods) * config.iterations
     done = 0
     for c, (velocity, force) in enumerate(config.cases):
         initial = constant_drive(model, velocity, config.duration_s, config.rate_Hz)
         specimen = table1_specimen(force, slack_for_hit_time(vm, initial, config.hit_time_s))
         base_seed = config.seed + 1000 * (c + 1)
-        first = specimen_test(vm, initial, specimen, seed=base_seed, variation=variation)
-        first_errors = _errors(first, velocity)
+
+        shot = partial(_shot, vm, specimen, base_seed, variation)
+        first = shot(initial, 0)
+        first_figures = _figures(first, velocity)
         for method in config.methods:
-            drives, records = [initial], [first]
-            maxima, means, clips = [first_errors[0]], [first_errors[1]], [False]
-            tests = [first_errors[2]]
-            parents: list[int | None] = [None]
+            name, changes = _METHOD_CALLS[method]
             policy = config.model_based_base if method == "model-based" else "latest"
-            for k in range(1, config.iterations + 1):
-                check(cancel)
-                base = base_run_index(maxima, policy, parents)
-                parents.append(base)
-                drive, was_clipped = _next_drive(
-                    method, model, drives[base], records[base], velocity, config
-                )
-                record = specimen_test(vm, drive, specimen, seed=base_seed + k, variation=variation)
-                drives.append(drive)
-                records.append(record)
-                errors = _errors(record, velocity)
-                maxima.append(errors[0])
-                means.append(errors[1])
-                tests.append(errors[2])
-                clips.append(was_clipped)
+            runs = [first_figures]
+            refusals = [False]
+            for step in learn_series(
+                name,
+                model,
+                initial,
+                first,
+                shot,
+                lambda record, target=velocity: _figures(record, target),
+                velocity,
+                config.settings.with_updates(**changes),
+                config.iterations,
+                policy,
+                cancel,
+            ):
+                runs.append(dict(step.figures))
+                refusals.append(step.refusal is not None)
                 done += 1
-                report(progress, done / total, f"{method}, case {c + 1}, iteration {k}")
-            e_max[method].append(maxima)
-            e_mean[method].append(means)
-            e_max_test[method].append(tests)
-            clipped[method].append(clips)
-    return BeyondResult(config, e_max, e_mean, e_max_test, clipped, model)
+                report(
+                    progress, done / total, f"{method}, case {c + 1}, iteration {step.iteration}"
+                )
+            for key, table in tables.items():
+                table[method].append([run[key] for run in runs])
+            refused[method].append(refusals)
+    return BeyondResult(
+        config,
+        tables["e_max_m_s"],
+        tables["e_mean_m_s"],
+        tables[TEST_KEY],
+        refused,
+        model,
+    )
 
 
 def worst_case_summary(result: BeyondResult) -> str:
@@ -270,11 +283,11 @@ def worst_case_summary(result: BeyondResult) -> str:
         )
         test = result.worst_percent(method, "e_max_test")
         lines.append(
-            f"{METHOD_LABELS.get(method, method)}: worst e_max (eq. 35) "
-            + " / ".join(f"{w:.0f}%" for w in worst[1:])
-            + "; over the test "
+            f"{METHOD_LABELS.get(method, method)}: worst e_max over the test "
             + " / ".join(f"{w:.0f}%" for w in test[1:])
-            + f" | {goals}"
+            + "; eq. 35 as written "
+            + " / ".join(f"{w:.0f}%" for w in worst[1:])
+            + f" | goals on eq. 35 as written: {goals}"
         )
     return "\n".join(lines)
 

@@ -41,25 +41,21 @@ from __future__ import annotations
 import math
 import multiprocessing
 import os
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-from hrt_gui.errors import Cancelled, HrtError, InputError
+from hrt_gui.errors import Cancelled, InputError
 from hrt_gui.experiments.identified import family_identified_model
-from hrt_gui.learning.base_run import POLICIES, base_run_index, trust_scale
-from hrt_gui.learning.methods import iterate
-from hrt_gui.learning.model_based.agreement import ForecastOutcome, penalty_scale
-from hrt_gui.learning.model_based.plant_choice import plant_after_shot
+from hrt_gui.experiments.series_run import learn_series
+from hrt_gui.learning.base_run import POLICIES
 from hrt_gui.learning.paper.initial import constant_drive
 from hrt_gui.learning.settings import (
     DEFAULT_LEARN_FROM,
     DEFAULT_METHOD,
     IterationSettings,
-    default_limits,
 )
-from hrt_gui.learning.trust import shrink_result
 from hrt_gui.machine import family
 from hrt_gui.machine.procedures import slack_for_hit_time, specimen_test
 from hrt_gui.machine.specimens import ElasticPlasticSpecimen
@@ -305,71 +301,33 @@ def run_case(
     rows = []
     for method in METHODS:
         name, changes = _METHOD_CALLS[method]
-        settings = config.settings.with_updates(method=name, **changes)
+        settings = config.settings.with_updates(**changes)
         policy = config.learn_from if method == DEFAULT_METHOD else "latest"
-        drive, record, figures = initial, first, first_figures
-        # The played history: what the policy picks the run to learn from in (e_max over
-        # the test, as the GUI's history), and the run each drive was learnt from.
-        drives, records = [initial], [first]
-        tests = [first_figures["e_max_test_m_s"]]
-        parents: list[int | None] = [None]
-        # The forecasts' record, for the ratio test that sets λ_Q (agreement.py), as the
-        # iteration panel keeps it.
-        outcomes: list[ForecastOutcome] = []
-        # The forecast plant of the series' updates (plant_choice.py), as the panel keeps it.
-        plant = "auto"
-        rows.append(_row(task, method, 0, figures, first_figures, None))
+        rows.append(_row(task, method, 0, first_figures, first_figures, None))
         if on_shot is not None:
             on_shot(method, 0, first)
         if on_drive is not None:
             on_drive(method, 0, initial)
-        for k in range(1, config.iterations + 1):
-            refusal = None
-            base = base_run_index(tests, policy, parents)
-            scale = trust_scale(tests, parents, base) if policy == "trust" else 1.0
-            forecast = math.nan
-            try:
-                step_settings = settings.with_updates(
-                    q_penalty_scale=penalty_scale(outcomes), forecast_plant=plant
-                )
-                result = iterate(
-                    name, task.model, drives[base], records[base], target, step_settings
-                )
-                limits = default_limits(task.model.machine.drive_full_scale)
-                result = shrink_result(result, drives[base], scale, limits)
-                if result.safety.ok:
-                    drive = result.drive
-                    if scale == 1.0:
-                        forecast = float(result.details.get("forecast_e_max_test_m_s", math.nan))
-                else:
-                    refusal = "unsafe drive: " + "; ".join(result.safety.problems)
-            except HrtError as exc:
-                refusal = f"{type(exc).__name__}: {exc}"
-            # A refused drive is not played: the latest played drive is shot again.
-            record = shot(drive, k)
-            figures = measure(record, target)
-            if refusal is None and math.isfinite(forecast):
-                outcomes.append(ForecastOutcome(tests[base], forecast, figures["e_max_test_m_s"]))
-                if method == DEFAULT_METHOD and plant == "auto":
-                    plant, _ = plant_after_shot(
-                        task.model,
-                        drives[base],
-                        records[base],
-                        drive,
-                        record,
-                        forecast,
-                        target,
-                        step_settings,
-                    )
-            drives.append(drive)
-            records.append(record)
-            tests.append(figures["e_max_test_m_s"])
-            parents.append(base if refusal is None else parents[-1])
-            rows.append(_row(task, method, k, figures, first_figures, refusal))
+        steps = learn_series(
+            name,
+            task.model,
+            initial,
+            first,
+            shot,
+            lambda record: measure(record, target),
+            target,
+            settings,
+            config.iterations,
+            policy,
+        )
+        for step in steps:
+            rows.append(
+                _row(task, method, step.iteration, step.figures, first_figures, step.refusal)
+            )
             if on_shot is not None:
-                on_shot(method, k, record)
+                on_shot(method, step.iteration, step.record)
             if on_drive is not None:
-                on_drive(method, k, drive)
+                on_drive(method, step.iteration, step.drive)
     return rows
 
 
@@ -377,8 +335,8 @@ def _row(
     task: CaseTask,
     method: str,
     iteration: int,
-    figures: dict[str, float],
-    initial: dict[str, float],
+    figures: Mapping[str, float],
+    initial: Mapping[str, float],
     refusal: str | None,
 ) -> dict[str, Any]:
     def percent(key: str) -> float:

@@ -42,9 +42,47 @@ def test_tables_and_summary_name_both_metrics(result) -> None:
     assert "e_max over the test" in result.markdown("e_max_test")
     assert "e_max (eq. 35)" in result.markdown("e_max")
     summary = worst_case_summary(result)
-    assert "(eq. 35)" in summary and "over the test" in summary
+    assert "eq. 35 as written" in summary and "over the test" in summary
+    assert summary.index("over the test") < summary.index("eq. 35 as written")
     data = result.to_json()["methods"]["model-based"]
     assert len(data["e_max_test"][0]) == 2
     assert len(data["worst_e_max_test_percent"]) == 2
+    assert data["refused"] == [[False, False]]
     with pytest.raises(ValueError, match="unknown metric"):
         result.markdown("e_rms")
+
+
+def test_both_methods_learn_as_the_product_series_does(identified) -> None:
+    """The model-based rows are the product's series (learn_series), not a loop of their own."""
+    from hrt_gui.experiments.beyond import _figures, _shot
+    from hrt_gui.experiments.series_run import learn_series
+    from hrt_gui.learning.settings import DEFAULT_LEARN_FROM, IterationSettings
+
+    config = BeyondConfig(iterations=2, cases=((5.0, 50e3),), methods=("model-based",))
+    assert config.model_based_base == DEFAULT_LEARN_FROM
+    result = run_beyond(config, model=identified)
+    vm = VirtualMachine.default()
+    velocity, force = config.cases[0]
+    initial = constant_drive(identified, velocity, config.duration_s, config.rate_Hz)
+    specimen = table1_specimen(force, slack_for_hit_time(vm, initial, config.hit_time_s))
+
+    def shot(drive, k):
+        return _shot(vm, specimen, config.seed + 1000, None, drive, k)
+
+    steps = list(
+        learn_series(
+            "model-based",
+            identified,
+            initial,
+            shot(initial, 0),
+            shot,
+            lambda record: _figures(record, velocity),
+            velocity,
+            IterationSettings(),
+            2,
+            DEFAULT_LEARN_FROM,
+        )
+    )
+    assert result.e_max_test["model-based"][0][1:] == [
+        s.figures["e_max_test_m_s"] for s in steps
+    ]

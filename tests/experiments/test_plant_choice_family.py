@@ -22,7 +22,7 @@ import math
 
 import pytest
 
-from hrt_gui.experiments import family_bench
+from hrt_gui.experiments import family_bench, series_run
 from hrt_gui.learning.model_based import plant_choice
 from hrt_gui.learning.settings import DEFAULT_METHOD
 from tests.experiments.helpers import default_method_figures
@@ -33,14 +33,14 @@ def _run(monkeypatch, machine, case, seed=0, *, choose=True):
     if not choose:
         monkeypatch.setattr(plant_choice, "MISS_RATIO", math.inf)
     asked = []
-    original = family_bench.plant_after_shot
+    original = series_run.plant_after_shot
 
     def recorded(*args, **kwargs):
         out = original(*args, **kwargs)
         asked.append(out)
         return out
 
-    monkeypatch.setattr(family_bench, "plant_after_shot", recorded)
+    monkeypatch.setattr(series_run, "plant_after_shot", recorded)
     return default_method_figures(machine, case, seed), asked
 
 
