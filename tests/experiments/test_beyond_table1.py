@@ -83,6 +83,4 @@ def test_both_methods_learn_as_the_product_series_does(identified) -> None:
             DEFAULT_LEARN_FROM,
         )
     )
-    assert result.e_max_test["model-based"][0][1:] == [
-        s.figures["e_max_test_m_s"] for s in steps
-    ]
+    assert result.e_max_test["model-based"][0][1:] == [s.figures["e_max_test_m_s"] for s in steps]
