@@ -161,6 +161,9 @@ def test_check_plot_title_and_labels_lie_inside_the_plot(window, qtbot, sizes):
         assert inside(label, view), f"{line.label.toPlainText()!r} at {label} outside {view}"
     assert f"{check.trusted_Hz:.0f} Hz" in check.trusted_line.label.toPlainText()
     assert f"{check.valve_bandwidth_Hz:.0f} Hz" in check.valve_line.label.toPlainText()
+    trusted = check.trusted_line.label.sceneBoundingRect()
+    valve = check.valve_line.label.sceneBoundingRect()
+    assert not trusted.intersects(valve), f"labels overlap: {trusted} and {valve}"
     graphics = panel.plots.graphics
     shown = graphics.mapToScene(graphics.viewport().rect()).boundingRect()
     assert inside(plot.sceneBoundingRect(), shown), "the check plot is cut off"

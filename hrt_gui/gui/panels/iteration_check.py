@@ -58,6 +58,10 @@ NOMINAL_COLOUR = "#1f77b4"
 WORST_COLOUR = "#d62728"
 TRUST_COLOUR = "#2ca02c"
 VALVE_COLOUR = "#9467bd"
+#: Heights of the marker lines' labels, share of the plot's height from the bottom: apart,
+#: so that the two never cover each other at the same height.
+TRUSTED_LABEL_HEIGHT = 0.25
+VALVE_LABEL_HEIGHT = 0.6
 
 
 class ConvergencePlot:
@@ -109,14 +113,20 @@ class ConvergencePlot:
             angle=90,
             pen=pg.mkPen(TRUST_COLOUR, width=2),
             label="",
-            labelOpts={"position": 0.5, "color": TRUST_COLOUR},
+            # Low in the plot: right of the valve's rise the curves are near 1, at the top.
+            labelOpts={"position": TRUSTED_LABEL_HEIGHT, "color": TRUST_COLOUR},
         )
         plot.addItem(self.trusted_line)
         self.valve_line = pg.InfiniteLine(
             angle=90,
             pen=pg.mkPen(VALVE_COLOUR, width=1, style=Qt.PenStyle.DotLine),
             label="",
-            labelOpts={"position": 0.7, "color": VALVE_COLOUR, "anchors": [(1, 0.5), (1, 0.5)]},
+            # Mid-height: left of the valve's line the curves are near 0, at the bottom.
+            labelOpts={
+                "position": VALVE_LABEL_HEIGHT,
+                "color": VALVE_COLOUR,
+                "anchors": [(1, 0.5), (1, 0.5)],
+            },
         )
         plot.addItem(self.valve_line)
         self.nominal_curve = plot.plot(pen=pg.mkPen(NOMINAL_COLOUR, width=2), name="model")
@@ -139,22 +149,32 @@ class ConvergencePlot:
         """Keep the trusted and valve labels inside the view (anchor flipped at an edge).
 
         The trusted label goes in the untrusted band, the valve's left of its line
-        (clear of the curves' rise), each shortened when the plot is narrow.
+        (clear of the curves' rise), each shortened when the plot is narrow, and both to
+        their shortest form where they would still overlap each other.
         """
-        if self.trusted_Hz is not None:
+        forms = self._label_forms()
+        for line, (texts, prefer) in forms.items():
+            keep_label_inside(line, texts, prefer=prefer)
+        if len(forms) == 2 and self._labels_overlap():
+            for line, (texts, prefer) in forms.items():
+                keep_label_inside(line, texts[-1:], prefer=prefer)
+
+    def _label_forms(self) -> dict[pg.InfiniteLine, tuple[tuple[str, ...], str]]:
+        forms: dict[pg.InfiniteLine, tuple[tuple[str, ...], str]] = {}
+        if self.trusted_Hz is not None and self.trusted_line.isVisible():
             trusted = f"{self.trusted_Hz:.0f} Hz"
-            keep_label_inside(
-                self.trusted_line,
-                (f"trusted up to\n{trusted}", f"trusted\n{trusted}", trusted),
-                prefer="right",
-            )
-        if self.valve_bandwidth_Hz is not None:
+            texts = (f"trusted up to\n{trusted}", f"trusted\n{trusted}", trusted)
+            forms[self.trusted_line] = (texts, "right")
+        if self.valve_bandwidth_Hz is not None and self.valve_line.isVisible():
             valve = f"{self.valve_bandwidth_Hz:.0f} Hz"
-            keep_label_inside(
-                self.valve_line,
-                (f"valve ω₁/2π\n{valve}", f"ω₁/2π\n{valve}", valve),
-                prefer="left",
-            )
+            forms[self.valve_line] = ((f"valve ω₁/2π\n{valve}", f"ω₁/2π\n{valve}", valve), "left")
+        return forms
+
+    def _labels_overlap(self) -> bool:
+        """Whether the trusted and the valve labels cover each other on the screen."""
+        a = self.trusted_line.label.sceneBoundingRect()
+        b = self.valve_line.label.sceneBoundingRect()
+        return a.intersects(b)
 
     def set_check(self, check: ShotCheck | None) -> None:
         """Draw the curves of a check (or clear the plot)."""
