@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from benchmarks.common import add_family_arguments, family_machines
 from hrt_gui.experiments.family_bench import (
     DEFAULT_METHOD,
     CaseTask,
@@ -35,7 +36,6 @@ from hrt_gui.experiments.family_bench import (
     run_case,
 )
 from hrt_gui.experiments.identified import family_identified_model
-from hrt_gui.machine import family
 from hrt_gui.record import DriveSignal, Record
 from hrt_gui.signals.filters import record_velocity
 from hrt_gui.signals.metrics import trial_errors
@@ -166,18 +166,13 @@ def report_lines(rows: list[dict[str, object]]) -> list[str]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.bench_family_shots")
-    development = tuple(m.name for m in family.members() if not m.held_out)
-    parser.add_argument("--machines", nargs="+", default=list(development))
-    parser.add_argument("--seed", type=int, default=0, help="identification and shot seed")
+    add_family_arguments(parser)
     parser.add_argument("--replays", type=int, default=6, help="noise seeds per last drive")
     args = parser.parse_args(argv)
     if args.replays < 2:
         parser.error("--replays must be at least 2 (a spread needs two shots)")
-    known = {m.name for m in family.members()}
-    unknown = [m for m in args.machines if m not in known]
-    if unknown:
-        parser.error(f"unknown machine {unknown[0]!r} (choose from {', '.join(sorted(known))})")
-    for line in report_lines(run(tuple(args.machines), args.seed, args.replays)):
+    machines = family_machines(parser, args.machines)
+    for line in report_lines(run(machines, args.seed, args.replays)):
         print(line)
     return 0
 

@@ -9,6 +9,7 @@ printed and compared with its goal where one is given.
 
 from __future__ import annotations
 
+import argparse
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -84,3 +85,23 @@ def lfilter_pass_s(
     """
     actuator = pole_mapped(omega2, zeta2, sample_time_s)
     return best_time(lambda: signal.lfilter([actuator.b], actuator.denominator, x), repeat=repeat)
+
+
+def add_family_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--machines`` (the development machines by default) and ``--seed`` of a family run."""
+    from hrt_gui.machine import family
+
+    development = [m.name for m in family.members() if not m.held_out]
+    parser.add_argument("--machines", nargs="+", default=development)
+    parser.add_argument("--seed", type=int, default=0, help="identification and shot seed")
+
+
+def family_machines(parser: argparse.ArgumentParser, names: list[str]) -> tuple[str, ...]:
+    """The machines named, or the parser's error naming the first unknown one."""
+    from hrt_gui.machine import family
+
+    known = {m.name for m in family.members()}
+    unknown = [m for m in names if m not in known]
+    if unknown:
+        parser.error(f"unknown machine {unknown[0]!r} (choose from {', '.join(sorted(known))})")
+    return tuple(names)

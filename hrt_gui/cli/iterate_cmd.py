@@ -413,6 +413,9 @@ def _store(
         parent = history.add_drive(drive, note=f"imported from {drive.source}")[0].index
     history.attach_record(parent, record, result.metrics)
     forecast = result.details.get("forecast_e_max_test_m_s")
+    forecast_m_s = (
+        float(forecast) if isinstance(forecast, float) and math.isfinite(forecast) else None
+    )
     entry, report = history.add_drive(
         result.drive,
         parent=parent,
@@ -420,9 +423,9 @@ def _store(
         window=result.window,
         method=result.method,
         clip=clip,
-        # The series' ratio test and forecast plant read it (learning/series.py).
-        forecast_e_max_test_m_s=(
-            float(forecast) if isinstance(forecast, float) and math.isfinite(forecast) else None
-        ),
+        # The series' ratio test, forecast plant and change agreement read them
+        # (learning/series.py).
+        forecast_e_max_test_m_s=forecast_m_s,
+        forecast_velocity_m_s=None if forecast_m_s is None else result.predicted_velocity,
     )
     return history.drive(entry.index), report

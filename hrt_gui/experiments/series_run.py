@@ -22,12 +22,17 @@ from dataclasses import dataclass
 from hrt_gui.errors import HrtError
 from hrt_gui.learning.base_run import base_run_index, trust_scale
 from hrt_gui.learning.methods import iterate
-from hrt_gui.learning.model_based.agreement import ForecastOutcome, penalty_scale
+from hrt_gui.learning.model_based.agreement import SCALE_LIMIT, ForecastOutcome, penalty_scale
+from hrt_gui.learning.model_based.change_agreement import (
+    ChangeAgreement,
+    change_agreement,
+    change_penalty_factor,
+)
 from hrt_gui.learning.model_based.plant_choice import plant_after_shot
 from hrt_gui.learning.settings import DEFAULT_METHOD, IterationSettings, default_limits
 from hrt_gui.learning.trust import shrink_result
 from hrt_gui.model.plant_model import PlantModel
-from hrt_gui.record import DriveSignal, Record
+from hrt_gui.record import DriveSignal, FloatArray, Record
 from hrt_gui.tasks import CancelToken, check
 
 #: The figure of ``measure`` the series ranks runs by: e_max over the test, m/s.
@@ -54,6 +59,9 @@ class SeriesStep:
         The update's forecast e_max over the test, m/s (NaN: none, or a shortened step).
     plant
         The forecast plant the series holds after this shot ("auto", "linear", ...).
+    forecast_velocity_m_s
+        The update's forecast of the shot's velocity on the drive's clock, m/s (None:
+        none, a refusal or a shortened step).
     """
 
     iteration: int
@@ -64,6 +72,7 @@ class SeriesStep:
     base: int
     forecast_e_max_test_m_s: float
     plant: str
+    forecast_velocity_m_s: FloatArray | None = None
 
 
 def learn_series(
@@ -118,6 +127,8 @@ def learn_series(
     tests = [float(measure(first)[TEST_KEY])]
     parents: list[int | None] = [None]
     outcomes: list[ForecastOutcome] = []
+    # Per run: how the update that made it foresaw its change (None: no forecast).
+    changes: list[ChangeAgreement | None] = [None]
     plant = "auto"
     drive = initial
     for k in range(1, iterations + 1):
@@ -126,8 +137,10 @@ def learn_series(
         base = base_run_index(tests, policy, parents)
         scale = trust_scale(tests, parents, base) if policy == "trust" else 1.0
         forecast = math.nan
+        predicted = None
+        trust = penalty_scale(outcomes) * change_penalty_factor(changes[base])
         step_settings = settings.with_updates(
-            q_penalty_scale=penalty_scale(outcomes), forecast_plant=plant
+            q_penalty_scale=min(trust, SCALE_LIMIT), forecast_plant=plant
         )
         try:
             result = iterate(method, model, drives[base], records[base], target_m_s, step_settings)
@@ -136,6 +149,8 @@ def learn_series(
                 drive = result.drive
                 if scale == 1.0:
                     forecast = float(result.details.get("forecast_e_max_test_m_s", math.nan))
+                if math.isfinite(forecast):
+                    predicted = result.predicted_velocity
             else:
                 refusal = "unsafe drive: " + "; ".join(result.safety.problems)
         except HrtError as exc:
@@ -143,6 +158,11 @@ def learn_series(
         record = shot(drive, k)
         figures = measure(record)
         measured = float(figures[TEST_KEY])
+        change = (
+            None
+            if predicted is None
+            else change_agreement(records[base], record, drive.time_s, predicted)
+        )
         if refusal is None and math.isfinite(forecast):
             outcomes.append(ForecastOutcome(tests[base], forecast, measured))
             if method == DEFAULT_METHOD and plant == "auto":
@@ -159,5 +179,6 @@ def learn_series(
         drives.append(drive)
         records.append(record)
         tests.append(measured)
+        changes.append(change)
         parents.append(base if refusal is None else parents[-1])
-        yield SeriesStep(k, drive, record, refusal, figures, base, forecast, plant)
+        yield SeriesStep(k, drive, record, refusal, figures, base, forecast, plant, predicted)

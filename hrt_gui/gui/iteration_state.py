@@ -25,9 +25,13 @@ import numpy as np
 from hrt_gui.errors import InputError
 from hrt_gui.gui import backend
 from hrt_gui.gui.panels.iteration_method import c1_in_use
-from hrt_gui.io.runs import FORECAST_SETTING
+from hrt_gui.io.runs import CHANGE_RESIDUAL_SETTING, FORECAST_SETTING
 from hrt_gui.learning.base_run import base_run_index, trust_scale
-from hrt_gui.learning.model_based.agreement import ForecastOutcome, penalty_scale
+from hrt_gui.learning.model_based.agreement import SCALE_LIMIT, ForecastOutcome, penalty_scale
+from hrt_gui.learning.model_based.change_agreement import (
+    change_agreement,
+    change_penalty_factor,
+)
 from hrt_gui.learning.settings import DEFAULT_LEARN_FROM, IterationSettings
 
 if TYPE_CHECKING:
@@ -185,12 +189,15 @@ class IterationState:
         position = [r.index for r in self.runs].index(run.index)
         return trust_scale(errors, parents, position)
 
-    def q_penalty_scale(self) -> float:
+    def q_penalty_scale(self, base: IterationRun | None = None) -> float:
         """Factor on the model-based update's λ_Q from how the forecasts came true.
 
         Every measured run whose drive carries the forecast it was computed with
         (``forecast_e_max_test_m_s`` in its settings) and whose parent is measured
         gives one outcome of :func:`hrt_gui.learning.model_based.agreement.penalty_scale`.
+        For an update learnt from ``base``, the factor of
+        :meth:`change_penalty_factor` multiplies it (at most
+        :data:`~hrt_gui.learning.model_based.agreement.SCALE_LIMIT`).
         """
         runs = self.runs
         by_index = {r.index: r for r in runs}
@@ -209,7 +216,33 @@ class IterationState:
                     float(run.e_max_to_fracture_m_s),
                 )
             )
-        return penalty_scale(outcomes)
+        factor = 1.0 if base is None else self.change_penalty_factor(base)
+        return min(penalty_scale(outcomes) * factor, SCALE_LIMIT)
+
+    def change_residual(self, run: IterationRun) -> float | None:
+        """How ``run``'s update foresaw the change its shot measured (None: cannot tell).
+
+        Needs the run's record, its model-based forecast (the velocity the update
+        predicted, with ``forecast_e_max_test_m_s`` in its settings) and its parent's
+        record (:func:`hrt_gui.learning.model_based.change_agreement.change_agreement`).
+        """
+        parent = {r.index: r for r in self.runs}.get(run.settings.get("learned_from"))  # type: ignore[arg-type]
+        forecast = run.predicted_velocity_m_s
+        if run.record is None or parent is None or parent.record is None or forecast is None:
+            return None
+        if not isinstance(run.settings.get(FORECAST_SETTING), int | float):
+            return None
+        if np.shape(forecast) != np.shape(run.drive.time_s):
+            return None
+        agreement = change_agreement(parent.record, run.record, run.drive.time_s, forecast)
+        residual = agreement.relative_residual
+        return float(residual) if np.isfinite(residual) else None
+
+    def change_penalty_factor(self, base: IterationRun) -> float:
+        """Factor on λ_Q for an update learnt from ``base``: 4 when its change was
+        foreseen worse than none (:mod:`hrt_gui.learning.model_based.change_agreement`)."""
+        residual = base.settings.get(CHANGE_RESIDUAL_SETTING)
+        return change_penalty_factor(residual if isinstance(residual, int | float) else None)
 
     def forecast_plant(self, run: IterationRun) -> str:
         """The forecast plant ``run``'s lineage has fixed ("linear"), else "auto".

@@ -38,6 +38,9 @@ METRIC_FIELDS = ("e_max_m_s", "e_mean_m_s", "e_max_to_fracture_m_s", "e_mean_to_
 #: Key of a run's settings holding the model-based forecast e_max over the test (m/s) of
 #: its drive: the series' ratio test and forecast plant read it.
 FORECAST_SETTING = "forecast_e_max_test_m_s"
+#: Key of a run's settings holding how its update foresaw the change its shot measured
+#: (the relative residual of :mod:`hrt_gui.learning.model_based.change_agreement`).
+CHANGE_RESIDUAL_SETTING = "forecast_change_residual"
 
 #: Longest text an operator field may hold (a note is a paragraph, not a file).
 MAX_TEXT = 4000

@@ -46,10 +46,15 @@ from hrt_gui.errors import InputError
 from hrt_gui.io.atomic import atomic_write_bytes, atomic_write_text
 from hrt_gui.io.csv_records import read_drive_csv, read_record_csv, write_record_csv
 from hrt_gui.io.runs import FORECAST_SETTING, IterationRun, ShotLog
+from hrt_gui.learning.history_forecast import (
+    checked_forecast,
+    read_forecast_csv,
+    write_forecast_csv,
+)
 from hrt_gui.learning.safety.checks import DriveLimits, SafetyReport
 from hrt_gui.learning.safety.gate import write_checked_drive
 from hrt_gui.learning.settings import IterationResult, IterationSettings, default_limits
-from hrt_gui.record import DriveSignal, Record
+from hrt_gui.record import DriveSignal, FloatArray, Record
 from hrt_gui.validation import QUANTITY_RANGES, check_number, loads_json
 
 SCHEMA_VERSION = 2
@@ -88,6 +93,9 @@ class IterationEntry:
         e_max over the test the model-based update forecast for this drive, m/s (None for
         other drives): the series' ratio test and forecast plant read it
         (:mod:`hrt_gui.learning.series`).
+    forecast_file
+        File of the forecast velocity of this drive's shot (:mod:`.history_forecast`;
+        None for other drives): the series' change agreement reads it.
     """
 
     index: int
@@ -102,6 +110,7 @@ class IterationEntry:
     note: str = ""
     shot: ShotLog = field(default_factory=ShotLog)
     forecast_e_max_test_m_s: float | None = None
+    forecast_file: str | None = None
     folder: Path | None = field(default=None, compare=False, repr=False)
 
     @property
@@ -118,6 +127,13 @@ class IterationEntry:
             return None
         return read_record_csv(self.folder / self.record_file)
 
+    @property
+    def forecast_velocity_m_s(self) -> FloatArray | None:
+        """The forecast velocity of the drive's shot (m/s on its grid), if stored."""
+        if self.folder is None or self.forecast_file is None:
+            return None
+        return read_forecast_csv(self.folder / self.forecast_file, self.drive)
+
     def to_dict(self) -> dict[str, Any]:
         """JSON form stored in ``history.json``."""
         return {
@@ -133,6 +149,7 @@ class IterationEntry:
             "note": self.note,
             "shot": self.shot.to_dict(),
             "forecast_e_max_test_m_s": self.forecast_e_max_test_m_s,
+            "forecast_file": self.forecast_file,
         }
 
     @classmethod
@@ -154,6 +171,7 @@ class IterationEntry:
             note=str(data.get("note", "")),
             shot=ShotLog.from_dict(data.get("shot"), folder, "shot"),
             forecast_e_max_test_m_s=(None if forecast is None else float(forecast)),
+            forecast_file=data.get("forecast_file"),
             folder=folder,
         )
 
@@ -322,9 +340,11 @@ class IterationHistory:
         note: str = "",
         clip: bool = False,
         forecast_e_max_test_m_s: float | None = None,
+        forecast_velocity_m_s: FloatArray | None = None,
     ) -> tuple[IterationEntry, SafetyReport]:
-        """Add a drive after checking it against its parent (``forecast_e_max_test_m_s``:
-        the model-based update's forecast for it, kept for the series).
+        """Add a drive after checking it against its parent (``forecast_e_max_test_m_s``
+        and ``forecast_velocity_m_s``: the model-based update's forecast for it, kept for
+        the series; the velocity on the drive's grid).
 
         Raises
         ------
@@ -334,6 +354,8 @@ class IterationHistory:
         if forecast_e_max_test_m_s is not None:
             _, high, unit = QUANTITY_RANGES["velocity"]
             check_number(forecast_e_max_test_m_s, 0.0, high, unit, None, "forecast_e_max_test_m_s")
+        if forecast_velocity_m_s is not None:
+            checked_forecast(drive, forecast_velocity_m_s, "forecast_velocity_m_s")
         previous = None if parent is None else self.drive(parent)
         index = len(self.entries)
         name = f"drive_{index:03d}.csv"
@@ -341,6 +363,11 @@ class IterationHistory:
         _, report = write_checked_drive(
             self.folder / name, drive, previous, window, self.limits, clip=clip, overwrite=True
         )
+        forecast_file = None
+        if forecast_velocity_m_s is not None:
+            forecast_file = f"forecast_{index:03d}.csv"
+            self._remember(forecast_file)
+            write_forecast_csv(self.folder / forecast_file, drive, forecast_velocity_m_s)
         entry = IterationEntry(
             index=index,
             parent=parent,
@@ -351,6 +378,7 @@ class IterationHistory:
             created_utc=datetime.now(UTC).isoformat(timespec="seconds"),
             note=note,
             forecast_e_max_test_m_s=forecast_e_max_test_m_s,
+            forecast_file=forecast_file,
             folder=self.folder,
         )
         self.entries.append(entry)
@@ -489,7 +517,11 @@ def validate_index(data: Any, path: str | Path | None = None) -> list[dict[str, 
             raise InputError(
                 f"parent must be an earlier entry's index, got {parent!r}", path, f"{where}.parent"
             )
-        for key, required in (("drive_file", True), ("record_file", False)):
+        for key, required in (
+            ("drive_file", True),
+            ("record_file", False),
+            ("forecast_file", False),
+        ):
             name = item.get(key)
             if name is None and not required:
                 continue

@@ -4,13 +4,16 @@ The model-based update of the iteration panel and of ``hrt bench machines`` lear
 its series, not from the last record alone: the ratio test of the earlier forecasts sets
 how far the model is trusted above the valve bandwidth
 (:mod:`hrt_gui.learning.model_based.agreement`, ``IterationSettings.q_penalty_scale``),
-and a shot that the linear plant foresaw better than the nonlinear one fixes the forecast
-plant for the rest of the series (:mod:`hrt_gui.learning.model_based.plant_choice`,
-``IterationSettings.forecast_plant``). :func:`series_settings` reads both from an
+a shot whose change the update foresaw worse than no forecast makes the next update from
+it more cautious too (:mod:`hrt_gui.learning.model_based.change_agreement`), and a shot
+that the linear plant foresaw better than the nonlinear one fixes the forecast plant for
+the rest of the series (:mod:`hrt_gui.learning.model_based.plant_choice`,
+``IterationSettings.forecast_plant``). :func:`series_settings` reads them from an
 :class:`~hrt_gui.learning.history.IterationHistory`: the lineage of the drive being
 learnt from, the forecast each model-based drive was stored with
-(``IterationEntry.forecast_e_max_test_m_s``), and the record just measured, which is
-not stored yet. ``hrt iterate`` without ``--history`` has no series and uses neither.
+(``IterationEntry.forecast_e_max_test_m_s`` and its forecast velocity), and the record
+just measured, which is not stored yet. ``hrt iterate`` without ``--history`` has no
+series and uses none of them.
 """
 
 from __future__ import annotations
@@ -21,7 +24,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from hrt_gui.learning.history import IterationEntry, IterationHistory
-from hrt_gui.learning.model_based.agreement import ForecastOutcome, penalty_scale
+from hrt_gui.learning.model_based.agreement import SCALE_LIMIT, ForecastOutcome, penalty_scale
+from hrt_gui.learning.model_based.change_agreement import (
+    ChangeAgreement,
+    change_agreement,
+    change_penalty_factor,
+)
 from hrt_gui.learning.model_based.plant_choice import plant_after_shot, record_e_max_test
 from hrt_gui.learning.settings import IterationSettings
 from hrt_gui.model.plant_model import PlantModel
@@ -44,22 +52,35 @@ class SeriesSettings:
         input), the drive being learnt from last.
     plant_from_shot
         Index of the history entry whose shot fixed the linear plant (None: not fixed).
+    change
+        How the update of the drive being learnt from foresaw the change its shot
+        measured (None: not a model-based drive with a stored forecast).
     """
 
     settings: IterationSettings
     outcomes: tuple[ForecastOutcome, ...]
     plant_from_shot: int | None
+    change: ChangeAgreement | None = None
 
     def summary(self) -> str:
         """One line for the operator ("" when the series changes nothing)."""
         parts = []
         scale = self.settings.q_penalty_scale
-        if scale != 1.0:
-            how = "more cautious" if scale > 1.0 else "sharper"
-            parts.append(
-                f"{how} above the valve bandwidth (λ_Q × {scale:g}, from"
-                f" {len(self.outcomes)} earlier forecast(s))"
-            )
+        change = self.change if self.change is not None and self.change.poor else None
+        if scale != 1.0 or change is not None:
+            if scale == 1.0:
+                head = "as cautious above the valve bandwidth as the first update"
+            else:
+                how = "more cautious" if scale > 1.0 else "sharper"
+                head = f"{how} above the valve bandwidth"
+            why = f"{len(self.outcomes)} earlier forecast(s) × {penalty_scale(self.outcomes):g}"
+            if change is not None:
+                factor = change_penalty_factor(change)
+                why += (
+                    "; the last change foreseen worse than none (relative residual"
+                    f" {change.relative_residual:.2f}) × {factor:g}"
+                )
+            parts.append(f"{head} (λ_Q × {scale:g}: {why})")
         if self.settings.forecast_plant != "auto":
             where = "" if self.plant_from_shot is None else f" of drive {self.plant_from_shot}"
             parts.append(
@@ -123,8 +144,22 @@ def series_settings(
                 settings,
             )
             source = played if plant != "auto" else None
-    updated = settings.with_updates(q_penalty_scale=penalty_scale(outcomes), forecast_plant=plant)
-    return SeriesSettings(updated, tuple(outcomes), source)
+    change = _change(lineage, record)
+    trust = min(penalty_scale(outcomes) * change_penalty_factor(change), SCALE_LIMIT)
+    updated = settings.with_updates(q_penalty_scale=trust, forecast_plant=plant)
+    return SeriesSettings(updated, tuple(outcomes), source, change)
+
+
+def _change(lineage: list[IterationEntry], record: Record) -> ChangeAgreement | None:
+    """How the played drive's update foresaw the change ``record`` measured."""
+    if len(lineage) < 2:
+        return None
+    played, parent = lineage[-1], lineage[-2]
+    forecast = played.forecast_velocity_m_s
+    before = parent.record
+    if forecast is None or before is None:
+        return None
+    return change_agreement(before, record, played.drive.time_s, forecast)
 
 
 def _outcome(

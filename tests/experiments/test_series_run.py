@@ -16,6 +16,8 @@ import pytest
 from hrt_gui.errors import InputError
 from hrt_gui.experiments import series_run
 from hrt_gui.experiments.series_run import TEST_KEY, learn_series
+from hrt_gui.learning.model_based.agreement import ForecastOutcome, penalty_scale
+from hrt_gui.learning.model_based.change_agreement import PENALTY_FACTOR, ChangeAgreement
 from hrt_gui.learning.safety.checks import SafetyReport
 from hrt_gui.learning.settings import IterationResult, IterationSettings
 from hrt_gui.record import DriveSignal
@@ -42,9 +44,12 @@ def _level(drive: DriveSignal) -> float:
 class StandIn:
     """A method: each update adds the 1 V bump to its drive and forecasts ``forecast``."""
 
-    def __init__(self, forecast: float = 0.1, refuse_at: int | None = None) -> None:
+    def __init__(
+        self, forecast: float = 0.1, refuse_at: int | None = None, predicts: bool = False
+    ) -> None:
         self.forecast = forecast
         self.refuse_at = refuse_at
+        self.predicts = predicts
         self.calls: list[tuple[float, IterationSettings]] = []
 
     def __call__(self, method, model, drive, record, target, settings) -> IterationResult:
@@ -58,6 +63,7 @@ class StandIn:
             (0.0, (SAMPLES - 1) / RATE_HZ),
             SafetyReport(True),
             method,
+            predicted_velocity=np.zeros(SAMPLES) if self.predicts else None,
             details={"forecast_e_max_test_m_s": self.forecast},
         )
 
@@ -126,3 +132,26 @@ def test_the_trust_policy_shortens_the_step_after_a_worse_shot(monkeypatch) -> N
     assert steps[1].base == 0 and steps[1].refusal is None
     assert _level(steps[1].drive) == pytest.approx(0.5)
     assert math.isnan(steps[1].forecast_e_max_test_m_s)  # a shortened step has no forecast
+
+
+def test_a_change_foreseen_worse_than_none_makes_the_next_update_from_its_shot_cautious(
+    monkeypatch,
+) -> None:
+    """The change agreement of the update that made the base run multiplies λ_Q by 4."""
+    rated = []
+
+    def agreement(before, shot, forecast_time_s, forecast):
+        rated.append((before.level_V, shot.level_V))
+        # The update that made the shot of level 1 V foresaw its change worse than none.
+        residual = 2.0 if shot.level_V == 1.0 else 0.5
+        return ChangeAgreement(residual, 0.5, 40)
+
+    monkeypatch.setattr(series_run, "change_agreement", agreement)
+    stand_in = StandIn(forecast=0.5, predicts=True)
+    _run(monkeypatch, stand_in, {0.0: 1.0, 1.0: 0.5, 2.0: 0.25, 3.0: 0.2})
+    assert rated == [(0.0, 1.0), (1.0, 2.0), (2.0, 3.0)]
+    scales = [c[1].q_penalty_scale for c in stand_in.calls]
+    # Update 2 learns from the shot of level 1 V; update 3 from a well-foreseen one.
+    outcomes = [ForecastOutcome(1.0, 0.5, 0.5), ForecastOutcome(0.5, 0.5, 0.25)]
+    assert scales[1] == PENALTY_FACTOR * penalty_scale(outcomes[:1])
+    assert scales[2] == penalty_scale(outcomes)

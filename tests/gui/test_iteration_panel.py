@@ -210,3 +210,35 @@ def test_a_shot_the_linear_plant_foresaw_better_fixes_the_forecast_plant(
     with qtbot.waitSignal(panel.fit_finished, timeout=TIMEOUT_MS) as blocker:
         panel.fit()
     assert len(asked) == 1 and blocker.args[0].details["forecast_plant"] == "linear"
+
+
+def test_a_shot_keeps_how_its_update_foresaw_its_change_and_the_next_update_reads_it(window, qtbot):
+    """Reference: change_agreement of the run's parent record, its record and the forecast
+    it was computed with (model_based/change_agreement.py), recomputed here."""
+    from hrt_gui.io.runs import CHANGE_RESIDUAL_SETTING
+    from hrt_gui.learning.model_based.agreement import SCALE_LIMIT
+    from hrt_gui.learning.model_based.change_agreement import (
+        change_agreement,
+        change_penalty_factor,
+    )
+
+    panel, run0, run1 = _two_shots(window, qtbot)
+    expected = change_agreement(
+        run0.record, run1.record, run1.drive.time_s, run1.predicted_velocity_m_s
+    )
+    assert np.isfinite(expected.relative_residual)  # 5 m/s / 50 kN: a test of ~5 ms
+    assert run1.settings[CHANGE_RESIDUAL_SETTING] == pytest.approx(expected.relative_residual)
+    assert CHANGE_RESIDUAL_SETTING not in run0.settings  # the initial run had no forecast
+    with qtbot.waitSignal(panel.fit_finished, timeout=TIMEOUT_MS):
+        panel.fit()
+    outcome = ForecastOutcome(
+        run0.e_max_to_fracture_m_s,
+        run1.settings["forecast_e_max_test_m_s"],
+        run1.e_max_to_fracture_m_s,
+    )
+    factor = change_penalty_factor(expected)
+    assert panel.state.pending().settings["q_penalty_scale"] == pytest.approx(
+        min(penalty_scale([outcome]) * factor, SCALE_LIMIT)
+    )
+    if factor != 1.0:
+        assert "change foreseen worse than none" in panel.status.text()

@@ -222,3 +222,33 @@ def test_the_forecast_plant_holds_once_a_shot_chose_it_and_the_pair_needs_both_r
     # Held along the lineage (5 ← 4 ← 3 ← 1 ← 0), not on a branch that never had it.
     assert state.forecast_plant(runs[5]) == "linear"
     assert state.forecast_plant(runs[3]) == "auto" and state.forecast_plant(runs[1]) == "auto"
+
+
+def test_an_update_from_a_shot_whose_change_was_foreseen_worse_than_none_is_cautious():
+    """λ_Q × 4 on top of the ratio test for the update learnt from that shot only."""
+
+    def run(index, test, parent=None, residual=None):
+        settings = {} if parent is None else {"learned_from": parent}
+        if residual is not None:
+            settings["forecast_change_residual"] = residual
+        r = _run(index, e_max=test, **settings)
+        r.e_max_to_fracture_m_s = test
+        return r
+
+    runs = [run(0, 1.0), run(1, 0.5, parent=0, residual=1.6), run(2, 0.4, parent=1, residual=0.4)]
+    state = IterationState(FakeSession(runs))
+    assert state.q_penalty_scale() == 1.0  # no forecasts stored: the ratio test says nothing
+    assert state.q_penalty_scale(runs[1]) == 4.0
+    assert state.q_penalty_scale(runs[2]) == 1.0
+    assert state.q_penalty_scale(runs[0]) == 1.0
+    # A residual the project file holds as something else than a number counts as none.
+    runs[1].settings["forecast_change_residual"] = "large"
+    assert state.q_penalty_scale(runs[1]) == 1.0
+
+
+def test_the_change_residual_needs_the_forecast_the_record_and_the_parents_record():
+    runs = [_run(0, 1.0), _run(1, 0.5, learned_from=0)]
+    state = IterationState(FakeSession(runs))
+    assert state.change_residual(runs[1]) is None  # no forecast velocity kept
+    runs[1].predicted_velocity_m_s = np.zeros(100)
+    assert state.change_residual(runs[1]) is None  # no forecast e_max: not a model-based drive

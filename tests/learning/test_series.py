@@ -77,3 +77,57 @@ def test_a_stored_forecast_must_be_a_velocity(tmp_path, shot) -> None:
     data["entries"][1]["forecast_e_max_test_m_s"] = -3.0
     with pytest.raises(InputError, match=r"entries\[1\].forecast_e_max_test_m_s"):
         validate_index(data)
+
+
+def _change_history(tmp_path, shot, sign):
+    """Drive 1 stored with a forecast of ``sign`` times the change its shot then measured.
+
+    Both records carry a velocity channel, so the change is exactly the one added here: a
+    200 Hz ripple of 0.2 m/s over the whole record.
+    """
+    import dataclasses
+
+    import numpy as np
+
+    from hrt_gui.signals.filters import record_velocity
+
+    drive, record = shot
+    before_m_s = record_velocity(record)
+    change = 0.2 * np.sin(2 * np.pi * 200.0 * record.time_s)
+    parent = dataclasses.replace(record, velocity_m_s=before_m_s.copy())
+    measured = dataclasses.replace(record, velocity_m_s=before_m_s + change)
+    history = IterationHistory(tmp_path / "h")
+    history.add_drive(drive)
+    history.attach_record(0, parent, {TEST_METRIC: 1.0})
+    forecast = np.interp(drive.time_s, record.time_s, before_m_s + sign * change)
+    history.add_drive(
+        drive,
+        parent=0,
+        settings=IterationSettings(),
+        forecast_e_max_test_m_s=0.9,
+        forecast_velocity_m_s=forecast,
+    )
+    return history, drive, measured
+
+
+def test_a_change_foreseen_worse_than_none_makes_the_next_update_cautious(
+    tmp_path, shot, model
+) -> None:
+    """Closed form: a forecast of the opposite change has relative residual 2 (λ_Q × 4)."""
+    from hrt_gui.learning.model_based.change_agreement import PENALTY_FACTOR
+
+    history, drive, measured = _change_history(tmp_path, shot, -1.0)
+    assert IterationHistory(tmp_path / "h")[1].forecast_velocity_m_s is not None
+    out = series_settings(history, 1, model, drive, measured, VELOCITY_M_S, IterationSettings())
+    assert out.change is not None and out.change.relative_residual == pytest.approx(2.0, rel=1e-3)
+    assert out.settings.q_penalty_scale == pytest.approx(
+        PENALTY_FACTOR * penalty_scale(list(out.outcomes))
+    )
+    assert "the last change foreseen worse than none" in out.summary()
+
+
+def test_a_change_foreseen_right_leaves_the_trust_to_the_ratio_test(tmp_path, shot, model) -> None:
+    history, drive, measured = _change_history(tmp_path, shot, 1.0)
+    out = series_settings(history, 1, model, drive, measured, VELOCITY_M_S, IterationSettings())
+    assert out.change is not None and out.change.relative_residual == pytest.approx(0.0, abs=1e-3)
+    assert out.settings.q_penalty_scale == penalty_scale(list(out.outcomes))

@@ -42,7 +42,7 @@ from hrt_gui.gui.iteration_state import SETTINGS_KEY, IterationState
 from hrt_gui.gui.panels.iteration_calls import check_method, pair_check, shot_check
 from hrt_gui.gui.panels.iteration_warm_control import WarmStartActions
 from hrt_gui.gui.state import IterationRun
-from hrt_gui.io.runs import FORECAST_SETTING
+from hrt_gui.io.runs import CHANGE_RESIDUAL_SETTING, FORECAST_SETTING
 from hrt_gui.learning.settings import METRIC_VELOCITY_CUTOFF_HZ
 from hrt_gui.signals.metrics import metric_label
 from hrt_gui.tasks import CancelToken, ProgressCallback
@@ -284,6 +284,10 @@ class IterationController(WarmStartActions):
         )
         pending.record, pending.e_max_m_s, pending.e_mean_m_s = record, e_max, e_mean
         pending.e_max_to_fracture_m_s, pending.e_mean_to_fracture_m_s = test_max, test_mean
+        residual = self.state.change_residual(pending)
+        if residual is not None:
+            # Kept with the run: the next update learnt from it reads it (and after a reload).
+            pending.settings[CHANGE_RESIDUAL_SETTING] = residual
         self.session.update_iteration(len(self.session.iterations) - 1, pending)
         self.view.set_status(
             f"run {pending.index}: e_max {METRIC} {e_max:.3f} m/s, e_mean {e_mean:.3f} m/s"
@@ -331,7 +335,7 @@ class IterationController(WarmStartActions):
         full_scale = model.machine.drive_full_scale
         scale = self.state.base_trust_scale(run)
         settings = settings.with_updates(
-            q_penalty_scale=self.state.q_penalty_scale(),
+            q_penalty_scale=self.state.q_penalty_scale(run),
             forecast_plant=self.state.forecast_plant(run),
         )
         pair = self.state.forecast_pair(run) if method == "model-based" else None
@@ -417,10 +421,19 @@ class IterationController(WarmStartActions):
         )
         caution = ""
         scale = extra.get("q_penalty_scale", 1.0)
-        if scale != 1.0:
-            # Say why the update is more (or less) cautious than the first one was.
-            how = "more cautious" if scale > 1.0 else "sharper"
-            caution = f"; {how} above the valve bandwidth (λ_Q × {scale:g}, earlier forecasts)"
+        factor = self.state.change_penalty_factor(run)
+        if scale != 1.0 or factor != 1.0:
+            # Say why the update is more (or less) cautious than the first one was, also
+            # when the two reasons cancel.
+            if scale == 1.0:
+                head = "as cautious above the valve bandwidth as the first update"
+            else:
+                how = "more cautious" if scale > 1.0 else "sharper"
+                head = f"{how} above the valve bandwidth"
+            why = "earlier forecasts"
+            if factor != 1.0:
+                why += f"; run {run.index}'s change foreseen worse than none, × {factor:g}"
+            caution = f"; {head} (λ_Q × {scale:g}, {why})"
         if plant != "auto":
             caution += f"; forecast with the {plant} plant (it foresaw an earlier shot better)"
         self.view.set_status(
