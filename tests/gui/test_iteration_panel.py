@@ -229,6 +229,8 @@ def test_a_shot_keeps_how_its_update_foresaw_its_change_and_the_next_update_read
     assert np.isfinite(expected.relative_residual)  # 5 m/s / 50 kN: a test of ~5 ms
     assert run1.settings[CHANGE_RESIDUAL_SETTING] == pytest.approx(expected.relative_residual)
     assert CHANGE_RESIDUAL_SETTING not in run0.settings  # the initial run had no forecast
+    # As a project file would hold it after a shot whose change was foreseen worse than none.
+    run1.settings[CHANGE_RESIDUAL_SETTING] = 2.0
     with qtbot.waitSignal(panel.fit_finished, timeout=TIMEOUT_MS):
         panel.fit()
     outcome = ForecastOutcome(
@@ -236,9 +238,9 @@ def test_a_shot_keeps_how_its_update_foresaw_its_change_and_the_next_update_read
         run1.settings["forecast_e_max_test_m_s"],
         run1.e_max_to_fracture_m_s,
     )
-    factor = change_penalty_factor(expected)
+    factor = change_penalty_factor(2.0)
+    assert factor == 4.0
     assert panel.state.pending().settings["q_penalty_scale"] == pytest.approx(
         min(penalty_scale([outcome]) * factor, SCALE_LIMIT)
     )
-    if factor != 1.0:
-        assert "change foreseen worse than none" in panel.status.text()
+    assert "run 1's change foreseen worse than none, × 4" in panel.status.text()
