@@ -30,65 +30,54 @@ import sys
 
 import numpy as np
 
-from benchmarks.common import add_family_arguments, family_machines
+from benchmarks.common import add_family_arguments, family_case_tasks, family_machines
 from hrt_gui.experiments.family_bench import (
     DEFAULT_METHOD,
-    CaseTask,
-    MachinesConfig,
-    case_rig,
     measure,
 )
-from hrt_gui.experiments.identified import family_identified_model
 from hrt_gui.experiments.series_run import learn_series
 from hrt_gui.learning.model_based.change_agreement import ChangeAgreement, change_agreement
 
 
 def run(machines: tuple[str, ...], seed: int) -> list[dict[str, object]]:
     """One row per case: the agreement of each update and the shots' e_max (% of initial)."""
-    config = MachinesConfig(machines=machines, iterations=3, jobs=1, seed=seed)
     rows = []
-    for index, member in config.selected():
-        model = family_identified_model(member.name, seed)
-        for case_index, case in config.selected_cases(member):
-            task = CaseTask(
-                member.name, index, member.held_out, case, case_index, None, model, config
+    for rig, task in family_case_tasks(machines, seed):
+        target = task.case.velocity_m_s
+        first = rig.shot(rig.initial_drive, 0)
+        records = [first]
+        agreements: list[ChangeAgreement | None] = []
+        percents = []
+        initial = measure(first, target)["e_max_test_m_s"]
+        for step in learn_series(
+            DEFAULT_METHOD,
+            task.model,
+            rig.initial_drive,
+            first,
+            rig.shot,
+            lambda record, target=target: measure(record, target),
+            target,
+            task.config.settings,
+            task.config.iterations,
+            task.config.learn_from,
+        ):
+            base = records[step.base]
+            records.append(step.record)
+            percents.append(100.0 * step.figures["e_max_test_m_s"] / initial)
+            forecast = step.forecast_velocity_m_s
+            agreements.append(
+                None
+                if forecast is None
+                else change_agreement(base, step.record, step.drive.time_s, forecast)
             )
-            rig = case_rig(task)
-            target = case.velocity_m_s
-            first = rig.shot(rig.initial_drive, 0)
-            records = [first]
-            agreements: list[ChangeAgreement | None] = []
-            percents = []
-            initial = measure(first, target)["e_max_test_m_s"]
-            for step in learn_series(
-                DEFAULT_METHOD,
-                model,
-                rig.initial_drive,
-                first,
-                rig.shot,
-                lambda record, target=target: measure(record, target),
-                target,
-                config.settings,
-                config.iterations,
-                config.learn_from,
-            ):
-                base = records[step.base]
-                records.append(step.record)
-                percents.append(100.0 * step.figures["e_max_test_m_s"] / initial)
-                forecast = step.forecast_velocity_m_s
-                agreements.append(
-                    None
-                    if forecast is None
-                    else change_agreement(base, step.record, step.drive.time_s, forecast)
-                )
-            rows.append(
-                {
-                    "machine": member.name,
-                    "case": case.name,
-                    "agreements": agreements,
-                    "percent_of_initial": percents,
-                }
-            )
+        rows.append(
+            {
+                "machine": task.machine,
+                "case": task.case.name,
+                "agreements": agreements,
+                "percent_of_initial": percents,
+            }
+        )
     return rows
 
 

@@ -27,15 +27,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from benchmarks.common import add_family_arguments, family_machines
+from benchmarks.common import add_family_arguments, family_case_tasks, family_machines
 from hrt_gui.experiments.family_bench import (
     DEFAULT_METHOD,
     CaseTask,
-    MachinesConfig,
-    case_rig,
     run_case,
 )
-from hrt_gui.experiments.identified import family_identified_model
 from hrt_gui.record import DriveSignal, Record
 from hrt_gui.signals.filters import record_velocity
 from hrt_gui.signals.metrics import trial_errors
@@ -96,34 +93,27 @@ def default_method_shots(task: CaseTask) -> tuple[dict[int, Record], dict[int, D
 
 def run(machines: tuple[str, ...], seed: int, replays: int) -> list[dict[str, object]]:
     """One row per case: the places of its shots and the replay spread of its last drive."""
-    config = MachinesConfig(machines=machines, iterations=3, jobs=1, seed=seed)
     rows = []
-    for index, member in config.selected():
-        model = family_identified_model(member.name, seed)
-        for case_index, case in config.selected_cases(member):
-            task = CaseTask(
-                member.name, index, member.held_out, case, case_index, None, model, config
-            )
-            records, drives = default_method_shots(task)
-            target = case.velocity_m_s
-            places = [shot_place(records[k], target) for k in sorted(records)]
-            initial = places[0].e_max_m_s
-            rig = case_rig(task)
-            last = max(drives)
-            replayed = [
-                shot_place(rig.shot(drives[last], REPLAY_SEED + j), target).e_max_m_s
-                for j in range(replays)
-            ]
-            rows.append(
-                {
-                    "machine": member.name,
-                    "case": case.name,
-                    "held_out": member.held_out,
-                    "places": places,
-                    "initial_m_s": initial,
-                    "replay_percent": [100.0 * e / initial for e in replayed],
-                }
-            )
+    for rig, task in family_case_tasks(machines, seed):
+        records, drives = default_method_shots(task)
+        target = task.case.velocity_m_s
+        places = [shot_place(records[k], target) for k in sorted(records)]
+        initial = places[0].e_max_m_s
+        last = max(drives)
+        replayed = [
+            shot_place(rig.shot(drives[last], REPLAY_SEED + j), target).e_max_m_s
+            for j in range(replays)
+        ]
+        rows.append(
+            {
+                "machine": task.machine,
+                "case": task.case.name,
+                "held_out": task.held_out,
+                "places": places,
+                "initial_m_s": initial,
+                "replay_percent": [100.0 * e / initial for e in replayed],
+            }
+        )
     return rows
 
 

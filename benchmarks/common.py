@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import argparse
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy import signal
@@ -105,3 +106,19 @@ def family_machines(parser: argparse.ArgumentParser, names: list[str]) -> tuple[
     if unknown:
         parser.error(f"unknown machine {unknown[0]!r} (choose from {', '.join(sorted(known))})")
     return tuple(names)
+
+
+def family_case_tasks(machines: tuple[str, ...], seed: int) -> Iterator[tuple[Any, Any]]:
+    """``(rig, task)`` of every nominal case of ``machines`` as ``hrt bench machines`` runs
+    it: three iterations, the model identified from the machine's records of ``seed``."""
+    from hrt_gui.experiments.family_bench import CaseTask, MachinesConfig, case_rig
+    from hrt_gui.experiments.identified import family_identified_model
+
+    config = MachinesConfig(machines=machines, iterations=3, jobs=1, seed=seed)
+    for index, member in config.selected():
+        model = family_identified_model(member.name, seed)
+        for case_index, case in config.selected_cases(member):
+            task = CaseTask(
+                member.name, index, member.held_out, case, case_index, None, model, config
+            )
+            yield case_rig(task), task
