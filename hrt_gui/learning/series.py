@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hrt_gui.errors import InputError
 from hrt_gui.learning.history import IterationEntry, IterationHistory
 from hrt_gui.learning.model_based.agreement import SCALE_LIMIT, ForecastOutcome, penalty_scale
 from hrt_gui.learning.model_based.change_agreement import (
@@ -55,12 +56,16 @@ class SeriesSettings:
     change
         How the update of the drive being learnt from foresaw the change its shot
         measured (None: not a model-based drive with a stored forecast).
+    unread
+        Why a stored forecast velocity could not be read ("" when it could, or when
+        there is none): the change is then not rated, and the update goes on without it.
     """
 
     settings: IterationSettings
     outcomes: tuple[ForecastOutcome, ...]
     plant_from_shot: int | None
     change: ChangeAgreement | None = None
+    unread: str = ""
 
     def summary(self) -> str:
         """One line for the operator ("" when the series changes nothing)."""
@@ -81,6 +86,8 @@ class SeriesSettings:
                     f" {change.relative_residual:.2f}) × {factor:g}"
                 )
             parts.append(f"{head} (λ_Q × {scale:g}: {why})")
+        if self.unread:
+            parts.append(f"the last change not rated ({self.unread})")
         if self.settings.forecast_plant != "auto":
             where = "" if self.plant_from_shot is None else f" of drive {self.plant_from_shot}"
             parts.append(
@@ -144,10 +151,13 @@ def series_settings(
                 settings,
             )
             source = played if plant != "auto" else None
-    change = _change(lineage, record)
+    try:
+        change, unread = _change(lineage, record), ""
+    except InputError as exc:  # advisory: a damaged forecast file must not stop the update
+        change, unread = None, str(exc)
     trust = min(penalty_scale(outcomes) * change_penalty_factor(change), SCALE_LIMIT)
     updated = settings.with_updates(q_penalty_scale=trust, forecast_plant=plant)
-    return SeriesSettings(updated, tuple(outcomes), source, change)
+    return SeriesSettings(updated, tuple(outcomes), source, change, unread)
 
 
 def _change(lineage: list[IterationEntry], record: Record) -> ChangeAgreement | None:

@@ -131,3 +131,14 @@ def test_a_change_foreseen_right_leaves_the_trust_to_the_ratio_test(tmp_path, sh
     out = series_settings(history, 1, model, drive, measured, VELOCITY_M_S, IterationSettings())
     assert out.change is not None and out.change.relative_residual == pytest.approx(0.0, abs=1e-3)
     assert out.settings.q_penalty_scale == penalty_scale(list(out.outcomes))
+
+
+def test_a_damaged_forecast_file_leaves_the_change_unrated_and_says_so(
+    tmp_path, shot, model
+) -> None:
+    history, drive, measured = _change_history(tmp_path, shot, -1.0)
+    (history.folder / "forecast_001.csv").write_text("not a forecast\n")
+    out = series_settings(history, 1, model, drive, measured, VELOCITY_M_S, IterationSettings())
+    assert out.change is None
+    assert out.settings.q_penalty_scale == penalty_scale(list(out.outcomes))
+    assert "the last change not rated" in out.summary() and "forecast_001.csv" in out.summary()
