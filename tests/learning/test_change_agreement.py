@@ -121,3 +121,14 @@ def test_the_penalty_factor_reads_a_stored_residual_too() -> None:
     assert change_penalty_factor(1.5) == PENALTY_FACTOR
     assert change_penalty_factor(0.9) == 1.0
     assert change_penalty_factor(math.nan) == 1.0 and change_penalty_factor(None) == 1.0
+
+
+def test_a_change_within_sensor_noise_is_not_rated() -> None:
+    """An update that kept the last drive: its shot differs by noise only (closed form:
+    RMS 0.005 m/s, half the floor), whatever the forecast says."""
+    from hrt_gui.learning.model_based.change_agreement import NOISE_FLOOR_M_S
+
+    before = np.full(N, 5.0)
+    noise = 0.5 * NOISE_FLOOR_M_S * np.sign(np.sin(2 * np.pi * 1000 * T + 0.1))
+    agreement = change_agreement(_record(before), _record(before + noise), T, before + 0.3)
+    assert math.isnan(agreement.relative_residual) and change_penalty_factor(agreement) == 1.0

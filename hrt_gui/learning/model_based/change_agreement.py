@@ -20,7 +20,9 @@ from its shot trusts the model less above the valve bandwidth: ``λ_Q`` times
 :data:`PENALTY_FACTOR`, on top of the ratio test (:func:`change_penalty_factor`).
 
 A compared span under :data:`MIN_SAMPLES` samples (a short test once its dip is corrected,
-0.5–1 ms) says nothing about the change's shape and gives no figure.
+0.5–1 ms) says nothing about the change's shape and gives no figure; nor does a measured
+change within sensor noise (:data:`NOISE_FLOOR_M_S`, e.g. after an update that kept the
+last drive).
 """
 
 from __future__ import annotations
@@ -39,6 +41,11 @@ from hrt_gui.signals.fracture import detect_fracture
 BEFORE_BREAK_S = 0.3e-3
 #: Fewer compared samples give no figure.
 MIN_SAMPLES = 10
+#: A measured change below this RMS over the test gives no figure, m/s: two shots of one
+#: drive differ by about 0.002 m/s RMS from sensor noise alone (slowvalve "90%-long" on
+#: the virtual machine, 2026-12-18), and a change of that size has no shape to foresee
+#: (an update that kept the last drive).
+NOISE_FLOOR_M_S = 0.01
 #: Above this relative residual the forecast of the change was worse than no forecast.
 RESIDUAL_POOR = 1.0
 #: Factor on ``λ_Q`` for the next update after such a forecast.
@@ -108,7 +115,8 @@ def change_agreement(
     foreseen = (forecast - v_before)[test]
     norm_measured = float(np.dot(measured, measured))
     norm_foreseen = float(np.dot(foreseen, foreseen))
-    if measured.size < MIN_SAMPLES or norm_measured == 0.0 or norm_foreseen == 0.0:
+    quiet = norm_measured <= measured.size * NOISE_FLOOR_M_S**2  # RMS within the floor
+    if measured.size < MIN_SAMPLES or quiet or norm_foreseen == 0.0:
         return ChangeAgreement(math.nan, math.nan, int(measured.size))
     residual = float(np.linalg.norm(measured - foreseen) / math.sqrt(norm_measured))
     ratio = float(np.dot(measured, foreseen) / norm_foreseen)
