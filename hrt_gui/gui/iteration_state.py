@@ -223,11 +223,12 @@ class IterationState:
         """How ``run``'s update foresaw the change its shot measured (None: cannot tell).
 
         Needs the run's record, its model-based forecast (the velocity the update
-        predicted, with ``forecast_e_max_test_m_s`` in its settings) and its parent's
-        record (:func:`hrt_gui.learning.model_based.change_agreement.change_agreement`).
+        forecast, ``forecast_velocity_m_s``, with ``forecast_e_max_test_m_s`` in its
+        settings) and its parent's record
+        (:func:`hrt_gui.learning.model_based.change_agreement.change_agreement`).
         """
         parent = {r.index: r for r in self.runs}.get(run.settings.get("learned_from"))  # type: ignore[arg-type]
-        forecast = run.predicted_velocity_m_s
+        forecast = run.forecast_velocity_m_s
         if run.record is None or parent is None or parent.record is None or forecast is None:
             return None
         if not isinstance(run.settings.get(FORECAST_SETTING), int | float):

@@ -187,7 +187,12 @@ class IterationRun:
     shot
         The shot log (specimen, operator, date, model, check).
     predicted_velocity_m_s
-        The model's prediction made before the run, if any (not stored in files).
+        The model's prediction made before the run, if any (not stored in files; redone
+        after an edit of the model).
+    forecast_velocity_m_s
+        The model-based update's own forecast of the run's velocity on the drive's grid,
+        if any (not stored in files; what the run's change is rated against when its
+        record arrives, whatever the model shown since).
     """
 
     index: int
@@ -207,6 +212,7 @@ class IterationRun:
     note: str = ""
     shot: ShotLog = field(default_factory=ShotLog)
     predicted_velocity_m_s: Any = field(default=None, compare=False)
+    forecast_velocity_m_s: Any = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         self.settings = dict(self.settings or {})

@@ -224,8 +224,10 @@ def test_a_shot_keeps_how_its_update_foresaw_its_change_and_the_next_update_read
 
     panel, run0, run1 = _two_shots(window, qtbot)
     expected = change_agreement(
-        run0.record, run1.record, run1.drive.time_s, run1.predicted_velocity_m_s
+        run0.record, run1.record, run1.drive.time_s, run1.forecast_velocity_m_s
     )
+    # The update's own forecast: what the panel showed before the shot.
+    np.testing.assert_array_equal(run1.forecast_velocity_m_s, run1.predicted_velocity_m_s)
     assert np.isfinite(expected.relative_residual)  # 5 m/s / 50 kN: a test of ~5 ms
     assert run1.settings[CHANGE_RESIDUAL_SETTING] == pytest.approx(expected.relative_residual)
     assert CHANGE_RESIDUAL_SETTING not in run0.settings  # the initial run had no forecast
@@ -244,3 +246,32 @@ def test_a_shot_keeps_how_its_update_foresaw_its_change_and_the_next_update_read
         min(penalty_scale([outcome]) * factor, SCALE_LIMIT)
     )
     assert "run 1's change foreseen worse than none, × 4" in panel.status.text()
+
+
+def test_a_model_edit_redoes_the_prediction_shown_not_the_forecast_rated(window, qtbot):
+    """After a model edit the overlay shows the edited model's prediction; the shot's
+    change is still rated against the forecast the update made (change_agreement.py)."""
+    from hrt_gui.io.runs import CHANGE_RESIDUAL_SETTING
+    from hrt_gui.learning.model_based.change_agreement import change_agreement
+
+    panel, _, run1 = _two_shots(window, qtbot)
+    with qtbot.waitSignal(panel.fit_finished, timeout=TIMEOUT_MS):
+        panel.fit()
+    pending = panel.state.pending()
+    forecast = np.array(pending.forecast_velocity_m_s)
+    # An edited model: the prediction is redone with a slower valve.
+    window.session.model = window.session.model.with_updates(
+        omega1=0.7 * window.session.model.omega1
+    )
+    assert panel.controller.refresh_prediction()
+    assert not np.array_equal(pending.predicted_velocity_m_s, forecast)
+    np.testing.assert_array_equal(pending.forecast_velocity_m_s, forecast)
+    with qtbot.waitSignal(panel.fit_finished, timeout=TIMEOUT_MS):
+        panel.run_on_virtual_machine()
+    expected = change_agreement(run1.record, pending.record, pending.drive.time_s, forecast)
+    if np.isfinite(expected.relative_residual):
+        assert pending.settings[CHANGE_RESIDUAL_SETTING] == pytest.approx(
+            expected.relative_residual
+        )
+    else:
+        assert CHANGE_RESIDUAL_SETTING not in pending.settings

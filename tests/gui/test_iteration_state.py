@@ -250,5 +250,5 @@ def test_the_change_residual_needs_the_forecast_the_record_and_the_parents_recor
     runs = [_run(0, 1.0), _run(1, 0.5, learned_from=0)]
     state = IterationState(FakeSession(runs))
     assert state.change_residual(runs[1]) is None  # no forecast velocity kept
-    runs[1].predicted_velocity_m_s = np.zeros(100)
+    runs[1].forecast_velocity_m_s = np.zeros(100)
     assert state.change_residual(runs[1]) is None  # no forecast e_max: not a model-based drive

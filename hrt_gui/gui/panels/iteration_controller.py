@@ -419,6 +419,10 @@ class IterationController(WarmStartActions):
         index = self._add_drive(
             run, model, result, str(result.method), predicted, report, check, **extra
         )
+        if FORECAST_SETTING in extra:
+            # The update's own forecast, kept apart from the prediction shown (which a
+            # model edit redoes): the run's change is rated against it.
+            self.session.iterations[-1].forecast_velocity_m_s = np.asarray(predicted)
         caution = ""
         scale = extra.get("q_penalty_scale", 1.0)
         factor = self.state.change_penalty_factor(run)
