@@ -181,10 +181,15 @@ class IterationEntry:
         if self.forecast_e_max_test_m_s is not None:
             # Where the iteration panel keeps a run's forecast (its series' ratio test).
             settings[FORECAST_SETTING] = self.forecast_e_max_test_m_s
+        try:
+            forecast = self.forecast_velocity_m_s
+        except InputError:  # advisory: a damaged forecast file leaves the run without one
+            forecast = None
         return IterationRun(
             self.index,
             self.drive,
             self.record,
+            forecast_velocity_m_s=forecast,
             settings=settings,
             metrics=dict(self.metrics),
             method=self.method,
@@ -452,6 +457,7 @@ class IterationHistory:
                 note=run.note,
                 clip=clip,
                 forecast_e_max_test_m_s=_run_forecast(run),
+                forecast_velocity_m_s=_run_forecast_velocity(run),
             )
             if run.created_utc:
                 entry.created_utc = run.created_utc
@@ -572,3 +578,13 @@ def _run_forecast(run: IterationRun) -> float | None:
         return None
     # A forecast the index could not read back is not stored (the drive still is).
     return float(value) if 0.0 <= value <= high else None
+
+
+def _run_forecast_velocity(run: IterationRun) -> FloatArray | None:
+    """A run's forecast velocity if it is one the history can store (else None)."""
+    if run.forecast_velocity_m_s is None or _run_forecast(run) is None:
+        return None
+    try:
+        return checked_forecast(run.drive, run.forecast_velocity_m_s, "forecast_velocity_m_s")
+    except InputError:
+        return None

@@ -102,6 +102,9 @@ def test_a_runs_forecast_round_trips_through_the_history_folder(tmp_path) -> Non
     """The panel keeps a drive's forecast in its run's settings; the history keeps it too."""
     runs = _two_runs()
     runs[1].settings[FORECAST_SETTING] = 0.125
+    velocity = np.linspace(2.9, 3.1, runs[1].drive.time_s.size)
+    runs[1].forecast_velocity_m_s = velocity
+    runs[0].forecast_velocity_m_s = np.zeros(3)  # no forecast e_max: not a forecast kept
     history = IterationHistory(tmp_path / "h", default_limits(10.0))
     for run in runs:
         history.add_run(run)
@@ -111,16 +114,32 @@ def test_a_runs_forecast_round_trips_through_the_history_folder(tmp_path) -> Non
     back = reopened.runs()
     assert back[1].settings[FORECAST_SETTING] == 0.125
     assert FORECAST_SETTING not in back[0].settings
+    np.testing.assert_array_equal(back[1].forecast_velocity_m_s, velocity)
+    assert back[0].forecast_velocity_m_s is None
 
 
 @pytest.mark.parametrize("forecast", [-1.0, math.nan, "fast", True])
 def test_a_forecast_the_index_could_not_read_back_is_not_stored(tmp_path, forecast) -> None:
     runs = _two_runs()
     runs[1].settings[FORECAST_SETTING] = forecast
+    runs[1].forecast_velocity_m_s = np.full(runs[1].drive.time_s.size, 3.0)
     history = IterationHistory(tmp_path / "h", default_limits(10.0))
     for run in runs:
         history.add_run(run)
     assert IterationHistory(tmp_path / "h")[1].forecast_e_max_test_m_s is None
+    assert IterationHistory(tmp_path / "h")[1].forecast_velocity_m_s is None
+
+
+def test_a_forecast_velocity_off_the_drives_grid_is_dropped(tmp_path) -> None:
+    runs = _two_runs()
+    runs[1].settings[FORECAST_SETTING] = 0.1
+    runs[1].forecast_velocity_m_s = np.full(7, 3.0)
+    history = IterationHistory(tmp_path / "h", default_limits(10.0))
+    for run in runs:
+        history.add_run(run)
+    reopened = IterationHistory(tmp_path / "h")
+    assert reopened[1].forecast_e_max_test_m_s == 0.1
+    assert reopened[1].forecast_velocity_m_s is None
 
 
 def test_add_drive_refuses_a_forecast_by_name(tmp_path) -> None:
