@@ -11,8 +11,11 @@ paper's "very detailed model"):
    calibration-table drive of the *identified* model (:func:`constant_drive`); the
    specimen slack is set once, as an operator would, so that the grips take the specimen
    at 42 ms; the initial run is shared by all methods.
-3. Each method iterates three times, each run with fresh sensor noise. Drives that fail
-   the safety check are clipped (``--clip`` in the CLI) and the clipping is counted.
+3. Each method iterates three times, each run with fresh sensor noise. Every method keeps
+   the drive limits inside its update (the paper's methods: the projection after eq. 28),
+   so nothing is clipped; a drive the safety gate refuses, or an update that fails, is
+   not played — the last drive played is shot again — and the refusal is counted
+   (``refused_runs`` in the JSON).
 4. e_max and e_mean (eq. 35, force > 1 kN, velocity from the LVDT by the 500 Hz zero-phase
    filter) of every run, beside the paper's values.
 
@@ -43,6 +46,7 @@ from typing import Any
 
 import numpy as np
 
+from hrt_gui.errors import HrtError
 from hrt_gui.experiments.identified import identified_model
 from hrt_gui.experiments.paper_table1 import CASE_LABELS, CASES, METHOD_KEYS, paper_value
 from hrt_gui.learning.methods import iterate
@@ -120,7 +124,8 @@ class Run:
     e_mean: float
     e_max_to_fracture: float
     fracture_s: float
-    clipped: list[str] = field(default_factory=list)
+    #: Why the iteration's drive was not played (None: it was).
+    refusal: str | None = None
     method: str = "initial"
 
 
@@ -162,8 +167,8 @@ class Table1Result:
                 ]
             entry["e_max_to_fracture"] = self.values(key, "e_max_to_fracture")
             entry["fracture_s"] = self.values(key, "fracture_s")
-            entry["clipped_runs"] = [
-                [len(self.runs[key][c][k].clipped) > 0 for c in range(len(self.runs[key]))]
+            entry["refused_runs"] = [
+                [self.runs[key][c][k].refusal is not None for c in range(len(self.runs[key]))]
                 for k in range(len(self.runs[key][0]))
             ]
             methods[key] = entry
@@ -204,8 +209,7 @@ def measure(record: Record, target_m_s: float, drive: DriveSignal, method: str) 
         metrics.e_mean_m_s,
         loading.e_max_m_s,
         float(record.time_s[fracture]),
-        [],
-        method,
+        method=method,
     )
 
 
@@ -272,16 +276,21 @@ def run_table1(
             for k in range(config.iterations):
                 name, c1 = schedule[min(k, len(schedule) - 1)]
                 settings = config.settings.with_updates(method=name, c1=c1)
-                result = iterate(
-                    name, model, drive, history[-1].record, velocity, settings, clip=True
-                )
-                drive = result.drive
+                refusal = None
+                try:
+                    result = iterate(name, model, drive, history[-1].record, velocity, settings)
+                    if result.safety.ok:
+                        drive = result.drive
+                    else:
+                        refusal = "unsafe drive: " + "; ".join(result.safety.problems)
+                except HrtError as exc:
+                    refusal = f"{type(exc).__name__}: {exc}"
                 # The same noise realisation for iteration k of every method, so that the
                 # methods differ by what they do, not by their sensor noise.
                 run_seed = seed + 1 + k
                 record = specimen_test(vm, drive, specimen, seed=run_seed)
                 run = measure(record, velocity, drive, name)
-                run.clipped = list(result.safety.clipped)
+                run.refusal = refusal
                 history.append(run)
                 step(f"{label}: {METHOD_LABELS[key]} iteration {k + 1}")
             runs[key].append(history)

@@ -59,6 +59,10 @@ def test_json_has_the_issue_shape(linear_c1_1) -> None:
     assert len(entry["e_mean"]) == 4
     assert entry["e_max_percent"][0] == pytest.approx([100.0] * 4)
     assert entry["paper_e_max"][3] == [0.29, 0.53, 0.27, 0.45]
+    # Nothing clipped: the limits are constraints of the update (the projection after
+    # eq. 28), and no drive of the paper's method was refused on this machine.
+    assert entry["refused_runs"] == [[False] * 4] * 4
+    assert all(run.refusal is None for case in linear_c1_1.runs["linear_c1_1"] for run in case)
     json.dumps(data)  # serialisable
 
 
@@ -133,3 +137,20 @@ def test_bench_cli_json_with_progress_on_stderr(capsys) -> None:
     data = json.loads(captured.out)
     assert len(data["methods"]["linear_c1_0"]["e_max"]) == 2
     assert "%" in captured.err and "identification" in captured.err
+
+
+def test_a_refused_update_is_not_played_and_is_counted(model, monkeypatch) -> None:
+    """Stand-in: an update that fails; the last drive played (the initial one) is shot again."""
+    from hrt_gui.errors import InputError
+    from hrt_gui.experiments import table1
+
+    def refuses(*args, **kwargs):
+        raise InputError("the record has no test in it")
+
+    monkeypatch.setattr(table1, "iterate", refuses)
+    config = Table1Config(iterations=1, methods=("linear_c1_1",), cases=((5.0, 50e3),))
+    result = run_table1(config, model=model)
+    initial, first = result.runs["linear_c1_1"][0]
+    assert first.refusal is not None and "no test" in first.refusal
+    np.testing.assert_array_equal(first.drive.drive_V, initial.drive.drive_V)
+    assert result.to_json()["methods"]["linear_c1_1"]["refused_runs"] == [[False], [True]]
