@@ -98,6 +98,14 @@ def test_bad_shot_log_in_history_names_the_entry(tmp_path) -> None:
     assert info.value.location == "entries[0].shot.nominal_strength_N"
 
 
+def _stored(tmp_path, runs) -> IterationHistory:
+    """``runs`` added to a new history folder, read back from the folder."""
+    history = IterationHistory(tmp_path / "h", default_limits(10.0))
+    for run in runs:
+        history.add_run(run)
+    return IterationHistory(tmp_path / "h")
+
+
 def test_a_runs_forecast_round_trips_through_the_history_folder(tmp_path) -> None:
     """The panel keeps a drive's forecast in its run's settings; the history keeps it too."""
     runs = _two_runs()
@@ -105,10 +113,7 @@ def test_a_runs_forecast_round_trips_through_the_history_folder(tmp_path) -> Non
     velocity = np.linspace(2.9, 3.1, runs[1].drive.time_s.size)
     runs[1].forecast_velocity_m_s = velocity
     runs[0].forecast_velocity_m_s = np.zeros(3)  # no forecast e_max: not a forecast kept
-    history = IterationHistory(tmp_path / "h", default_limits(10.0))
-    for run in runs:
-        history.add_run(run)
-    reopened = IterationHistory(tmp_path / "h")
+    reopened = _stored(tmp_path, runs)
     assert reopened[1].forecast_e_max_test_m_s == 0.125
     assert reopened[0].forecast_e_max_test_m_s is None
     back = reopened.runs()
@@ -123,21 +128,16 @@ def test_a_forecast_the_index_could_not_read_back_is_not_stored(tmp_path, foreca
     runs = _two_runs()
     runs[1].settings[FORECAST_SETTING] = forecast
     runs[1].forecast_velocity_m_s = np.full(runs[1].drive.time_s.size, 3.0)
-    history = IterationHistory(tmp_path / "h", default_limits(10.0))
-    for run in runs:
-        history.add_run(run)
-    assert IterationHistory(tmp_path / "h")[1].forecast_e_max_test_m_s is None
-    assert IterationHistory(tmp_path / "h")[1].forecast_velocity_m_s is None
+    reopened = _stored(tmp_path, runs)
+    assert reopened[1].forecast_e_max_test_m_s is None
+    assert reopened[1].forecast_velocity_m_s is None
 
 
 def test_a_forecast_velocity_off_the_drives_grid_is_dropped(tmp_path) -> None:
     runs = _two_runs()
     runs[1].settings[FORECAST_SETTING] = 0.1
     runs[1].forecast_velocity_m_s = np.full(7, 3.0)
-    history = IterationHistory(tmp_path / "h", default_limits(10.0))
-    for run in runs:
-        history.add_run(run)
-    reopened = IterationHistory(tmp_path / "h")
+    reopened = _stored(tmp_path, runs)
     assert reopened[1].forecast_e_max_test_m_s == 0.1
     assert reopened[1].forecast_velocity_m_s is None
 
