@@ -22,21 +22,23 @@ from dataclasses import dataclass
 from hrt_gui.errors import HrtError
 from hrt_gui.learning.base_run import base_run_index, trust_scale
 from hrt_gui.learning.methods import iterate
-from hrt_gui.learning.model_based.agreement import SCALE_LIMIT, ForecastOutcome, penalty_scale
+from hrt_gui.learning.model_based.agreement import ForecastOutcome
 from hrt_gui.learning.model_based.change_agreement import (
     ChangeAgreement,
     change_agreement,
-    change_penalty_factor,
+    series_penalty_scale,
 )
 from hrt_gui.learning.model_based.plant_choice import plant_after_shot
+from hrt_gui.learning.series import TEST_METRIC
 from hrt_gui.learning.settings import DEFAULT_METHOD, IterationSettings, default_limits
 from hrt_gui.learning.trust import shrink_result
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import DriveSignal, FloatArray, Record
 from hrt_gui.tasks import CancelToken, check
 
-#: The figure of ``measure`` the series ranks runs by: e_max over the test, m/s.
-TEST_KEY = "e_max_test_m_s"
+#: The figure of ``measure`` the series ranks runs by: e_max over the test, m/s (the key
+#: the iteration history stores it under).
+TEST_KEY = TEST_METRIC
 
 
 @dataclass(frozen=True)
@@ -138,9 +140,8 @@ def learn_series(
         scale = trust_scale(tests, parents, base) if policy == "trust" else 1.0
         forecast = math.nan
         predicted = None
-        trust = penalty_scale(outcomes) * change_penalty_factor(changes[base])
         step_settings = settings.with_updates(
-            q_penalty_scale=min(trust, SCALE_LIMIT), forecast_plant=plant
+            q_penalty_scale=series_penalty_scale(outcomes, changes[base]), forecast_plant=plant
         )
         try:
             result = iterate(method, model, drives[base], records[base], target_m_s, step_settings)

@@ -27,10 +27,11 @@ from hrt_gui.gui import backend
 from hrt_gui.gui.panels.iteration_method import c1_in_use
 from hrt_gui.io.runs import CHANGE_RESIDUAL_SETTING, FORECAST_SETTING
 from hrt_gui.learning.base_run import base_run_index, trust_scale
-from hrt_gui.learning.model_based.agreement import SCALE_LIMIT, ForecastOutcome, penalty_scale
+from hrt_gui.learning.model_based.agreement import ForecastOutcome
 from hrt_gui.learning.model_based.change_agreement import (
     change_agreement,
     change_penalty_factor,
+    series_penalty_scale,
 )
 from hrt_gui.learning.settings import DEFAULT_LEARN_FROM, IterationSettings
 
@@ -216,8 +217,7 @@ class IterationState:
                     float(run.e_max_to_fracture_m_s),
                 )
             )
-        factor = 1.0 if base is None else self.change_penalty_factor(base)
-        return min(penalty_scale(outcomes) * factor, SCALE_LIMIT)
+        return series_penalty_scale(outcomes, None if base is None else self._residual(base))
 
     def change_residual(self, run: IterationRun) -> float | None:
         """How ``run``'s update foresaw the change its shot measured (None: cannot tell).
@@ -242,8 +242,15 @@ class IterationState:
     def change_penalty_factor(self, base: IterationRun) -> float:
         """Factor on λ_Q for an update learnt from ``base``: 4 when its change was
         foreseen worse than none (:mod:`hrt_gui.learning.model_based.change_agreement`)."""
-        residual = base.settings.get(CHANGE_RESIDUAL_SETTING)
-        return change_penalty_factor(residual if isinstance(residual, int | float) else None)
+        return change_penalty_factor(self._residual(base))
+
+    @staticmethod
+    def _residual(run: IterationRun) -> float | None:
+        """The change residual ``run`` keeps in its settings, if it is a number."""
+        residual = run.settings.get(CHANGE_RESIDUAL_SETTING)
+        if isinstance(residual, bool) or not isinstance(residual, int | float):
+            return None
+        return float(residual)
 
     def forecast_plant(self, run: IterationRun) -> str:
         """The forecast plant ``run``'s lineage has fixed ("linear"), else "auto".

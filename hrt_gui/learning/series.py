@@ -25,11 +25,12 @@ import numpy as np
 
 from hrt_gui.errors import InputError
 from hrt_gui.learning.history import IterationEntry, IterationHistory
-from hrt_gui.learning.model_based.agreement import SCALE_LIMIT, ForecastOutcome, penalty_scale
+from hrt_gui.learning.model_based.agreement import ForecastOutcome, penalty_scale
 from hrt_gui.learning.model_based.change_agreement import (
     ChangeAgreement,
     change_agreement,
     change_penalty_factor,
+    series_penalty_scale,
 )
 from hrt_gui.learning.model_based.plant_choice import plant_after_shot, record_e_max_test
 from hrt_gui.learning.settings import IterationSettings
@@ -155,7 +156,7 @@ def series_settings(
         change, unread = _change(lineage, record), ""
     except InputError as exc:  # advisory: a damaged forecast file must not stop the update
         change, unread = None, str(exc)
-    trust = min(penalty_scale(outcomes) * change_penalty_factor(change), SCALE_LIMIT)
+    trust = series_penalty_scale(outcomes, change)
     updated = settings.with_updates(q_penalty_scale=trust, forecast_plant=plant)
     return SeriesSettings(updated, tuple(outcomes), source, change, unread)
 

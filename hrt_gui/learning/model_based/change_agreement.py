@@ -28,11 +28,13 @@ last drive).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from hrt_gui.errors import RecordContentError
+from hrt_gui.learning.model_based.agreement import SCALE_LIMIT, ForecastOutcome, penalty_scale
 from hrt_gui.record import FloatArray, Record
 from hrt_gui.signals.filters import record_velocity
 from hrt_gui.signals.fracture import detect_fracture
@@ -130,3 +132,12 @@ def change_penalty_factor(change: ChangeAgreement | float | None) -> float:
     if residual is None or isinstance(residual, bool) or not math.isfinite(residual):
         return 1.0
     return PENALTY_FACTOR if residual > RESIDUAL_POOR else 1.0
+
+
+def series_penalty_scale(
+    outcomes: Sequence[ForecastOutcome], change: ChangeAgreement | float | None
+) -> float:
+    """``λ_Q`` factor of an update in a series: the ratio test of ``outcomes``
+    (:func:`~.agreement.penalty_scale`) times :func:`change_penalty_factor` of how the
+    run it learns from was foreseen, at most :data:`~.agreement.SCALE_LIMIT`."""
+    return min(penalty_scale(outcomes) * change_penalty_factor(change), SCALE_LIMIT)
