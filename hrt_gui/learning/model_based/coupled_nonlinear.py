@@ -12,9 +12,14 @@ from the identified model, the rest from the operator's machine description:
   opening with the description's ``Kv`` through eq. 13
   (``X = x_v · A / (Kv √((Ps − Pr)/2))``), so that the model reproduces the table;
 * an effective bulk modulus from the identified ω₂ (eq. 15: ``ω₂² = 2kA²/M``,
-  ``k = B/V`` at the chamber volume of the test position) and a leakage from the
-  identified ζ₂₀ (eq. 15: ``ζ₂₀ = √(kMc_l²/(2A²))``);
-* areas, mass, pressures, accumulator (eq. 31) — the description.
+  ``k = B/V`` with chamber 1's volume at the test position) and a leakage from the
+  identified ζ₂₀ (eq. 15: ``ζ₂₀ = √(kMc_l²/(2A²))``). With both chambers of eq. 30 this
+  plant rings at 0.85–0.93 ω₂ at the hit on the shipped machines, softer than ω₂ measured
+  at mid stroke implies (1.01–1.09 ω₂). The stiffer plant fits the tests better but
+  forecasts a change of drive worse and learns worse (docs/beyond-the-paper.md §6, "Two
+  gaps in the nonlinear forecast plant"), so this one is kept;
+* areas, mass, pressures, accumulator (eq. 31, ``Y`` from mid stroke as in the paper) —
+  the description.
 
 Integration: classical RK4 with :data:`SUBSTEPS` steps per drive sample (the step the
 core model found accurate to ~1e-6 m/s, :mod:`hrt_gui.model.nonlinear`); the delayed drive
