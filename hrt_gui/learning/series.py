@@ -28,6 +28,7 @@ from hrt_gui.learning.history import IterationEntry, IterationHistory
 from hrt_gui.learning.model_based.agreement import ForecastOutcome, penalty_scale
 from hrt_gui.learning.model_based.change_agreement import (
     ChangeAgreement,
+    caution_summary,
     change_agreement,
     change_penalty_factor,
     series_penalty_scale,
@@ -74,19 +75,14 @@ class SeriesSettings:
         scale = self.settings.q_penalty_scale
         change = self.change if self.change is not None and self.change.poor else None
         if scale != 1.0 or change is not None:
-            if scale == 1.0:
-                head = "as cautious above the valve bandwidth as the first update"
-            else:
-                how = "more cautious" if scale > 1.0 else "sharper"
-                head = f"{how} above the valve bandwidth"
-            why = f"{len(self.outcomes)} earlier forecast(s) × {penalty_scale(self.outcomes):g}"
+            earlier = f"{len(self.outcomes)} earlier forecast(s) × {penalty_scale(self.outcomes):g}"
+            rated = ""
             if change is not None:
-                factor = change_penalty_factor(change)
-                why += (
-                    "; the last change foreseen worse than none (relative residual"
-                    f" {change.relative_residual:.2f}) × {factor:g}"
+                rated = (
+                    "the last change foreseen worse than none (relative residual"
+                    f" {change.relative_residual:.2f}) × {change_penalty_factor(change):g}"
                 )
-            parts.append(f"{head} (λ_Q × {scale:g}: {why})")
+            parts.append(caution_summary(scale, earlier, rated))
         if self.unread:
             parts.append(f"the last change not rated ({self.unread})")
         if self.settings.forecast_plant != "auto":

@@ -245,7 +245,7 @@ def test_a_shot_keeps_how_its_update_foresaw_its_change_and_the_next_update_read
     assert panel.state.pending().settings["q_penalty_scale"] == pytest.approx(
         min(penalty_scale([outcome]) * factor, SCALE_LIMIT)
     )
-    assert "run 1's change foreseen worse than none, × 4" in panel.status.text()
+    assert "run 1's change foreseen worse than none × 4" in panel.status.text()
 
 
 def test_a_model_edit_redoes_the_prediction_shown_not_the_forecast_rated(window, qtbot):

@@ -15,6 +15,7 @@ import pytest
 from hrt_gui.learning.model_based.change_agreement import (
     BEFORE_BREAK_S,
     PENALTY_FACTOR,
+    caution_summary,
     change_agreement,
     change_penalty_factor,
 )
@@ -132,3 +133,31 @@ def test_a_change_within_sensor_noise_is_not_rated() -> None:
     noise = 0.5 * NOISE_FLOOR_M_S * np.sign(np.sin(2 * np.pi * 1000 * T + 0.1))
     agreement = change_agreement(_record(before), _record(before + noise), T, before + 0.3)
     assert math.isnan(agreement.relative_residual) and change_penalty_factor(agreement) == 1.0
+
+
+@pytest.mark.parametrize(
+    ("scale", "change", "expected"),
+    [
+        (
+            4.0,
+            "",
+            "more cautious above the valve bandwidth (λ_Q × 4: 1 earlier forecast(s) × 4)",
+        ),
+        (
+            0.5,
+            "",
+            "sharper above the valve bandwidth (λ_Q × 0.5: 1 earlier forecast(s) × 0.5)",
+        ),
+        (
+            1.0,
+            "run 2's change foreseen worse than none × 4",
+            "as cautious above the valve bandwidth as the first update (λ_Q × 1:"
+            " 1 earlier forecast(s) × 0.25; run 2's change foreseen worse than none × 4)",
+        ),
+    ],
+)
+def test_the_caution_is_worded_with_both_reasons_and_when_they_cancel(
+    scale: float, change: str, expected: str
+) -> None:
+    earlier = f"1 earlier forecast(s) × {0.25 if change else scale:g}"
+    assert caution_summary(scale, earlier, change) == expected

@@ -43,6 +43,7 @@ from hrt_gui.gui.panels.iteration_calls import check_method, pair_check, shot_ch
 from hrt_gui.gui.panels.iteration_warm_control import WarmStartActions
 from hrt_gui.gui.state import IterationRun
 from hrt_gui.io.runs import CHANGE_RESIDUAL_SETTING, FORECAST_SETTING
+from hrt_gui.learning.model_based.change_agreement import caution_summary
 from hrt_gui.learning.settings import METRIC_VELOCITY_CUTOFF_HZ
 from hrt_gui.signals.metrics import metric_label
 from hrt_gui.tasks import CancelToken, ProgressCallback
@@ -429,15 +430,10 @@ class IterationController(WarmStartActions):
         if scale != 1.0 or factor != 1.0:
             # Say why the update is more (or less) cautious than the first one was, also
             # when the two reasons cancel.
-            if scale == 1.0:
-                head = "as cautious above the valve bandwidth as the first update"
-            else:
-                how = "more cautious" if scale > 1.0 else "sharper"
-                head = f"{how} above the valve bandwidth"
-            why = "earlier forecasts"
+            rated = ""
             if factor != 1.0:
-                why += f"; run {run.index}'s change foreseen worse than none, × {factor:g}"
-            caution = f"; {head} (λ_Q × {scale:g}, {why})"
+                rated = f"run {run.index}'s change foreseen worse than none × {factor:g}"
+            caution = "; " + caution_summary(scale, "earlier forecasts", rated)
         if plant != "auto":
             caution += f"; forecast with the {plant} plant (it foresaw an earlier shot better)"
         self.view.set_status(

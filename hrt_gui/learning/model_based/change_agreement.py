@@ -141,3 +141,20 @@ def series_penalty_scale(
     (:func:`~.agreement.penalty_scale`) times :func:`change_penalty_factor` of how the
     run it learns from was foreseen, at most :data:`~.agreement.SCALE_LIMIT`."""
     return min(penalty_scale(outcomes) * change_penalty_factor(change), SCALE_LIMIT)
+
+
+def caution_summary(scale: float, earlier: str, change: str = "") -> str:
+    """The operator's words for an update's ``λ_Q`` factor ``scale`` and its reasons.
+
+    ``earlier`` names the ratio test's part (the earlier forecasts), ``change`` the
+    change rule's (empty when it did not apply). Also said when the two cancel
+    (``scale`` 1), so the operator sees why the update is as cautious as the first.
+    The command line (:class:`hrt_gui.learning.series.SeriesSettings`) and the iteration
+    panel word it through this one function.
+    """
+    if scale == 1.0:
+        head = "as cautious above the valve bandwidth as the first update"
+    else:
+        head = f"{'more cautious' if scale > 1.0 else 'sharper'} above the valve bandwidth"
+    why = f"{earlier}; {change}" if change else earlier
+    return f"{head} (λ_Q × {scale:g}: {why})"
