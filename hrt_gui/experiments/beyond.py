@@ -252,6 +252,7 @@ def run_beyond(
                 config.iterations,
                 policy,
                 cancel,
+                first_figures=first_figures,
             ):
                 runs.append(dict(step.figures))
                 refusals.append(step.refusal is not None)

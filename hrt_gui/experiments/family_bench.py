@@ -319,6 +319,7 @@ def run_case(
             settings,
             config.iterations,
             policy,
+            first_figures=first_figures,
         )
         for step in steps:
             rows.append(

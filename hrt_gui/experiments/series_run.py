@@ -89,6 +89,8 @@ def learn_series(
     iterations: int,
     policy: str,
     cancel: CancelToken | None = None,
+    *,
+    first_figures: Mapping[str, float] | None = None,
 ) -> Iterator[SeriesStep]:
     """Iterate ``method`` from the initial run, playing each drive with ``shot``.
 
@@ -117,6 +119,8 @@ def learn_series(
         Run to learn from (:data:`hrt_gui.learning.base_run.POLICIES`).
     cancel
         Checked before every update.
+    first_figures
+        ``measure(first)`` where the caller has it already (not measured again).
 
     Yields
     ------
@@ -126,7 +130,7 @@ def learn_series(
     settings = settings.with_updates(method=method)
     limits = default_limits(model.machine.drive_full_scale)
     drives, records = [initial], [first]
-    tests = [float(measure(first)[TEST_KEY])]
+    tests = [float((measure(first) if first_figures is None else first_figures)[TEST_KEY])]
     parents: list[int | None] = [None]
     outcomes: list[ForecastOutcome] = []
     # Per run: how the update that made it foresaw its change (None: no forecast).
