@@ -206,7 +206,9 @@ def build_record(
     if missing:
         names = ", ".join(repr(c.name) for c in columns[:20])
         raise InputError(
-            f"no column for {missing[0]} (columns: {names}); map one explicitly", source
+            f"no column for {missing[0]} (columns: {names}); map one explicitly"
+            f" (import dialog, or --map {missing[0]}=COLUMN on the command line)",
+            source,
         )
     n = values["drive_V"].size
     if sample_rate_Hz is not None:

@@ -201,3 +201,4 @@ def test_metrics_command_reads_every_format_with_its_mapping(
     assert main(["metrics", "--record", str(tdms_file), "--velocity", "2.5"]) == 2
     err = capsys.readouterr().err
     assert "no column for drive_V" in err and "Traceback" not in err
+    assert "--map drive_V=COLUMN" in err  # says how to map it
