@@ -433,9 +433,9 @@ class OverlayPlot(QWidget):
         if not fits:
             text = ""
         elif len(fits) == 1:
-            text = f"fit {fits[0]:.1f} %"
+            text = f"fit as plotted {fits[0]:.1f} %"
         else:
-            text = f"fit {np.mean(fits):.1f} % mean ({min(fits):.1f}–{max(fits):.1f} %)"
+            text = f"fit as plotted {np.mean(fits):.1f} % mean ({min(fits):.1f}–{max(fits):.1f} %)"
         if text != self.fit_text:
             self.fit_text = text
             self.fit_label.setText(text)

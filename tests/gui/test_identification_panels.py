@@ -128,8 +128,14 @@ def test_square_wave_fit_overlays_every_record(window, qtbot):
         assert panel.spins[key].si_value() == pytest.approx(fit.parameters[key], rel=1e-3)
     after = [o.fit_percent for o in panel.overlay.overlays]
     assert np.mean(after) >= np.mean(before) - 1.0  # the fit does not make the match worse
-    assert "fit" in panel.overlay.fit_text
+    # Two figures, each saying what it covers: the plot's per record as plotted, the
+    # result's over the fit windows of all records together.
+    mean_plotted = np.mean(after)
+    assert panel.overlay.fit_text.startswith(f"fit as plotted {mean_plotted:.1f} % mean")
     assert panel.result_box.labels["fit"].text().startswith(f"{fit.fit_percent:.1f}")
+    form = panel.result_box.form
+    row_label = form.labelForField(panel.result_box.labels["fit"]).text()
+    assert row_label == "fit (fit windows)"
 
 
 def test_c1_control_drives_the_live_overlay(window, qtbot):

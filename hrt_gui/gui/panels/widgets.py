@@ -101,9 +101,15 @@ class ResultBox(QGroupBox):
         for key in [*keys, "fit"]:
             label = QLabel("—")
             label.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
-            label.setToolTip(MODEL_PARAMETER_LABELS.get(key, "normalised RMS fit [%]"))
+            label.setToolTip(
+                MODEL_PARAMETER_LABELS.get(
+                    key,
+                    "normalised RMS fit of the fitted records together, over their fit"
+                    " windows [%] (the plot's figure is per record, over what it shows)",
+                )
+            )
             self.labels[key] = label
-            self.form.addRow(SYMBOLS.get(key, key), label)
+            self.form.addRow("fit (fit windows)" if key == "fit" else SYMBOLS.get(key, key), label)
 
     def show_result(self, result: Any) -> None:
         """Fill in a result's parameters, uncertainties and fit figure."""
