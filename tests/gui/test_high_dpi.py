@@ -36,7 +36,8 @@ runs = [
     SimpleNamespace(index=i, method="initial" if i == 0 else "model-based", record=object(),
                     e_max_m_s=1.6 * (2 / 3) ** i, e_mean_m_s=0.8 * (2 / 3) ** i,
                     e_max_to_fracture_m_s=1.5 * (2 / 3) ** i,
-                    e_mean_to_fracture_m_s=0.7 * (2 / 3) ** i)
+                    e_mean_to_fracture_m_s=0.7 * (2 / 3) ** i,
+                    settings={"forecast_e_max_test_m_s": 1.2 * (2 / 3) ** i})
     for i in range(6)
 ]
 out = {"ratio": win.devicePixelRatioF(), "sizes": {}}

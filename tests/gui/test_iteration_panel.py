@@ -39,7 +39,7 @@ def test_iteration_loop_shows_errors_prediction_and_exports(window, qtbot, tmp_p
         until_fracture=True,
     )
     assert loading.e_max_m_s <= metrics.e_max_m_s
-    assert panel.table.item(0, 6).text() == f"{loading.e_max_m_s:.3f}"
+    assert panel.table.item(0, 7).text() == f"{loading.e_max_m_s:.3f}"
     assert panel.plots.window_region.isVisible()
     t0, t1 = panel.plots.window_region.getRegion()
     assert t0 == pytest.approx(metrics.window_start_s - 0.010)
@@ -80,7 +80,10 @@ def test_iteration_loop_shows_errors_prediction_and_exports(window, qtbot, tmp_p
     eq35 = panel.plots.e_max_eq35_curve.yData
     np.testing.assert_allclose(eq35, [run0.e_max_m_s, run1.e_max_m_s])
     assert panel.table.item(1, 2).text() == f"{run1.e_max_to_fracture_m_s:.3f}"
-    assert panel.table.item(1, 6).text() == f"{run1.e_max_m_s:.3f}"
+    assert panel.table.item(1, 7).text() == f"{run1.e_max_m_s:.3f}"
+    # The update's forecast of the test beside what the shot measured.
+    forecast = run1.settings["forecast_e_max_test_m_s"]
+    assert panel.table.item(1, panel.table.FORECAST_COLUMN).text() == f"{forecast:.3f}"
     assert np.isfinite(run1.e_mean_to_fracture_m_s)
 
 

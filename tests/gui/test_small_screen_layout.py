@@ -47,6 +47,7 @@ def synthetic_runs(count):
             e_mean_m_s=0.8 * (2 / 3) ** i,
             e_max_to_fracture_m_s=1.5 * (2 / 3) ** i,
             e_mean_to_fracture_m_s=0.7 * (2 / 3) ** i,
+            settings={} if i == 0 else {"forecast_e_max_test_m_s": 1.2 * (2 / 3) ** i},
         )
         for i in range(count)
     ]
@@ -102,7 +103,10 @@ def test_run_table_shows_four_runs_and_every_column_at_1366x768(window):
         assert table.columnWidth(col) >= max(metrics.horizontalAdvance(t) for t in lines)
     # The percentages of the made-up runs: run 1's e_max over the test is 2/3 of run 0's.
     assert table.item(1, 3).text() == "66.7" and table.item(1, 2).text() == "1.000"
-    assert table.item(1, 6).text() == "1.067"  # eq. 35 as written beside it
+    assert table.item(1, 7).text() == "1.067"  # eq. 35 as written beside it
+    # The forecast beside the measured e_max; none for the initial run.
+    assert table.item(1, table.FORECAST_COLUMN).text() == "0.800"
+    assert table.item(0, table.FORECAST_COLUMN).text() == "—"
     # The loop's buttons stay in view above the table.
     for action, button in panel.buttons.buttons.items():
         assert not button.visibleRegion().isEmpty(), f"button {action!r} out of view"

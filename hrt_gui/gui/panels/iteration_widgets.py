@@ -45,6 +45,7 @@ from hrt_gui.gui import units
 from hrt_gui.gui.panels.iteration_method import ignored_settings
 from hrt_gui.gui.state import IterationRun
 from hrt_gui.gui.units import UnitSpinBox
+from hrt_gui.io.runs import FORECAST_SETTING
 from hrt_gui.learning.base_run import POLICIES as BASE_POLICIES
 from hrt_gui.learning.settings import METHOD_NAMES, METRIC_VELOCITY_CUTOFF_HZ
 from hrt_gui.signals.metrics import metric_label
@@ -391,6 +392,13 @@ class StatusLines(QWidget):
         self.label.setVisible(shown)
 
 
+def forecast_text(value: Any) -> str:
+    """A stored forecast e_max (m/s) as the run table shows it; "—" where there is none."""
+    if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
+        return "—"
+    return f"{value:.3f}"
+
+
 class RunTable(QTableWidget):
     """Velocity errors of every run: over the test (the headline), and eq. 35 as written.
 
@@ -407,6 +415,7 @@ class RunTable(QTableWidget):
         "method",
         "e_max\ntest\n(m/s)",
         "(%)",
+        "fore-\ncast\n(m/s)",
         "e_mean\ntest\n(m/s)",
         "(%)",
         "e_max\neq. 35\n(m/s)",
@@ -417,14 +426,19 @@ class RunTable(QTableWidget):
         super().__init__(0, len(self.HEADERS), parent)
         # Headers over lines: every column fits beside the plots at 1366 × 768.
         self.setHorizontalHeaderLabels(list(self.HEADERS))
-        for col in (3, 5):
+        for col in (3, 6):
             self.horizontalHeaderItem(col).setToolTip("percent of the first measured run")
         label = metric_label(METRIC_VELOCITY_CUTOFF_HZ)
-        for col in (2, 4):
+        for col in (2, 5):
             self.horizontalHeaderItem(col).setToolTip(
                 f"over the test itself, from the hit (force above 1 kN) to the break {label}"
             )
-        for col in (6, 7):
+        self.horizontalHeaderItem(self.FORECAST_COLUMN).setToolTip(
+            "e_max over the test as the update that made this drive forecast it (model-based"
+            " drives); beside the measured e_max it shows how far the model can be trusted,"
+            " and the next update's caution above the valve bandwidth follows from it"
+        )
+        for col in (7, 8):
             self.horizontalHeaderItem(col).setToolTip(
                 f"eq. 35 as written {label}: every sample above 1 kN, the load cell's\n"
                 "ringing after the break included"
@@ -436,6 +450,9 @@ class RunTable(QTableWidget):
         self.verticalHeader().setVisible(False)
         # Rows one text line high: more runs in view on a small screen.
         self.verticalHeader().setDefaultSectionSize(self.fontMetrics().height() + 8)
+
+    #: Column of the forecast e_max over the test, beside the measured one.
+    FORECAST_COLUMN = 4
 
     #: Runs the table shows at least (its minimum height) and when there is room.
     MIN_ROWS, HINT_ROWS = 4, 6
@@ -472,6 +489,8 @@ class RunTable(QTableWidget):
                 ok = np.isfinite(value)
                 cells.append(f"{value:.3f}" if ok else "—")
                 cells.append(f"{100 * value / ref:.1f}" if ok and ref else "—")
+                if len(cells) == self.FORECAST_COLUMN:
+                    cells.append(forecast_text(run.settings.get(FORECAST_SETTING)))
             for value in (run.e_max_m_s, run.e_mean_m_s):
                 cells.append(f"{value:.3f}" if np.isfinite(value) else "—")
             for col, text in enumerate(cells):
