@@ -246,3 +246,23 @@ def test_where_the_model_does_not_reproduce_the_last_test_the_error_is_read_by_t
     assert len(warning) == 1, check.warnings
     assert f"{by_elongation:.3f} m/s" in warning[0] and f"{last:.3f} m/s" in warning[0]
     assert "reads the model error at the same instant" in warning[0]
+
+
+def test_the_stall_warning_reads_the_specimen_force_not_the_load_cells_ringing(model) -> None:
+    """Closed form: the warning's figure is the specimen's peak over A (Ps − Pr) (eq. 18);
+    the load cell's ringing at the impact, which reads above the stall force on a test the
+    piston runs through, does not set it off."""
+    stall = model.machine.area * model.machine.pressure_drop
+    drive = constant_drive(model, TARGET, 0.08, RATE)
+    record = rig_record(drive, model, rate_Hz=RATE, pretrigger_s=0.0, breaking_force_N=0.8 * stall)
+    hit = int(np.flatnonzero(record.force_N > 1e3)[0])
+    after = np.arange(record.n_samples) - hit
+    # A 3 kHz ringing of ±50 % on the loading, as a lightly damped load cell shows.
+    ringing = np.sin(2 * np.pi * 0.3 * after)
+    record.force_N = record.force_N * (1.0 + 0.5 * np.where(after >= 0, ringing, 0.0))
+    assert record.force_N.max() > stall  # the raw load-cell peak
+    warnings = check_before_shot(model, drive, record, drive, TARGET).warnings
+    assert not any("stall force" in w for w in warnings), warnings
+    near = rig_record(drive, model, rate_Hz=RATE, pretrigger_s=0.0, breaking_force_N=0.95 * stall)
+    warnings = check_before_shot(model, drive, near, drive, TARGET).warnings
+    assert any("95 % of the actuator's stall force" in w for w in warnings), warnings

@@ -59,6 +59,7 @@ from hrt_gui.signals.metrics import (
     POST_BREAK_WINDOW_S,
     metric_label,
     post_break_overshoot,
+    specimen_peak_force,
 )
 
 #: Smallest relative uncertainty assumed per parameter (fits understate model-structure error).
@@ -417,8 +418,10 @@ def check_before_shot(
     metrics = forecast_metrics(forecast, inputs.target_m_s)
     dt = inputs.aligned.dt_s
     op = inputs.operating_velocity_m_s
-    force_level = specimen_scale * float(
-        np.max(np.where(inputs.aligned.covered, inputs.aligned.force_N, 0.0))
+    # The force the specimen carried, not the load cell's ringing at the impact (which
+    # reads above the stall force on a test the piston ran through).
+    force_level = specimen_scale * specimen_peak_force(
+        np.where(inputs.aligned.covered, inputs.aligned.force_N, 0.0), 1.0 / inputs.aligned.dt_s
     )
     c1_value = problem.coupled[0].c1
     f, nominal, worst, trusted = convergence_curves(
