@@ -489,8 +489,7 @@ class RunTable(QTableWidget):
                 ok = np.isfinite(value)
                 cells.append(f"{value:.3f}" if ok else "—")
                 cells.append(f"{100 * value / ref:.1f}" if ok and ref else "—")
-                if len(cells) == self.FORECAST_COLUMN:
-                    cells.append(forecast_text(run.settings.get(FORECAST_SETTING)))
+            cells.insert(self.FORECAST_COLUMN, forecast_text(run.settings.get(FORECAST_SETTING)))
             for value in (run.e_max_m_s, run.e_mean_m_s):
                 cells.append(f"{value:.3f}" if np.isfinite(value) else "—")
             for col, text in enumerate(cells):
