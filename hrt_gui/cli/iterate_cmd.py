@@ -289,6 +289,12 @@ def run(args: argparse.Namespace) -> int:
     }
     if series_note:
         summary["series"] = series_note
+    # What the update that made the played drive forecast for this record (history only).
+    forecast_before = (
+        None if history is None or parent is None else history.entry(parent).forecast_e_max_test_m_s
+    )
+    if forecast_before is not None:
+        summary["record_forecast_e_max_test_m_s"] = forecast_before
     if shot_check is not None:
         summary["check_before_shot"] = shot_check.to_dict()
     if args.json:
@@ -301,6 +307,8 @@ def run(args: argparse.Namespace) -> int:
     # the method filters.
     metric = metric_label(METRIC_VELOCITY_CUTOFF_HZ)
     print(f"record e_max over the test (hit to break) {result.metrics['e_max_test_m_s']:.4f} m/s")
+    if forecast_before is not None:
+        print(f"  forecast of it by the update that made the drive {forecast_before:.4f} m/s")
     print(f"record e_max {metric}  {result.metrics['e_max_m_s']:.4f} m/s")
     print(f"record e_mean {metric} {result.metrics['e_mean_m_s']:.4f} m/s")
     print(f"max change      {summary['max_change_V']:.4f} V")

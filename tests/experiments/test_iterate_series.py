@@ -64,4 +64,8 @@ def test_the_cli_series_fixes_the_plant_and_repeats_the_benchs_drives(tmp_path, 
     assert "forecast with the linear plant (it foresaw the shot of drive 1 better)" in series
     stored = json.loads((history / "history.json").read_text())["entries"]
     assert stored[1]["forecast_e_max_test_m_s"] > 0.0
+    # The second call learns from drive 1's record and prints what drive 1's update forecast.
+    assert "forecast of it" not in lines[0]
+    said = next(x for x in lines[1].splitlines() if "forecast of it" in x)
+    assert said.endswith(f"{stored[1]['forecast_e_max_test_m_s']:.4f} m/s")
     assert stored[2]["settings"]["forecast_plant"] == "linear"
