@@ -27,7 +27,7 @@ Before a specimen is spent on a new drive, the identified model answers two ques
 :func:`check_before_shot` warns when the next drive's change relies on frequencies the
 model cannot be trusted for (beyond the trusted frequency, or beyond the identified valve
 bandwidth ω₁), when it saturates (drive near full scale, force near stall, spool rate
-beyond what the last test showed the valve can do), when the forecast is worse than the
+beyond the limit fitted to the last test), when the forecast is worse than the
 last test or the drive is the last one, and when the forecast of the last drive does not
 reproduce the last test.
 """
@@ -481,8 +481,9 @@ def check_before_shot(
         spool_rate = float(np.max(np.abs(np.diff(new)))) / dt / full_scale
         if spool_rate > rate:
             warnings.append(
-                f"the drive asks for a spool rate of {spool_rate:.0f} /s; the last test showed"
-                f" the valve limited to about {rate:.0f} /s"
+                f"the drive asks for a spool rate of {spool_rate:.0f} /s; fitted to the last"
+                f" test, the model limits the spool to about {rate:.0f} /s (a slew limit, or"
+                " another model error the limit stands for; the forecast includes it)"
             )
     last = float(inputs.metrics["e_max_m_s"])
     last_test = float(inputs.metrics["e_max_test_m_s"])

@@ -198,11 +198,14 @@ class ModelBasedOptions:
         Re-fit c₁ (and with ``adapt_spool_rate`` a spool rate limit) to the last test
         before the update (:func:`adapt_to_trial`).
     adapt_spool_rate
-        Also fit a spool rate limit. Off by default: on the virtual machine the fitted
-        limit (30–45 /s against the valve's 150 /s) absorbed other model errors, and
-        without it the worst case was as good or better in every measured scenario
-        (Table 1 nominal after iteration 2: 44 → 39 %; five held-out cases 60 → 36 %;
-        docs/beyond-the-paper.md).
+        Also fit a spool rate limit (pilot flow), where the drive of the last test asked
+        for a faster spool inside the window. On by default since 2026-12-18: over the
+        machine family's development machines the worst case after iterations 2 / 3 went
+        64 / 64 → 32 / 40 % (seed 0) and 76 / 60 → 76 / 35 % (seed 1), with scatter about
+        even. Where the slew limit binds the fit finds it (figure2: 80–100 /s, its valve
+        80 /s); elsewhere the fitted limit can stand for another model error (table1
+        "45%-long": 30 /s, its valve 150 /s). Off before: on the single virtual machine
+        of the earlier bench it did not help (docs/beyond-the-paper.md §6).
     adapt_pressure
         With ``adapt``: also fit a factor on the nonlinear plant's pressure drop ``Ps − Pr``
         (its stall force, :meth:`~.coupled_nonlinear.CoupledNonlinear.with_pressure_scale`)
@@ -294,7 +297,7 @@ class ModelBasedOptions:
     stall_scaling: float = 0.0
     event_alignment: bool = True
     adapt: bool = True
-    adapt_spool_rate: bool = False
+    adapt_spool_rate: bool = True
     adapt_pressure: bool = False
     plant: str = "auto"
     nonlinear_load_ratio: float = 0.5
