@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 from scipy import signal
@@ -209,27 +207,17 @@ def test_convergence_curves_through_python_control_equal_the_closed_form(
     assert trusted == (f[bad[0]] if bad.size else 0.5 / TS)
 
 
-def test_where_the_model_does_not_reproduce_the_last_test_the_error_is_read_by_time(
-    monkeypatch,
-) -> None:
+def test_where_the_model_does_not_reproduce_the_last_test_the_error_is_read_by_time() -> None:
     """Near stall the forecast of an unchanged drive, its model error read by elongation,
-    can miss the test it learns from (figure2 "90%-long" of ``hrt bench machines`` without
-    the spool rate fit, its second update: it reads over twice the measured e_max over the
-    test; with the fit, the default, the model reproduces that test). The update then
+    can miss the test it learns from (figure2 "90%-long" of ``hrt bench machines``, its
+    second update: it reads over twice the measured e_max over the test). The update then
     reads the error at the same instant, where the forecast of the last drive is the last
     test (closed form: ``v̂(w_k) = v_measured``; here within 1 %), and the check says
     so, naming both figures."""
     from hrt_gui.experiments.family_bench import CaseTask, MachinesConfig, run_case
     from hrt_gui.experiments.identified import family_identified_model
-    from hrt_gui.learning import methods
     from hrt_gui.learning.model_based.problem import REPLAY_MISMATCH
     from hrt_gui.machine import family
-
-    options = ModelBasedOptions(adapt_spool_rate=False)
-    default = methods.REGISTRY["model-based"]
-    monkeypatch.setitem(
-        methods.REGISTRY, "model-based", dataclasses.replace(default, options=options)
-    )
 
     name = "figure2"
     member = family.member(name)
@@ -246,12 +234,7 @@ def test_where_the_model_does_not_reproduce_the_last_test_the_error_is_read_by_t
     )
     key = ("model-based", 1)
     check = check_before_shot(
-        model,
-        drives[key],
-        records[key],
-        drives[("model-based", 2)],
-        case.velocity_m_s,
-        options=options,
+        model, drives[key], records[key], drives[("model-based", 2)], case.velocity_m_s
     )
     last = check.last_e_max_test_m_s
     fallback = check.details["error_index_fallback"]

@@ -199,13 +199,15 @@ class ModelBasedOptions:
         before the update (:func:`adapt_to_trial`).
     adapt_spool_rate
         Also fit a spool rate limit (pilot flow), where the drive of the last test asked
-        for a faster spool inside the window. On by default since 2026-12-18: over the
-        machine family's development machines the worst case after iterations 2 / 3 went
-        64 / 64 → 32 / 40 % (seed 0) and 76 / 60 → 76 / 35 % (seed 1), with scatter about
-        even. Where the slew limit binds the fit finds it (figure2: 80–100 /s, its valve
-        80 /s); elsewhere the fitted limit can stand for another model error (table1
-        "45%-long": 30 /s, its valve 150 /s). Off before: on the single virtual machine
-        of the earlier bench it did not help (docs/beyond-the-paper.md §6).
+        for a faster spool inside the window. Off by default. On the family's development
+        machines it lowered the worst case after iterations 2 / 3 (64 / 64 → 32 / 40 %,
+        seed 0), nearly all of it on figure2, whose valve slews slowest of them (the fit
+        found 80–100 /s, the valve's 80 /s); elsewhere the fitted limit stood for other
+        model errors (table1 "45%-long": 30 /s, its valve 150 /s). On the held-out
+        machines, run after that, the mean after iteration 3 went 11.8 → 13.8 % and
+        14.1 → 15.2 % (seeds 0 / 1; slowvalve "45%-long" 9.9 → 24.7 %), so it stays off
+        (docs/beyond-the-paper.md §6). On the earlier single virtual machine it did not
+        help either.
     adapt_pressure
         With ``adapt``: also fit a factor on the nonlinear plant's pressure drop ``Ps − Pr``
         (its stall force, :meth:`~.coupled_nonlinear.CoupledNonlinear.with_pressure_scale`)
@@ -297,7 +299,7 @@ class ModelBasedOptions:
     stall_scaling: float = 0.0
     event_alignment: bool = True
     adapt: bool = True
-    adapt_spool_rate: bool = True
+    adapt_spool_rate: bool = False
     adapt_pressure: bool = False
     plant: str = "auto"
     nonlinear_load_ratio: float = 0.5
