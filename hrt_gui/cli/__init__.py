@@ -92,6 +92,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("hrt: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # The reader went away (``hrt simulate machines | head``): stop quietly, as the
+        # shell's own tools do, and keep the interpreter's final flush from failing again.
+        _silence_stdout()
+        return 141  # 128 + SIGPIPE
     except OSError as exc:
         where = _os_error_path(exc, getattr(args, "output", None))
         print(f"hrt: error: {where}: {exc.strerror or exc}", file=sys.stderr)
@@ -99,6 +104,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Exception as exc:  # the last resort: no traceback on the operator's terminal
         print(f"hrt: internal error: {_internal_error(exc)}", file=sys.stderr)
         return 1
+
+
+def _silence_stdout() -> None:
+    """Point standard output at the null device (after the pipe it wrote to closed)."""
+    try:
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # no file descriptor (a captured stream)
+        pass
 
 
 def _os_error_path(exc: OSError, output: object) -> str:
