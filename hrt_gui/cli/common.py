@@ -160,6 +160,24 @@ def existing_file(text: str) -> Path:
     return path
 
 
+def machine_description(text: str) -> Path:
+    """argparse type: a machine description TOML, or the name of a shipped machine.
+
+    A shipped machine's name stands for its operator's datasheet
+    (:func:`hrt_gui.datasheets.datasheet_path`), what an operator of that machine has;
+    never its truth file.
+    """
+    path = Path(text)
+    if path.is_file():
+        return path
+    from hrt_gui.datasheets import datasheet_path
+
+    try:
+        return datasheet_path(text)
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(f"no such file: {text}, and {exc}") from exc
+
+
 def print_progress(fraction: float, message: str) -> None:
     """A plain progress line on stderr (overwritten in place on a terminal)."""
     end = "\r" if sys.stderr.isatty() and fraction < 1.0 else "\n"

@@ -14,6 +14,7 @@ from hrt_gui.cli.common import (
     bounded_float,
     check_output,
     existing_file,
+    machine_description,
     print_progress,
     read_record_arg,
 )
@@ -47,8 +48,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--machine",
-        type=existing_file,
-        help="machine description TOML (default: the shipped reference machine)",
+        type=machine_description,
+        help="machine description TOML, or a shipped machine's name for its operator's"
+        " datasheet (default: the shipped reference machine)",
     )
     parser.add_argument(
         "--calibration",
