@@ -48,7 +48,11 @@ from hrt_gui.identification.results import (
 from hrt_gui.model.linear_plant import simulate_linear
 from hrt_gui.model.plant_model import PlantModel
 from hrt_gui.record import FloatArray, Record
-from hrt_gui.signals.metrics import DEFAULT_FORCE_THRESHOLD_N, loading_window
+from hrt_gui.signals.metrics import (
+    DEFAULT_FORCE_THRESHOLD_N,
+    loading_window,
+    specimen_peak_force,
+)
 from hrt_gui.tasks import CancelToken, ProgressCallback, check, report
 
 #: Records whose test velocities differ by less than this fraction share one c₁.
@@ -259,8 +263,10 @@ def fit_c1(
         records, targets, force_threshold_N, window_margins_s, velocity_cutoff_Hz, model
     )
     machine = model.machine
-    peak = max(float(np.max(rec.force)) for rec in prepared)
-    # r(c₁F) is only meaningful while c₁F stays below the stall force A(Ps − Pr) (eq. 18).
+    # r(c₁F) is only meaningful while c₁F stays below the stall force A(Ps − Pr) (eq. 18),
+    # for the force the specimen carried: the load cell's ringing at the impact reads
+    # above it, and bounding c₁ by that peak held c₁ at the bound on strong specimens.
+    peak = max(specimen_peak_force(rec.force, 1.0 / rec.dt) for rec in prepared)
     c1_max = min(5.0, 0.95 * machine.area * machine.pressure_drop / max(peak, 1.0))
     groups = _velocity_groups(prepared) if by_velocity else []
     n_steps = 1 + (len(groups) if len(groups) > 1 else 0)

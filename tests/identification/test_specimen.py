@@ -92,3 +92,40 @@ def test_automatic_mass_tuning_only_when_the_data_ask_for_it(model) -> None:
     assert tuned.parameters["M"] == pytest.approx(1.4 * model.machine.M, rel=0.03)
     gain = tuned.details["fit_percent_fitted_mass"] - tuned.details["fit_percent_datasheet_mass"]
     assert gain > 2.0
+
+
+def test_c1_is_bounded_by_the_specimens_force_not_the_load_cells_ringing() -> None:
+    """Eq. 18: r(c₁F) needs c₁F below the stall force A(Ps − Pr), for the force the
+    specimen carried. Strong specimens hit at 5 m/s ring the load cell above it: bounded
+    by that raw peak, c₁ was held at the bound (0.856 on these records, both velocity
+    groups the same value). The medium50 machine identified from its default simulated
+    tests and its operator's datasheet, as ``hrt simulate`` and ``hrt identify`` make them."""
+    import numpy as np
+
+    from hrt_gui.datasheets import load_datasheet
+    from hrt_gui.identification import identify
+    from hrt_gui.machine.procedures import (
+        calibration_runs,
+        initial_specimen_test,
+        shut_valve_test,
+        square_wave_tests,
+    )
+    from hrt_gui.machine.virtual_machine import VirtualMachine
+
+    vm = VirtualMachine.shipped("medium50")
+    cases = [(v, f) for v in (2.5, 5.0) for f in (34e3, 68e3)]
+    specimen = [initial_specimen_test(vm, v, f) for v, f in cases]
+    datasheet = load_datasheet("medium50")
+    result = identify(
+        datasheet,
+        calibration_runs(vm),
+        shut_valve_test(vm),
+        square_wave_tests(vm),
+        specimen,
+        specimen_velocities_m_s=[v for v, _ in cases],
+    )
+    stall = datasheet.area * datasheet.pressure_drop
+    raw_bound = 0.95 * stall / max(float(np.max(r.force_N)) for r in specimen)
+    model = result.model
+    assert model.c1 > raw_bound  # the raw peak's bound would have held it
+    assert len(set(model.c1_by_velocity.values())) == 2  # each velocity group its own c₁
