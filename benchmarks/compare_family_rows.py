@@ -9,13 +9,15 @@ iteration, before → after; then the same for the development machines with eac
 out in turn. A change whose gain disappears when one machine is left out is that
 machine's gain, not the method's (one machine is not evidence). Last, the rows whose
 figure moved by more than ``--threshold`` points. Scatter files (``--scatter N``) are
-read per row as the median over the draws. Both files must hold the same rows.
+read per row as the median over the draws, and each set also gets the scatter goal's
+figure, the median over the draws of the worst case. Both files must hold the same rows.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import statistics
 import sys
 from collections.abc import Iterable, Mapping, Sequence
@@ -53,6 +55,23 @@ def figures(rows: Iterable[Mapping[str, Any]], method: str = DEFAULT_METHOD) -> 
     return {key: statistics.median(values) for key, values in collected.items()}
 
 
+def median_of_worst(
+    rows: Iterable[Mapping[str, Any]], machines: set[str], method: str = DEFAULT_METHOD
+) -> list[float]:
+    """Scatter rows: per iteration the median over the draws of the worst case over the
+    rows of ``machines`` (the scatter goal's figure); empty for nominal rows."""
+    worst: dict[tuple[int, int], float] = {}
+    for row in rows:
+        if row["method"] != method or row["iteration"] == 0 or row.get("draw") is None:
+            continue
+        if row["machine"] not in machines:
+            continue
+        key = (int(row["iteration"]), int(row["draw"]))
+        worst[key] = max(worst.get(key, -math.inf), float(row[FIELD]))
+    iterations = sorted({k for k, _ in worst})
+    return [statistics.median(v for (k, _), v in worst.items() if k == i) for i in iterations]
+
+
 def held_out_machines(rows: Iterable[Mapping[str, Any]]) -> set[str]:
     """Machines the rows mark as held out."""
     return {row["machine"] for row in rows if row.get("held_out")}
@@ -77,6 +96,10 @@ def text(stats: Sequence[tuple[float, float, float]]) -> str:
     medians = "/".join(f"{s[1]:.1f}" for s in stats)
     worst = "/".join(f"{s[2]:.0f}" for s in stats)
     return f"{means}, {medians}, {worst}"
+
+
+def _slash(values: Sequence[float]) -> str:
+    return "/".join(f"{v:.0f}" for v in values)
 
 
 def moved(before: Figures, after: Figures, threshold: float) -> list[str]:
@@ -115,6 +138,13 @@ def compare(
                 f" {text(summary(before, chosen))}"
                 f" → {text(summary(after, chosen))}"
             )
+            old_worst = median_of_worst(before_rows, chosen, method)
+            if old_worst:
+                new_worst = median_of_worst(after_rows, chosen, method)
+                lines.append(
+                    f"  median over the draws of the worst case: {_slash(old_worst)} →"
+                    f" {_slash(new_worst)}"
+                )
     if len(development) > 1:
         lines.append("development, each machine left out:")
         for machine in sorted(development):

@@ -73,3 +73,17 @@ def test_files_with_other_rows_or_no_rows_are_refused(tmp_path, capsys) -> None:
     assert exit_info.value.code == 2
     assert "not a saved hrt bench machines file" in capsys.readouterr().err
     assert cfr.main([str(before), str(before)]) == 0
+
+
+def test_scatter_files_get_the_median_over_draws_of_the_worst_case() -> None:
+    """The scatter goal's figure: per draw the worst row, then the median over the draws."""
+    rows = []
+    # Three draws, two cases: worst per draw 30, 50, 20 → median 30.
+    for draw, values in enumerate([(10.0, 30.0), (50.0, 5.0), (20.0, 15.0)]):
+        for case, value in zip(("x", "y"), values, strict=True):
+            row = {"machine": "a", "case": case, "method": "model-based", "iteration": 1}
+            rows.append({**row, "draw": draw, "held_out": False, "percent_of_initial_test": value})
+    assert cfr.median_of_worst(rows, {"a"}) == [30.0]
+    assert cfr.median_of_worst(_rows(BEFORE, {"h"}), {"a", "b"}) == []  # nominal rows: none
+    lines = cfr.compare(rows, rows)
+    assert "  median over the draws of the worst case: 30 → 30" in lines
