@@ -32,6 +32,7 @@ from typing import Any
 from hrt_gui.errors import InputError
 from hrt_gui.io.atomic import atomic_write_text
 from hrt_gui.record import DriveSignal, Record
+from hrt_gui.validation import QUANTITY_RANGES
 
 #: Error figures of a run kept as attributes (NaN when unknown); see the module docstring.
 METRIC_FIELDS = ("e_max_m_s", "e_mean_m_s", "e_max_to_fracture_m_s", "e_mean_to_fracture_m_s")
@@ -41,6 +42,21 @@ FORECAST_SETTING = "forecast_e_max_test_m_s"
 #: Key of a run's settings holding how its update foresaw the change its shot measured
 #: (the relative residual of :mod:`hrt_gui.learning.model_based.change_agreement`).
 CHANGE_RESIDUAL_SETTING = "forecast_change_residual"
+
+
+def run_forecast(run: Any) -> float | None:
+    """The forecast e_max over the test (m/s) a run's settings carry, if a valid one.
+
+    A value the history's index could not read back (not a number, or outside the
+    velocity range) counts as none: the history does not store it (the drive it does),
+    and the run table shows "—".
+    """
+    value = run.settings.get(FORECAST_SETTING)
+    high = QUANTITY_RANGES["velocity"][1]
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return None
+    return float(value) if 0.0 <= value <= high else None
+
 
 #: Longest text an operator field may hold (a note is a paragraph, not a file).
 MAX_TEXT = 4000

@@ -45,7 +45,7 @@ from typing import Any
 from hrt_gui.errors import InputError
 from hrt_gui.io.atomic import atomic_write_bytes, atomic_write_text
 from hrt_gui.io.csv_records import read_drive_csv, read_record_csv, write_record_csv
-from hrt_gui.io.runs import FORECAST_SETTING, IterationRun, ShotLog
+from hrt_gui.io.runs import FORECAST_SETTING, IterationRun, ShotLog, run_forecast
 from hrt_gui.learning.history_forecast import (
     checked_forecast,
     read_forecast_csv,
@@ -456,7 +456,7 @@ class IterationHistory:
                 method=run.method,
                 note=run.note,
                 clip=clip,
-                forecast_e_max_test_m_s=_run_forecast(run),
+                forecast_e_max_test_m_s=run_forecast(run),
                 forecast_velocity_m_s=_run_forecast_velocity(run),
             )
             if run.created_utc:
@@ -570,19 +570,9 @@ def _plain_file_name(name: str) -> bool:
     return bool(name) and len(name) <= 255 and Path(name).name == name and name not in (".", "..")
 
 
-def _run_forecast(run: IterationRun) -> float | None:
-    """The forecast e_max over the test a run's settings carry (m/s), if a valid one."""
-    value = run.settings.get(FORECAST_SETTING)
-    high = QUANTITY_RANGES["velocity"][1]
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        return None
-    # A forecast the index could not read back is not stored (the drive still is).
-    return float(value) if 0.0 <= value <= high else None
-
-
 def _run_forecast_velocity(run: IterationRun) -> FloatArray | None:
     """A run's forecast velocity if it is one the history can store (else None)."""
-    if run.forecast_velocity_m_s is None or _run_forecast(run) is None:
+    if run.forecast_velocity_m_s is None or run_forecast(run) is None:
         return None
     try:
         return checked_forecast(run.drive, run.forecast_velocity_m_s, "forecast_velocity_m_s")

@@ -45,7 +45,7 @@ from hrt_gui.gui import units
 from hrt_gui.gui.panels.iteration_method import ignored_settings
 from hrt_gui.gui.state import IterationRun
 from hrt_gui.gui.units import UnitSpinBox
-from hrt_gui.io.runs import FORECAST_SETTING
+from hrt_gui.io.runs import run_forecast
 from hrt_gui.learning.base_run import POLICIES as BASE_POLICIES
 from hrt_gui.learning.settings import METHOD_NAMES, METRIC_VELOCITY_CUTOFF_HZ
 from hrt_gui.signals.metrics import metric_label
@@ -392,13 +392,6 @@ class StatusLines(QWidget):
         self.label.setVisible(shown)
 
 
-def forecast_text(value: Any) -> str:
-    """A stored forecast e_max (m/s) as the run table shows it; "—" where there is none."""
-    if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
-        return "—"
-    return f"{value:.3f}"
-
-
 class RunTable(QTableWidget):
     """Velocity errors of every run: over the test (the headline), and eq. 35 as written.
 
@@ -489,7 +482,8 @@ class RunTable(QTableWidget):
                 ok = np.isfinite(value)
                 cells.append(f"{value:.3f}" if ok else "—")
                 cells.append(f"{100 * value / ref:.1f}" if ok and ref else "—")
-            cells.insert(self.FORECAST_COLUMN, forecast_text(run.settings.get(FORECAST_SETTING)))
+            forecast = run_forecast(run)
+            cells.insert(self.FORECAST_COLUMN, "—" if forecast is None else f"{forecast:.3f}")
             for value in (run.e_max_m_s, run.e_mean_m_s):
                 cells.append(f"{value:.3f}" if np.isfinite(value) else "—")
             for col, text in enumerate(cells):
