@@ -15,11 +15,13 @@ from hrt_gui.learning.model_based.forecast import (
     parameter_corners,
     plant_response,
 )
+from hrt_gui.learning.model_based.full_grid import prepare_full
 from hrt_gui.learning.model_based.iteration import model_based_iteration
 from hrt_gui.learning.model_based.options import ModelBasedOptions
 from hrt_gui.model.discrete import delay_samples, pole_mapped
 from hrt_gui.model.linear import force_factor
 from hrt_gui.record import DriveSignal
+from hrt_gui.signals.filters import record_velocity
 from tests.learning.helpers import rig_record
 
 TARGET = 3.0
@@ -266,3 +268,27 @@ def test_the_stall_warning_reads_the_specimen_force_not_the_load_cells_ringing(m
     near = rig_record(drive, model, rate_Hz=RATE, pretrigger_s=0.0, breaking_force_N=0.95 * stall)
     warnings = check_before_shot(model, drive, near, drive, TARGET).warnings
     assert any("95 % of the actuator's stall force" in w for w in warnings), warnings
+
+
+def test_the_forecast_of_the_last_drive_is_the_last_record_on_the_drives_clock(model) -> None:
+    """Closed form: for the unchanged drive the forecast is the last test itself.
+
+    The rig's valve responds 0.3 ms later than the model's, so the update reads the
+    record on a run-up clock 0.3 ms behind the drive's (event alignment). The forecast
+    handed out (plots, run table, the change agreement) is on the drive's clock: there
+    it must be the measured velocity, not the measured velocity 0.3 ms late.
+    """
+    late = 3e-4
+    drive = constant_drive(model, TARGET, 0.08, RATE)
+    record = rig_record(drive, model.with_updates(delay=model.delay + late), rate_Hz=RATE)
+    check = check_before_shot(model, drive, record, drive, TARGET)
+    settings = IterationSettings().for_method("model-based")
+    shift = prepare_full(model, drive, record, TARGET, settings).runup_shift_s
+    assert shift == pytest.approx(late, abs=1.5 * TS)
+    measured = np.interp(drive.time_s, record.time_s, record_velocity(record))
+    t = drive.time_s
+    run_up = (t > 0.005) & (t < 0.03)  # the run-up's rise: 30 m/s² × 0.3 ms = 0.01 m/s
+    off = np.abs(check.forecast_velocity_m_s - measured)[run_up]
+    late_by_shift = np.abs(np.interp(t - late, t, measured) - measured)[run_up]
+    assert np.max(late_by_shift) > 0.05  # the shift is visible in the run-up
+    assert np.max(off) < 0.1 * np.max(late_by_shift)

@@ -13,8 +13,9 @@ the zero-phase velocity filter). ``r = 0`` is a forecast that got the change rig
 ``r = 1`` one no better than forecasting no change, above 1 one that was worse than that.
 
 Measured with ``python -m benchmarks.bench_family_changes`` on the development machines'
-long tests (2026-12-18, docs/beyond-the-paper.md §6), the median r is 0.30 / 0.46 / 0.81
-for updates 1 / 2 / 3: the model foresees the first, large change and less and less of the
+long tests (2026-12-18, docs/beyond-the-paper.md §6, with the forecast on the drive's
+clock), the median r is 0.28 / 0.39 / 0.64 for updates 1 / 2 / 3 (models and shots of
+seed 1: 0.33 / 0.44 / 0.55): the model foresees the first, large change and less of the
 later, small ones. After an update whose r exceeded :data:`RESIDUAL_POOR` the next update
 from its shot trusts the model less above the valve bandwidth: ``λ_Q`` times
 :data:`PENALTY_FACTOR`, on top of the ratio test (:func:`change_penalty_factor`).

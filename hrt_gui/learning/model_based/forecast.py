@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 
 from hrt_gui.learning.drive_record_check import ensure_drive_record
-from hrt_gui.learning.model_based.full_grid import prepare_full
+from hrt_gui.learning.model_based.full_grid import on_drive_clock, prepare_full
 from hrt_gui.learning.model_based.options import ModelBasedOptions
 from hrt_gui.learning.model_based.problem import (
     build_problem,
@@ -535,7 +535,7 @@ def check_before_shot(
         valve_bandwidth_Hz=valve_hz,
         energy_above_trust=above_trust,
         energy_above_valve=above_valve,
-        forecast_velocity_m_s=forecast.velocity_m_s,
+        forecast_velocity_m_s=on_drive_clock(inputs, forecast.velocity_m_s),
         forecast_e_max_m_s=metrics["forecast_e_max_m_s"],
         forecast_e_mean_m_s=metrics["forecast_e_mean_m_s"],
         last_e_max_m_s=last,

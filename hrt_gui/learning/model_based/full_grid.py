@@ -54,6 +54,24 @@ def prepare_full(
     )
 
 
+def on_drive_clock(inputs: Trial, velocity_m_s: FloatArray) -> FloatArray:
+    """A forecast made on the run-up clock, moved onto the drive's clock.
+
+    With event alignment the last record is read ``runup_shift_s`` later than the drive's
+    clock (the record's sample at drive time ``t + shift``), so that its run-up meets the
+    model's; a forecast made on that grid predicts the next shot at ``t + shift`` too. On
+    the drive's clock, where the next record will be compared with it (the run table,
+    the plots, :mod:`.change_agreement`), the forecast at ``t`` is the one at
+    ``t − shift``. Without a shift it is returned unchanged.
+    """
+    velocity = np.asarray(velocity_m_s, dtype=np.float64)
+    shift = float(inputs.runup_shift_s)
+    if shift == 0.0:
+        return velocity
+    t = np.asarray(inputs.aligned.time_s, dtype=np.float64)
+    return np.interp(t - shift, t, velocity)
+
+
 def finish(
     previous: DriveSignal,
     change_V: FloatArray,

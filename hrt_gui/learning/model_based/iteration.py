@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from hrt_gui.learning.model_based.full_grid import finish, prepare_full
+from hrt_gui.learning.model_based.full_grid import finish, on_drive_clock, prepare_full
 from hrt_gui.learning.model_based.options import ModelBasedOptions
 from hrt_gui.learning.model_based.problem import build_problem, forecast_metrics, step_gain
 from hrt_gui.learning.model_based.robust import select_update
@@ -106,5 +106,5 @@ def model_based_iteration(
         "forecast_plant": settings.forecast_plant,
     }
     result = finish(drive, change, inputs, settings, METHOD_NAME, limits, clip, details)
-    result.predicted_velocity = forecast.velocity_m_s
+    result.predicted_velocity = on_drive_clock(inputs, forecast.velocity_m_s)
     return result

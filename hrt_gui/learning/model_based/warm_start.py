@@ -29,7 +29,7 @@ import numpy as np
 
 from hrt_gui.errors import InputError
 from hrt_gui.learning.drive_record_check import ensure_drive_record
-from hrt_gui.learning.model_based.full_grid import finish, prepare_full
+from hrt_gui.learning.model_based.full_grid import finish, on_drive_clock, prepare_full
 from hrt_gui.learning.model_based.options import ModelBasedOptions
 from hrt_gui.learning.model_based.problem import build_problem, forecast_metrics
 from hrt_gui.learning.model_based.solver import solve_update
@@ -144,6 +144,6 @@ def warm_start(
     details.update(info)
     details.update(forecast_metrics(forecast, inputs.target_m_s))
     result = finish(converged_drive, change, inputs, settings, "warm-start", limits, clip, details)
-    result.predicted_velocity = forecast.velocity_m_s
+    result.predicted_velocity = on_drive_clock(inputs, forecast.velocity_m_s)
     result.drive_record = consistency
     return result
