@@ -25,7 +25,7 @@ import numpy as np
 from hrt_gui.errors import InputError
 from hrt_gui.gui import backend
 from hrt_gui.gui.panels.iteration_method import c1_in_use
-from hrt_gui.io.runs import CHANGE_RESIDUAL_SETTING, FORECAST_SETTING
+from hrt_gui.io.runs import CHANGE_RESIDUAL_SETTING, run_forecast
 from hrt_gui.learning.base_run import base_run_index, trust_scale
 from hrt_gui.learning.model_based.agreement import ForecastOutcome
 from hrt_gui.learning.model_based.change_agreement import (
@@ -204,16 +204,16 @@ class IterationState:
         by_index = {r.index: r for r in runs}
         outcomes = []
         for run in runs:
-            forecast = run.settings.get(FORECAST_SETTING)
+            forecast = run_forecast(run)
             parent = by_index.get(run.settings.get("learned_from"))  # type: ignore[arg-type]
             if run.record is None or parent is None or parent.record is None:
                 continue
-            if not isinstance(forecast, int | float):
+            if forecast is None:
                 continue
             outcomes.append(
                 ForecastOutcome(
                     float(parent.e_max_to_fracture_m_s),
-                    float(forecast),
+                    forecast,
                     float(run.e_max_to_fracture_m_s),
                 )
             )
@@ -231,7 +231,7 @@ class IterationState:
         forecast = run.forecast_velocity_m_s
         if run.record is None or parent is None or parent.record is None or forecast is None:
             return None
-        if not isinstance(run.settings.get(FORECAST_SETTING), int | float):
+        if run_forecast(run) is None:
             return None
         if np.shape(forecast) != np.shape(run.drive.time_s):
             return None
@@ -277,13 +277,13 @@ class IterationState:
         What :func:`~hrt_gui.learning.model_based.plant_choice.plant_after_shot` needs
         to ask how well each plant foresaw ``run``.
         """
-        forecast = run.settings.get(FORECAST_SETTING)
+        forecast = run_forecast(run)
         parent = {r.index: r for r in self.runs}.get(run.settings.get("learned_from"))  # type: ignore[arg-type]
         if run.record is None or parent is None or parent.record is None:
             return None
-        if not isinstance(forecast, int | float):
+        if forecast is None:
             return None
-        return parent, float(forecast)
+        return parent, forecast
 
     def source_run(self, pending: IterationRun | None) -> IterationRun | None:
         """The run a pending drive was learnt from (else :meth:`base_run`)."""

@@ -185,6 +185,12 @@ def test_penalty_scale_follows_how_the_forecasts_came_true():
     # A pending drive (no record yet) and a drive without a forecast do not count.
     pending = [*poor, run(2, None, parent=1, forecast=0.5), run(3, 0.1, parent=1)]
     assert IterationState(FakeSession(pending)).q_penalty_scale() == 4.0
+    # Nor does a forecast the history could not store: a flag, a negative speed (the
+    # CLI's history reads them the same way, io.runs.run_forecast).
+    for unreadable in (True, -0.2):
+        odd = [*poor, run(2, 0.45, parent=1, forecast=unreadable)]
+        assert IterationState(FakeSession(odd)).q_penalty_scale() == 4.0
+        assert IterationState(FakeSession(odd)).forecast_pair(odd[2]) is None
 
 
 def test_best_run_is_judged_over_the_test_not_by_eq35_as_written():
