@@ -98,21 +98,10 @@ def use_machine_as_forecast(
     step_V: float,
 ) -> None:
     """Make ``problem`` forecast with ``run`` (:func:`shot_forecaster`) and its differences."""
-    time_s = problem.inputs.aligned.time_s
 
     def forecast(self: ForecastProblem, drive_V: np.ndarray, scenario: int = 0) -> Forecast:
         velocity, specimen, position = run(drive_V)
-        weights, impact, fracture, counted = self._weights(specimen)
-        return Forecast(
-            velocity_m_s=velocity.copy(),
-            position_m=position,
-            force_N=specimen,
-            weights=weights,
-            impact_time_s=None if impact is None else float(time_s[impact]),
-            break_time_s=None if fracture is None else float(time_s[fracture]),
-            test_span=None if impact is None or fracture is None else (impact, fracture),
-            counted=counted,
-        )
+        return self.forecast_from(velocity.copy(), position, specimen)
 
     def jacobian(self: ForecastProblem, p: np.ndarray, scenario: int) -> np.ndarray:
         base = self.drive_for(p)

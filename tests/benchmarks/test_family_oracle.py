@@ -30,15 +30,28 @@ def case():
     raise AssertionError("no compact25 45%-short")
 
 
-def test_the_forecast_of_a_drive_is_its_shot_and_its_test_ends_at_the_break(case) -> None:
-    """Reference: the virtual machine's own shot of the same drive (same seed)."""
+def _problem(case, *, event_alignment: bool):
+    """The update's problem from the case's initial run."""
     rig, task = case
-    target = task.case.velocity_m_s
     settings = task.config.settings.for_method("model-based")
     drive = rig.initial_drive
     record = rig.shot(drive, 0)
-    inputs = prepare_full(task.model, drive, record, target, settings, event_alignment=False)
-    problem = build_problem(task.model, drive, inputs, settings, ModelBasedOptions())
+    inputs = prepare_full(
+        task.model,
+        drive,
+        record,
+        task.case.velocity_m_s,
+        settings,
+        event_alignment=event_alignment,
+    )
+    return build_problem(task.model, drive, inputs, settings, ModelBasedOptions())
+
+
+def test_the_forecast_of_a_drive_is_its_shot_and_its_test_ends_at_the_break(case) -> None:
+    """Reference: the virtual machine's own shot of the same drive (same seed)."""
+    rig, _task = case
+    drive = rig.initial_drive
+    problem = _problem(case, event_alignment=False)
     run = shot_forecaster(lambda d: rig.shot(d, 1), drive.time_s)
     use_machine_as_forecast(problem, run, 0.1)
     changed = drive.drive_V.copy()
@@ -79,13 +92,7 @@ def test_summary_and_command_line(capsys) -> None:
 
 def test_a_drive_is_rated_by_the_updates_own_objective(case) -> None:
     """Closed form: a drive's parameters give it back, and the parts add up to the cost."""
-    rig, task = case
-    target = task.case.velocity_m_s
-    settings = task.config.settings.for_method("model-based")
-    drive = rig.initial_drive
-    record = rig.shot(drive, 0)
-    inputs = prepare_full(task.model, drive, record, target, settings)
-    problem = build_problem(task.model, drive, inputs, settings, ModelBasedOptions())
+    problem = _problem(case, event_alignment=True)
     p = np.sin(np.arange(problem.rows.size) / 7.0) * 0.2
     p[problem.taper[problem.rows] <= 1e-9] = 0.0
     np.testing.assert_allclose(drive_parameters(problem, problem.drive_for(p)), p, atol=1e-12)

@@ -178,12 +178,19 @@ class ForecastProblem:
         velocity[seg] += self.velocity_change(delta)
         if self.model_error_m_s is not None:
             velocity[seg] += self._error_shift(position[seg], force[seg])
+        return self.forecast_from(velocity, self.y_base + position, force)
+
+    def forecast_from(
+        self, velocity_m_s: FloatArray, position_m: FloatArray, force_N: FloatArray
+    ) -> Forecast:
+        """The forecast of a test with this velocity, position and specimen force on the
+        drive's grid: its weights, impact and fracture read from the force."""
         t = self.inputs.aligned.time_s
-        weights, impact, fracture, counted = self._weights(force)
+        weights, impact, fracture, counted = self._weights(force_N)
         return Forecast(
-            velocity_m_s=velocity,
-            position_m=self.y_base + position,
-            force_N=force,
+            velocity_m_s=velocity_m_s,
+            position_m=position_m,
+            force_N=force_N,
             weights=weights,
             impact_time_s=None if impact is None else float(t[impact]),
             break_time_s=None if fracture is None else float(t[fracture]),
