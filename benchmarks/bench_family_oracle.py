@@ -32,6 +32,7 @@ Run: ``python -m benchmarks.bench_family_oracle [--machines NAME ...] [--seed N]
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import types
 from collections.abc import Callable
@@ -42,12 +43,18 @@ import numpy as np
 from benchmarks.common import add_family_arguments, family_case_tasks, family_machines
 from hrt_gui.errors import RecordContentError
 from hrt_gui.experiments.family_bench import measure
+from hrt_gui.experiments.series_run import learn_series
 from hrt_gui.learning.model_based.full_grid import prepare_full
 from hrt_gui.learning.model_based.options import ModelBasedOptions
-from hrt_gui.learning.model_based.problem import Forecast, ForecastProblem, build_problem
+from hrt_gui.learning.model_based.problem import (
+    Forecast,
+    ForecastProblem,
+    build_problem,
+    forecast_metrics,
+)
 from hrt_gui.learning.model_based.solver import solve_update
 from hrt_gui.learning.paper.linear import drive_projection
-from hrt_gui.learning.settings import default_limits
+from hrt_gui.learning.settings import DEFAULT_METHOD, default_limits
 from hrt_gui.record import DriveSignal, Record
 from hrt_gui.signals.filters import record_velocity
 from hrt_gui.signals.fracture import detect_fracture
@@ -164,8 +171,6 @@ def drive_parameters(problem: ForecastProblem, drive_V: np.ndarray) -> np.ndarra
 def objective_parts(problem: ForecastProblem, p: np.ndarray) -> dict[str, float]:
     """The objective at ``p``: its data term by region and its penalty, and the forecast
     e_max over the test (m/s)."""
-    from hrt_gui.learning.model_based.problem import forecast_metrics
-
     cost, forecasts = problem.cost(p)
     penalty = problem._penalty(p)
     forecast = forecasts[0]
@@ -211,11 +216,6 @@ def searched_drive(
 
 def rate_drives(item: tuple[str, str, int, int, float]) -> list[str]:
     """Lines of the ``--rate-drives`` report for one case."""
-    import dataclasses
-
-    from hrt_gui.experiments.series_run import learn_series
-    from hrt_gui.learning.settings import DEFAULT_METHOD
-
     machine, case_name, seed, budget, step_V = item
     for rig, task in family_case_tasks((machine,), seed):
         if task.case.name != case_name:
