@@ -114,11 +114,12 @@ def use_machine_as_forecast(
         base = self.drive_for(p)
         v0 = run(base)[0][self.rows]
         columns = np.zeros((self.rows.size, self.rows.size))
+        unprojected = self.drive_V.copy()
+        unprojected[self.rows] += self.taper[self.rows] * p
         for k, j in enumerate(self.rows):
             if self.taper[j] == 0.0:
                 continue
-            bumped = self.drive_V.copy()
-            bumped[self.rows] += self.taper[self.rows] * p
+            bumped = unprojected.copy()
             bumped[j] += step_V * self.taper[j]
             if self.project is not None:
                 bumped = self.project(bumped)
@@ -242,11 +243,14 @@ def rate_drives(item: tuple[str, str, int, int, float]) -> list[str]:
         base_drive, base_record = steps[1].drive, steps[1].record
         options = ModelBasedOptions()
         problems = {}
+        inputs = {}
         for label, aligned in (("machine", False), ("model", True)):
-            inputs = prepare_full(
+            inputs[label] = prepare_full(
                 task.model, base_drive, base_record, target, settings, event_alignment=aligned
             )
-            problems[label] = build_problem(task.model, base_drive, inputs, settings, options)
+            problems[label] = build_problem(
+                task.model, base_drive, inputs[label], settings, options
+            )
         use_machine_as_forecast(
             problems["machine"],
             shot_forecaster(lambda d, rig=rig: rig.shot(d, ITERATIONS), base_drive.time_s),
@@ -255,7 +259,7 @@ def rate_drives(item: tuple[str, str, int, int, float]) -> list[str]:
         change_only = build_problem(
             task.model,
             base_drive,
-            prepare_full(task.model, base_drive, base_record, target, settings),
+            inputs["model"],
             settings,
             dataclasses.replace(options, q_penalty=0.0),
         )

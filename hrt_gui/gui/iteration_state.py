@@ -206,9 +206,7 @@ class IterationState:
         for run in runs:
             forecast = run_forecast(run)
             parent = by_index.get(run.settings.get("learned_from"))  # type: ignore[arg-type]
-            if run.record is None or parent is None or parent.record is None:
-                continue
-            if forecast is None:
+            if forecast is None or run.record is None or parent is None or parent.record is None:
                 continue
             outcomes.append(
                 ForecastOutcome(
@@ -279,9 +277,7 @@ class IterationState:
         """
         forecast = run_forecast(run)
         parent = {r.index: r for r in self.runs}.get(run.settings.get("learned_from"))  # type: ignore[arg-type]
-        if run.record is None or parent is None or parent.record is None:
-            return None
-        if forecast is None:
+        if forecast is None or run.record is None or parent is None or parent.record is None:
             return None
         return parent, forecast
 
