@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import sys
 import types
 from collections.abc import Callable
@@ -128,6 +129,11 @@ def use_machine_as_forecast(
 
     problem.forecast = types.MethodType(forecast, problem)  # type: ignore[method-assign]
     problem.jacobian = types.MethodType(jacobian, problem)  # type: ignore[method-assign]
+    # The machine forecasts, not the plants: the solver's second start from the plants
+    # without their spool limit would solve the same problem with the machine again.
+    problem.coupled = [
+        plant.with_parameters(c1=plant.c1, spool_rate_V_s=math.inf) for plant in problem.coupled
+    ]
 
 
 def run_case(item: tuple[str, str, int, float, dict[str, Any]]) -> dict[str, Any]:

@@ -20,6 +20,7 @@ name                   unit           range               why
 ``zeta20``             1              [0, 100]            actuator damping at rest (eq. 15)
 ``zeta21``             s/m            [0, 1000]           velocity-dependent damping (eq. 15)
 ``c1``                 1              [0, 100]            load factor (eq. 19)
+``spool_rate_per_s``   1/s            [1e-3, 1e6]         spool rate limit (optional)
 ``A1``, ``A2``         m²             [1e-6, 1]           piston areas (eq. 1)
 ``M``                  kg             [1e-3, 1e5]         moving mass (eq. 2)
 ``B``                  Pa             [1e6, 1e11]         bulk modulus (eq. 1)
@@ -80,6 +81,7 @@ PARAMETER_RANGES: dict[str, tuple[float, float, str]] = {
     "zeta20": (0.0, 100.0, "1"),
     "zeta21": (0.0, 1000.0, "s/m"),
     "c1": (0.0, 100.0, "1"),
+    "spool_rate_per_s": (1e-3, 1e6, "1/s"),
     "A1": (1e-6, 1.0, "m^2"),
     "A2": (1e-6, 1.0, "m^2"),
     "M": (1e-3, 1e5, "kg"),

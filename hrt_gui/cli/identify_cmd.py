@@ -199,6 +199,14 @@ def format_table(result: Identification) -> str:
             f"M kept at the datasheet's {specimen_fit.details['mass_datasheet_kg']:g} kg"
             f" (fitting it would change the specimen fit by {gain:+.1f} points)"
         )
+    rate_fit = result.fits.get("spool_rate")
+    if rate_fit is not None and math.isfinite(model.spool_rate_per_s):
+        lines.append(
+            f"{'spool rate':<10} {model.spool_rate_per_s:>14.6g} {'':>12}  {'1/s':<6} spool_rate"
+            f" (calibration run-ups; {rate_fit.cost_ratio:.2f} of their error without a limit)"
+        )
+    elif rate_fit is not None:
+        lines.append("spool rate: no limit (the calibration run-ups show none)")
     table = model.calibration
     lines.append(
         f"calibration table: {table.drive_V.size} points,"

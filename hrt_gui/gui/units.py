@@ -121,6 +121,7 @@ SYMBOLS: dict[str, str] = {
     "zeta20": "ζ₂₀",
     "zeta21": "ζ₂₁",
     "c1": "c₁",
+    "spool_rate_per_s": "spool rate",
     "A1": "A₁",
     "A2": "A₂",
     "M": "M",

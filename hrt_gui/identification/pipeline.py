@@ -3,7 +3,9 @@
 1. physical estimates from the machine description (:mod:`.physical`),
 2. the velocity calibration table (:mod:`.calibration`),
 3. ω₂ and ζ₂₀ from the shut-valve oscillation (:mod:`.shut_valve`),
-4. ζ₂₁ and the valve from square-wave tests (:mod:`.square_wave`),
+4. ζ₂₁ and the valve from square-wave tests (:mod:`.square_wave`), and the valve's spool
+   rate limit from the run-ups of the calibration runs (:mod:`.spool_rate`; none where
+   they show none),
 5. c₁ from specimen tests (:mod:`.specimen`), if any are given.
 
 Each step starts from the model the previous steps produced. The result holds the
@@ -27,6 +29,7 @@ from hrt_gui.identification.plausibility import check_identification_records, mo
 from hrt_gui.identification.results import FitResult
 from hrt_gui.identification.shut_valve import ShutValveFit, fit_shut_valve
 from hrt_gui.identification.specimen import C1Fit, fit_c1
+from hrt_gui.identification.spool_rate import SpoolRateFit, fit_spool_rate
 from hrt_gui.identification.square_wave import SquareWaveFit, fit_square_wave
 from hrt_gui.model.parameters import MachineParameters
 from hrt_gui.model.plant_model import PlantModel
@@ -37,7 +40,8 @@ from hrt_gui.tasks import CancelToken, ProgressCallback, check, report
 _SPANS = {
     "calibration": (0.0, 0.1),
     "shut_valve": (0.1, 0.2),
-    "square_wave": (0.2, 0.8),
+    "square_wave": (0.2, 0.75),
+    "spool_rate": (0.75, 0.8),
     "specimen": (0.8, 1.0),
 }
 
@@ -52,7 +56,7 @@ class Identification:
         The identified model.
     fits
         Result object of each step that ran, by step name ("calibration",
-        "shut_valve", "square_wave", "specimen").
+        "shut_valve", "square_wave", "spool_rate", "specimen").
     initial
         The physical-estimate model of step 1.
     warnings
@@ -187,6 +191,12 @@ def identify(
         zeta21=square.zeta21, omega1=square.omega1, zeta1=square.zeta1, delay=square.delay
     )
     fits["square_wave"] = square
+    check(cancel)
+    rate: SpoolRateFit = fit_spool_rate(
+        calibration, model, progress=_sub_progress(progress, "spool_rate"), cancel=cancel
+    )
+    model = model.with_updates(spool_rate_per_s=rate.spool_rate_per_s)
+    fits["spool_rate"] = rate
 
     # Step 5: specimen tests -> c₁ (and its dependence on velocity).
     if specimen:

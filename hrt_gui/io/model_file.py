@@ -44,7 +44,7 @@ from hrt_gui.errors import InputError
 from hrt_gui.io.atomic import atomic_write_text
 from hrt_gui.model.calibration import CalibrationTable
 from hrt_gui.model.parameters import MachineParameters
-from hrt_gui.model.plant_model import MODEL_PARAMETER_UNITS, PlantModel
+from hrt_gui.model.plant_model import MODEL_PARAMETER_UNITS, SPOOL_RATE_UNIT, PlantModel
 from hrt_gui.validation import (
     PARAMETER_RANGES,
     QUANTITY_RANGES,
@@ -56,7 +56,9 @@ from hrt_gui.validation import (
 
 SCHEMA_VERSION = 1
 FORMAT_NAME = "hrt_gui plant model"
-_OPTIONAL = ("c1_by_velocity", "fits", "provenance", "format", "units")
+_OPTIONAL = ("spool_rate_per_s", "c1_by_velocity", "fits", "provenance", "format", "units")
+#: Units of every scalar the file may hold: the parameters and the optional spool rate.
+_UNITS = {**MODEL_PARAMETER_UNITS, "spool_rate_per_s": SPOOL_RATE_UNIT}
 #: Largest drive full scale accepted without the operator's confirmation: the usual
 #: +-10 V servo-valve command range.
 MAX_PLAUSIBLE_FULL_SCALE_V = 10.0
@@ -89,6 +91,10 @@ def model_to_dict(model: PlantModel) -> dict[str, Any]:
         "fits": model.fits,
         "provenance": model.provenance,
     }
+    # JSON has no infinity: a model without a spool rate limit leaves the key out.
+    if math.isfinite(model.spool_rate_per_s):
+        data["units"]["spool_rate_per_s"] = SPOOL_RATE_UNIT
+        data["spool_rate_per_s"] = float(model.spool_rate_per_s)
     return _jsonable(data)
 
 
@@ -149,6 +155,8 @@ def model_from_dict(
     check_known_keys(data, _KNOWN, "the model file", source)
     _check_units(data.get("units"), source)
     values = {key: _number(data, key, source) for key in MODEL_PARAMETER_UNITS}
+    if "spool_rate_per_s" in data:
+        values["spool_rate_per_s"] = _number(data, "spool_rate_per_s", source)
     calibration = _table(data, source)
     machine_data = data.get("machine")
     if machine_data is None:
@@ -358,11 +366,11 @@ def _check_units(units: Any, source: str | Path | None) -> None:
         return
     if not isinstance(units, dict):
         raise InputError("must be an object of parameter units", source, "key 'units'")
-    check_known_keys(units, MODEL_PARAMETER_UNITS, "units", source)
+    check_known_keys(units, _UNITS, "units", source)
     for key, unit in units.items():
-        if unit != MODEL_PARAMETER_UNITS[key]:
+        if unit != _UNITS[key]:
             raise InputError(
-                f"unit {unit!r} of {key} differs from the {MODEL_PARAMETER_UNITS[key]!r}"
+                f"unit {unit!r} of {key} differs from the {_UNITS[key]!r}"
                 " this software reads (convert the value and the unit)",
                 source,
                 f"key 'units.{key}'",

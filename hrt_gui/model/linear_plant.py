@@ -27,6 +27,8 @@ scales the static load seen by ``r`` (eq. 19), as in Figure 3.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from hrt_gui.errors import InputError
@@ -60,10 +62,16 @@ def valve_output(
     sample_time_s: float,
     *,
     initial_drive_V: float | None = None,
+    spool_rate_V_s: float = math.inf,
 ) -> FloatArray:
     """Drive through ``D(z)`` and ``V(z)`` (eq. 23–25), in steady state at the initial drive.
 
-    Returns the spool position expressed in drive volts (unity steady-state gain).
+    Returns the spool position expressed in drive volts (unity steady-state gain). With a
+    finite ``spool_rate_V_s`` (the pilot-flow limit,
+    :attr:`~hrt_gui.model.plant_model.PlantModel.spool_rate_per_s` times the drive full
+    scale) the output moves at most that fast: each sample's step of ``V(z)`` is clipped,
+    as the model-based method's forecast plant does
+    (:mod:`hrt_gui.learning.model_based.coupled_linear`).
     """
     ts = _check_sample_time(sample_time_s)
     drive = _as_signal("drive_V", drive_V)
@@ -73,7 +81,19 @@ def valve_output(
     # D(z): the drive before t = 0 is the initial drive (steady state), eq. 24.
     delayed[: min(td, drive.size)] = w0
     delayed[td:] = drive[: max(drive.size - td, 0)]
-    return pole_mapped(model.omega1, model.zeta1, ts).filter(delayed, initial_value=w0)
+    valve = pole_mapped(model.omega1, model.zeta1, ts)
+    if not math.isfinite(spool_rate_V_s):
+        return valve.filter(delayed, initial_value=w0)
+    # A sample loop: the clip is a nonlinearity inside the recursion, no lfilter pass.
+    max_step = float(spool_rate_V_s) * ts
+    out = np.empty_like(delayed)
+    x1 = x2 = w0
+    for i, w in enumerate(delayed):
+        x = valve.b * w - valve.a1 * x1 - valve.a2 * x2
+        x = min(max(x, x1 - max_step), x1 + max_step)
+        out[i] = x
+        x2, x1 = x1, x
+    return out
 
 
 def simulate_linear(
@@ -85,6 +105,7 @@ def simulate_linear(
     *,
     c1: float | None = None,
     initial_drive_V: float | None = None,
+    spool_rate_V_s: float = math.inf,
 ) -> FloatArray:
     """Velocity response (m/s) of the linear plant model of Figure 3.
 
@@ -105,6 +126,9 @@ def simulate_linear(
     initial_drive_V
         Drive before the record starts; default ``drive_V[0]``. The model starts in
         steady state at this drive and the initial force.
+    spool_rate_V_s
+        Largest rate of the valve's output in drive volts per second (:func:`valve_output`);
+        default none, as in the paper's eq. 4.
 
     Returns
     -------
@@ -118,7 +142,9 @@ def simulate_linear(
     machine = model.machine
     zeta2 = model.zeta2(operating_velocity_m_s)
 
-    spool_V = valve_output(model, drive, ts, initial_drive_V=initial_drive_V)
+    spool_V = valve_output(
+        model, drive, ts, initial_drive_V=initial_drive_V, spool_rate_V_s=spool_rate_V_s
+    )
     # Calibration table and load factor r(c₁F), eq. 13, 18–19.
     xv = model.calibration.velocity(spool_V)
     xv *= force_factor(force, c1_value, machine.area, machine.pressure_drop)

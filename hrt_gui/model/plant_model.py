@@ -27,6 +27,9 @@ MODEL_PARAMETER_UNITS: dict[str, str] = {
     "c1": "1",
 }
 
+#: Unit of the optional spool rate limit (:attr:`PlantModel.spool_rate_per_s`).
+SPOOL_RATE_UNIT = "1/s"
+
 
 @dataclass(frozen=True)
 class PlantModel:
@@ -45,6 +48,13 @@ class PlantModel:
     machine
         The machine description the model started from (areas, mass, pressures are
         used by r(F) of eq. 18 and the force path of eq. 16).
+    spool_rate_per_s
+        Largest rate of the normalised spool position ``X`` (1/s; full stroke takes
+        ``1/spool_rate_per_s`` seconds), the pilot-flow limit the paper's simulator calls
+        "limited valve slew rate" (Section 6); ``inf`` when the records show none
+        (:mod:`hrt_gui.identification.spool_rate`). The forecast plants of the
+        model-based method move the spool at most this fast; the linear inverse of
+        eq. 26–28 has no such limit.
     c1_by_velocity
         Optional ``{velocity_m_s: c1}`` from specimen tests at several velocities; when
         present, :meth:`c1_at` interpolates it.
@@ -61,6 +71,7 @@ class PlantModel:
     c1: float
     calibration: CalibrationTable
     machine: MachineParameters
+    spool_rate_per_s: float = math.inf
     c1_by_velocity: dict[float, float] = field(default_factory=dict)
     fits: dict[str, Any] = field(default_factory=dict)
     provenance: dict[str, Any] = field(default_factory=dict)
@@ -84,6 +95,12 @@ class PlantModel:
                 raise InputError(
                     f"must not be negative, got {getattr(self, key)}", location=f"key '{key}'"
                 )
+
+        rate = self.spool_rate_per_s
+        if isinstance(rate, bool) or not isinstance(rate, int | float) or not rate > 0:
+            raise InputError(
+                f"must be a positive number or inf, got {rate!r}", location="key 'spool_rate_per_s'"
+            )
 
     def zeta2(self, velocity_m_s: float) -> float:
         """Actuator damping at a velocity, ζ₂ = ζ₂₁|U| + ζ₂₀ (eq. 15)."""

@@ -13,7 +13,10 @@ third shots are at most half of those without the choice.
 
 figure2 "90%-long" (0.92 of the stall force, models of seed 1) missed its forecast as
 well, but there the nonlinear plant foresaw the shot closer: it keeps the nonlinear
-plant (with the linear one its third shot read 80 % instead of 66 %). Asserted.
+plant (with the linear one its third shot read 80 % instead of 66 %). Asserted, with the
+model as identified before the valve's spool rate limit was read from the calibration
+runs (``spool_rate_per_s = inf``): with the limit (figure2's valve slews at 80 /s, the
+fit reads 89 /s) its forecasts come true within a factor of two and nothing is chosen.
 """
 
 from __future__ import annotations
@@ -23,12 +26,13 @@ import math
 import pytest
 
 from hrt_gui.experiments import family_bench, series_run
+from hrt_gui.experiments.identified import family_identified_model
 from hrt_gui.learning.model_based import plant_choice
 from hrt_gui.learning.settings import DEFAULT_METHOD
 from tests.experiments.helpers import default_method_figures
 
 
-def _run(monkeypatch, machine, case, seed=0, *, choose=True):
+def _run(monkeypatch, machine, case, seed=0, *, choose=True, model=None):
     monkeypatch.setattr(family_bench, "METHODS", (DEFAULT_METHOD,))
     if not choose:
         monkeypatch.setattr(plant_choice, "MISS_RATIO", math.inf)
@@ -41,7 +45,7 @@ def _run(monkeypatch, machine, case, seed=0, *, choose=True):
         return out
 
     monkeypatch.setattr(series_run, "plant_after_shot", recorded)
-    return default_method_figures(machine, case, seed), asked
+    return default_method_figures(machine, case, seed, model), asked
 
 
 def test_near_stall_a_shot_the_linear_plant_foresaw_better_switches_the_plant(
@@ -58,7 +62,8 @@ def test_near_stall_a_shot_the_linear_plant_foresaw_better_switches_the_plant(
 
 
 def test_a_shot_the_nonlinear_plant_foresaw_better_keeps_it(monkeypatch) -> None:
-    _, asked = _run(monkeypatch, "figure2", "90%-long", seed=1)
+    model = family_identified_model("figure2", 1).with_updates(spool_rate_per_s=math.inf)
+    _, asked = _run(monkeypatch, "figure2", "90%-long", seed=1, model=model)
     missed = [seen for _, seen in asked if seen is not None]
     assert missed, "the case's shots missed their forecasts by more than two times"
     assert all(plant == "auto" for plant, _ in asked), asked

@@ -118,6 +118,8 @@ def test_shut_valve_fit_and_live_hand_adjustment(window, qtbot):
 def test_square_wave_fit_overlays_every_record(window, qtbot):
     show(window, "calibration")
     run_fit(qtbot, window.panels["calibration"])
+    show(window, "shut-valve")
+    run_fit(qtbot, window.panels["shut-valve"])  # the steps in order: ω₂ before the valve
     panel = show(window, "square-wave")
     before = [o.fit_percent for o in panel.overlay.overlays]
     fit = run_fit(qtbot, panel)
@@ -136,6 +138,17 @@ def test_square_wave_fit_overlays_every_record(window, qtbot):
     form = panel.result_box.form
     row_label = form.labelForField(panel.result_box.labels["fit"]).text()
     assert row_label == "fit (fit windows)"
+    # The spool rate limit is read from the calibration runs' run-ups with the fitted valve
+    # (the demo machine's valve slews at 150 /s: its truth file), applied and shown.
+    rate = window.session.fits["spool_rate"].spool_rate_per_s
+    assert 100.0 < rate < 250.0
+    assert window.session.model.spool_rate_per_s == rate
+    assert panel.result_box.labels["spool_rate_per_s"].text().startswith(f"{rate:.0f} /s")
+    assert "spool_rate" in window.session.model.fits
+    window.undo_stack.undo()
+    assert window.session.model.spool_rate_per_s != rate
+    window.undo_stack.redo()
+    assert window.session.model.spool_rate_per_s == rate
 
 
 def test_c1_control_drives_the_live_overlay(window, qtbot):
@@ -174,7 +187,10 @@ def test_identify_all_runs_the_pipeline_in_the_background(window, qtbot):
         window.identify_all()
     result = blocker.args[0]
     assert window.session.model is result.model
-    assert {"calibration", "shut_valve", "square_wave", "c1"} <= set(window.session.fits)
+    assert {"calibration", "shut_valve", "square_wave", "spool_rate", "c1"} <= set(
+        window.session.fits
+    )
+    assert window.session.model.spool_rate_per_s == result.fits["spool_rate"].spool_rate_per_s
     panel = show(window, "shut-valve")
     hz = result.model.omega2 / (2 * np.pi)  # shown in Hz, 3 decimals (gui.units)
     assert panel.result_box.labels["omega2"].text().startswith(f"{hz:.3f} Hz")

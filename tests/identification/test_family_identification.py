@@ -12,7 +12,9 @@ waves, the machine's four specimen cases) and its operator's datasheet
   sqrt(2 k A² / M), k = B / V at mid stroke (eq. 15); the valve ω₁ within 15 % and the
   delay within 3 samples (0.3 ms) of the truth (the VM's valve has slew limit,
   hysteresis and overlap that eq. 4 lacks); ζ₂₀ (a property of the linearised model with
-  no single true value) between 0.005 and 0.2.
+  no single true value) between 0.005 and 0.2; the spool rate limit read from the
+  calibration run-ups within 35 % of the truth's slew rate (measured: −30 % on compact25,
+  whose 250 /s valve barely shows its limit, within 16 % on the others).
 
 The floors and tolerances leave a margin over the worst machine measured when they were
 set (docs/machine.md, "Identification across the family"). About 1 s per machine.
@@ -75,6 +77,7 @@ def test_close_to_the_truth(identified) -> None:
     assert model.omega1 == pytest.approx(truth.omega1, rel=0.15), name
     assert abs(model.delay - truth.delay) <= 3.0e-4 + 1e-12, (name, model.delay)
     assert 0.005 <= model.zeta20 <= 0.2, (name, model.zeta20)
+    assert model.spool_rate_per_s == pytest.approx(truth.slew_rate, rel=0.35), name
     # The shut-valve test improves on the datasheet's ω₂ wherever that was off by > 3 %.
     initial = result.initial.omega2
     if abs(initial / omega2_true - 1.0) > 0.03:

@@ -41,6 +41,25 @@ def test_round_trip(tmp_path, model) -> None:
     assert back.fits["shut_valve"]["uncertainties"]["omega2"] is None
 
 
+def test_the_spool_rate_limit_is_kept_and_left_out_when_there_is_none(tmp_path, model) -> None:
+    path = tmp_path / "model.json"
+    write_model(path, model)
+    # No limit identified: JSON has no infinity, so the key is left out and reads as none.
+    assert "spool_rate_per_s" not in json.loads(path.read_text())
+    assert read_model(path).spool_rate_per_s == float("inf")
+    write_model(path, model.with_updates(spool_rate_per_s=91.5))
+    data = json.loads(path.read_text())
+    assert data["spool_rate_per_s"] == 91.5
+    assert data["units"]["spool_rate_per_s"] == "1/s"
+    assert read_model(path).spool_rate_per_s == 91.5
+
+
+@pytest.mark.parametrize("rate", [0.0, -1.0, float("nan"), True])
+def test_a_spool_rate_that_is_not_a_positive_number_is_refused(model, rate) -> None:
+    with pytest.raises(InputError, match="spool_rate_per_s"):
+        model.with_updates(spool_rate_per_s=rate)
+
+
 def test_file_layout_is_human_readable(tmp_path, model) -> None:
     path = tmp_path / "model.json"
     write_model(path, model)
@@ -72,6 +91,9 @@ def test_file_layout_is_human_readable(tmp_path, model) -> None:
         (lambda d: d["machine"].update(M=-1.0), "key 'machine.M'"),
         (lambda d: d.update(c1_by_velocity={"velocity_m_s": [1.0], "c1": []}), "c1_by_velocity"),
         (lambda d: d.update(fits=[]), "key 'fits'"),
+        (lambda d: d.update(spool_rate_per_s=-5.0), "key 'spool_rate_per_s'"),
+        (lambda d: d.update(spool_rate_per_s="90"), "key 'spool_rate_per_s'"),
+        (lambda d: d["units"].update(spool_rate_per_s="Hz"), "key 'units.spool_rate_per_s'"),
     ],
 )
 def test_invalid_content_names_the_key(tmp_path, model, change, location) -> None:

@@ -107,7 +107,13 @@ def test_c1_above_zero_beats_c1_zero(identified, standard_set, held_out) -> None
 
 def test_every_step_reports_quality_and_provenance(identified) -> None:
     model = identified.model
-    assert set(identified.fits) == {"calibration", "shut_valve", "square_wave", "specimen"}
+    assert set(identified.fits) == {
+        "calibration",
+        "shut_valve",
+        "square_wave",
+        "spool_rate",
+        "specimen",
+    }
     for name, fit in identified.fits.items():
         assert model.fits[name]["fit_percent"] == pytest.approx(fit.fit_percent)
         assert all(np.isfinite(v) and v >= 0 for v in fit.uncertainties.values()), name

@@ -18,14 +18,15 @@ def test_no_spool_rate_limit_is_read_from_a_constant_drive(velocity, force) -> N
     # show a rate limit. Before the candidates were restricted to rates the drive asked
     # for, the misfit of the run-up picked 30 /s and 45 /s here (the virtual machine's
     # valve does 150 /s), and the check before the shot warned about a limit no test had
-    # shown.
+    # shown. The identified model's own limit (from the calibration run-ups) stays.
     model = identified_model(seed=0)
+    assert 100.0 < model.spool_rate_per_s < 250.0
     vm = VirtualMachine.default()
     drive = constant_drive(model, velocity, 0.075, 10_000.0)
     specimen = table1_specimen(force, slack_for_hit_time(vm, drive, 0.042))
     record = specimen_test(vm, drive, specimen, seed=1)
     result = model_based_iteration(model, drive, record, velocity, IterationSettings())
-    assert result.details["adapted_spool_rate_per_s"] == float("inf")
+    assert result.details["adapted_spool_rate_per_s"] == model.spool_rate_per_s
 
 
 @pytest.mark.parametrize(("force", "plant"), [(100e3, "nonlinear"), (50e3, None)])

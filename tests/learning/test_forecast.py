@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from scipy import signal
@@ -215,7 +217,9 @@ def test_where_the_model_does_not_reproduce_the_last_test_the_error_is_read_by_t
     second update: it reads over twice the measured e_max over the test). The update then
     reads the error at the same instant, where the forecast of the last drive is the last
     test (closed form: ``v̂(w_k) = v_measured``; here within 1 %), and the check says
-    so, naming both figures."""
+    so, naming both figures. The model is figure2's as identified before the valve's
+    spool rate limit was read from the calibration runs (``spool_rate_per_s = inf``):
+    with the limit the forecast of that drive reproduces the test."""
     from hrt_gui.experiments.family_bench import CaseTask, MachinesConfig, run_case
     from hrt_gui.experiments.identified import family_identified_model
     from hrt_gui.learning.model_based.problem import REPLAY_MISMATCH
@@ -226,7 +230,7 @@ def test_where_the_model_does_not_reproduce_the_last_test_the_error_is_read_by_t
     index = [m.name for m in family.members()].index(name)
     case_index, case = next((i, c) for i, c in enumerate(member.cases) if c.name == "90%-long")
     config = MachinesConfig(machines=(name,), iterations=2, jobs=1)
-    model = family_identified_model(name, 0)
+    model = family_identified_model(name, 0).with_updates(spool_rate_per_s=math.inf)
     task = CaseTask(name, index, False, case, case_index, None, model, config)
     records, drives = {}, {}
     run_case(

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 
 from hrt_gui.learning.model_based.options import ModelBasedOptions
 from hrt_gui.learning.model_based.problem import REPLAY_MISMATCH
@@ -37,6 +38,7 @@ class JumpingWeights:
     scenario_weights: list[float] = field(default_factory=lambda: [1.0])
     inputs: SimpleNamespace = field(default_factory=lambda: SimpleNamespace(target_m_s=TARGET))
     emphasis: None = None
+    coupled: list[SimpleNamespace] = field(default_factory=list)
 
     def forecast(self, p: np.ndarray) -> SimpleNamespace:
         velocity = JACOBIAN @ p
@@ -105,6 +107,7 @@ class _KinkedProblem:
         self.scenario_weights = [1.0]
         self.options = SimpleNamespace(gauss_newton_steps=10, minimax=0.0)
         self.inputs = SimpleNamespace(target_m_s=np.full(1, target))
+        self.coupled: list[SimpleNamespace] = []
 
     def _velocity(self, p: np.ndarray) -> np.ndarray:
         p = np.atleast_1d(p)
@@ -153,7 +156,9 @@ class StalledLeastSquares:
     emphasis: np.ndarray | None = None
     #: One sample per second: the two-sample test is no short test (``short_test_s``).
     sample_rate_Hz: float = 1.0
-    coupled: list[None] = field(default_factory=lambda: [None])
+    coupled: list[SimpleNamespace] = field(
+        default_factory=lambda: [SimpleNamespace(spool_rate_V_s=np.inf)]
+    )
 
     def __post_init__(self) -> None:
         self.inputs = SimpleNamespace(
@@ -227,3 +232,61 @@ def test_theemphasis_on_test_is_the_lawson_weight_on_the_test_and_one_elsewhere(
     emphasis = emphasis_on_test(problem, forecast, 2.0)
     expected = [1.0, (0.25 + 0.5 / 1.5) ** 2, (0.25 + 1.0) ** 2]
     np.testing.assert_allclose(emphasis, expected, rtol=1e-12)
+
+
+@dataclass(frozen=True)
+class _SpoolPlant:
+    """A plant that is only its spool rate limit (what the solver reads of a plant)."""
+
+    spool_rate_V_s: float
+    c1: float = 1.0
+
+    def with_parameters(self, *, c1: float, spool_rate_V_s: float) -> _SpoolPlant:
+        return _SpoolPlant(spool_rate_V_s, c1)
+
+
+class _SaturatedSpool(_KinkedProblem):
+    """One sample whose forecast is ``p`` without a spool limit; with it the drive change
+    is lost up to ``dead`` (the spool already at its rate limit there) and passed on
+    beyond: ``max(p − dead, 0) + dead·[p ≥ dead]`` — at the last drive the limited plant's
+    Jacobian is zero, and Gauss–Newton from there takes no step."""
+
+    def __init__(self, limited: bool, dead: float = 0.5, target: float = 2.0) -> None:
+        super().__init__(knee=0.0, flat=1.0, target=target)
+        self.dead = dead
+        self.options = SimpleNamespace(gauss_newton_steps=10, minimax=0.0, stall_minimax=0.0)
+        self.coupled = [_SpoolPlant(900.0 if limited else np.inf)]
+
+    def _limited(self) -> bool:
+        return np.isfinite(self.coupled[0].spool_rate_V_s)
+
+    def _velocity(self, p: np.ndarray) -> np.ndarray:
+        p = np.atleast_1d(p)
+        return np.where(p < self.dead, 0.0, p) if self._limited() else p
+
+    def jacobian(self, p, scenario):
+        lost = self._limited() and np.atleast_1d(p)[0] < self.dead
+        return np.array([[0.0 if lost else 1.0]])
+
+    def _penalty_matrix(self):
+        return 1e-9 * np.eye(1), np.zeros(1)  # λ_c: the normal equations stay regular
+
+
+def test_a_drive_change_a_saturated_spool_hides_is_found_from_the_unlimited_optimum() -> None:
+    """Closed form: without the limit the optimum is p = target = 2; the limited plant
+    passes p = 2 on unchanged (beyond the dead part), so the update reaches the target,
+    where Gauss–Newton from the last drive alone stays at p = 0 (objective 4)."""
+    problem = _SaturatedSpool(limited=True)
+    p, info = solve_update(problem)
+    assert info["spool_limit_second_start"] == "used"
+    assert p[0] == pytest.approx(2.0, abs=1e-6)
+    assert info["objective_end"] < 1e-9
+    assert info["objective_start"] == pytest.approx(4.0)
+    assert problem.coupled[0].spool_rate_V_s == 900.0  # the problem's own plants again
+
+
+def test_without_a_spool_limit_the_solve_is_the_plain_gauss_newton() -> None:
+    problem = _SaturatedSpool(limited=False)
+    p, info = solve_update(problem)
+    assert "spool_limit_second_start" not in info
+    assert p[0] == pytest.approx(2.0, abs=1e-6)

@@ -3,10 +3,14 @@
 "Use square-wave drive signals around different mean velocities to adjust ζ₂₁ and the
 valve model parameters." Several records are overlaid (each simulated at its own mean
 velocity, where ζ₂ = ζ₂₁|U| + ζ₂₀ is evaluated), with the fit figure of each. The valve
-parameters and ζ₂₁ can be adjusted by hand with a live overlay, or fitted.
+parameters and ζ₂₁ can be adjusted by hand with a live overlay, or fitted. The fit also
+reads the valve's spool rate limit from the run-ups of the project's calibration runs
+(:mod:`hrt_gui.identification.spool_rate`), as the command line's identification does.
 """
 
 from __future__ import annotations
+
+import math
 
 from PySide6.QtWidgets import QFormLayout, QGroupBox, QPushButton, QWidget
 
@@ -25,6 +29,14 @@ from hrt_gui.gui.plots import OverlayPlot
 from hrt_gui.gui.units import SYMBOLS
 
 FIT_KEYS = ["zeta21", "omega1", "zeta1", "delay"]
+SPOOL_RATE_KEY = "spool_rate_per_s"
+
+
+def spool_rate_text(rate: float | None) -> str:
+    """The spool rate limit as the result box writes it (``None``/``inf``: none seen)."""
+    if rate is None or not math.isfinite(rate):
+        return "no limit seen"
+    return f"{rate:.0f} /s (full stroke {1e3 / rate:.1f} ms)"
 
 
 class SquareWavePanel(Panel):
@@ -49,10 +61,18 @@ class SquareWavePanel(Panel):
             form.addRow(SYMBOLS[key], spin)
         left_layout.addWidget(adjust)
         self.fit_button = QPushButton("Fit ζ₂₁ and valve")
-        self.fit_button.setToolTip("Fit ζ₂₁, ω₁, ζ₁ and δ to the checked records (Ctrl+F)")
+        self.fit_button.setToolTip(
+            "Fit ζ₂₁, ω₁, ζ₁ and δ to the checked records, then the spool rate limit to the"
+            " run-ups of the calibration runs (Ctrl+F)"
+        )
         self.fit_button.clicked.connect(self.fit)
         left_layout.addWidget(self.fit_button)
-        self.result_box = ResultBox("Fitted (± 1σ)", FIT_KEYS)
+        self.result_box = ResultBox("Fitted (± 1σ)", [*FIT_KEYS, SPOOL_RATE_KEY])
+        self.result_box.labels[SPOOL_RATE_KEY].setToolTip(
+            "largest rate of the normalised spool position (pilot-flow limit), read from the"
+            " run-ups of the calibration runs [1/s]; the model-based method's forecast"
+            " moves the spool at most this fast"
+        )
         left_layout.addWidget(self.result_box)
         self.overlay = OverlayPlot("velocity", "m/s")
         splitter.addWidget(self.overlay)
@@ -60,10 +80,23 @@ class SquareWavePanel(Panel):
         splitter.setSizes([280, 920])
         layout.addWidget(splitter, 1)
         self.finish_layout(layout)
-        session.fits_changed.connect(
-            lambda step: step == "square_wave" and self.result_box.show_result(session.fits[step])
-        )
+        session.fits_changed.connect(self._on_fit_changed)
         self.rebuild()
+
+    def _on_fit_changed(self, step: str) -> None:
+        if step == "square_wave":
+            self.result_box.show_result(self.session.fits[step])
+            self._show_spool_rate()
+        elif step == "spool_rate":
+            self._show_spool_rate()
+
+    def _show_spool_rate(self) -> None:
+        fit = backend.known_fit(self.session, "spool_rate")
+        label = self.result_box.labels[SPOOL_RATE_KEY]
+        if fit is None:
+            label.setText("—")
+            return
+        label.setText(spool_rate_text((fit.parameters or {}).get(SPOOL_RATE_KEY)))
 
     def records(self) -> dict[str, object]:
         return dict(self.session.records_by_role(self.role))
@@ -75,6 +108,7 @@ class SquareWavePanel(Panel):
     def rebuild(self) -> None:
         self.record_list.set_names(list(self.records()))
         self.result_box.show_result(backend.known_fit(self.session, "square_wave"))
+        self._show_spool_rate()
 
     def update_overlay(self) -> None:
         model = self.session.model
@@ -96,30 +130,49 @@ class SquareWavePanel(Panel):
             )
             return
         from hrt_gui.identification.plausibility import check_square_wave_record
+        from hrt_gui.identification.spool_rate import fit_spool_rate
         from hrt_gui.identification.square_wave import fit_square_wave
 
         records = [r for _, r in selected]
+        calibration = [r for _, r in self.session.records_by_role("calibration")]
 
         def work(progress, cancel):
             for name, record in selected:
                 check_square_wave_record(record, model.machine, name)
-            return fit_square_wave(records, model, progress=progress, cancel=cancel)
+            square = fit_square_wave(
+                records, model, progress=lambda f, m: progress(0.9 * f, m), cancel=cancel
+            )
+            if not calibration:
+                return square, None
+            valve = {k: float(v) for k, v in square.parameters.items() if k in FIT_KEYS}
+            rate = fit_spool_rate(
+                calibration,
+                model.with_updates(**valve),
+                progress=lambda f, m: progress(0.9 + 0.1 * f, m),
+                cancel=cancel,
+            )
+            return square, rate
 
         self.run_task(work, "Fitting the square-wave tests", self._apply)
 
-    def _apply(self, fit) -> None:
+    def _apply(self, fits) -> None:
+        fit, rate = fits
         self.session.set_fit("square_wave", fit)
+        if rate is not None:
+            self.session.set_fit("spool_rate", rate)
         params = {k: float(v) for k, v in fit.parameters.items() if k in FIT_KEYS}
         if params and self.session.model is not None:
-            set_model(
-                self.undo_stack,
-                self.session,
-                backend.with_fit(self.session.model, "square_wave", fit, **params),
-                "fit square waves",
-            )
+            model = backend.with_fit(self.session.model, "square_wave", fit, **params)
+            if rate is not None:
+                model = backend.with_fit(
+                    model, "spool_rate", rate, spool_rate_per_s=rate.spool_rate_per_s
+                )
+            set_model(self.undo_stack, self.session, model, "fit square waves")
+        limit = "" if rate is None else f"; spool rate {spool_rate_text(rate.spool_rate_per_s)}"
         self.status.setText(
             ", ".join(f"{SYMBOLS[k]} = {parameter_text(k, v)}" for k, v in params.items())
             + f"; fit {fit.fit_percent:.1f} %"
+            + limit
         )
         self.refresh_model_overlay()
         self.fit_finished.emit(fit)

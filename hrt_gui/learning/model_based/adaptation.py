@@ -51,6 +51,7 @@ def adapt_to_trial(
     adapt: bool = True,
     fit_rate: bool = True,
     fit_pressure: bool = False,
+    model_rate_per_s: float = np.inf,
 ) -> tuple[Any, dict[str, Any]]:
     """Re-fit c₁ (eq. 19) and a spool rate limit to the last test.
 
@@ -66,6 +67,9 @@ def adapt_to_trial(
     by 0.3) is used if it explains the test at least :data:`ADAPT_MIN_GAIN` better than
     the identified model. A rate is only tried when ``fit_rate`` is set and the drive
     asked for a faster spool inside the window (a constant drive cannot show a limit).
+    ``model_rate_per_s`` is the identified model's own limit
+    (:attr:`~hrt_gui.model.plant_model.PlantModel.spool_rate_per_s`, built into
+    ``coupled``): it is kept unless a slower candidate explains the test better.
     """
     aligned = inputs.aligned
     rows = np.flatnonzero(inputs.mask)
@@ -93,11 +97,13 @@ def adapt_to_trial(
         else np.zeros(1)
     )
     fastest_commanded = float(np.max(commanded)) if commanded.size else 0.0
-    rate_candidates = [
-        r for r in SPOOL_RATE_CANDIDATES if r == np.inf or (fit_rate and r < fastest_commanded)
+    rate_candidates = [model_rate_per_s] + [
+        r
+        for r in SPOOL_RATE_CANDIDATES
+        if fit_rate and r < min(fastest_commanded, model_rate_per_s)
     ]
     base_c1 = coupled.c1
-    best = (misfit(coupled), base_c1, np.inf, 1.0)
+    best = (misfit(coupled), base_c1, model_rate_per_s, 1.0)
     nominal_cost = best[0]
     c1_candidates = C1_CANDIDATES if fit_c1 else (base_c1,)
     scales = PRESSURE_CANDIDATES if fit_pressure else (1.0,)
@@ -113,7 +119,7 @@ def adapt_to_trial(
     info = {
         "adapted": False,
         "adapted_c1": base_c1,
-        "adapted_spool_rate_per_s": float("inf"),
+        "adapted_spool_rate_per_s": float(model_rate_per_s),
         "adapted_pressure_scale": 1.0,
         "adapt_misfit_identified": nominal_cost,
         "adapt_misfit_best": cost,

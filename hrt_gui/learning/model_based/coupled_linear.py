@@ -273,7 +273,7 @@ class CoupledModel:
             "mass_omega2_sq": machine.M * model.omega2**2,
             "break_position_m": specimen.break_position_m,
             "unload_stiffness_N_m": specimen.unload_stiffness_N_m,
-            "spool_rate_V_s": np.inf,
+            "spool_rate_V_s": model.spool_rate_per_s * machine.drive_full_scale,
             "area_pressure_N": machine.area * machine.pressure_drop,
             "break_split": specimen.break_split,
         }
@@ -298,6 +298,11 @@ class CoupledModel:
     def area_pressure(self) -> float:
         """``A (Ps − Pr)``, N (stored alongside for :meth:`with_parameters`)."""
         return float(self.coefficients[_C["area_pressure_N"]])
+
+    @property
+    def spool_rate_V_s(self) -> float:
+        """The spool rate limit, drive volts per second (``inf``: none)."""
+        return float(self.coefficients[_C["spool_rate_V_s"]])
 
     def with_parameters(self, *, c1: float, spool_rate_V_s: float) -> CoupledModel:
         """The same model with another c₁ and spool rate limit (V/s, ``inf`` for none)."""

@@ -246,7 +246,7 @@ class CoupledNonlinear:
             "sample_time_s": sample_time_s,
             "drive_full_scale": m.drive_full_scale,
             "inverse_zero_load_gain": 1.0 / zero_load_gain,
-            "spool_rate": np.inf,
+            "spool_rate": model.spool_rate_per_s,
             "start_position_m": start_position_m,
         }
         p = np.array([values[name] for name in PARAMETER_NAMES])
@@ -266,6 +266,11 @@ class CoupledNonlinear:
     def c1(self) -> float:
         """The nonlinear model carries the whole force on the oil (the c₁ = 1 of eq. 19)."""
         return 1.0
+
+    @property
+    def spool_rate_V_s(self) -> float:
+        """The spool rate limit, drive volts per second (``inf``: none)."""
+        return float(self.parameters[_P["spool_rate"]] * self.parameters[_P["drive_full_scale"]])
 
     def with_parameters(self, *, c1: float, spool_rate_V_s: float) -> CoupledNonlinear:
         """The same model with a spool rate limit (V/s); ``c1`` has no meaning here."""

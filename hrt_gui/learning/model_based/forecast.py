@@ -479,7 +479,12 @@ def check_before_shot(
     rate = problem.details.get("adapted_spool_rate_per_s", math.inf)
     if math.isfinite(rate):
         spool_rate = float(np.max(np.abs(np.diff(new)))) / dt / full_scale
-        if spool_rate > rate:
+        if spool_rate > rate and rate == model.spool_rate_per_s:
+            warnings.append(
+                f"the drive asks for a spool rate of {spool_rate:.0f} /s; the identified"
+                f" valve moves its spool at most {rate:.0f} /s (the forecast includes it)"
+            )
+        elif spool_rate > rate:
             warnings.append(
                 f"the drive asks for a spool rate of {spool_rate:.0f} /s; fitted to the last"
                 f" test, the model limits the spool to about {rate:.0f} /s (a slew limit, or"

@@ -26,6 +26,11 @@ class CoupledPlant(Protocol):
         """The load influence factor of eq. 19 the plant uses."""
         ...
 
+    @property
+    def spool_rate_V_s(self) -> float:
+        """The plant's spool rate limit in drive volts per second (``inf``: none)."""
+        ...
+
     def with_parameters(self, *, c1: float, spool_rate_V_s: float) -> Self:
         """The same plant with another c₁ (where it has one) and spool rate limit (V/s)."""
         ...

@@ -411,6 +411,7 @@ def build_problem(
             fit_c1=name == "linear" and options.c1 is None,
             adapt=options.adapt,
             fit_rate=options.adapt_spool_rate,
+            model_rate_per_s=model.spool_rate_per_s,
             fit_pressure=name == "nonlinear" and options.adapt_pressure,
         )
         if info["adapt_misfit_used"] < best_misfit:

@@ -82,6 +82,7 @@ def solve_update(problem: ForecastProblem) -> tuple[FloatArray, dict[str, Any]]:
         Window parameters (the change before the edge taper) and diagnostics.
     """
     p, info = _gauss_newton(problem)
+    p, info = _with_start_from_unlimited_spool(problem, p, info)
     if info["gauss_newton_steps_taken"] > 0 or problem.options.stall_minimax <= 0:
         return p, info
     exponent = problem.options.stall_minimax
@@ -137,6 +138,40 @@ def solve_update(problem: ForecastProblem) -> tuple[FloatArray, dict[str, Any]]:
     return p_test, info_test
 
 
+def _with_start_from_unlimited_spool(
+    problem: ForecastProblem, p: FloatArray, info: dict[str, Any]
+) -> tuple[FloatArray, dict[str, Any]]:
+    """Where the plants limit the spool rate, also solve from the unlimited plants' optimum.
+
+    The limit clips the spool's rate: where a step asks for more, the forecast stops
+    answering the drive, and Gauss–Newton from the last drive can stall in a poor region
+    (a first update that forecasts the initial run's error again). The problem without
+    the limit is smooth; its optimum is a second start for Gauss–Newton on the limited
+    plants, and the lower objective of the two solutions is kept.
+    """
+    plants = problem.coupled
+    if all(math.isinf(plant.spool_rate_V_s) for plant in plants):
+        return p, info
+    unlimited = [plant.with_parameters(c1=plant.c1, spool_rate_V_s=math.inf) for plant in plants]
+    problem.coupled = unlimited
+    try:
+        start, _ = _gauss_newton(problem)
+    finally:
+        problem.coupled = plants
+        problem.emphasis = None
+    p_other, info_other = _gauss_newton(problem, start=start)
+    info["spool_limit_second_start"] = "not better"
+    if info_other["objective_end"] < info["objective_end"]:
+        steps = info_other["gauss_newton_steps_taken"]
+        info_other["objective_start"] = info["objective_start"]
+        # Counted as a step taken: the drive differs from the last one even if no step
+        # of the limited problem's own iteration lowered the objective further.
+        info_other["gauss_newton_steps_taken"] = max(steps, 1)
+        info_other["spool_limit_second_start"] = "used"
+        return p_other, info_other
+    return p, info
+
+
 def emphasis_on_test(problem: ForecastProblem, forecast: Forecast, exponent: float) -> FloatArray:
     """Lawson-type emphasis on the forecast test's samples, 1 on the rest of the window."""
     rows = problem.rows
@@ -153,15 +188,17 @@ def emphasis_on_test(problem: ForecastProblem, forecast: Forecast, exponent: flo
 
 
 def _gauss_newton(
-    problem: ForecastProblem, test_emphasis: float | None = None
+    problem: ForecastProblem,
+    test_emphasis: float | None = None,
+    start: FloatArray | None = None,
 ) -> tuple[FloatArray, dict[str, Any]]:
-    """The Gauss–Newton iteration from the last drive (``p = 0``).
+    """The Gauss–Newton iteration from the last drive (``p = 0``) or from ``start``.
 
     ``test_emphasis``: the exponent of :func:`emphasis_on_test`, renewed at every step from
     the forecast there; ``None`` for the plain least squares (or ``options.minimax``).
     """
     n = problem.rows.size
-    p = np.zeros(n)
+    p = np.zeros(n) if start is None else np.array(start, dtype=np.float64)
     problem.emphasis = None
     if test_emphasis is not None:
         problem.emphasis = emphasis_on_test(problem, problem.cost(p)[1][0], test_emphasis)
