@@ -215,7 +215,12 @@ def take_screenshot(
         for _ in range(5):
             QApplication.processEvents()
         target_path.parent.mkdir(parents=True, exist_ok=True)
-        ok = target.grab().save(str(target_path)) and ok
+        if not target.grab().save(str(target_path)):
+            ok = False
+            hint = " (a folder: one panel is saved to a .png file)" if target_path.is_dir() else ""
+            print(
+                f"error: {target_path}: the screenshot could not be written{hint}", file=sys.stderr
+            )
     window.close()
     return 0 if ok else 1
 

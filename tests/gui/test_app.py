@@ -26,6 +26,15 @@ def test_screenshot_of_one_panel(tmp_path, monkeypatch):
     assert not image.isNull() and image.width() > 400 and image.height() > 300
 
 
+def test_a_screenshot_that_cannot_be_written_says_where(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(sys, "excepthook", sys.excepthook)
+    monkeypatch.setattr(crash, "interactive", True)
+    # One panel goes to a file; a folder cannot take it.
+    assert app.main(["--demo", "--screenshot", str(tmp_path), "--panel", "shut-valve"]) == 1
+    err = capsys.readouterr().err
+    assert str(tmp_path) in err and "could not be written" in err and "folder" in err
+
+
 def test_demo_without_sample_data_simulates_every_step():
     from hrt_gui.gui.demo import build_demo
 

@@ -32,11 +32,12 @@ FIT_KEYS = ["zeta21", "omega1", "zeta1", "delay"]
 SPOOL_RATE_KEY = "spool_rate_per_s"
 
 
-def spool_rate_text(rate: float | None) -> str:
+def spool_rate_text(rate: float | None, sigma: float | None = None) -> str:
     """The spool rate limit as the result box writes it (``None``/``inf``: none seen)."""
     if rate is None or not math.isfinite(rate):
         return "no limit seen"
-    return f"{rate:.0f} /s (full stroke {1e3 / rate:.1f} ms)"
+    spread = f" ± {sigma:.2g}" if sigma is not None and math.isfinite(sigma) else ""
+    return f"{rate:.0f} /s{spread} (full stroke {1e3 / rate:.1f} ms)"
 
 
 class SquareWavePanel(Panel):
@@ -96,7 +97,12 @@ class SquareWavePanel(Panel):
         if fit is None:
             label.setText("—")
             return
-        label.setText(spool_rate_text((fit.parameters or {}).get(SPOOL_RATE_KEY)))
+        label.setText(
+            spool_rate_text(
+                (fit.parameters or {}).get(SPOOL_RATE_KEY),
+                (fit.uncertainties or {}).get(SPOOL_RATE_KEY),
+            )
+        )
 
     def records(self) -> dict[str, object]:
         return dict(self.session.records_by_role(self.role))

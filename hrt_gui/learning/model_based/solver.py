@@ -42,6 +42,16 @@ last drive's. It is not tried when the model does not reproduce the last test
 moves by a sample at the first trial step, and the forecast jumps. In the family bench
 (8 machines × 4 cases × 3 iterations, seeds 0 and 1) the least squares took no step in
 a few updates each; the measured effect is in the option's docstring.
+
+Where the plants limit the spool's rate (the identified
+:attr:`~hrt_gui.model.plant_model.PlantModel.spool_rate_per_s`), the forecast stops
+answering the drive wherever a step asks the spool for more, and Gauss–Newton from the
+last drive can stay in a poor region. The update is then also solved from the optimum of
+the same plants without the limit, and the lower objective is kept. Measured on the
+development machines (docs/beyond-the-paper.md §6, "The valve's spool rate limit"):
+figure2 "90%-short" with the models of seed 1, 98/95/80 % of the initial run with the
+limit alone, 8.5/10.2/12.8 % with the second start; over the 20 cases the worst after
+iterations 2/3 69/69 → 42/41 % (seed 0) and 95/80 → 71/30 % (seed 1).
 """
 
 from __future__ import annotations
