@@ -20,11 +20,11 @@ logarithm of the rate. A limit is kept only where it explains the run-ups at lea
 candidate barely differs from none (the cost ratio is 1.00 on the shipped machines whose
 valves are fastest), and a limit fitted to noise would slow every forecast.
 
-Measured on the shipped development machines (identification set of seed 0, the coarse
-candidates; true limit in the machine files, never read here): figure2 80 /s → 90 /s,
-heavy45 110 → 120, longhose 60 → 60, table1 150 → 200, compact25 250 → 200; the cost
-without a limit is 18.6, 2.6, 9.8, 1.16 and 1.9 times the best. The largest drives
-(±6 V) decide: their run-ups alone give the same rates.
+Measured on the shipped development machines (identification set of seed 0; true limit
+in the machine files, never read here): figure2 80 /s → 92 /s, heavy45 110 → 114,
+longhose 60 → 63, table1 150 → 174, compact25 250 → 175; the run-ups' error without a
+limit is 19, 2.7, 11.6, 1.35 and 2.2 times that with it (``cost_ratio`` 0.05 … 0.74).
+The largest drives (±6 V) decide: their run-ups alone give about the same rates.
 """
 
 from __future__ import annotations
@@ -131,17 +131,10 @@ def _run_ups(records: Sequence[Record], cutoff_Hz: float) -> list[_RunUp]:
     return runs
 
 
-def _uncertainty(
-    rate: float, responses: Callable[[float], list[FloatArray]], runs: Sequence[_RunUp]
-) -> float:
+def _uncertainty(rate: float, residual: Callable[[float], FloatArray]) -> float:
     """One sigma of a kept limit from the residuals' derivative in it (``inf``: none kept)."""
     if not math.isfinite(rate):
         return math.inf
-
-    def residual(r: float) -> FloatArray:
-        pairs = zip(responses(r), runs, strict=True)
-        return np.concatenate([v - run.measured for v, run in pairs])
-
     up, down = rate * 1.01, rate / 1.01
     jacobian = ((residual(up) - residual(down)) / (up - down))[:, None]
     at = residual(rate)
@@ -215,10 +208,13 @@ def fit_spool_rate(
             out.append(filter_like_measurement(response, 1.0 / run.dt, velocity_cutoff_Hz))
         return out
 
+    def residual(rate: float) -> FloatArray:
+        pairs = zip(responses(rate), runs, strict=True)
+        return np.concatenate([v - run.measured for v, run in pairs])
+
     def cost(rate: float) -> float:
         check(cancel)
-        pairs = zip(responses(rate), runs, strict=True)
-        return float(sum(np.sum((v - r.measured) ** 2) for v, r in pairs))
+        return float(np.sum(residual(rate) ** 2))
 
     report(progress, 0.0, "spool rate: run-ups without a limit")
     unlimited = cost(math.inf)
@@ -240,7 +236,7 @@ def fit_spool_rate(
         best_rate, best_cost = float(math.exp(refined.x)), float(refined.fun)
     ratio = best_cost / unlimited if unlimited > 0 else 1.0
     kept = best_rate if ratio <= 1.0 - MIN_GAIN else math.inf
-    sigma = _uncertainty(kept, responses, runs)
+    sigma = _uncertainty(kept, residual)
     segments = tuple(
         RecordFit(r.name, r.time, r.measured, v) for r, v in zip(runs, responses(kept), strict=True)
     )
