@@ -50,6 +50,7 @@ DISPLAY: dict[str, tuple[str, str, float]] = {
     "zeta20": ("actuator ζ₂₀", "", 1.0),
     "zeta21": ("actuator ζ₂₁", "s/m", 1.0),
     "c1": ("load factor c₁", "", 1.0),
+    "spool_rate_per_s": ("valve spool rate limit", "1/s", 1.0),
 }
 #: Identification steps in the order of Section 4.3, with the name an operator knows.
 STEPS = (
@@ -57,6 +58,7 @@ STEPS = (
     ("calibration", "2 velocity calibration"),
     ("shut_valve", "3 shut-valve oscillation"),
     ("square_wave", "4 square waves"),
+    ("spool_rate", "4 spool rate (calibration run-ups)"),
     ("specimen", "5 specimen tests (c₁)"),
 )
 
@@ -195,6 +197,11 @@ def build_report(project: Any, *, title: str = "hrt_gui report") -> ReportConten
     if model is not None:
         for key in MODEL_PARAMETER_UNITS:
             content.model.append(_quantity(key, getattr(model, key), _model_sigma(model.fits, key)))
+        if math.isfinite(model.spool_rate_per_s):
+            key = "spool_rate_per_s"
+            content.model.append(
+                _quantity(key, model.spool_rate_per_s, _model_sigma(model.fits, key))
+            )
         for step, name in STEPS:
             fit = (model.fits or {}).get(step)
             if fit is None:

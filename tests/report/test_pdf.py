@@ -167,9 +167,10 @@ def test_long_reports_break_pages_and_repeat_the_table_header(project: Project) 
     entry = project.iterations[1]
     many = replace(
         project,
-        iterations=[replace(entry, index=i, settings=dict(entry.settings)) for i in range(40)],
+        # Enough shots that their table outgrows a page wherever it starts.
+        iterations=[replace(entry, index=i, settings=dict(entry.settings)) for i in range(70)],
     )
-    content = build_report(many, title="forty shots")
+    content = build_report(many, title="seventy shots")
     parsed = parse_pdf(render_pdf(content, generated_utc=WHEN))
     assert len(parsed["pages"]) > 20  # 3 charts per shot do not fit on one page
     with_header = [page for page in parsed["text"] if "e_mean" in page and "drive" in page]

@@ -36,6 +36,9 @@ def test_shot_rows_carry_both_metrics_computed_from_the_records(project: Project
     # Displayed in Hz: ω₂ / 2π (closed form).
     assert omega2.value == pytest.approx(project.model.omega2 / (2 * math.pi))
     assert omega2.unit == "Hz"
+    # The demo model's valve has a spool rate limit (identified from the calibration runs).
+    rate = next(q for q in content.model if q.key == "spool_rate_per_s")
+    assert rate.value == project.model.spool_rate_per_s and rate.unit == "1/s"
 
 
 def test_html_is_self_contained_with_charts_and_units(project: Project) -> None:
