@@ -136,10 +136,11 @@ class Session:
         return float(getattr(self.model, key))
 
     def set_model_parameter(self, key: str, value: float) -> None:
-        """Set one scalar model parameter; validation errors propagate unchanged."""
+        """Set one scalar model parameter (or the spool rate limit, ``inf`` for none);
+        validation errors propagate unchanged."""
         if self.model is None:
             raise RuntimeError("the project has no model yet")
-        if key not in MODEL_PARAMETER_UNITS:
+        if key not in MODEL_PARAMETER_UNITS and key != "spool_rate_per_s":
             raise KeyError(key)
         self.set_model(self.model.with_updates(**{key: float(value)}))
 

@@ -75,6 +75,7 @@ QUANTITIES: dict[str, DisplayUnit] = {
     "velocity": DisplayUnit("m/s", 1.0, 3, "m/s"),
     "drive": DisplayUnit("V", 1.0, 3, "V"),
     "damping_per_velocity": DisplayUnit("s/m", 1.0, 5, "s/m"),
+    "spool_rate": DisplayUnit("1/s", 1.0, 1, "1/s"),
     "dimensionless": DisplayUnit("", 1.0, 4, "1"),
     # Rarely edited coefficients stay in SI (no operator unit is more familiar).
     "leakage": DisplayUnit("m³/(s·Pa)", 1.0, 6, "m³/(s·Pa)"),
@@ -91,6 +92,7 @@ MODEL_QUANTITIES: dict[str, str] = {
     "zeta20": "dimensionless",
     "zeta21": "damping_per_velocity",
     "c1": "dimensionless",
+    "spool_rate_per_s": "spool_rate",
 }
 
 #: Machine description key → quantity (:data:`hrt_gui.model.parameters.PARAMETER_UNITS`).

@@ -32,6 +32,22 @@ def test_undo_redo_shortcuts(window, qtbot):
     assert window.session.model.zeta1 == 0.5
 
 
+def test_the_spool_rate_limit_is_edited_as_a_number_or_no_limit(window, qtbot):
+    panel = window.panels["parameters"]
+    spin = panel.spool_spin
+    assert window.session.model.spool_rate_per_s == float("inf")  # the demo's estimates
+    assert spin.text() == "no limit" and "unit 1/s" in spin.toolTip()
+    spin.setValue(90.0)
+    assert window.session.model.spool_rate_per_s == 90.0
+    window.undo_stack.undo()
+    assert window.session.model.spool_rate_per_s == float("inf")
+    assert spin.text() == "no limit"
+    window.undo_stack.redo()
+    assert spin.value() == 90.0
+    spin.setValue(0.0)  # back to none
+    assert window.session.model.spool_rate_per_s == float("inf")
+
+
 def test_every_parameter_control_names_its_unit(window):
     window.panels.build_all()  # the hidden tabs' panels too
     spins = window.findChildren(ModelParameterSpin)

@@ -77,6 +77,23 @@ class ParametersPanel(Panel):
             row.addWidget(spin, 1)
             row.addWidget(unc)
             form.addRow(MODEL_PARAMETER_LABELS[key].split(" (")[0], row)
+        # The valve's pilot-flow limit (docs/identification.md): 0 shows "no limit", the
+        # model's inf, as eq. 4 has none.
+        self.spool_spin = UnitSpinBox(
+            "spool_rate",
+            (0.0, 1e5),
+            tooltip="largest rate of the normalised spool position (full strokes per second),"
+            " read from the calibration run-ups by the square-wave fit; 0: no limit",
+        )
+        self.spool_spin.setSpecialValueText("no limit")
+        self.spool_spin.si_value_changed.connect(self._on_spool_spin)
+        unc = QLabel("")
+        unc.setToolTip("one-sigma uncertainty of the last fit of this parameter")
+        self.uncertainty_labels["spool_rate_per_s"] = unc
+        row = QHBoxLayout()
+        row.addWidget(self.spool_spin, 1)
+        row.addWidget(unc)
+        form.addRow("spool rate limit", row)
         layout.addWidget(model_box)
 
         est_box = QGroupBox("Physical estimates (eq. 15, data sheet)")
@@ -156,11 +173,15 @@ class ParametersPanel(Panel):
             spin.setEnabled(model is not None)
             if model is not None:
                 spin.show_si_value(float(getattr(model, key)))
+        self.spool_spin.setEnabled(model is not None)
+        if model is not None:
+            rate = model.spool_rate_per_s
+            self.spool_spin.show_si_value(rate if math.isfinite(rate) else 0.0)
         self._show_uncertainties()
 
     def _show_uncertainties(self) -> None:
         found: dict[str, float] = {}
-        for step in ("calibration", "shut_valve", "square_wave", "c1"):
+        for step in ("calibration", "shut_valve", "square_wave", "spool_rate", "c1"):
             result = backend.known_fit(self.session, step)
             for key, value in (getattr(result, "uncertainties", None) or {}).items():
                 found[key] = value
@@ -175,6 +196,9 @@ class ParametersPanel(Panel):
                 label.setText("± undetermined")
 
     # -- widgets -> session (undoable) ---------------------------------------------------
+    def _on_spool_spin(self, value: float) -> None:
+        self._on_spin("spool_rate_per_s", value if value > 0 else math.inf)
+
     def _on_spin(self, key: str, value: float) -> None:
         if self.session.model is None:
             return
