@@ -9,16 +9,18 @@ step 4 move the spool by a fifth of their mean drive and rarely reach the limit;
 calibration runs of step 2 start from rest with drive steps up to the largest drive, and
 their run-ups show it.
 
-The fit: each calibration run's first :data:`RUN_UP_S` is simulated from rest (drive 0
-before the record) with the linear plant of Figure 3 (:func:`~hrt_gui.model.linear_plant.
-simulate_linear`, ζ₂ at the run's steady velocity) and the valve of step 4, the valve's
-output moving at most at a candidate rate; the filtered velocity is compared with the
-measured one. Candidates are
+The fit: the first :data:`RUN_UP_S` of each calibration run's run-up (from 1 ms before
+its drive leaves 0 V, so a pre-trigger is skipped) is simulated from rest (drive 0
+before) with the linear plant of Figure 3
+(:func:`~hrt_gui.model.linear_plant.simulate_linear`, ζ₂ at the run's steady velocity)
+and the valve of step 4, the valve's output moving at most at a candidate rate; the
+filtered velocity is compared with the measured one. Candidates are
 :data:`RATE_CANDIDATES_PER_S` and, around the best, a bounded scalar search in the
 logarithm of the rate. A limit is kept only where it explains the run-ups at least
 :data:`MIN_GAIN` better than no limit: on a valve that is not rate-limited the best
-candidate barely differs from none (the cost ratio is 1.00 on the shipped machines whose
-valves are fastest), and a limit fitted to noise would slow every forecast.
+candidate barely differs from none (the reference machine with its valve's limit raised to
+10⁵ /s: cost ratio above 0.9, ``tests/identification/test_spool_rate.py``), and a limit
+fitted to noise would slow every forecast.
 
 Measured on the shipped development machines (identification set of seed 0; true limit
 in the machine files, never read here): figure2 80 /s → 92 /s, heavy45 110 → 114,
@@ -75,6 +77,10 @@ RATE_CANDIDATES_PER_S = (
     400.0,
     600.0,
 )
+#: The run-up starts where the drive first exceeds this share of its largest magnitude
+#: (less :data:`PRE_ONSET_S`), so a pre-trigger at 0 V before the step is skipped.
+ONSET_FRACTION = 0.05
+PRE_ONSET_S = 1e-3
 #: Least relative drop of the run-ups' squared velocity error for a limit to be kept.
 MIN_GAIN = 0.1
 #: A record whose mean velocity over its first millisecond is above this (m/s) is not a
@@ -110,21 +116,36 @@ class _RunUp:
     dt: float
 
 
+def _onset(drive_V: FloatArray, dt_s: float) -> int:
+    """First sample of the run-up: :data:`PRE_ONSET_S` before the drive first leaves zero.
+
+    A controller's export often starts with a pre-trigger at 0 V; the run-up compared is
+    the one after the step, wherever in the record it lies.
+    """
+    magnitude = np.abs(np.asarray(drive_V, dtype=np.float64))
+    top = float(np.max(magnitude)) if magnitude.size else 0.0
+    if top == 0.0:
+        return 0
+    first = int(np.argmax(magnitude > ONSET_FRACTION * top))
+    return max(0, first - round(PRE_ONSET_S / dt_s))
+
+
 def _run_ups(records: Sequence[Record], cutoff_Hz: float) -> list[_RunUp]:
     runs = []
     for index, record in enumerate(records):
         velocity = measured_velocity(record, cutoff_Hz)
+        start = _onset(record.drive_V, record.dt_s)
         # The mean over the first millisecond: a single sample carries the LVDT's noise.
-        first = velocity[: max(3, round(1e-3 / record.dt_s))]
+        first = velocity[start : start + max(3, round(1e-3 / record.dt_s))]
         if abs(float(np.mean(first))) > AT_REST_M_S:
             continue
-        n = min(record.n_samples, max(2, round(RUN_UP_S / record.dt_s)))
+        stop = min(record.n_samples, start + max(2, round(RUN_UP_S / record.dt_s)))
         runs.append(
             _RunUp(
                 name=record_name(record, index, "calibration"),
-                time=record.time_s[:n],
-                drive=np.ascontiguousarray(record.drive_V[:n], dtype=np.float64),
-                measured=velocity[:n],
+                time=record.time_s[start:stop],
+                drive=np.ascontiguousarray(record.drive_V[start:stop], dtype=np.float64),
+                measured=velocity[start:stop],
                 dt=record.dt_s,
             )
         )

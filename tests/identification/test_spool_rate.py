@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -15,7 +16,7 @@ from hrt_gui.machine.procedures import calibration_runs, standard_identification
 from hrt_gui.machine.truth import MachineTruth, default_truth_path
 from hrt_gui.model.linear_plant import simulate_linear, valve_output
 from hrt_gui.model.parameters import load_reference_machine
-from hrt_gui.record import Record
+from hrt_gui.record import DriveSignal, Record
 
 TS = 1e-4
 
@@ -67,6 +68,24 @@ def test_a_valve_without_a_rate_limit_gets_none() -> None:
     assert result.model.spool_rate_per_s == float("inf")
     # The best candidate was fast and hardly better than none.
     assert result.fits["spool_rate"].cost_ratio > 0.9
+
+
+def test_a_pre_trigger_before_the_step_reads_the_same_limit(identified, standard_set) -> None:
+    """A controller's export with 30 ms at 0 V before each step: the run-up is found where
+    the drive leaves zero, and the limit is the one the same steps read without it."""
+    vm = VirtualMachine.default()
+    plain, delayed = [], []
+    for i, level in enumerate((4.0, -4.0, 6.0, -6.0)):
+        start = vm.start_position_m if level > 0 else -vm.start_position_m
+        for lead, out in ((0, plain), (300, delayed)):
+            values = np.concatenate([np.zeros(lead), np.full(450, level)])
+            drive = DriveSignal.uniform(values, 10_000.0)
+            out.append(vm.run(drive, seed=40 + i, start_position_m=start))
+    reference = fit_spool_rate(plain, identified.model)
+    fit = fit_spool_rate(delayed, identified.model)
+    assert math.isfinite(reference.spool_rate_per_s)
+    assert fit.spool_rate_per_s == pytest.approx(reference.spool_rate_per_s, rel=0.05)
+    assert fit.details["records_used"] == 4
 
 
 def test_records_that_do_not_start_at_rest_leave_the_valve_as_it_is(identified) -> None:
