@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
 from hrt_gui.errors import InputError
 from hrt_gui.learning.model_based.error_index import error_source_index, force_span, reindexed
 from hrt_gui.learning.model_based.options import ModelBasedOptions
+from hrt_gui.learning.model_based.problem import measured_test_span
 
 N = 200
 #: Last test: impact at sample 50, fracture at 120, piston at 1 mm per sample throughout.
@@ -85,3 +88,21 @@ def test_unknown_error_index_is_refused_by_name() -> None:
         ModelBasedOptions(error_index="position")
     with pytest.raises(ValueError, match="error index"):
         error_source_index("position", N, LAST_SPAN, LAST_Y, NEW_SPAN, NEW_Y)
+
+
+def test_the_last_test_ends_at_its_break_not_where_the_load_cell_stops_ringing() -> None:
+    # Loaded from sample 50 to the collapse after sample 120, then the load cell rings at
+    # 2.5 kHz about zero, above the 1 kN threshold for ~4 ms (10 kHz logging). The error
+    # after the fracture is read at the same time since the fracture: the span must end
+    # at the break, or that time is counted from the end of the ringing.
+    fs = 10e3
+    t = np.arange(N) / fs
+    force = np.zeros(N)
+    force[50:121] = np.linspace(2e3, 60e3, 71)
+    after = np.arange(N - 121) / fs
+    force[121:] = 20e3 * np.exp(-after / 3e-3) * np.cos(2 * np.pi * 2.5e3 * after)
+    aligned = SimpleNamespace(time_s=t, position_m=LAST_Y)
+    ringing_end = force_span(force, 1e3)
+    assert ringing_end is not None and ringing_end[1] > 150
+    span = measured_test_span(aligned, force, slice(0, N), 1e3)
+    assert span == (50, 120)

@@ -16,7 +16,8 @@ sample of the last test whose error applies there:
   fracture the sample of the last test at the same piston position, i.e. the same
   specimen elongation — the way the specimen itself is coupled to the model
   (:class:`~hrt_gui.learning.alignment.events.SpecimenMap`); after the fracture the
-  same time since the fracture;
+  same time since the fracture (the last test's break, not the end of the load cell's
+  ringing above the threshold 2–3 ms later: ``problem.measured_test_span``);
 * ``"impact"``: the same instant before the impact; from the impact on the error of the
   last test's impact instant, held (no correction inside the test beyond the impact).
 """

@@ -57,7 +57,9 @@ from typing import Any
 
 import numpy as np
 
-from hrt_gui.learning.alignment.events import SpecimenMap, specimen_map
+from hrt_gui.errors import RecordContentError
+from hrt_gui.learning.alignment.events import SpecimenMap, detect_impact, specimen_map
+from hrt_gui.learning.alignment.grid import AlignedRecord
 from hrt_gui.learning.model_based.adaptation import adapt_to_trial, load_regularisation
 from hrt_gui.learning.model_based.coupled_linear import CoupledModel
 from hrt_gui.learning.model_based.coupled_nonlinear import CoupledNonlinear
@@ -361,6 +363,31 @@ class ForecastProblem:
         return dv[:, self.rows - seg.start].T
 
 
+def measured_test_span(
+    aligned: AlignedRecord, force_N: FloatArray, segment: slice, threshold_N: float
+) -> tuple[int, int] | None:
+    """Impact and fracture samples of the last test on the segment, or ``None``.
+
+    The first sample above the threshold and the last loaded sample before the break
+    (:func:`~hrt_gui.learning.alignment.events.detect_impact`, the specimen map's break).
+    Not the last sample above the threshold: the load cell rings above it for 2–3 ms
+    after the break, and the model error after the forecast fracture is read at the same
+    time since the last test's *fracture* (:mod:`.error_index`).
+    """
+    span = force_span(force_N[segment], threshold_N)
+    if span is None:
+        return None
+    try:
+        impact = detect_impact(
+            aligned.time_s[segment], force_N[segment], aligned.position_m[segment], threshold_N
+        )
+    except RecordContentError:
+        return span
+    if not impact.broke:
+        return span
+    return span[0], max(span[0], int(impact.break_index))
+
+
 def build_problem(
     model: PlantModel,
     drive: DriveSignal,
@@ -441,7 +468,7 @@ def build_problem(
         nominal.with_specimen(specimen.scaled(f, g, e)) for f, g, e, _ in scenarios[1:]
     ]
     first_row = int(rows[0])
-    last_span = force_span(measured_force[segment], settings.force_threshold_N)
+    last_span = measured_test_span(aligned, measured_force, segment, settings.force_threshold_N)
     error_m_s = None
     if options.error_index != "time" or options.error_test_scale != 1.0:
         measured_m_s = np.asarray(aligned.velocity_m_s, dtype=np.float64)[segment]
