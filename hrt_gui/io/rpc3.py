@@ -333,7 +333,10 @@ def parse_rpc3(data: bytes, source: str | Path | None = None) -> Rpc3File:
             # Float data are engineering values; SCALE is informative only (as read by
             # MTS tools and rpc3-file).
             scale = _float(header, f"SCALE.CHAN_{number}", src, default=1.0)
-            values = by_channel[number - 1].astype(np.float64)
+            # A signalling NaN among the float32 words warns in the cast; it is reported
+            # below as a value that is not finite, with its sample.
+            with np.errstate(invalid="ignore"):
+                values = by_channel[number - 1].astype(np.float64)
             bad = ~np.isfinite(values)
             if np.any(bad):
                 raise InputError(

@@ -96,7 +96,11 @@ def read_tdms_channels(path: str | Path, group: str | None = None) -> TdmsChanne
             if data.dtype.kind not in "fiu" or data.ndim != 1:
                 continue  # timestamps or strings: not a measurement channel
             unit = str(channel.properties.get("unit_string", ""))
-            found.append(Column(channel.name, data.astype(np.float64), unit))
+            # A signalling NaN among float32 samples warns in the cast; the record's
+            # finiteness check names it.
+            with np.errstate(invalid="ignore"):
+                values = data.astype(np.float64)
+            found.append(Column(channel.name, values, unit))
             inc = channel.properties.get("wf_increment")
             if inc is not None and increment is None:
                 increment = float(inc)

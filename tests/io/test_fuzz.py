@@ -15,7 +15,7 @@ from collections import Counter
 
 import h5py
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from hrt_gui.errors import InputError
@@ -125,6 +125,8 @@ def _check_rpc(data: bytes) -> None:
     edits=st.lists(st.tuples(st.integers(0, 8000), st.binary(min_size=1, max_size=8)), max_size=6),
     cut=st.one_of(st.none(), st.integers(0, 8000)),
 )
+# A signalling NaN in a float channel (found by this test): it warned in the float64 cast.
+@example(base="float", edits=[(5097, b"\x00\x80\x7f")], cut=None)
 def test_rpc3_byte_mutations_and_truncation(base, edits, cut) -> None:
     data = bytearray(_RPC_BASES[base])
     for offset, chunk in edits:
