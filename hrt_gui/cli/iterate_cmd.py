@@ -314,6 +314,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"max change      {summary['max_change_V']:.4f} V")
     if series_note:
         print(f"series          {series_note}")
+    plant_line = _forecast_plant_line(result.details, model)
+    if plant_line:
+        print(f"forecast plant  {plant_line}")
     if result.details.get("stall_note"):
         # Otherwise the operator sees a drive from an update that found nothing to change.
         print(f"update          {result.details['stall_note']}")
@@ -325,6 +328,23 @@ def run(args: argparse.Namespace) -> int:
         for line in shot_check.summary_lines():
             print(f"  {line}")
     return 0
+
+
+def _forecast_plant_line(details: dict, model: PlantModel) -> str | None:
+    """The model-based update's forecast plant and what it re-fitted to the last test."""
+    plant = details.get("plant")
+    if plant is None:
+        return None
+    refits = []
+    if plant == "linear" and details.get("adapted"):
+        refits.append(f"c1 {details['adapted_c1']:.3g}")
+    scale = details.get("adapted_mass_scale", 1.0)
+    if plant == "nonlinear" and scale != 1.0:
+        mass = model.machine.M
+        refits.append(f"moving mass {scale * mass:.1f} kg (model {mass:.1f} kg)")
+    if not refits:
+        return f"{plant}, the model as identified"
+    return f"{plant}, re-fitted to the last test: " + ", ".join(refits)
 
 
 def _shot_check(

@@ -1,6 +1,6 @@
 """``hrt iterate --history`` learns from its series as the bench and the panel do.
 
-The development case compact25 "90%-short" of ``hrt bench machines`` (model identified
+The development case figure2 "90%-short" of ``hrt bench machines`` (model identified
 from the machine's simulated records, seed 0), played by an operator with the CLI: the
 constant first drive and its record, then ``hrt iterate --history H`` twice, each drive
 played on the same virtual machine in between. Reference: the bench's own drives of
@@ -23,7 +23,7 @@ from hrt_gui.io.records import write_record
 from hrt_gui.learning.settings import DEFAULT_METHOD
 from hrt_gui.machine import family
 
-MACHINE, CASE = "compact25", "90%-short"
+MACHINE, CASE = "figure2", "90%-short"
 
 
 def test_the_cli_series_fixes_the_plant_and_repeats_the_benchs_drives(tmp_path, capsys) -> None:

@@ -1,17 +1,19 @@
 """The default method where its least squares take no step: a development case.
 
-``hrt bench machines`` on the development machine "table1" (never a held-out one), case
-"45%-short", three iterations, no scatter, the model identified from the machine's
+``hrt bench machines`` on the development machine "longhose" (never a held-out one), case
+"90%-short", three iterations, no scatter, the model identified from the machine's
 simulated records.
 
-Reference (this case, sensor-noise seed 0, 2026-12-17): e_max hit → break after
-iterations 1/2/3 is 13.8 / 9.7 / 9.7 % of the initial run with ``stall_minimax = 0``:
-the third update finds no step that lowers its least-squares objective and replays the
-second drive (the same shot again). With the re-solve towards the test's largest error
-(the default, :func:`hrt_gui.learning.model_based.solver.solve_update`; its break split
-between samples, since the test is short) the third shot reads 5.4 % (1.7 % without the
-split). Asserted: without it the third shot repeats the second (within 0.5 points);
-with it the third shot is at most two thirds of the second.
+Reference (this case, sensor-noise seed 0, 2026-12-18): e_max hit → break after
+iterations 1/2/3 is 23.5 / 23.5 / 23.5 % of the initial run with ``stall_minimax = 0``:
+the second update finds no step that lowers its least-squares objective and replays the
+first drive (the same shot again), and so does the third. With the re-solve towards the
+test's largest error (the default, :func:`hrt_gui.learning.model_based.solver.solve_update`;
+its break split between samples, since the test is short) the second shot reads 12.1 %.
+Asserted: without it the second shot repeats the first (within 0.5 points); with it the
+second shot is at most two thirds of the first. (Until the forecast read the last test's
+post-break error from its break, 2026-12-18, the case was table1 "45%-short", whose third
+update stalled; it no longer does.)
 """
 
 from __future__ import annotations
@@ -32,22 +34,22 @@ def _figures(monkeypatch: pytest.MonkeyPatch, options: ModelBasedOptions | None)
         default = methods.REGISTRY[DEFAULT_METHOD]
         method = methods.ModelBasedMethod(default.name, default.description, options=options)
         monkeypatch.setitem(methods.REGISTRY, DEFAULT_METHOD, method)
-    return default_method_figures("table1", "45%-short")
+    return default_method_figures("longhose", "90%-short")
 
 
-def test_without_the_re_solve_the_third_update_replays_the_second_drive(monkeypatch) -> None:
+def test_without_the_re_solve_the_second_update_replays_the_first_drive(monkeypatch) -> None:
     figures = _figures(monkeypatch, ModelBasedOptions(stall_minimax=0.0))
-    assert abs(figures[2] - figures[1]) <= 0.5, figures
+    assert abs(figures[1] - figures[0]) <= 0.5, figures
 
 
-def test_the_re_solve_towards_the_largest_error_lowers_the_third_shot(monkeypatch) -> None:
+def test_the_re_solve_towards_the_largest_error_lowers_the_second_shot(monkeypatch) -> None:
     figures = _figures(monkeypatch, None)
-    assert figures[2] <= 2.0 / 3.0 * figures[1], figures
+    assert figures[1] <= 2.0 / 3.0 * figures[0], figures
 
 
 def test_hrt_iterate_says_that_the_stalled_update_was_solved_again(tmp_path, capsys) -> None:
-    """The third update of the same case through ``hrt iterate`` (its default settings),
-    from the files an operator would have: the model, the second drive and its record."""
+    """The second update of the same case through ``hrt iterate`` (its default settings),
+    from the files an operator would have: the model, the first drive and its record."""
     from hrt_gui.cli import main
     from hrt_gui.experiments.family_bench import CaseTask, run_case
     from hrt_gui.experiments.identified import family_identified_model
@@ -56,19 +58,19 @@ def test_hrt_iterate_says_that_the_stalled_update_was_solved_again(tmp_path, cap
     from hrt_gui.io.records import write_record
     from hrt_gui.machine import family
 
-    config = MachinesConfig(machines=("table1",), iterations=2, jobs=1)
-    index = [m.name for m in family.members()].index("table1")
+    config = MachinesConfig(machines=("longhose",), iterations=1, jobs=1)
+    index = [m.name for m in family.members()].index("longhose")
     case_index, case = next(
-        (i, c) for i, c in enumerate(family.member("table1").cases) if c.name == "45%-short"
+        (i, c) for i, c in enumerate(family.member("longhose").cases) if c.name == "90%-short"
     )
-    model = family_identified_model("table1", config.seed)
+    model = family_identified_model("longhose", config.seed)
     records, drives = {}, {}
     run_case(
-        CaseTask("table1", index, False, case, case_index, None, model, config),
+        CaseTask("longhose", index, False, case, case_index, None, model, config),
         on_shot=lambda m, k, r: records.update({(m, k): r}),
         on_drive=lambda m, k, d: drives.update({(m, k): d}),
     )
-    key = (DEFAULT_METHOD, 2)
+    key = (DEFAULT_METHOD, 1)
     write_model(tmp_path / "model.json", model)
     write_record(tmp_path / "record.csv", records[key])
     (tmp_path / "drive.csv").write_text(drive_to_csv_text(drives[key]))

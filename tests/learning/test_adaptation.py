@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
 from hrt_gui.experiments.identified import identified_model
 from hrt_gui.learning.model_based.iteration import model_based_iteration
+from hrt_gui.learning.model_based.options import ModelBasedOptions
 from hrt_gui.learning.paper.initial import constant_drive
 from hrt_gui.learning.settings import IterationSettings
 from hrt_gui.machine import VirtualMachine
@@ -45,3 +48,67 @@ def test_near_stall_the_nonlinear_plant_forecasts(force, plant) -> None:
         assert result.details["plant"] == plant
     else:
         assert result.details["load_ratio"] < 0.5
+
+
+@pytest.mark.parametrize("velocity", [2.5, 5.0])
+def test_a_moving_mass_twice_too_large_is_brought_back_by_the_last_test(velocity) -> None:
+    # Near stall (100 kN) the nonlinear plant forecasts, and the inertia its force
+    # decelerates is M. A model whose M is twice the datasheet's 23 kg (the virtual
+    # machine's file: 21 kg moving mass) forecasts too shallow a dip at the hit; the
+    # re-fit to the last test brings the mass back within 30 % of 23 kg and explains the
+    # test at least 20 % better than the identified model did.
+    model = identified_model(seed=0)
+    heavy = dataclasses.replace(
+        model, machine=dataclasses.replace(model.machine, M=2.0 * model.machine.M)
+    )
+    vm = VirtualMachine.default()
+    drive = constant_drive(heavy, velocity, 0.075, 10_000.0)
+    specimen = table1_specimen(100e3, slack_for_hit_time(vm, drive, 0.042))
+    record = specimen_test(vm, drive, specimen, seed=1)
+    details = model_based_iteration(heavy, drive, record, velocity, IterationSettings()).details
+    assert details["plant"] == "nonlinear"
+    mass = heavy.machine.M * details["adapted_mass_scale"]
+    assert mass == pytest.approx(23.0, rel=0.3)
+    assert details["adapt_misfit_used"] < 0.8 * details["adapt_misfit_identified"]
+
+
+def test_the_mass_is_not_refitted_when_the_option_is_off() -> None:
+    model = identified_model(seed=0)
+    vm = VirtualMachine.default()
+    drive = constant_drive(model, 5.0, 0.075, 10_000.0)
+    specimen = table1_specimen(100e3, slack_for_hit_time(vm, drive, 0.042))
+    record = specimen_test(vm, drive, specimen, seed=1)
+    options = ModelBasedOptions(adapt_mass=False)
+    result = model_based_iteration(model, drive, record, 5.0, IterationSettings(), options=options)
+    assert result.details["adapted_mass_scale"] == 1.0
+
+
+def test_hrt_iterate_names_the_refitted_mass(tmp_path, capsys) -> None:
+    """The operator sees which plant forecast the next drive and what the update re-fitted
+    to the last test: the same near-stall case as above, through ``hrt iterate``."""
+    from hrt_gui.cli import main
+    from hrt_gui.io.csv_records import drive_to_csv_text
+    from hrt_gui.io.model_file import write_model
+    from hrt_gui.io.records import write_record
+
+    model = identified_model(seed=0)
+    heavy = dataclasses.replace(
+        model, machine=dataclasses.replace(model.machine, M=2.0 * model.machine.M)
+    )
+    vm = VirtualMachine.default()
+    drive = constant_drive(heavy, 5.0, 0.075, 10_000.0)
+    specimen = table1_specimen(100e3, slack_for_hit_time(vm, drive, 0.042))
+    write_model(tmp_path / "model.json", heavy)
+    (tmp_path / "drive.csv").write_text(drive_to_csv_text(drive))
+    write_record(tmp_path / "record.csv", specimen_test(vm, drive, specimen, seed=1))
+    argv = [
+        "iterate", "--model", str(tmp_path / "model.json"), "--drive", str(tmp_path / "drive.csv"),
+        "--record", str(tmp_path / "record.csv"), "--velocity", "5", "-o", str(tmp_path / "n.csv"),
+    ]  # fmt: skip
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    line = next(x for x in out.splitlines() if x.startswith("forecast plant"))
+    assert "nonlinear, re-fitted to the last test: moving mass" in line
+    assert f"(model {heavy.machine.M:.1f} kg)" in line
+    refitted = float(line.split("moving mass ")[1].split(" kg")[0])
+    assert refitted == pytest.approx(23.0, rel=0.3)

@@ -10,7 +10,7 @@ from hrt_gui.learning import IterationSettings, constant_drive
 from hrt_gui.learning.alignment.events import specimen_map
 from hrt_gui.learning.alignment.grid import align_record
 from hrt_gui.learning.model_based.coupled_linear import CoupledModel
-from hrt_gui.learning.model_based.coupled_nonlinear import CoupledNonlinear
+from hrt_gui.learning.model_based.coupled_nonlinear import PARAMETER_NAMES, CoupledNonlinear
 from hrt_gui.learning.model_based.full_grid import prepare_full
 from hrt_gui.learning.model_based.iteration import model_based_iteration
 from hrt_gui.learning.model_based.options import ModelBasedOptions
@@ -106,6 +106,36 @@ def test_pressure_scale_moves_the_stall_force_and_keeps_the_no_load_velocity(mod
     free_base, _, _ = base.run(drive, np.zeros(n), prescribed_N=np.zeros(n))
     v_free = np.diff(free[-50:]).mean() * RATE
     assert v_free == pytest.approx(np.diff(free_base[-50:]).mean() * RATE, rel=0.01)
+
+
+@pytest.mark.parametrize("scale", [0.5, 2.0])
+def test_mass_scale_keeps_omega2_and_zeta20_and_scales_the_inertia(model, scale) -> None:
+    """Eq. 15 (ω₂² = 2kA²/M, ζ₂₀ = √(kMc_l²/(2A²)), k = B/V) from the plant's own
+    parameters before and after; a force step decelerates the piston as F/M (Newton)
+    before the oil pressure answers, so the first samples' velocity drop scales 1/M."""
+    names = {name: i for i, name in enumerate(PARAMETER_NAMES)}
+    base = CoupledNonlinear.build(model, 1.0 / RATE, specimen_map_stub(), -0.15)
+    scaled = base.with_mass_scale(scale)
+
+    def omega2_zeta20(p):
+        area = model.machine.area
+        volume = model.machine.V10 + model.machine.A1 * 1.0  # the stub's grip position
+        k = p[names["B"]] / volume
+        mass = p[names["M"]]
+        zeta20 = np.sqrt(k * mass * p[names["cl"]] ** 2 / (2 * area**2))
+        return np.sqrt(2 * k * area**2 / mass), zeta20
+
+    assert scaled.parameters[names["M"]] == pytest.approx(scale * base.parameters[names["M"]])
+    assert omega2_zeta20(scaled.parameters) == pytest.approx(omega2_zeta20(base.parameters))
+    n, step = 400, 300
+    drive = np.full(n, 2.0)
+    force = np.where(np.arange(n) >= step, 30e3, 0.0)
+    drops = []
+    for plant in (base, scaled):
+        position, _, _ = plant.run(drive, np.zeros(n), prescribed_N=force)
+        velocity = np.diff(position) * RATE
+        drops.append(velocity[step - 1] - velocity[step + 1])
+    assert drops[1] / drops[0] == pytest.approx(1.0 / scale, rel=0.1)
 
 
 def specimen_map_stub():

@@ -7,7 +7,8 @@ The iteration panel offers one set of settings for every method of
   model's c₁(U) when *use the model's c₁(U)* is ticked — and the pole ``p`` of the
   filter L (eq. 28).
 * ``model-based`` starts from the identified model's c₁(U) and refines it against the
-  measured run (:mod:`hrt_gui.learning.adaptation`); the panel's c₁ and ``p`` are not
+  measured run, as it refines the nonlinear forecast plant's moving mass
+  (:mod:`hrt_gui.learning.model_based.adaptation`); the panel's c₁ and ``p`` are not
   read (:func:`hrt_gui.learning.model_based.model_based_iteration`).
 * ``nonlinear`` / ``nonlinear-velocity`` (eq. 29–34) drive the nonlinear inverse with the
   measured force itself: no c₁, no L.
@@ -72,7 +73,8 @@ def c1_in_use(method: str, model: Any, values: dict[str, Any]) -> tuple[float | 
     (c1, source)
         ``c1`` is None when the method uses none (nonlinear inverse) or no model exists.
         For the model-based update it is the starting value; the update refines it
-        against the measured run (:func:`hrt_gui.learning.adaptation.adapt_to_trial`).
+        against the measured run
+        (:func:`hrt_gui.learning.model_based.adaptation.adapt_to_trial`).
     """
     target = float(values["target_velocity_m_s"])
     model_c1 = None if model is None else float(model.c1_at(abs(target)))

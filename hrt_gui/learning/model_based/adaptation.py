@@ -35,6 +35,9 @@ SPOOL_RATE_CANDIDATES = (np.inf, 300.0, 200.0, 150.0, 120.0, 100.0, 80.0, 60.0, 
 C1_CANDIDATES = tuple(np.round(np.linspace(0.0, 1.2, 13), 3))
 #: Candidate factors on the nonlinear plant's pressure drop ``Ps − Pr`` (its stall force).
 PRESSURE_CANDIDATES = (0.8, 0.85, 0.9, 0.95, 1.0, 1.05, 1.1, 1.15, 1.2)
+#: Candidate factors on the nonlinear plant's moving mass M (ω₂ and ζ₂₀ kept,
+#: :meth:`~.coupled_nonlinear.CoupledNonlinear.with_mass_scale`).
+MASS_CANDIDATES = (0.4, 0.5, 0.6, 0.7, 0.85, 1.0, 1.2, 1.4, 1.7, 2.0)
 #: A re-fitted model must explain the last test this much better (relative) to be used.
 ADAPT_MIN_GAIN = 0.05
 
@@ -51,9 +54,10 @@ def adapt_to_trial(
     adapt: bool = True,
     fit_rate: bool = True,
     fit_pressure: bool = False,
+    fit_mass: bool = False,
     model_rate_per_s: float = np.inf,
 ) -> tuple[Any, dict[str, Any]]:
-    """Re-fit c₁ (eq. 19) and a spool rate limit to the last test.
+    """Re-fit c₁ (eq. 19), a spool rate limit and the nonlinear plant's mass to the last test.
 
     The identified model is fitted to identification runs; along an iterated test the
     valve is asked for much faster and larger moves, and the load is compensated instead
@@ -70,6 +74,16 @@ def adapt_to_trial(
     ``model_rate_per_s`` is the identified model's own limit
     (:attr:`~hrt_gui.model.plant_model.PlantModel.spool_rate_per_s`, built into
     ``coupled``): it is kept unless a slower candidate explains the test better.
+
+    With ``fit_mass`` (the nonlinear plant) a factor on its moving mass M is fitted with
+    the rest (:data:`MASS_CANDIDATES`). The identified M is the *effective* mass of the
+    linear model's force path (:mod:`hrt_gui.identification.specimen`): fitted with c₁
+    it absorbs what the linear model lacks, and came out at 28 kg on compact25 (moving
+    mass 15 kg in its machine file), 56 kg on heavy45 (45 kg). The nonlinear plant of
+    eq. 1–4 carries the force on the oil itself, and there M is the inertia the
+    specimen's force decelerates: too large, and the forecast dip at the hit is too
+    shallow. The last test's loading shows it (the re-fit found 0.5 × 28 kg on compact25,
+    0.7–1.0 × 56 kg on heavy45).
     """
     aligned = inputs.aligned
     rows = np.flatnonzero(inputs.mask)
@@ -103,24 +117,28 @@ def adapt_to_trial(
         if fit_rate and r < min(fastest_commanded, model_rate_per_s)
     ]
     base_c1 = coupled.c1
-    best = (misfit(coupled), base_c1, model_rate_per_s, 1.0)
+    best = (misfit(coupled), base_c1, model_rate_per_s, 1.0, 1.0)
     nominal_cost = best[0]
     c1_candidates = C1_CANDIDATES if fit_c1 else (base_c1,)
     scales = PRESSURE_CANDIDATES if fit_pressure else (1.0,)
+    masses = MASS_CANDIDATES if fit_mass else (1.0,)
     for c1 in c1_candidates if adapt else ():
         for rate in rate_candidates:
             fitted = coupled.with_parameters(c1=c1, spool_rate_V_s=rate * full_scale_V)
             for scale in scales:
-                candidate = fitted if scale == 1.0 else fitted.with_pressure_scale(scale)
-                cost = misfit(candidate)
-                if cost < best[0]:
-                    best = (cost, c1, rate, scale)
-    cost, c1, rate, scale = best
+                scaled = fitted if scale == 1.0 else fitted.with_pressure_scale(scale)
+                for mass in masses:
+                    candidate = scaled if mass == 1.0 else scaled.with_mass_scale(mass)
+                    cost = misfit(candidate)
+                    if cost < best[0]:
+                        best = (cost, c1, rate, scale, mass)
+    cost, c1, rate, scale, mass = best
     info = {
         "adapted": False,
         "adapted_c1": base_c1,
         "adapted_spool_rate_per_s": float(model_rate_per_s),
         "adapted_pressure_scale": 1.0,
+        "adapted_mass_scale": 1.0,
         "adapt_misfit_identified": nominal_cost,
         "adapt_misfit_best": cost,
         "adapt_misfit_used": nominal_cost,
@@ -129,12 +147,15 @@ def adapt_to_trial(
         coupled = coupled.with_parameters(c1=float(c1), spool_rate_V_s=rate * full_scale_V)
         if scale != 1.0:
             coupled = coupled.with_pressure_scale(scale)
+        if mass != 1.0:
+            coupled = coupled.with_mass_scale(mass)
         info.update(
             {
                 "adapted": True,
                 "adapted_c1": float(c1),
                 "adapted_spool_rate_per_s": float(rate),
                 "adapted_pressure_scale": float(scale),
+                "adapted_mass_scale": float(mass),
                 "adapt_misfit_used": cost,
             }
         )

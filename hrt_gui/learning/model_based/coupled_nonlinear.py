@@ -293,6 +293,18 @@ class CoupledNonlinear:
         p[_P["inverse_zero_load_gain"]] /= math.sqrt(scale)
         return replace(self, parameters=p)
 
+    def with_mass_scale(self, scale: float) -> CoupledNonlinear:
+        """The same plant with the moving mass M times ``scale``, ω₂ and ζ₂₀ kept.
+
+        eq. 15: ω₂² = 2 k A² / M and ζ₂₀ = sqrt(k M c_l² / (2 A²)) with k = B / V, so the
+        bulk modulus scales with M and the leakage with 1 / M.
+        """
+        p = self.parameters.copy()
+        p[_P["M"]] *= scale
+        p[_P["B"]] *= scale
+        p[_P["cl"]] /= scale
+        return replace(self, parameters=p)
+
     def with_delay_shift(self, samples: int, sample_time_s: float) -> CoupledNonlinear:
         """The same plant with its valve dead time moved by ``samples`` sample times."""
         p = self.parameters.copy()

@@ -221,6 +221,18 @@ class ModelBasedOptions:
         43.6/38.8/29.7 → 44.2/35.9/27.4, median 28.7/24.5/20.8 → 32.2/22.7/19.2, worst
         100/100/100 → 100/101/100. The first iteration of the 90 % long cases, which the
         forecast misses most (table1 forecast 32 %, measured 90 %), is not helped.
+    adapt_mass
+        With ``adapt``: also fit a factor on the nonlinear plant's moving mass M to the last
+        test (:data:`~.adaptation.MASS_CANDIDATES`, ω₂ and ζ₂₀ kept; see
+        :func:`~.adaptation.adapt_to_trial` for why the identified mass is not the
+        nonlinear plant's). Measured on the development machines (``hrt bench machines
+        --machines table1,figure2,compact25,heavy45,longhose``, seeds 0–3; e_max hit →
+        break in % of the initial run, the median after iterations 1/2/3): seed 0
+        20.3/11.1/8.9 → 17.0/10.6/9.2, seed 1 15.1/10.8/9.3 → 13.5/10.4/8.7, seed 2
+        18.9/10.6/9.4 → 16.7/10.0/10.0, seed 3 16.6/10.4/9.2 → 15.3/10.7/9.1; the worst
+        case after iteration 1 unchanged (74/78/78/76 %); compact25 "90%-short" (identified
+        mass 28 kg, 15 kg in its machine file) 46/7/11 → 8/6/11 % (seed 0).
+        docs/beyond-the-paper.md §6, "The nonlinear plant's mass".
     robust_strength, robust_grip_m, robust_elongation
         Scenario spread for the expected-cost update (0 = nominal only): relative
         strength, grip position (m) and relative elongation at break. The nominal
@@ -301,6 +313,7 @@ class ModelBasedOptions:
     adapt: bool = True
     adapt_spool_rate: bool = False
     adapt_pressure: bool = False
+    adapt_mass: bool = True
     plant: str = "auto"
     nonlinear_load_ratio: float = 0.5
     robust_strength: float = 0.0
@@ -317,6 +330,7 @@ class ModelBasedOptions:
                 "event_alignment",
                 "adapt",
                 "adapt_pressure",
+                "adapt_mass",
                 "gauss_newton_steps",
                 "plant",
                 "stall_scaling",

@@ -440,6 +440,7 @@ def build_problem(
             fit_rate=options.adapt_spool_rate,
             model_rate_per_s=model.spool_rate_per_s,
             fit_pressure=name == "nonlinear" and options.adapt_pressure,
+            fit_mass=name == "nonlinear" and options.adapt_mass,
         )
         if info["adapt_misfit_used"] < best_misfit:
             best_misfit = info["adapt_misfit_used"]
