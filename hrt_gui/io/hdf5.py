@@ -270,7 +270,9 @@ def read_dataset(
         if units is None:
             raise InputError("has no 'units' attribute", source, where)
         factor = si_factor(_attr_text(units), unit_channel, source, where)
-    values = np.asarray(item[()], dtype=np.float64)
+    # A signalling NaN among float32 values warns in the cast; reported below, by sample.
+    with np.errstate(invalid="ignore"):
+        values = np.asarray(item[()], dtype=np.float64)
     if factor != 1.0:  # SI files (all that this program writes) need no scaling pass
         values *= factor
     if not all_finite(values):

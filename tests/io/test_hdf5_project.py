@@ -84,6 +84,24 @@ def test_units_are_converted_and_checked() -> None:
         read_record_h5(buffer.getvalue())
 
 
+def test_a_signalling_nan_in_a_float32_channel_is_named_by_its_sample() -> None:
+    # A controller's export in single precision with a signalling NaN (bytes 01 00 80 7f):
+    # the float64 cast warned; the reader names the channel and sample instead.
+    import io
+
+    record = make_record()
+    buffer = io.BytesIO(record_h5_bytes(record))
+    with h5py.File(buffer, "r+") as handle:
+        values = np.asarray(record.force_N, dtype="<f4").copy()
+        values.view("<u4")[7] = 0x7F800001
+        del handle["entry/data/force_N"]
+        single = handle["entry/data"].create_dataset("force_N", data=values)
+        set_text(single, "units", "N")
+    with pytest.raises(InputError, match="not finite") as raised:
+        read_record_h5(buffer.getvalue(), source="single.h5")
+    assert "sample 7" in str(raised.value)
+
+
 def test_declared_shape_larger_than_file_is_refused() -> None:
     import io
 
