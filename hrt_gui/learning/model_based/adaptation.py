@@ -128,6 +128,8 @@ def adapt_to_trial(
             for scale in scales:
                 scaled = fitted if scale == 1.0 else fitted.with_pressure_scale(scale)
                 for mass in masses:
+                    if (c1, rate, scale, mass) == (base_c1, model_rate_per_s, 1.0, 1.0):
+                        continue  # the identified model itself: its misfit is nominal_cost
                     candidate = scaled if mass == 1.0 else scaled.with_mass_scale(mass)
                     cost = misfit(candidate)
                     if cost < best[0]:
